@@ -1,0 +1,12 @@
+#pragma once
+#include <string>
+
+namespace mhgame {
+
+/// The project's version (from CMake's project() call).
+std::string version();
+
+/// One line naming mhgame's version and the libraries it was built with.
+std::string versionLine();
+
+}  // namespace mhgame
