@@ -1,3 +1,5 @@
 #include "app/cli.hpp"
 
-int main(int argc, char** argv) { return mhgame::app::runCli(argc, argv); }
+int main(int argc, char** argv) {
+  return mhgame::app::runCli(argc, argv);
+}

@@ -2,7 +2,7 @@
 file(GLOB MHGAME_COMMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
 add_library(mhgame_common ${MHGAME_COMMON_SOURCES})
 target_include_directories(mhgame_common PUBLIC ${MHGAME_SOURCE_DIR})
-target_link_libraries(mhgame_common PUBLIC yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json
+target_link_libraries(mhgame_common PUBLIC yaml-cpp spdlog::spdlog nlohmann_json::nlohmann_json Eigen3::Eigen
                       PRIVATE mhgame_warnings)
 target_compile_definitions(mhgame_common PUBLIC MHGAME_VERSION="${PROJECT_VERSION}"
                            MHGAME_SOURCE_DIR="${MHGAME_SOURCE_DIR}")

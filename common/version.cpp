@@ -1,13 +1,15 @@
 #include "common/version.hpp"
 
-#include <Eigen/Core>
-#include <nlohmann/json.hpp>
 #include <spdlog/version.h>
 #include <yaml-cpp/yaml.h>
+#include <Eigen/Core>
+#include <nlohmann/json.hpp>
 
 namespace mhgame {
 
-std::string version() { return MHGAME_VERSION; }
+std::string version() {
+  return MHGAME_VERSION;
+}
 
 std::string versionLine() {
   return "mhgame " + version() + " (Eigen " + std::to_string(EIGEN_WORLD_VERSION) + "." +

@@ -1,0 +1,205 @@
+// Implementation of the typed YAML config reader: documents, overrides, locations, messages.
+#include "common/config.hpp"
+
+#include <algorithm>
+#include <fstream>
+
+namespace mhgame::config {
+namespace {
+
+std::string describeFound(const YAML::Node& n) {
+  if (!n || n.IsNull()) return "nothing (null)";
+  if (n.IsScalar()) return "'" + n.Scalar() + "'";
+  if (n.IsSequence()) return "a list";
+  if (n.IsMap()) return "a map";
+  return "an unknown node";
+}
+
+std::string markString(const std::string& file, const YAML::Mark& m) {
+  if (m.is_null()) return file;
+  return file + ":" + std::to_string(m.line + 1) + ":" + std::to_string(m.column + 1);
+}
+
+std::vector<std::string> splitPath(const std::string& path) {
+  std::vector<std::string> parts;
+  std::string cur;
+  for (char c : path) {
+    if (c == '.') {
+      parts.push_back(cur);
+      cur.clear();
+    } else {
+      cur += c;
+    }
+  }
+  parts.push_back(cur);
+  return parts;
+}
+
+}  // namespace
+
+ConfigError::ConfigError(std::string location, std::string key_path, std::string message)
+    : std::runtime_error(location + ": " + (key_path.empty() ? "" : key_path + ": ") + message),
+      location_(std::move(location)),
+      key_path_(std::move(key_path)),
+      detail_(std::move(message)) {}
+
+Document Document::fromFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path, "", "cannot open the config file (does it exist?)");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return fromString(ss.str(), path);
+}
+
+Document Document::fromString(const std::string& text, const std::string& origin) {
+  Document d;
+  d.file_ = origin;
+  try {
+    d.root_ = YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError(markString(origin, e.mark), "", "YAML syntax error: " + e.msg);
+  }
+  if (!d.root_ || d.root_.IsNull()) d.root_ = YAML::Node(YAML::NodeType::Map);
+  return d;
+}
+
+void Document::applyOverride(const std::string& assignment) {
+  const auto eq = assignment.find('=');
+  const std::string where = "--set " + assignment;
+  if (eq == std::string::npos || eq == 0) {
+    throw ConfigError(where, "",
+                      "expected --set key.path=value (for example solver.max_iterations=50)");
+  }
+  const std::string path = assignment.substr(0, eq);
+  const std::string text = assignment.substr(eq + 1);
+  const auto parts = splitPath(path);
+  for (const auto& p : parts) {
+    if (p.empty()) throw ConfigError(where, path, "empty key in the key path");
+  }
+  YAML::Node value;
+  try {
+    value = YAML::Load(text);
+  } catch (const YAML::ParserException& e) {
+    throw ConfigError(where, path, "the value is not valid YAML: " + e.msg);
+  }
+  if (!root_.IsMap()) throw ConfigError(where, path, "the document's top level is not a map");
+  // Walk with fresh handles (yaml-cpp nodes are references; reassigning one would alias).
+  std::vector<YAML::Node> chain{root_};
+  for (size_t i = 0; i + 1 < parts.size(); ++i) {
+    YAML::Node next = chain.back()[parts[i]];
+    if (!next.IsDefined() || next.IsNull()) {
+      chain.back()[parts[i]] = YAML::Node(YAML::NodeType::Map);
+      next = chain.back()[parts[i]];
+    } else if (!next.IsMap()) {
+      std::string prefix;
+      for (size_t j = 0; j <= i; ++j) prefix += (j ? "." : "") + parts[j];
+      throw ConfigError(where, prefix, "is not a section, so it has no key '" + parts[i + 1] + "'");
+    }
+    chain.push_back(next);
+  }
+  chain.back()[parts.back()] = value;
+  overrides_[path] = assignment;
+}
+
+std::string Document::locate(const YAML::Node& node, const std::string& key_path) const {
+  // A value set on the command line, or inside a section created by one.
+  for (const auto& [path, assignment] : overrides_) {
+    if (key_path == path || key_path.rfind(path + ".", 0) == 0 ||
+        key_path.rfind(path + "[", 0) == 0)
+      return "--set " + assignment;
+  }
+  if (node && !node.Mark().is_null()) return markString(file_, node.Mark());
+  return file_;
+}
+
+size_t editDistance(const std::string& a, const std::string& b) {
+  std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t sub = prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1);
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, sub});
+    }
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+std::string closestKey(const std::string& key, const std::vector<std::string>& candidates) {
+  std::string best;
+  size_t best_d = std::numeric_limits<size_t>::max();
+  for (const auto& c : candidates) {
+    const size_t d = editDistance(key, c);
+    if (d < best_d) {
+      best_d = d;
+      best = c;
+    }
+  }
+  // Only suggest when the key is plausibly a typo of the candidate.
+  const size_t limit = std::max<size_t>(2, std::max(key.size(), best.size()) / 2);
+  return best_d <= limit ? best : std::string();
+}
+
+Reader::Reader(const Document& doc, YAML::Node node, std::string path)
+    : doc_(&doc), node_(std::move(node)), path_(std::move(path)) {}
+
+YAML::Node Reader::child(const char* key, Need need) {
+  claimed_.insert(key);
+  known_.emplace_back(key);
+  const YAML::Node& map = node_;  // const access never inserts keys
+  YAML::Node n = map[key];
+  if (!n.IsDefined()) {
+    if (need == Need::kRequired)
+      throw ConfigError(doc_->locate(node_, path_), keyPath(key), "missing required key");
+    return YAML::Node(YAML::NodeType::Undefined);
+  }
+  return n;
+}
+
+void Reader::operator()(const char* key, std::vector<double>& value, int length, Need need) {
+  YAML::Node n = child(key, need);
+  if (!n) return;
+  const std::string what =
+      length >= 0 ? "a list of " + std::to_string(length) + " numbers" : "a list of numbers";
+  if (!n.IsSequence() || (length >= 0 && static_cast<int>(n.size()) != length))
+    fail(n, keyPath(key), what, n);
+  std::vector<double> out;
+  for (size_t i = 0; i < n.size(); ++i) {
+    double d = 0;
+    if (!n[i].IsScalar() || !convertScalar(n[i], d) || !std::isfinite(d))
+      fail(n[i], keyPath(key) + "[" + std::to_string(i) + "]", "a finite number", n[i]);
+    out.push_back(d);
+  }
+  value = std::move(out);
+}
+
+void Reader::finish() const {
+  for (const auto& kv : node_) {
+    const std::string k = kv.first.as<std::string>();
+    if (claimed_.count(k)) continue;
+    std::string msg = "unknown key";
+    const std::string hint = closestKey(k, known_);
+    if (!hint.empty()) msg += "; did you mean '" + hint + "'?";
+    std::vector<std::string> sorted = known_;
+    std::sort(sorted.begin(), sorted.end());
+    msg += " (valid keys here: ";
+    for (size_t i = 0; i < sorted.size(); ++i) msg += (i ? ", " : "") + sorted[i];
+    msg += ")";
+    throw ConfigError(doc_->locate(kv.first, keyPath(k)), keyPath(k), msg);
+  }
+}
+
+void Reader::fail(const YAML::Node& node, const std::string& key_path, const std::string& expected,
+                  const YAML::Node& found) const {
+  throw ConfigError(doc_->locate(node, key_path), key_path,
+                    "expected " + expected + ", got " + describeFound(found));
+}
+
+void Reader::failHere(const std::string& key, const std::string& message) const {
+  const YAML::Node& map = node_;
+  YAML::Node n = map[key];
+  throw ConfigError(doc_->locate(n.IsDefined() ? n : node_, keyPath(key)), keyPath(key), message);
+}
+
+}  // namespace mhgame::config
