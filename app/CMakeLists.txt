@@ -7,3 +7,4 @@ target_link_libraries(mhgame_app PUBLIC mhgame_sim mhgame_planner mhgame_common 
                       PRIVATE mhgame_warnings)
 add_executable(mhgame main.cpp)
 target_link_libraries(mhgame PRIVATE mhgame_app mhgame_warnings)
+set_target_properties(mhgame PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR})

@@ -35,6 +35,9 @@ int runCli(int argc, char** argv) {
 
   Action action;
   addSolveCommand(app, opts, action);
+  addRunCommand(app, opts, action);
+  addSweepCommand(app, opts, action);
+  addReportCommand(app, opts, action);
 
   try {
     app.parse(argc, argv);

@@ -21,6 +21,10 @@ using Action = std::function<int()>;
 /// Adds a `--set key.path=value` option (repeatable) that appends to opts.overrides.
 void addOverrideOption(CLI::App& cmd, CommonOptions& opts);
 
-void addSolveCommand(CLI::App& app, CommonOptions& opts, Action& action);
+// One function per subcommand, each in its own app/cmd_NAME.cpp.
+void addSolveCommand(CLI::App& app, CommonOptions& opts, Action& action);   // cmd_solve.cpp
+void addRunCommand(CLI::App& app, CommonOptions& opts, Action& action);     // cmd_run.cpp
+void addSweepCommand(CLI::App& app, CommonOptions& opts, Action& action);   // cmd_sweep.cpp
+void addReportCommand(CLI::App& app, CommonOptions& opts, Action& action);  // cmd_report.cpp
 
 }  // namespace mhgame::app

@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <fstream>
 
+#include <nlohmann/json.hpp>
+
 namespace mhgame::config {
 namespace {
 
@@ -89,7 +91,7 @@ void Document::applyOverride(const std::string& assignment) {
     YAML::Node next = chain.back()[parts[i]];
     if (!next.IsDefined() || next.IsNull()) {
       chain.back()[parts[i]] = YAML::Node(YAML::NodeType::Map);
-      next = chain.back()[parts[i]];
+      next.reset(chain.back()[parts[i]]);
     } else if (!next.IsMap()) {
       std::string prefix;
       for (size_t j = 0; j <= i; ++j) prefix += (j ? "." : "") + parts[j];
@@ -110,6 +112,37 @@ std::string Document::locate(const YAML::Node& node, const std::string& key_path
   }
   if (node && !node.Mark().is_null()) return markString(file_, node.Mark());
   return file_;
+}
+
+YAML::Node Document::nodeAt(const std::string& key_path) const {
+  // Walk with reset() (rebinding the handle) and const access: plain assignment between
+  // yaml-cpp nodes would overwrite the tree, and non-const operator[] could insert keys.
+  YAML::Node cur;
+  cur.reset(root_);
+  size_t i = 0;
+  while (i < key_path.size() && cur.IsDefined()) {
+    if (key_path[i] == '.') {
+      ++i;
+      continue;
+    }
+    if (key_path[i] == '[') {
+      const size_t close = key_path.find(']', i);
+      if (close == std::string::npos) return YAML::Node(YAML::NodeType::Undefined);
+      const size_t index = std::stoul(key_path.substr(i + 1, close - i - 1));
+      if (!cur.IsSequence() || index >= cur.size()) return YAML::Node(YAML::NodeType::Undefined);
+      const YAML::Node& seq = cur;
+      cur.reset(seq[index]);
+      i = close + 1;
+      continue;
+    }
+    size_t end = key_path.find_first_of(".[", i);
+    if (end == std::string::npos) end = key_path.size();
+    if (!cur.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
+    const YAML::Node& map = cur;
+    cur.reset(map[key_path.substr(i, end - i)]);
+    i = end;
+  }
+  return cur;
 }
 
 size_t editDistance(const std::string& a, const std::string& b) {
@@ -174,6 +207,18 @@ void Reader::operator()(const char* key, std::vector<double>& value, int length,
   value = std::move(out);
 }
 
+void Reader::operator()(const char* key, std::vector<std::string>& value, Need need) {
+  YAML::Node n = child(key, need);
+  if (!n) return;
+  if (!n.IsSequence()) fail(n, keyPath(key), "a list of names", n);
+  std::vector<std::string> out;
+  for (size_t i = 0; i < n.size(); ++i) {
+    if (!n[i].IsScalar()) fail(n[i], keyPath(key) + "[" + std::to_string(i) + "]", "a name", n[i]);
+    out.push_back(n[i].Scalar());
+  }
+  value = std::move(out);
+}
+
 void Reader::finish() const {
   for (const auto& kv : node_) {
     const std::string k = kv.first.as<std::string>();
@@ -196,10 +241,51 @@ void Reader::fail(const YAML::Node& node, const std::string& key_path, const std
                     "expected " + expected + ", got " + describeFound(found));
 }
 
+void Reader::failAt(const std::string& key_path, const std::string& message) const {
+  throw ConfigError(doc_->locate(doc_->nodeAt(key_path), key_path), key_path, message);
+}
+
 void Reader::failHere(const std::string& key, const std::string& message) const {
   const YAML::Node& map = node_;
   YAML::Node n = map[key];
   throw ConfigError(doc_->locate(n.IsDefined() ? n : node_, keyPath(key)), keyPath(key), message);
+}
+
+namespace {
+nlohmann::json toJson(const YAML::Node& n) {
+  if (!n || n.IsNull()) return nullptr;
+  if (n.IsSequence()) {
+    nlohmann::json a = nlohmann::json::array();
+    for (const auto& e : n) a.push_back(toJson(e));
+    return a;
+  }
+  if (n.IsMap()) {
+    nlohmann::json o = nlohmann::json::object();
+    for (const auto& kv : n) o[kv.first.as<std::string>()] = toJson(kv.second);
+    return o;
+  }
+  const std::string& s = n.Scalar();
+  if (n.Tag() == "!") return s;  // quoted: a string
+  if (s == "true" || s == "false") return s == "true";
+  if (s == "~" || s == "null") return nullptr;
+  try {
+    size_t used = 0;
+    const long long i = std::stoll(s, &used);
+    if (used == s.size()) return i;
+  } catch (const std::exception&) {
+  }
+  try {
+    size_t used = 0;
+    const double d = std::stod(s, &used);
+    if (used == s.size() && std::isfinite(d)) return d;
+  } catch (const std::exception&) {
+  }
+  return s;
+}
+}  // namespace
+
+std::string yamlToJsonText(const std::string& yaml_text) {
+  return toJson(YAML::Load(yaml_text)).dump();
 }
 
 }  // namespace mhgame::config

@@ -58,6 +58,8 @@ class Document {
 
   const YAML::Node& root() const { return root_; }
   const std::string& file() const { return file_; }
+  /// The node at a key path such as "a.b[2].c" (undefined if absent).
+  YAML::Node nodeAt(const std::string& key_path) const;
   /// Where the value at `key_path` came from: "file:line:col", or "--set key=value".
   std::string locate(const YAML::Node& node, const std::string& key_path) const;
 
@@ -186,9 +188,29 @@ class Reader {
          names.describe() + (hint.empty() ? "" : " (did you mean '" + hint + "'?)"), n);
   }
 
+  /// An optional scalar: absent (or null) stays empty.
+  template <class T, class Check = NoCheck>
+  void operator()(const char* key, std::optional<T>& value, const Check& check = {},
+                  Need need = Need::kOptional) {
+    const YAML::Node& map = node_;
+    YAML::Node n = map[key];
+    if (n.IsDefined() && n.IsNull()) {
+      claimed_.insert(key);
+      known_.emplace_back(key);
+      value.reset();
+      return;
+    }
+    T v = value.value_or(T{});
+    const bool present = n.IsDefined();
+    (*this)(key, v, check, need);
+    if (present) value = v;
+  }
+
   /// A list of numbers, optionally of a fixed length.
   void operator()(const char* key, std::vector<double>& value, int length = -1,
                   Need need = Need::kOptional);
+  /// A list of strings.
+  void operator()(const char* key, std::vector<std::string>& value, Need need = Need::kOptional);
   /// A map from names to numbers, each number checked.
   template <class Check = NoCheck>
   void operator()(const char* key, std::map<std::string, double>& value, const Check& check = {},
@@ -240,6 +262,31 @@ class Reader {
     }
     out = std::move(items);
   }
+
+  /// A list of structs where each element starts from `init(sub_reader, element)` (for example
+  /// to inherit from another entry) before its describe() runs.
+  template <class S, class Init>
+  void listWith(const char* key, std::vector<S>& out, Init init, Need need = Need::kOptional) {
+    YAML::Node n = child(key, need);
+    if (!n) return;
+    if (!n.IsSequence()) fail(n, keyPath(key), "a list", n);
+    std::vector<S> items;
+    for (size_t i = 0; i < n.size(); ++i) {
+      const std::string p = keyPath(key) + "[" + std::to_string(i) + "]";
+      if (!n[i].IsMap()) fail(n[i], p, "a map (a section of keys)", n[i]);
+      S item{};
+      Reader sub(*doc_, n[i], p);
+      init(sub, item);
+      describe(sub, item);
+      sub.finish();
+      items.push_back(std::move(item));
+    }
+    out = std::move(items);
+  }
+
+  /// Throws a ConfigError for the value at a full key path such as "hypotheses[1].p"
+  /// (for checks across fields, after the fields are read).
+  [[noreturn]] void failAt(const std::string& key_path, const std::string& message) const;
 
   /// Reports every key of this map that no field claimed, with the closest valid key.
   void finish() const;
@@ -293,6 +340,21 @@ class Writer {
     for (const auto& [name, v] : names.names)
       if (v == value) node_[key] = name;
   }
+  template <class T, class Check = NoCheck>
+  void operator()(const char* key, std::optional<T>& value, const Check& = {},
+                  Need = Need::kOptional) {
+    if (value) {
+      node_[key] = *value;
+    } else {
+      node_[key] = YAML::Node(YAML::NodeType::Null);
+    }
+  }
+  void operator()(const char* key, std::vector<std::string>& value, Need = Need::kOptional) {
+    YAML::Node seq(YAML::NodeType::Sequence);
+    for (const auto& v : value) seq.push_back(v);
+    seq.SetStyle(YAML::EmitterStyle::Flow);
+    node_[key] = seq;
+  }
   void operator()(const char* key, std::vector<double>& value, int = -1, Need = Need::kOptional) {
     YAML::Node seq(YAML::NodeType::Sequence);
     for (double d : value) seq.push_back(d);
@@ -324,6 +386,13 @@ class Writer {
     }
     node_[key] = seq;
   }
+  template <class S, class Init>
+  void listWith(const char* key, std::vector<S>& items, Init, Need need = Need::kOptional) {
+    list(key, items, need);
+  }
+  [[noreturn]] void failAt(const std::string&, const std::string&) const {
+    throw std::logic_error("Writer::failAt");
+  }
   void finish() const {}
   [[noreturn]] void failHere(const std::string&, const std::string&) const {
     throw std::logic_error("Writer::failHere");
@@ -332,6 +401,9 @@ class Writer {
  private:
   YAML::Node node_;
 };
+
+/// YAML text as JSON (maps, lists, and scalars as numbers, booleans, null or strings).
+std::string yamlToJsonText(const std::string& yaml_text);
 
 /// Reads a whole document into `out` (the root must be a map).
 template <class S>

@@ -1,0 +1,100 @@
+// `mhgame run CONFIG [--seed N] [--set k=v] [--out DIR]`: one closed-loop SUMO episode.
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "app/cli.hpp"
+#include "app/command.hpp"
+#include "sim/closed_loop.hpp"
+#include "sim/scenario_config.hpp"
+#include "sim/sim_error.hpp"
+
+namespace mhgame::app {
+
+namespace {
+
+// SIGINT handling needs one process-wide flag (a signal handler can reach nothing else); it is
+// only ever set by the handler and read by the episode loop.
+std::atomic<bool> g_interrupted{false};
+extern "C" void onSigint(int) {
+  g_interrupted.store(true);
+}
+
+struct RunArgs {
+  std::string config;
+  std::string out = "out/run";
+  int seed = -1;
+  bool no_plot = false;
+};
+
+int runRunCommand(const RunArgs& a, const CommonOptions& opts) {
+  sim::ScenarioConfig cfg = sim::loadScenario(a.config, opts.overrides);
+  const int seed = a.seed >= 0 ? a.seed : cfg.sumo.seed;
+  cfg.sumo.seed = seed;
+  {
+    std::error_code ec;
+    std::filesystem::create_directories(a.out, ec);
+    std::ofstream f(a.out + "/config.yaml");
+    if (!f) throw std::runtime_error("cannot write " + a.out + "/config.yaml");
+    f << "# effective config (after --set overrides), written by mhgame run\n"
+      << sim::scenarioToYaml(cfg);
+  }
+  g_interrupted.store(false);
+  auto previous = std::signal(SIGINT, onSigint);
+  sim::EpisodeResult r;
+  try {
+    r = sim::runEpisode(cfg, seed, a.out, &g_interrupted);
+  } catch (const sim::SimError& e) {
+    std::signal(SIGINT, previous);
+    std::cerr << "mhgame run: "
+              << (e.kind() == sim::SimError::Kind::kInput ? "input error: " : "error: ") << e.what()
+              << "\n";
+    return e.exitCode();
+  }
+  std::signal(SIGINT, previous);
+  const auto& m = r.summary["metrics"];
+  std::cout << cfg.name << " seed " << seed << " [" << sim::variantName(cfg.planner.variant)
+            << "]: " << r.end_reason << (r.message.empty() ? "" : " (" + r.message + ")")
+            << "\n  collisions " << m.value("collisions", 0) << ", min gap "
+            << m.value("min_gap_m", nlohmann::json()).dump() << " m, mean speed "
+            << m.value("mean_speed_mps", nlohmann::json()).dump() << " m/s, replans "
+            << m.value("replans", 0) << ", fallbacks " << m.value("fallbacks", 0)
+            << ", latency p95 " << m.value("replan_latency_p95_ms", nlohmann::json()).dump()
+            << " ms\n";
+  if (!a.no_plot) {
+    const char* py_env = std::getenv("MHGAME_PYTHON");
+    const std::string python = py_env ? py_env : "/usr/bin/python3";
+    const std::string cmd = python + " '" + std::string(MHGAME_SOURCE_DIR) +
+                            "/scripts/plot_run.py' '" + a.out + "' >'" + a.out + "/plot.log' 2>&1";
+    if (std::system(cmd.c_str()) != 0)
+      spdlog::warn("plot not made; see {}/plot.log (the data files are complete)", a.out);
+  }
+  std::cout << "outputs in " << a.out << "/ (steps.csv, summary.json, fcd.xml, collisions.xml, "
+            << "plot.png)\n";
+  if (r.end_reason == "interrupted") return 130;
+  return r.exit_code;
+}
+
+}  // namespace
+
+void addRunCommand(CLI::App& app, CommonOptions& opts, Action& action) {
+  auto args = std::make_shared<RunArgs>();
+  CLI::App* cmd =
+      app.add_subcommand("run", "Run one closed-loop SUMO episode with the game planner");
+  cmd->add_option("config", args->config, "Scenario config (YAML), e.g. configs/sumo/highway.yaml")
+      ->required();
+  cmd->add_option("--seed", args->seed, "Traffic seed (default: sumo.seed of the config)")
+      ->check(CLI::Range(0, 2147483647));
+  cmd->add_option("--out", args->out, "Output folder")->default_str("out/run");
+  cmd->add_flag("--no-plot", args->no_plot, "Skip plot.png");
+  addOverrideOption(*cmd, opts);
+  cmd->callback(
+      [args, &opts, &action] { action = [args, &opts] { return runRunCommand(*args, opts); }; });
+}
+
+}  // namespace mhgame::app

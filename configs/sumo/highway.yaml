@@ -1,0 +1,33 @@
+# The default closed-loop scenario: the ego drives 60 s on a straight 3-lane highway (3 km) with
+# about 50 background cars (mixed types, 20 to 33 m/s), replanning the multi-hypothesis game at
+# 5 Hz over a 6 s horizon. Relative paths start at this file's folder.
+name: highway
+description: "3-lane highway, 60 s, lane-change and keep-lane hypotheses for the 3 nearest cars"
+sumo:
+  network: ../../networks/highway3/highway3.net.xml
+  routes: [../../networks/highway3/highway3.rou.xml]
+  step_length: 0.1
+  seed: 1
+ego:
+  route: [hw]
+  depart_lane: "1"
+  depart_pos: 150
+  depart_time: 40          # let the background traffic fill the road first
+  depart_speed: 25
+  desired_speed: 30
+episode:
+  duration_s: 60
+  stop_on_collision: true
+planner:
+  variant: game
+  horizon_s: 6
+  knot_dt: 0.2
+  replan_period_s: 0.2
+  max_outer_iterations: 20
+  max_lq_solves: 400
+scene:
+  range_ahead_m: 100
+  range_behind_m: 50
+  max_cars: 3
+hypotheses:
+  lane_change_prior: 0.1

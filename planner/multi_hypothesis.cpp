@@ -1,0 +1,225 @@
+// The multi-hypothesis game builder (paper section III-B): replicas, politeness-weighted ego
+// cost, constraint ownership.
+#include "planner/multi_hypothesis.hpp"
+
+#include <cmath>
+#include <map>
+#include <set>
+
+namespace mhgame::planner {
+
+std::pair<Index, bool> componentIndex(Component c) {
+  switch (c) {
+    case Component::kPLat:
+      return {DoubleIntegrator::kLat, false};
+    case Component::kPLong:
+      return {DoubleIntegrator::kLong, false};
+    case Component::kVLat:
+      return {DoubleIntegrator::kVLat, false};
+    case Component::kVLong:
+      return {DoubleIntegrator::kVLong, false};
+    case Component::kALat:
+      return {0, true};
+    case Component::kALong:
+      return {1, true};
+  }
+  return {0, false};
+}
+
+namespace {
+
+[[noreturn]] void fail(const std::string& msg) {
+  throw InvalidProblem("scene: " + msg);
+}
+
+void checkFinite(const AgentSpec& a, const std::string& who) {
+  for (double v : a.state)
+    if (!std::isfinite(v)) fail(who + ": non-finite initial state");
+  for (double w : a.control_weights)
+    if (!(w > 0) || !std::isfinite(w)) fail(who + ": control weights must be finite and > 0");
+  if (!std::isfinite(a.speed_weight) || a.speed_weight < 0 || !std::isfinite(a.lane_weight) ||
+      a.lane_weight < 0)
+    fail(who + ": cost weights must be finite and >= 0");
+}
+
+// The agent's own running cost (control, speed tracking, lane tracking) on its joint blocks.
+PlayerCost ownCost(const AgentSpec& a, Index x_off, Index u_off) {
+  PlayerCost c;
+  Matrix R = Matrix::Zero(2, 2);
+  R(0, 0) = a.control_weights[0];
+  R(1, 1) = a.control_weights[1];
+  c.add_running(1.0, make_control_cost(u_off, R));
+  if (a.speed_weight > 0)
+    c.add_running(a.speed_weight,
+                  make_speed_tracking(x_off + DoubleIntegrator::kVLong, a.speed_target));
+  if (a.lane_weight > 0)
+    c.add_running(a.lane_weight, make_lane_tracking(x_off + DoubleIntegrator::kLat, a.lane_center),
+                  a.lane_from_stage);
+  return c;
+}
+
+}  // namespace
+
+MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
+  if (scene.knots < 1) fail("the horizon needs at least one stage (knots >= 1)");
+  if (!(scene.dt > 0) || !std::isfinite(scene.dt)) fail("dt must be finite and > 0");
+  if (!(scene.collision_distance > 0)) fail("collision_distance must be > 0");
+
+  MultiHypothesisGame g;
+  std::vector<const AgentSpec*> specs{&scene.ego};
+  g.agent_names.push_back("ego");
+  g.politeness.push_back(1.0);
+  std::map<std::string, double> p_sum;
+  for (const auto& o : scene.others) {
+    if (o.p && !(*o.p > 0.0 && *o.p < 1.0))
+      fail("agent '" + o.agent + "': probability " + std::to_string(*o.p) +
+           " is not strictly inside (0, 1)");
+    if (o.p) p_sum[o.car] += *o.p;
+    const double w = o.politenessWeight();
+    if (!std::isfinite(w) || w < 0) fail("agent '" + o.agent + "': politeness must be >= 0");
+    specs.push_back(&o.spec);
+    g.agent_names.push_back(o.agent);
+    g.politeness.push_back(w);
+  }
+  for (const auto& [car, sum] : p_sum)
+    if (sum > 1.0 + 1e-12)
+      fail("the probabilities of car '" + car + "' sum to " + std::to_string(sum) + " > 1");
+  std::map<std::string, Index> index_of;
+  for (size_t a = 0; a < g.agent_names.size(); ++a) {
+    if (!index_of.emplace(g.agent_names[a], static_cast<Index>(a)).second)
+      fail("duplicate agent name '" + g.agent_names[a] + "'");
+    checkFinite(*specs[a], "agent '" + g.agent_names[a] + "'");
+  }
+
+  const Index n = static_cast<Index>(specs.size());
+  std::vector<std::shared_ptr<const AgentDynamics>> agents(
+      static_cast<size_t>(n), std::make_shared<DoubleIntegrator>(scene.integrator));
+  GameProblem& prob = g.problem;
+  prob.dynamics = JointDynamics(agents);
+  prob.horizon = scene.knots;
+  prob.dt = scene.dt;
+  prob.x0 = Vector::Zero(prob.dynamics.state_dim());
+  Vector guess = Vector::Zero(prob.dynamics.state_dim());
+  bool any_guess = false;
+  std::vector<PlayerCost> own(static_cast<size_t>(n));
+  for (Index a = 0; a < n; ++a) {
+    const AgentSpec& s = *specs[static_cast<size_t>(a)];
+    const Index xo = prob.dynamics.state_offset(a), uo = prob.dynamics.control_offset(a);
+    for (int k = 0; k < 4; ++k) {
+      prob.x0(xo + k) = s.state[static_cast<size_t>(k)];
+      guess(xo + k) = s.guess_state ? (*s.guess_state)[static_cast<size_t>(k)]
+                                    : s.state[static_cast<size_t>(k)];
+    }
+    any_guess = any_guess || s.guess_state.has_value();
+    own[static_cast<size_t>(a)] = ownCost(s, xo, uo);
+  }
+  if (any_guess) {
+    prob.guess.kind = InitialGuess::Kind::RolloutState;
+    prob.guess.state = guess;
+  }
+
+  // Players: agent a is player a. The ego adds w * (other's running cost), paper eq. 9.
+  for (Index a = 0; a < n; ++a) {
+    Player pl;
+    pl.name = g.agent_names[static_cast<size_t>(a)];
+    pl.agent = a;
+    pl.cost = own[static_cast<size_t>(a)];
+    if (a == 0)
+      for (Index b = 1; b < n; ++b)
+        if (g.politeness[static_cast<size_t>(b)] > 0)
+          pl.cost.add_scaled(own[static_cast<size_t>(b)], g.politeness[static_cast<size_t>(b)],
+                             false);
+    prob.players.push_back(std::move(pl));
+  }
+
+  // Constraints: each on its owner only.
+  // One constraint per pair of circles; an agent without circles is one circle at its centre
+  // and the pair's distance is the scene's collision_distance.
+  auto addCollision = [&](Index owner, Index other) {
+    const AgentSpec& sa = *specs[static_cast<size_t>(owner)];
+    const AgentSpec& sb = *specs[static_cast<size_t>(other)];
+    const bool circles = !sa.circle_offsets.empty() && !sb.circle_offsets.empty();
+    const std::vector<double> zero{0.0};
+    const auto& oa = circles ? sa.circle_offsets : zero;
+    const auto& ob = circles ? sb.circle_offsets : zero;
+    const double dist = circles ? sa.circle_radius + sb.circle_radius : scene.collision_distance;
+    for (double a_off : oa) {
+      for (double b_off : ob) {
+        Constraint c;
+        c.function = std::make_shared<CollisionAvoidance>(
+            prob.dynamics.position_index(owner, 0), prob.dynamics.position_index(owner, 1),
+            prob.dynamics.position_index(other, 0), prob.dynamics.position_index(other, 1), dist,
+            0.0, a_off - b_off);
+        c.owner = owner;
+        c.kind = ConstraintKind::Inequality;
+        c.first_knot = 1;  // knot 0 is the given initial state
+        c.last_knot = -1;  // through the terminal knot
+        g.collisions.push_back({static_cast<Index>(prob.constraints.size()), owner, other});
+        prob.constraints.push_back(c);
+      }
+    }
+  };
+  std::set<std::pair<Index, Index>> pairs;
+  for (Index a = 0; a < n; ++a) {
+    const AgentSpec& s = *specs[static_cast<size_t>(a)];
+    const Index xo = prob.dynamics.state_offset(a), uo = prob.dynamics.control_offset(a);
+    if (a > 0 && scene.others[static_cast<size_t>(a - 1)].avoids_ego && pairs.insert({a, 0}).second)
+      addCollision(a, 0);
+    for (const auto& name : s.avoid) {
+      auto it = index_of.find(name);
+      if (it == index_of.end())
+        fail("agent '" + g.agent_names[static_cast<size_t>(a)] + "' avoids unknown agent '" + name +
+             "'");
+      if (it->second == a) fail("agent '" + name + "' cannot avoid itself");
+      if (pairs.insert({a, it->second}).second) addCollision(a, it->second);
+    }
+    if (s.terminal_lateral) {
+      Constraint c;
+      c.function = make_state_equality(xo + DoubleIntegrator::kLat, *s.terminal_lateral);
+      c.owner = a;
+      c.kind = ConstraintKind::Equality;
+      c.first_knot = scene.knots;
+      c.last_knot = scene.knots;
+      prob.constraints.push_back(c);
+    }
+    for (const auto& b : s.bounds) {
+      const auto [k, is_control] = componentIndex(b.component);
+      if (!(b.lo <= b.hi))
+        fail("agent '" + g.agent_names[static_cast<size_t>(a)] + "': bound lo > hi");
+      if (b.lo == b.hi) {  // an equality at every stage
+        Constraint c;
+        c.owner = a;
+        c.kind = ConstraintKind::Equality;
+        c.function =
+            is_control ? make_control_lower_bound(uo + k, b.lo) : make_state_equality(xo + k, b.lo);
+        c.first_knot = is_control ? 0 : 1;
+        c.last_knot = is_control ? scene.knots - 1 : -1;
+        prob.constraints.push_back(c);
+        continue;
+      }
+      for (int side = 0; side < 2; ++side) {
+        const double v = side == 0 ? b.lo : b.hi;
+        if (!std::isfinite(v)) continue;
+        Constraint c;
+        c.owner = a;
+        c.kind = ConstraintKind::Inequality;
+        if (is_control) {
+          c.function =
+              side == 0 ? make_control_lower_bound(uo + k, v) : make_control_upper_bound(uo + k, v);
+          c.first_knot = 0;
+          c.last_knot = scene.knots - 1;
+        } else {
+          c.function =
+              side == 0 ? make_state_lower_bound(xo + k, v) : make_state_upper_bound(xo + k, v);
+          c.first_knot = 1;
+          c.last_knot = -1;
+        }
+        prob.constraints.push_back(c);
+      }
+    }
+  }
+  prob.validate();
+  return g;
+}
+
+}  // namespace mhgame::planner

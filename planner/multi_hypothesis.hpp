@@ -1,0 +1,107 @@
+#pragma once
+// The multi-hypothesis scene (paper section III): the ego, the other cars, and the discrete
+// hypotheses the ego keeps about each car. A hypothesis becomes a replica agent of its own with
+// its own objective and constraints; the ego's objective adds each replica's running cost
+// weighted by the odds p/(1-p) (the "politeness" term, paper eq. 9), and collision avoidance
+// between the ego and a replica belongs to the replica.
+//
+// This header is the plain description (no YAML, no SUMO). buildGame() turns it into a game.
+#include <array>
+#include <limits>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "planner/dynamics.hpp"
+#include "planner/game.hpp"
+
+namespace mhgame::planner {
+
+/// Components of an agent's state [p_lat, p_long, v_lat, v_long] and control [a_lat, a_long].
+enum class Component { kPLat, kPLong, kVLat, kVLong, kALat, kALong };
+
+/// A linear bound lo <= component <= hi on an agent's state or control, at every stage
+/// (lo == hi makes it an equality, e.g. a zero control for a constant-velocity prediction).
+struct ComponentBound {
+  Component component = Component::kPLat;
+  double lo = -std::numeric_limits<double>::infinity();
+  double hi = std::numeric_limits<double>::infinity();
+};
+
+/// What one agent (the ego, a certain car, or a replica) is: its initial state, its running
+/// costs and its own constraints.
+struct AgentSpec {
+  std::array<double, 4> state{0, 0, 0, 0};           ///< [p_lat, p_long, v_lat, v_long]
+  std::optional<std::array<double, 4>> guess_state;  ///< initial guess = rollout from here
+  std::array<double, 2> control_weights{1, 1};       ///< u' diag(r_lat, r_long) u
+  double speed_weight = 0;                           ///< w (v_long - v*)^2
+  double speed_target = 0;
+  double lane_weight = 0;  ///< w (p_lat - c)^2 from lane_from_stage on
+  double lane_center = 0;
+  int lane_from_stage = 0;
+  std::optional<double> terminal_lateral;  ///< terminal equality p_lat(T) = value
+  std::vector<ComponentBound> bounds;      ///< linear bounds, this agent's own constraints
+  std::vector<std::string> avoid;          ///< agents this agent keeps clear of (it owns these)
+  /// Collision geometry: circles centred on the agent's longitudinal axis at these offsets
+  /// (along p_long) with this radius. Empty: the scene's single-circle collision_distance.
+  std::vector<double> circle_offsets;
+  double circle_radius = 0;
+};
+
+/// Another agent of the game: a replica (one hypothesis about a car, with probability p) or a
+/// car the ego is certain about (no p).
+struct OtherAgentSpec {
+  std::string agent;                 ///< agent name, unique in the scene
+  std::string car;                   ///< the car it stands for
+  std::optional<double> p;           ///< hypothesis probability, strictly inside (0, 1)
+  std::optional<double> politeness;  ///< explicit weight in the ego's cost
+  bool avoids_ego = true;            ///< owns a collision constraint with the ego
+  AgentSpec spec;
+
+  /// The weight of this agent's running cost in the ego's: explicit, else p/(1-p), else 0.
+  double politenessWeight() const {
+    if (politeness) return *politeness;
+    if (p) return *p / (1.0 - *p);
+    return 0.0;
+  }
+};
+
+/// The scene: everything the game builder needs.
+struct MultiHypothesisScene {
+  int knots = 50;  ///< T: stages 0..T-1 carry controls, the state has T+1 knots
+  double dt = 0.5;
+  Integrator integrator = Integrator::ExplicitEuler;
+  double collision_distance = 3.354102;  ///< centre distance between two single-circle agents
+  AgentSpec ego;                         ///< agent "ego", always agent 0
+  std::vector<OtherAgentSpec> others;    ///< agents 1..N-1 in this order
+};
+
+/// A collision constraint of the built game, for reporting its multipliers.
+struct CollisionConstraintInfo {
+  Index constraint = -1;  ///< index into GameProblem::constraints
+  Index owner = -1;       ///< agent (= player) that owns it
+  Index other = -1;       ///< agent it keeps clear of
+};
+
+/// The game of a scene: agent i is player i (agent 0 is the ego), names in the same order.
+struct MultiHypothesisGame {
+  GameProblem problem;
+  std::vector<std::string> agent_names;
+  std::vector<double> politeness;  ///< [agent] weight of its running cost in the ego's (ego: 1)
+  std::vector<CollisionConstraintInfo> collisions;
+};
+
+/// Builds the game of paper section III-B: one player per agent; the ego's running cost plus
+/// politeness-weighted copies of every other agent's running cost; each agent's own
+/// constraints (bounds, terminal lateral equality) on itself; collision constraints owned by
+/// the avoiding agent at knots 1..T (one per pair of circles when agents carry circles). Throws
+/// InvalidProblem on a bad scene (a probability outside (0, 1), a car's probabilities summing above
+/// 1, an unknown or duplicate agent name).
+MultiHypothesisGame buildGame(const MultiHypothesisScene& scene);
+
+/// Index of a state or control component within one agent's block (state: 0..3, control 0..1)
+/// and whether it is a control component.
+std::pair<Index, bool> componentIndex(Component c);
+
+}  // namespace mhgame::planner

@@ -1,0 +1,577 @@
+// The closed-loop episode runner: SUMO <-> scene -> hypotheses -> game -> ego command.
+#include "sim/closed_loop.hpp"
+
+#include <libsumo/libsumo.h>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <limits>
+#include <memory>
+#include <optional>
+#include <set>
+#include <sstream>
+
+#include "common/config.hpp"
+#include "common/version.hpp"
+#include "planner/solver.hpp"
+#include "sim/collision.hpp"
+#include "sim/hypotheses.hpp"
+#include "sim/road_frame_sumo.hpp"
+#include "sim/scene.hpp"
+#include "sim/sim_error.hpp"
+#include "sim/sumo_session.hpp"
+#include "sim/sumo_version.hpp"
+
+namespace mhgame::sim {
+
+namespace fs = std::filesystem;
+using planner::Index;
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+const char* kEgoId = "ego";
+}  // namespace
+
+std::array<double, 4> EgoPlan::at(double t) const {
+  if (x.empty()) return {0, 0, 0, 0};
+  const double tau_all = std::max(0.0, t - t0);
+  const size_t k = static_cast<size_t>(std::floor(tau_all / dt + 1e-9));
+  if (k >= u.size()) {
+    const auto& xl = x.back();
+    const double tau = tau_all - static_cast<double>(u.size()) * dt;
+    return {xl[0] + xl[2] * tau, xl[1] + xl[3] * tau, xl[2], xl[3]};
+  }
+  const double tau = tau_all - static_cast<double>(k) * dt;
+  const auto& xk = x[k];
+  const auto& uk = u[k];
+  return {xk[0] + xk[2] * tau + 0.5 * uk[0] * tau * tau,
+          xk[1] + xk[3] * tau + 0.5 * uk[1] * tau * tau, xk[2] + uk[0] * tau, xk[3] + uk[1] * tau};
+}
+
+std::array<double, 2> EgoPlan::controlAt(double t) const {
+  if (u.empty()) return {0, 0};
+  const double tau_all = std::max(0.0, t - t0);
+  const size_t k = static_cast<size_t>(std::floor(tau_all / dt + 1e-9));
+  return k < u.size() ? u[k] : std::array<double, 2>{0, 0};
+}
+
+EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, double dt, int knots,
+                    double decel) {
+  EgoPlan p;
+  p.t0 = t0;
+  p.dt = dt;
+  p.source = "brake";
+  std::array<double, 4> x = x0;
+  p.x.push_back(x);
+  for (int k = 0; k < knots; ++k) {
+    // Lateral: critically damped PD toward the lane centre; longitudinal: brake to a stop.
+    const double a_d = std::clamp(-1.0 * (x[0] - lane_d) - 2.0 * x[2], -2.0, 2.0);
+    double a_s = -decel;
+    if (x[3] + a_s * dt < 0) a_s = -x[3] / dt;
+    x = {x[0] + x[2] * dt + 0.5 * a_d * dt * dt, x[1] + x[3] * dt + 0.5 * a_s * dt * dt,
+         x[2] + a_d * dt, x[3] + a_s * dt};
+    p.u.push_back({a_d, a_s});
+    p.x.push_back(x);
+  }
+  return p;
+}
+
+namespace {
+
+struct StepRow {
+  double t;
+  VehicleInfo ego;
+  SumoPose cmd;
+  std::array<double, 2> accel_cmd;
+  LaneTraffic lane;
+  std::string plan_source;
+  std::string solver_status;
+};
+
+// True if the ego's plan keeps clear of every car's constant-velocity prediction over `horizon`
+// seconds (road-aligned boxes, a small margin).
+bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const VehicleInfo& ego,
+                 const std::vector<VehicleInfo>& cars, double margin) {
+  for (double tau = 0; tau <= horizon + 1e-9; tau += plan.dt) {
+    const auto xe = plan.at(t_now + tau);
+    OrientedBox be{{xe[1], xe[0], 0.0}, ego.length + 2 * margin, ego.width + 2 * margin};
+    for (const auto& c : cars) {
+      OrientedBox bc{
+          {c.road.s + c.road.vs * tau, c.road.d + c.road.vd * tau, 0.0}, c.length, c.width};
+      if (overlaps(be, bc)) return false;
+    }
+  }
+  return true;
+}
+
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(pos));
+  const size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
+nlohmann::json numberOrNull(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+class Episode {
+ public:
+  Episode(const ScenarioConfig& cfg, int seed, std::string out, const std::atomic<bool>* stop)
+      : cfg_(cfg), seed_(seed), out_(std::move(out)), stop_(stop) {}
+
+  EpisodeResult run();
+
+ private:
+  void start();
+  void insertEgo();
+  void stepOnce();
+  void replan(const std::vector<VehicleInfo>& all);
+  void command();
+  void applyEvents();
+  std::vector<VehicleInfo> readAll();
+  void detectCollisions(const std::vector<VehicleInfo>& all);
+  void record(const std::vector<VehicleInfo>& all);
+  void snapshot(const std::vector<VehicleInfo>& all, const std::string& why);
+  void finish(EpisodeResult& r);
+
+  const ScenarioConfig& cfg_;
+  int seed_;
+  std::string out_;
+  const std::atomic<bool>* stop_;
+  std::unique_ptr<SumoSession> session_;
+  std::optional<RoadFrame> frame_;
+  std::ofstream steps_, snaps_;
+  double t_ego_start_ = 0, next_replan_ = 0, next_snapshot_ = 0, s_origin_ = 0;
+  double target_d_ = std::numeric_limits<double>::quiet_NaN();
+  VehicleInfo ego_;
+  bool ego_in_ = false;
+  EgoPlan plan_;
+  std::optional<planner::SolveResult> last_result_;
+  std::string last_key_;
+  std::unique_ptr<planner::GameSolver> solver_;
+  std::string solver_key_;
+  std::string last_status_ = "none", hyp_text_;
+  SumoPose last_cmd_{};
+  std::array<double, 2> last_accel_{0, 0};
+  // Counters.
+  int replans_ = 0, fallbacks_ = 0, kept_previous_ = 0, braking_ = 0, warm_starts_ = 0;
+  std::map<std::string, int> status_counts_;
+  std::vector<double> latency_ms_;
+  std::vector<StepRecord> records_;
+  std::set<std::pair<std::string, std::string>> ours_active_;
+  int collisions_ours_ = 0, collisions_sumo_ = 0, collisions_ = 0;
+  std::set<std::string> collided_with_;
+  CollisionDeduplicator sumo_dedup_;
+  size_t next_vehicle_ = 0, next_event_ = 0;
+  std::vector<ScriptedVehicle> vehicles_;
+  std::vector<ScriptedEvent> events_;
+};
+
+void Episode::start() {
+  std::error_code ec;
+  fs::create_directories(out_, ec);
+  if (ec)
+    throw SimError(SimError::Kind::kInput,
+                   "cannot create output folder " + out_ + ": " + ec.message());
+  SumoOptions o;
+  o.netFile = cfg_.resolve(cfg_.sumo.network);
+  for (const auto& r : cfg_.sumo.routes) o.routeFiles.push_back(cfg_.resolve(r));
+  o.seed = seed_;
+  o.stepLength = cfg_.sumo.step_length;
+  if (cfg_.sumo.fcd_output) o.fcdOutput = out_ + "/fcd.xml";
+  if (cfg_.sumo.collision_output) o.collisionOutput = out_ + "/collisions.xml";
+  o.logFile = out_ + "/sumo.log";
+  o.extraArgs = cfg_.sumo.extra_args;
+  session_ = std::make_unique<SumoSession>(o);
+  // The ego's route must be on the network: fail early with the edge named.
+  for (const auto& e : cfg_.ego.route) {
+    const auto edges = sumoCall("edge list", [] { return libsumo::Edge::getIDList(); });
+    if (std::find(edges.begin(), edges.end(), e) == edges.end())
+      throw SimError(SimError::Kind::kInput,
+                     "ego.route: edge '" + e + "' is not on the network " + o.netFile);
+  }
+  session_->addRoute("mhgame_ego_route", cfg_.ego.route);
+  frame_ = roadFrameFromSumo(cfg_.ego.route);
+  sumoCall("ego vehicle type", [&] {
+    libsumo::VehicleType::copy("DEFAULT_VEHTYPE", "mhgame_ego");
+    libsumo::VehicleType::setLength("mhgame_ego", cfg_.ego.length);
+    libsumo::VehicleType::setWidth("mhgame_ego", cfg_.ego.width);
+    libsumo::VehicleType::setMaxSpeed(
+        "mhgame_ego", cfg_.planner.variant == Variant::kSumo ? cfg_.ego.desired_speed : 70.0);
+    libsumo::VehicleType::setAccel("mhgame_ego", 3.0);
+    libsumo::VehicleType::setDecel("mhgame_ego", 6.0);
+    libsumo::VehicleType::setColor("mhgame_ego", libsumo::TraCIColor(0, 90, 255, 255));
+  });
+  vehicles_ = cfg_.episode.vehicles;
+  std::sort(vehicles_.begin(), vehicles_.end(),
+            [](const auto& a, const auto& b) { return a.depart_time < b.depart_time; });
+  events_ = cfg_.episode.events;
+  std::sort(events_.begin(), events_.end(),
+            [](const auto& a, const auto& b) { return a.time < b.time; });
+  for (const auto& v : vehicles_) session_->addRoute("mhgame_route_" + v.id, v.route);
+
+  steps_.open(out_ + "/steps.csv");
+  snaps_.open(out_ + "/snapshots.csv");
+  if (!steps_ || !snaps_) throw SimError(SimError::Kind::kInput, "cannot write into " + out_);
+  steps_ << std::setprecision(9);
+  snaps_ << std::setprecision(9);
+  steps_ << "t,s,d,v_s,v_d,x,y,heading_deg,speed,lane,cmd_x,cmd_y,cmd_angle,cmd_a_s,cmd_a_d,"
+            "gap_ahead,leader_speed,gap_behind,follower_speed,plan,solver_status,hypotheses\n";
+  snaps_ << "t,why,id,s,d,length,width,is_ego\n";
+}
+
+void Episode::applyEvents() {
+  const double t = session_->time();
+  while (next_vehicle_ < vehicles_.size() && vehicles_[next_vehicle_].depart_time <= t + 1e-9) {
+    const auto& v = vehicles_[next_vehicle_++];
+    session_->addVehicle(v.id, "mhgame_route_" + v.id, v.type, v.depart_lane,
+                         std::to_string(v.depart_pos), std::to_string(v.depart_speed));
+    if (v.max_speed)
+      sumoCall("max speed of " + v.id, [&] { libsumo::Vehicle::setMaxSpeed(v.id, *v.max_speed); });
+  }
+  while (next_event_ < events_.size() && events_[next_event_].time <= t + 1e-9) {
+    const auto& e = events_[next_event_++];
+    if (session_->vehicleStatus(e.vehicle) != VehicleStatus::kRunning) {
+      spdlog::warn("event at {} s: vehicle '{}' is not running; event skipped", e.time, e.vehicle);
+      continue;
+    }
+    if (e.action == "change_lane") {
+      sumoCall("changeLane " + e.vehicle, [&] {
+        libsumo::Vehicle::setLaneChangeMode(e.vehicle, 0);
+        libsumo::Vehicle::changeLane(e.vehicle, e.lane, e.duration);
+      });
+    } else if (e.action == "overlap_ego" && ego_in_) {
+      // Put the car beside the ego, overlapping it sideways by 0.5 m.
+      const double L = sumoCall("length", [&] { return libsumo::Vehicle::getLength(e.vehicle); });
+      const double W = sumoCall("width", [&] { return libsumo::Vehicle::getWidth(e.vehicle); });
+      const double d = ego_.road.d + 0.5 * (ego_.width + W) - 0.5;
+      const WorldState w = frame_->toWorld({ego_.road.s, d, ego_.road.vs, 0.0});
+      const SumoPose sp = toSumoPose({w.x, w.y, w.heading}, L);
+      sumoCall("moveToXY " + e.vehicle,
+               [&] { libsumo::Vehicle::moveToXY(e.vehicle, "", -1, sp.x, sp.y, sp.angleDeg, 2); });
+    }
+  }
+}
+
+void Episode::insertEgo() {
+  session_->stepUntil(cfg_.ego.depart_time);
+  applyEvents();
+  session_->addVehicle(kEgoId, "mhgame_ego_route", "mhgame_ego", cfg_.ego.depart_lane,
+                       std::to_string(cfg_.ego.depart_pos), std::to_string(cfg_.ego.depart_speed));
+  session_->waitForInsertion(kEgoId, cfg_.episode.insert_timeout_s);
+  if (cfg_.planner.variant != Variant::kSumo) {
+    sumoCall("ego modes", [] {
+      libsumo::Vehicle::setSpeedMode(kEgoId, 0);
+      libsumo::Vehicle::setLaneChangeMode(kEgoId, 0);
+    });
+  }
+  ego_in_ = true;
+  t_ego_start_ = session_->time();
+  next_replan_ = t_ego_start_;
+  next_snapshot_ = t_ego_start_;
+  ego_ = readVehicle(kEgoId, *frame_);
+  s_origin_ = ego_.road.s;
+}
+
+std::vector<VehicleInfo> Episode::readAll() {
+  std::vector<VehicleInfo> all;
+  for (const auto& id : session_->vehicleIds())
+    if (id != kEgoId) all.push_back(readVehicle(id, *frame_));
+  return all;
+}
+
+void Episode::replan(const std::vector<VehicleInfo>& all) {
+  const double t = session_->time();
+  const auto wall0 = std::chrono::steady_clock::now();
+  ++replans_;
+  SceneConfig sc;
+  sc.rangeAhead = cfg_.scene.range_ahead_m;
+  sc.rangeBehind = cfg_.scene.range_behind_m;
+  sc.maxCars = cfg_.scene.max_cars;
+  sc.maxLaneOffset = cfg_.scene.max_lane_offset;
+  const RoadLane& lane = frame_->sectionAt(ego_.road.s).nearestLane(ego_.road.d);
+  auto cars = selectCars(ego_, all, lane.dCenter, lane.width, sc);
+  for (auto& c : cars) readLeader(c.info, sc.leaderLookAhead);
+  target_d_ = chooseEgoLane(ego_, all, *frame_, cfg_, target_d_);
+  PlannerScene ps = buildPlannerScene(ego_, cars, *frame_, cfg_, s_origin_, target_d_);
+  std::ostringstream hyp;
+  for (const auto& h : ps.agents) hyp << h.car << ':' << h.kind << ':' << h.p << ' ';
+  hyp_text_ = hyp.str();
+
+  auto game = planner::buildGame(ps.scene);
+  planner::SolverOptions opt;
+  opt.stage_equilibrium = cfg_.planner.stage_equilibrium;
+  opt.max_outer_iterations = cfg_.planner.max_outer_iterations;
+  opt.max_lq_solves = cfg_.planner.max_lq_solves;
+  opt.tol_step = opt.tol_feasibility = opt.tol_complementarity = cfg_.planner.tolerance;
+  opt.time_budget_seconds = cfg_.planner.time_budget_s;
+  if (!solver_ || solver_key_ != ps.key) {
+    solver_ = std::make_unique<planner::GameSolver>(game.problem, opt);
+    solver_key_ = ps.key;
+  }
+  planner::WarmStart warm;
+  if (last_result_ && last_key_ == ps.key) {
+    warm.previous = &*last_result_;
+    warm.shift = std::max<Index>(
+        1, static_cast<Index>(std::lround(cfg_.planner.replan_period_s / cfg_.planner.knot_dt)));
+    ++warm_starts_;
+  }
+  planner::SolveResult res;
+  bool solved = false;
+  try {
+    res = solver_->solve(game.problem, warm);
+    solved = true;
+  } catch (const std::exception& ex) {
+    res.status = planner::SolveStatus::NumericalFailure;
+    res.message = ex.what();
+  }
+  last_status_ = planner::to_string(res.status);
+  ++status_counts_[last_status_];
+  const bool ok = solved && res.status == planner::SolveStatus::Converged;
+  if (ok) {
+    EgoPlan p;
+    p.t0 = t;
+    p.dt = cfg_.planner.knot_dt;
+    p.source = "solve";
+    for (const auto& x : res.xs) p.x.push_back({x(0), x(1) + s_origin_, x(2), x(3)});
+    for (const auto& u : res.us) p.u.push_back({u(0), u(1)});
+    plan_ = std::move(p);
+    last_result_ = std::move(res);
+    last_key_ = ps.key;
+  } else {
+    ++fallbacks_;
+    std::vector<VehicleInfo> near;
+    for (const auto& c : cars) near.push_back(c.info);
+    if (!plan_.empty() && plan_.source != "brake" &&
+        planIsClear(plan_, t, cfg_.planner.horizon_s * 0.5, ego_, near, 0.2)) {
+      ++kept_previous_;
+      plan_.source = "previous";
+    } else {
+      ++braking_;
+      const RoadLane& l = frame_->sectionAt(ego_.road.s).nearestLane(ego_.road.d);
+      plan_ = brakingPlan(
+          t, {ego_.road.d, ego_.road.s, ego_.road.vd, ego_.road.vs}, l.dCenter,
+          cfg_.planner.knot_dt,
+          static_cast<int>(std::lround(cfg_.planner.horizon_s / cfg_.planner.knot_dt)), 3.0);
+    }
+    last_result_.reset();
+  }
+  latency_ms_.push_back(
+      std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall0).count());
+  next_replan_ += cfg_.planner.replan_period_s;
+}
+
+void Episode::command() {
+  const double t_next = session_->time() + session_->stepLength();
+  const auto x = plan_.at(t_next);
+  last_accel_ = plan_.controlAt(session_->time());
+  const RoadState rs{x[1], x[0], x[3], x[2]};
+  const WorldState w = frame_->toWorld(rs);
+  last_cmd_ = toSumoPose({w.x, w.y, w.heading}, cfg_.ego.length);
+  sumoCall("moveToXY ego", [&] {
+    libsumo::Vehicle::moveToXY(kEgoId, "", -1, last_cmd_.x, last_cmd_.y, last_cmd_.angleDeg, 2);
+  });
+}
+
+void Episode::detectCollisions(const std::vector<VehicleInfo>& all) {
+  // Ours: oriented rectangles, every step, de-duplicated by pair while they overlap.
+  std::set<std::pair<std::string, std::string>> now;
+  const OrientedBox eb{{ego_.world.x, ego_.world.y, ego_.world.heading}, ego_.length, ego_.width};
+  for (const auto& v : all) {
+    if (std::abs(v.road.s - ego_.road.s) > 30) continue;
+    const OrientedBox vb{{v.world.x, v.world.y, v.world.heading}, v.length, v.width};
+    if (overlaps(eb, vb)) now.insert({kEgoId, v.id});
+  }
+  for (const auto& pr : now) {
+    if (!ours_active_.count(pr)) {
+      ++collisions_ours_;
+      if (collided_with_.insert(pr.second).second) ++collisions_;
+      spdlog::warn("t={:.1f} s: collision (own check) between ego and {}", session_->time(),
+                   pr.second);
+    }
+  }
+  ours_active_ = now;
+  // SUMO's list, de-duplicated; only those involving the ego count for the ego's metrics.
+  for (const auto& c : sumo_dedup_.update(session_->collisionsLastStep())) {
+    if (c.collider != kEgoId && c.victim != kEgoId) continue;
+    ++collisions_sumo_;
+    const std::string other = c.collider == kEgoId ? c.victim : c.collider;
+    if (collided_with_.insert(other).second) ++collisions_;
+  }
+}
+
+void Episode::record(const std::vector<VehicleInfo>& all) {
+  const RoadLane& lane = frame_->sectionAt(ego_.road.s).nearestLane(ego_.road.d);
+  const LaneTraffic lt = laneTraffic(ego_, all, lane.dCenter, lane.width);
+  StepRecord r;
+  r.t = session_->time();
+  r.s = ego_.road.s;
+  r.d = ego_.road.d;
+  r.vs = ego_.road.vs;
+  r.vd = ego_.road.vd;
+  r.speed = ego_.world.speed;
+  r.laneIndex = lane.index;
+  r.gapAhead = lt.gap_ahead;
+  r.leaderSpeed = std::isfinite(lt.speed_ahead) ? lt.speed_ahead : 0.0;
+  r.gapBehind = lt.gap_behind;
+  r.followerSpeed = lt.speed_behind;
+  records_.push_back(r);
+  auto num = [](double v) { return std::isfinite(v) ? std::to_string(v) : std::string(); };
+  steps_ << r.t << ',' << r.s << ',' << r.d << ',' << r.vs << ',' << r.vd << ',' << ego_.world.x
+         << ',' << ego_.world.y << ',' << navigationDegFromHeading(ego_.world.heading) << ','
+         << ego_.world.speed << ',' << lane.index << ',' << last_cmd_.x << ',' << last_cmd_.y << ','
+         << last_cmd_.angleDeg << ',' << last_accel_[1] << ',' << last_accel_[0] << ','
+         << num(lt.gap_ahead) << ',' << num(lt.speed_ahead) << ',' << num(lt.gap_behind) << ','
+         << lt.speed_behind << ',' << plan_.source << ',' << last_status_ << ',' << hyp_text_
+         << '\n';
+}
+
+void Episode::snapshot(const std::vector<VehicleInfo>& all, const std::string& why) {
+  const double t = session_->time();
+  snaps_ << t << ',' << why << ',' << kEgoId << ',' << ego_.road.s << ',' << ego_.road.d << ','
+         << ego_.length << ',' << ego_.width << ",1\n";
+  for (const auto& v : all)
+    if (std::abs(v.road.s - ego_.road.s) < 80 && std::abs(v.road.d - ego_.road.d) < 12)
+      snaps_ << t << ',' << why << ',' << v.id << ',' << v.road.s << ',' << v.road.d << ','
+             << v.length << ',' << v.width << ",0\n";
+}
+
+EpisodeResult Episode::run() {
+  EpisodeResult r;
+  start();
+  try {
+    insertEgo();
+    double min_gap_seen = kInf;
+    const double t_end = t_ego_start_ + cfg_.episode.duration_s;
+    const double route_len = frame_->reference().length();
+    r.end_reason = "completed";
+    while (true) {
+      if (stop_ && stop_->load()) {
+        r.end_reason = "interrupted";
+        break;
+      }
+      const double t = session_->time();
+      if (t >= t_end - 1e-9) break;
+      auto all = readAll();
+      if (cfg_.planner.variant != Variant::kSumo) {
+        if (t >= next_replan_ - 1e-9) replan(all);
+        command();
+      }
+      applyEvents();
+      session_->step();
+      if (session_->vehicleStatus(kEgoId) != VehicleStatus::kRunning) {
+        r.end_reason = "ego_left";
+        r.message = "the ego left the simulation at t = " + std::to_string(session_->time()) + " s";
+        break;
+      }
+      ego_ = readVehicle(kEgoId, *frame_);
+      all = readAll();
+      detectCollisions(all);
+      record(all);
+      const double gap = records_.back().gapAhead;
+      if (session_->time() >= next_snapshot_ - 1e-9) {
+        snapshot(all, "periodic");
+        next_snapshot_ += 5.0;
+      } else if (gap < min_gap_seen && gap < 10) {
+        snapshot(all, "min_gap");
+      }
+      min_gap_seen = std::min(min_gap_seen, gap);
+      if (collisions_ > 0 && cfg_.episode.stop_on_collision) {
+        snapshot(all, "collision");
+        r.end_reason = "collision";
+        break;
+      }
+      if (ego_.road.s > route_len - 30.0) {
+        r.end_reason = "route_end";
+        break;
+      }
+    }
+  } catch (const SimError& e) {
+    r.end_reason = e.kind() == SimError::Kind::kInput ? "input_error" : "sumo_error";
+    r.message = e.what();
+    r.exit_code = e.exitCode();
+  } catch (const libsumo::TraCIException& e) {
+    r.end_reason = "sumo_error";
+    r.message = e.what();
+    r.exit_code = 1;
+  } catch (const std::exception& e) {
+    r.end_reason = "error";
+    r.message = e.what();
+    r.exit_code = 1;
+  }
+  finish(r);
+  return r;
+}
+
+void Episode::finish(EpisodeResult& r) {
+  steps_.flush();
+  snaps_.flush();
+  if (session_) session_->close();
+  MetricsConfig mc;
+  mc.headwayThreshold = cfg_.metrics.headway_threshold_s;
+  mc.freeFlowSpeed = cfg_.ego.desired_speed;
+  const EpisodeMetrics m = computeMetrics(records_, mc);
+  nlohmann::json metrics = toJson(m);
+  // Names with units, as summary.json documents them (and the sweep database stores them).
+  const std::pair<const char*, const char*> units[] = {
+      {"min_gap", "min_gap_m"},
+      {"min_ttc", "min_ttc_s"},
+      {"time_below_headway", "time_headway_below_s"},
+      {"mean_speed", "mean_speed_mps"},
+      {"progress", "progress_m"},
+      {"time_loss", "time_loss_s"},
+      {"duration", "duration_s"}};
+  for (const auto& [from, to] : units) {
+    if (metrics.contains(from)) {
+      metrics[to] = metrics[from];
+      metrics.erase(from);
+    }
+  }
+  metrics["collisions"] = collisions_;
+  metrics["collisions_ours"] = collisions_ours_;
+  metrics["collisions_sumo"] = collisions_sumo_;
+  metrics["replans"] = replans_;
+  metrics["fallbacks"] = fallbacks_;
+  metrics["fallbacks_kept_previous"] = kept_previous_;
+  metrics["fallbacks_braking"] = braking_;
+  metrics["warm_starts"] = warm_starts_;
+  metrics["replan_latency_p50_ms"] = numberOrNull(percentile(latency_ms_, 0.5));
+  metrics["replan_latency_p95_ms"] = numberOrNull(percentile(latency_ms_, 0.95));
+  metrics["replan_latency_max_ms"] =
+      numberOrNull(latency_ms_.empty() ? std::nan("")
+                                       : *std::max_element(latency_ms_.begin(), latency_ms_.end()));
+  nlohmann::json statuses = nlohmann::json::object();
+  for (const auto& [k, v] : status_counts_) statuses[k] = v;
+  nlohmann::json s;
+  s["end_reason"] = r.end_reason;
+  if (!r.message.empty()) s["message"] = r.message;
+  s["seed"] = seed_;
+  s["variant"] = variantName(cfg_.planner.variant);
+  s["scenario"] = cfg_.name;
+  s["metrics"] = metrics;
+  s["solver_status_counts"] = statuses;
+  s["ego_start_time_s"] = t_ego_start_;
+  s["versions"] = {{"mhgame", version()}, {"sumo", sumoVersion()}};
+  s["config"] = nlohmann::json::parse(config::yamlToJsonText(scenarioToYaml(cfg_)));
+  std::ofstream f(out_ + "/summary.json");
+  f << std::setw(2) << s << '\n';
+  r.summary = s;
+}
+
+}  // namespace
+
+EpisodeResult runEpisode(const ScenarioConfig& cfg, int seed, const std::string& out_dir,
+                         const std::atomic<bool>* interrupted) {
+  Episode e(cfg, seed, out_dir, interrupted);
+  return e.run();
+}
+
+}  // namespace mhgame::sim

@@ -1,0 +1,58 @@
+#pragma once
+// The closed loop (`mhgame run`): SUMO steps headless; every replan period the ego's scene is
+// extracted, hypotheses generated, the game solved in receding horizon (warm-started from the
+// previous solution shifted in time, with its working set), and between replans the ego follows
+// its plan at the SUMO step rate through moveToXY. A failed or non-converged solve keeps the
+// previous plan while it is collision-free against the current scene (constant-velocity check),
+// else falls back to braking in lane; every fallback is counted.
+//
+// Outputs in the run folder: steps.csv (every step), summary.json (metrics, end reason, seed,
+// effective config, versions), snapshots.csv (cars around the ego at key moments, for the plot),
+// fcd.xml and collisions.xml (SUMO's own, for sumo-gui), config.yaml.
+#include <array>
+#include <atomic>
+#include <map>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "sim/metrics.hpp"
+#include "sim/scenario_config.hpp"
+
+namespace mhgame::sim {
+
+/// The ego's plan in road coordinates: knots every dt from t0, ZOH double integrator per axis.
+struct EgoPlan {
+  double t0 = 0;
+  double dt = 0.2;
+  std::vector<std::array<double, 4>> x;  ///< [d, s, v_d, v_s] at each knot (s absolute)
+  std::vector<std::array<double, 2>> u;  ///< [a_d, a_s] per stage
+  std::string source;                    ///< solve, previous, brake
+
+  bool empty() const { return x.empty(); }
+  /// State at time t (constant acceleration within a stage; constant velocity past the end).
+  std::array<double, 4> at(double t) const;
+  /// Control applied at time t (zero past the end).
+  std::array<double, 2> controlAt(double t) const;
+};
+
+/// A braking plan in lane: decelerate at `decel` to a stop, lateral PD to `lane_d`.
+EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, double dt, int knots,
+                    double decel);
+
+struct EpisodeResult {
+  std::string end_reason;  ///< completed, collision, ego_left, route_end, interrupted, ...
+  std::string message;     ///< detail for errors
+  int exit_code = 0;       ///< 0 ok, 1 run-time fault
+  nlohmann::json summary;  ///< what summary.json holds
+};
+
+/// Runs one episode and writes its outputs into `out_dir`. Never throws for run-time faults
+/// (SUMO errors, vehicles vanishing, the ego not inserted, SIGINT via `interrupted`): they end the
+/// episode with an end reason and flushed outputs. Throws SimError(kInput) for bad inputs found
+/// before the simulation starts (missing network, route not on the network).
+EpisodeResult runEpisode(const ScenarioConfig& cfg, int seed, const std::string& out_dir,
+                         const std::atomic<bool>* interrupted = nullptr);
+
+}  // namespace mhgame::sim

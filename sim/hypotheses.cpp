@@ -1,0 +1,258 @@
+// Hypothesis generator and tactical lane choice for the closed loop.
+#include "sim/hypotheses.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "sim/collision.hpp"
+
+namespace mhgame::sim {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Lanes of the section at s whose centre continues to the section at s + ahead (a lane is
+// taken to continue when a lane centre there is within half a lane width).
+std::vector<const RoadLane*> continuingLanes(const RoadFrame& frame, double s, double ahead) {
+  const RoadSection& here = frame.sectionAt(s);
+  const double s_ahead = std::min(s + ahead, frame.reference().length() - 1.0);
+  std::vector<const RoadLane*> out;
+  for (const auto& lane : here.lanes) {
+    bool continues = true;
+    for (double probe = s; probe <= s_ahead + 1e-9; probe += 20.0) {
+      const RoadSection& sec = frame.sectionAt(probe);
+      bool found = false;
+      for (const auto& l2 : sec.lanes)
+        if (std::abs(l2.dCenter - lane.dCenter) < 0.5 * l2.width) found = true;
+      if (!found) {
+        continues = false;
+        break;
+      }
+    }
+    if (continues) out.push_back(&lane);
+  }
+  return out;
+}
+
+}  // namespace
+
+LaneTraffic laneTraffic(const VehicleInfo& ego, const std::vector<VehicleInfo>& all, double lane_d,
+                        double lane_width) {
+  LaneTraffic t;
+  for (const auto& v : all) {
+    if (v.id == ego.id) continue;
+    if (std::abs(v.road.d - lane_d) > 0.5 * lane_width) continue;
+    const double ds = v.road.s - ego.road.s;
+    const double gap = std::abs(ds) - 0.5 * (v.length + ego.length);
+    if (ds >= 0 && gap < t.gap_ahead) {
+      t.gap_ahead = gap;
+      t.speed_ahead = v.road.vs;
+    } else if (ds < 0 && gap < t.gap_behind) {
+      t.gap_behind = gap;
+      t.speed_behind = v.road.vs;
+    }
+  }
+  return t;
+}
+
+double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                     const RoadFrame& frame, const ScenarioConfig& cfg, double current_target_d) {
+  const RoadSection& sec = frame.sectionAt(ego.road.s);
+  const RoadLane& here = sec.nearestLane(ego.road.d);
+  const auto cont = continuingLanes(frame, ego.road.s, 200.0);
+  // 1. The route needs a specific lane near its end.
+  if (cfg.ego.target_lane && frame.reference().length() - ego.road.s < 400.0) {
+    const auto& last = frame.sections().back();
+    const int idx = std::min<int>(*cfg.ego.target_lane, static_cast<int>(last.lanes.size()) - 1);
+    return last.lanes[static_cast<size_t>(idx)].dCenter;
+  }
+  // 2. The current lane ends ahead: move to the nearest lane that continues.
+  const bool here_continues =
+      std::any_of(cont.begin(), cont.end(), [&](const RoadLane* l) { return l->id == here.id; });
+  if (!here_continues && !cont.empty()) {
+    const RoadLane* best = cont.front();
+    for (const RoadLane* l : cont)
+      if (std::abs(l->dCenter - here.dCenter) < std::abs(best->dCenter - here.dCenter)) best = l;
+    return best->dCenter;
+  }
+  // 3. Keep a previous choice while it is still a lane that continues.
+  if (std::isfinite(current_target_d)) {
+    for (const RoadLane* l : cont)
+      if (std::abs(l->dCenter - current_target_d) < 0.25 * l->width &&
+          std::abs(ego.road.d - current_target_d) > 0.3)
+        return l->dCenter;  // still moving toward it
+  }
+  // 4. Blocked by a slower leader: an adjacent lane with more room and speed.
+  const double v_des = cfg.ego.desired_speed;
+  const LaneTraffic mine = laneTraffic(ego, all, here.dCenter, here.width);
+  auto freeSpeed = [&](const LaneTraffic& t) {
+    return t.gap_ahead > 80.0 ? v_des : std::min(v_des, t.speed_ahead);
+  };
+  double best_d = here.dCenter;
+  double best_speed = freeSpeed(mine);
+  if (mine.gap_ahead < 80.0 && mine.speed_ahead < v_des - 2.0) {
+    for (const RoadLane* l : cont) {
+      if (std::abs(std::abs(l->dCenter - here.dCenter) - 0.5 * (l->width + here.width)) > 0.5)
+        continue;  // not adjacent
+      const LaneTraffic t = laneTraffic(ego, all, l->dCenter, l->width);
+      if (t.gap_ahead < 20.0 || t.gap_behind < 10.0) continue;  // no room to move in
+      const double s_free = freeSpeed(t);
+      if (s_free > best_speed + 1.0) {
+        best_speed = s_free;
+        best_d = l->dCenter;
+      }
+    }
+  }
+  return best_d;
+}
+
+namespace {
+
+planner::AgentSpec carSpec(const VehicleInfo& v, double s_origin, const ScenarioConfig& cfg) {
+  planner::AgentSpec a;
+  a.state = {v.road.d, v.road.s - s_origin, v.road.vd, v.road.vs};
+  a.control_weights = {cfg.hypotheses.control_lat_weight, cfg.hypotheses.control_long_weight};
+  a.speed_weight = cfg.hypotheses.speed_weight;
+  a.lane_weight = cfg.hypotheses.lane_weight;
+  const CircleCover cover = coverRectangle(v.length, v.width, cfg.planner.circles_per_car);
+  a.circle_offsets = cover.offsets;
+  a.circle_radius = cover.radius + 0.5 * cfg.planner.safety_margin;
+  a.bounds.push_back({planner::Component::kVLong, 0.0, kInf});  // no reversing on a highway
+  return a;
+}
+
+double oddsWeight(double p) {
+  return p / (1.0 - p);
+}
+
+}  // namespace
+
+PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCar>& cars,
+                               const RoadFrame& frame, const ScenarioConfig& cfg, double s_origin,
+                               double ego_target_d) {
+  const auto& pc = cfg.planner;
+  PlannerScene out;
+  out.s_origin = s_origin;
+  auto& sc = out.scene;
+  sc.knots = std::max(1, static_cast<int>(std::lround(pc.horizon_s / pc.knot_dt)));
+  sc.dt = pc.knot_dt;
+  sc.integrator = planner::Integrator::ZeroOrderHold;
+
+  // The ego.
+  const RoadSection& sec = frame.sectionAt(ego.road.s);
+  auto& e = sc.ego;
+  e.state = {ego.road.d, ego.road.s - s_origin, ego.road.vd, ego.road.vs};
+  e.control_weights = {pc.accel_lat_weight, pc.accel_long_weight};
+  e.speed_weight = pc.speed_weight;
+  e.speed_target = cfg.ego.desired_speed;
+  e.lane_weight = pc.lane_weight;
+  e.lane_center = ego_target_d;
+  const CircleCover ego_cover = coverRectangle(cfg.ego.length, cfg.ego.width, pc.circles_per_car);
+  e.circle_offsets = ego_cover.offsets;
+  e.circle_radius = ego_cover.radius + 0.5 * pc.safety_margin;
+  const double half_w = 0.5 * cfg.ego.width + pc.road_edge_margin;
+  double d_lo = sec.dRightEdge() + half_w, d_hi = sec.dLeftEdge() - half_w;
+  d_lo = std::min(d_lo, ego.road.d - 0.05);  // never start outside the road-edge bound
+  d_hi = std::max(d_hi, ego.road.d + 0.05);
+  e.bounds.push_back({planner::Component::kPLat, d_lo, d_hi});
+  e.bounds.push_back({planner::Component::kVLong, pc.v_min, pc.v_max});
+  e.bounds.push_back({planner::Component::kALong, pc.a_long_min, pc.a_long_max});
+  e.bounds.push_back({planner::Component::kALat, -pc.a_lat_max, pc.a_lat_max});
+
+  const double prior = cfg.hypotheses.lane_change_prior;
+  for (const SceneCar& car : cars) {
+    const VehicleInfo& v = car.info;
+    const RoadSection& csec = frame.sectionAt(v.road.s);
+    const RoadLane& lane = csec.nearestLane(v.road.d);
+    const bool ahead = car.ds > 0;
+    const planner::AgentSpec base = carSpec(v, s_origin, cfg);
+
+    if (pc.variant == Variant::kPredictThenPlan) {
+      planner::OtherAgentSpec o;
+      o.agent = v.id + ":cv";
+      o.car = v.id;
+      o.politeness = 0.0;
+      o.avoids_ego = false;
+      o.spec = base;
+      o.spec.bounds = {{planner::Component::kALat, 0.0, 0.0},
+                       {planner::Component::kALong, 0.0, 0.0}};
+      sc.ego.avoid.push_back(o.agent);
+      sc.others.push_back(o);
+      out.agents.push_back({v.id, "cv", 0.0, 0.0, v.road.d, v.road.vs});
+      out.key += o.agent + ";";
+      continue;
+    }
+
+    // Adjacent lanes that exist at the car's position.
+    std::vector<std::pair<std::string, const RoadLane*>> targets;
+    for (const auto& l : csec.lanes) {
+      if (l.index == lane.index - 1) targets.push_back({"right", &l});
+      if (l.index == lane.index + 1) targets.push_back({"left", &l});
+    }
+    const double p_keep = targets.empty() ? 1.0 - prior : 1.0 - prior;
+    const double p_each = targets.empty() ? 0.0 : prior / static_cast<double>(targets.size());
+
+    // Keep-lane hypotheses (optionally split by speed).
+    std::vector<std::pair<std::string, double>> speeds;  // (kind, desired speed)
+    if (cfg.hypotheses.speed_hypotheses) {
+      speeds.push_back({"keep@current", v.road.vs});
+      speeds.push_back({"keep@limit", v.desiredSpeed > 0 ? v.desiredSpeed : v.road.vs});
+      speeds.push_back({"keep@leader", std::isfinite(v.leaderSpeed) ? v.leaderSpeed : v.road.vs});
+    } else {
+      speeds.push_back({"keep", v.road.vs});
+    }
+    auto weightFor = [&](double p) {
+      switch (pc.variant) {
+        case Variant::kIgnore:
+          return oddsWeight(0.01);
+        case Variant::kCautious:
+          return oddsWeight(0.99);
+        default:
+          return oddsWeight(p);
+      }
+    };
+    for (size_t k = 0; k < speeds.size(); ++k) {
+      const double p =
+          p_keep * (cfg.hypotheses.speed_hypotheses ? cfg.hypotheses.speed_priors[k] : 1.0);
+      planner::OtherAgentSpec o;
+      o.agent = v.id + ":" + speeds[k].first;
+      o.car = v.id;
+      o.p = p;
+      o.politeness = weightFor(p);
+      o.spec = base;
+      o.spec.speed_target = speeds[k].second;
+      o.spec.lane_center = lane.dCenter;
+      // Keep-lane: who is responsible for the gap between the ego and this car.
+      if (pc.responsibility == Responsibility::kTrafficRules && ahead) {
+        o.avoids_ego = false;
+        sc.ego.avoid.push_back(o.agent);
+      } else {
+        o.avoids_ego = true;
+      }
+      sc.others.push_back(o);
+      out.agents.push_back(
+          {v.id, speeds[k].first, p, *o.politeness, lane.dCenter, speeds[k].second});
+      out.key += o.agent + ";";
+    }
+    for (const auto& [kind, l] : targets) {
+      planner::OtherAgentSpec o;
+      o.agent = v.id + ":" + kind;
+      o.car = v.id;
+      o.p = p_each;
+      o.politeness = weightFor(p_each);
+      o.avoids_ego = true;  // a car changing lanes keeps clear of the ego (paper's ownership)
+      o.spec = base;
+      o.spec.speed_target = v.road.vs;
+      o.spec.lane_center = l->dCenter;
+      o.spec.terminal_lateral = l->dCenter;
+      sc.others.push_back(o);
+      out.agents.push_back({v.id, kind, p_each, *o.politeness, l->dCenter, v.road.vs});
+      out.key += o.agent + ";";
+    }
+  }
+  return out;
+}
+
+}  // namespace mhgame::sim

@@ -1,0 +1,67 @@
+#pragma once
+// From the extracted SUMO scene to the planner's multi-hypothesis scene, in road coordinates:
+// p_lat = d (m, positive left), p_long = s - s_origin (m along the ego's route).
+//
+// - The ego: its comfort weights, desired speed, a lane-centre cost toward its target lane (the
+//   tactical lane choice below), speed / acceleration bounds and road edges.
+// - Every selected car: a keep-lane replica and one lane-change replica per adjacent lane that
+//   exists (terminal lateral equality at that lane's centre); with speed hypotheses, keep-lane
+//   is split into current speed / lane limit x speed factor / leader's speed. The lane-change
+//   prior is split evenly over the lanes that exist; keep-lane gets the rest.
+// - Variants: `ignore` and `cautious` set every politeness weight to the odds of 0.01 and 0.99;
+//   `predict_then_plan` turns every car into one constant-velocity agent (zero control as an
+//   equality) whose avoidance the ego owns.
+// - Collision geometry: each car's rectangle covered by circles (sim/collision.hpp) plus the
+//   safety margin; who owns the ego-replica constraints follows `planner.responsibility`.
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "planner/multi_hypothesis.hpp"
+#include "sim/road_frame.hpp"
+#include "sim/scenario_config.hpp"
+#include "sim/scene.hpp"
+
+namespace mhgame::sim {
+
+/// What one agent of the planner scene stands for (agent i+1 of the game).
+struct HypothesisInfo {
+  std::string car;    ///< SUMO vehicle id
+  std::string kind;   ///< keep, left, right, keep@current, keep@limit, keep@leader, cv (prediction)
+  double p = 0;       ///< probability (0 for a constant-velocity prediction)
+  double weight = 0;  ///< politeness weight in the ego's cost
+  double target_d = 0;
+  double speed = 0;  ///< hypothesised desired speed
+};
+
+struct PlannerScene {
+  planner::MultiHypothesisScene scene;
+  std::vector<HypothesisInfo> agents;  ///< one per non-ego agent, in game order
+  std::string key;                     ///< identity of the agent set (same key: warm start ok)
+  double s_origin = 0;
+};
+
+/// The nearest cars ahead and behind the ego within one lane (|d - lane_d| < lane_width / 2).
+struct LaneTraffic {
+  double gap_ahead = std::numeric_limits<double>::infinity();  ///< bumper gap (m)
+  double speed_ahead = std::numeric_limits<double>::infinity();
+  double gap_behind = std::numeric_limits<double>::infinity();
+  double speed_behind = 0;
+};
+LaneTraffic laneTraffic(const VehicleInfo& ego, const std::vector<VehicleInfo>& all, double lane_d,
+                        double lane_width);
+
+/// The lane centre (d) the ego should drive toward: the route's need first (a lane that ends
+/// within `lookahead` m must be left for the nearest lane that continues; ego.target_lane near
+/// the route's end), else the current target if still sensible, else a faster adjacent lane
+/// when the current one is blocked by a slower leader. `current_target_d` is the previous choice
+/// (NaN at the start). `all` are every other vehicle's states.
+double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                     const RoadFrame& frame, const ScenarioConfig& cfg, double current_target_d);
+
+/// Builds the planner scene for one replan.
+PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCar>& cars,
+                               const RoadFrame& frame, const ScenarioConfig& cfg, double s_origin,
+                               double ego_target_d);
+
+}  // namespace mhgame::sim

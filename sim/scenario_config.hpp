@@ -1,0 +1,142 @@
+#pragma once
+// The closed-loop scenario (`mhgame run CONFIG`): which SUMO network and traffic, the ego's route
+// and desired speed, the receding-horizon planner, the scene and hypothesis generator, metrics.
+// Read with the project's config framework (common/config.hpp); every key has a default except
+// the network and the ego's route.
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "planner/types.hpp"
+
+namespace mhgame::sim {
+
+struct SumoSection {
+  std::string network;              ///< .net.xml, relative paths from the config file's folder
+  std::vector<std::string> routes;  ///< .rou.xml files with the background traffic
+  double step_length = 0.1;         ///< s
+  int seed = 1;                     ///< traffic seed (`--seed` overrides)
+  bool fcd_output = true;           ///< write fcd.xml for replay in sumo-gui
+  bool collision_output = true;     ///< write collisions.xml
+  std::vector<std::string> extra_args;
+};
+
+struct EgoSection {
+  std::vector<std::string> route;  ///< edge ids in driving order
+  std::string depart_lane = "0";   ///< SUMO departLane
+  double depart_pos = 50;          ///< m along the first edge
+  double depart_time = 10;         ///< s: background traffic fills the road first
+  double depart_speed = 25;        ///< m/s
+  double desired_speed = 28;       ///< m/s
+  double length = 4.5;             ///< m
+  double width = 1.8;              ///< m
+  std::optional<int> target_lane;  ///< lane index the route needs at its end (e.g. merge, exit)
+};
+
+/// A background car the scenario inserts itself (for scripted situations).
+struct ScriptedVehicle {
+  std::string id;
+  std::vector<std::string> route;
+  std::string type = "DEFAULT_VEHTYPE";
+  std::string depart_lane = "0";
+  double depart_pos = 100;
+  double depart_time = 0;
+  double depart_speed = 20;
+  std::optional<double> max_speed;  ///< caps its speed (setMaxSpeed)
+};
+
+/// A scripted action: at `time`, `vehicle` changes to `lane` (a cut-in), or is moved next to the
+/// ego (`overlap_ego`, for testing collision detection).
+struct ScriptedEvent {
+  double time = 0;
+  std::string vehicle;
+  std::string action = "change_lane";  ///< change_lane | overlap_ego
+  int lane = 0;
+  double duration = 3;  ///< s, for change_lane
+};
+
+struct EpisodeSection {
+  double duration_s = 60;  ///< ego driving time after its insertion
+  bool stop_on_collision = true;
+  double insert_timeout_s = 20;  ///< the ego must be inserted within this time
+  std::vector<ScriptedVehicle> vehicles;
+  std::vector<ScriptedEvent> events;
+};
+
+enum class Variant { kGame, kIgnore, kCautious, kPredictThenPlan, kSumo };
+enum class Responsibility { kTrafficRules, kReplicas };
+
+struct PlannerSection {
+  Variant variant = Variant::kGame;
+  double horizon_s = 6;
+  double knot_dt = 0.2;
+  double replan_period_s = 0.2;
+  planner::StageEquilibrium stage_equilibrium = planner::StageEquilibrium::Nash;
+  int max_outer_iterations = 20;
+  int max_lq_solves = 400;
+  double tolerance = 1e-4;
+  double time_budget_s = 0;  ///< 0: off (results independent of machine speed)
+  /// Ego costs: u' diag(accel_lat_weight, accel_long_weight) u + speed_weight (v - v*)^2 +
+  /// lane_weight (d - centre of the nearest or target lane)^2.
+  double accel_lat_weight = 4;
+  double accel_long_weight = 1;
+  double speed_weight = 1;
+  double lane_weight = 0.5;
+  double v_min = 0;
+  double v_max = 40;
+  double a_long_min = -6;
+  double a_long_max = 3;
+  double a_lat_max = 2;
+  double road_edge_margin = 0.2;  ///< m kept between the ego's side and the road edge
+  double safety_margin = 0.3;     ///< m added to the collision circles' radii
+  int circles_per_car = 2;
+  /// Who owns a collision constraint between the ego and a keep-lane replica: traffic_rules (the
+  /// car behind: the ego for cars ahead of it, the replica for cars behind; lane-change replicas
+  /// always own theirs) or replicas (every replica, as in the paper).
+  Responsibility responsibility = Responsibility::kTrafficRules;
+};
+
+struct SceneSection {
+  double range_ahead_m = 100;
+  double range_behind_m = 50;
+  int max_cars = 3;
+  int max_lane_offset = 1;
+};
+
+struct HypothesesSection {
+  double lane_change_prior = 0.1;  ///< total probability of a lane change, split over the lanes
+  bool speed_hypotheses = false;   ///< keep-lane split into current / limit / leader speed
+  std::vector<double> speed_priors{0.5, 0.3, 0.2};  ///< shares of the keep-lane probability
+  double control_lat_weight = 4;
+  double control_long_weight = 1;
+  double speed_weight = 1;
+  double lane_weight = 1;
+};
+
+struct MetricsSection {
+  double headway_threshold_s = 1.0;
+};
+
+struct ScenarioConfig {
+  std::string name = "scenario";
+  std::string description;
+  std::string base_dir;  ///< folder of the config file (not a key): relative paths start here
+  SumoSection sumo;
+  EgoSection ego;
+  EpisodeSection episode;
+  PlannerSection planner;
+  SceneSection scene;
+  HypothesesSection hypotheses;
+  MetricsSection metrics;
+
+  /// A path of the config resolved against base_dir (absolute paths unchanged).
+  std::string resolve(const std::string& path) const;
+};
+
+/// Loads and validates a scenario with `--set` overrides. Throws config::ConfigError.
+ScenarioConfig loadScenario(const std::string& path, const std::vector<std::string>& overrides);
+/// The effective config as YAML.
+std::string scenarioToYaml(const ScenarioConfig& c);
+const char* variantName(Variant v);
+
+}  // namespace mhgame::sim

@@ -1,0 +1,114 @@
+// The game builder of paper section III-B: replica costs, politeness weights, ownership.
+#include "planner/multi_hypothesis.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+namespace mhgame::planner {
+namespace {
+
+MultiHypothesisScene twoHypotheses(double p) {
+  MultiHypothesisScene s;
+  s.knots = 10;
+  s.dt = 0.5;
+  s.ego.state = {-2, -15, 0, 2};
+  s.ego.control_weights = {100, 100};
+  s.ego.speed_weight = 1;
+  s.ego.speed_target = 2;
+  s.ego.terminal_lateral = -2;
+  OtherAgentSpec stay, change;
+  stay.agent = "red_stay";
+  stay.car = "red";
+  stay.p = 1 - p;
+  stay.avoids_ego = false;
+  stay.spec.state = {2, 0, 0, 1};
+  stay.spec.control_weights = {1, 10};
+  stay.spec.speed_weight = 1;
+  stay.spec.speed_target = 1;
+  change = stay;
+  change.agent = "red_lane_change";
+  change.p = p;
+  change.avoids_ego = true;
+  change.spec.lane_weight = 3;
+  change.spec.lane_center = -2;
+  change.spec.lane_from_stage = 4;
+  change.spec.bounds.push_back({Component::kPLat, -2.1, std::numeric_limits<double>::infinity()});
+  s.others = {stay, change};
+  return s;
+}
+
+// The hand-written running cost of an agent (the oracle): u'Ru + ws (v - v*)^2 + wl (y - c)^2.
+double handCost(const AgentSpec& a, const Vector& xa, const Vector& ua, Index t) {
+  double c = a.control_weights[0] * ua(0) * ua(0) + a.control_weights[1] * ua(1) * ua(1);
+  c += a.speed_weight * std::pow(xa(3) - a.speed_target, 2);
+  if (t >= a.lane_from_stage) c += a.lane_weight * std::pow(xa(0) - a.lane_center, 2);
+  return c;
+}
+
+TEST(MultiHypothesisGame, EgoCostAddsOddsWeightedReplicaCosts) {
+  const double p = 0.8;
+  const auto scene = twoHypotheses(p);
+  const auto g = buildGame(scene);
+  ASSERT_EQ(g.agent_names, (std::vector<std::string>{"ego", "red_stay", "red_lane_change"}));
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n01;
+  const Index nx = g.problem.dynamics.state_dim(), nu = g.problem.dynamics.control_dim();
+  for (Index t : {0, 3, 4, 9}) {
+    Vector x(nx), u(nu);
+    for (Index i = 0; i < nx; ++i) x(i) = n01(rng);
+    for (Index i = 0; i < nu; ++i) u(i) = n01(rng);
+    const double own = handCost(scene.ego, x.segment(0, 4), u.segment(0, 2), t);
+    const double stay = handCost(scene.others[0].spec, x.segment(4, 4), u.segment(2, 2), t);
+    const double change = handCost(scene.others[1].spec, x.segment(8, 4), u.segment(4, 2), t);
+    const double expected = own + (1 - p) / p * stay + p / (1 - p) * change;
+    EXPECT_NEAR(g.problem.players[0].cost.stage_value(t, 10, x, u), expected, 1e-9 * expected);
+    EXPECT_NEAR(g.problem.players[2].cost.stage_value(t, 10, x, u), change, 1e-9 * change);
+  }
+}
+
+TEST(MultiHypothesisGame, CollisionWithTheEgoBelongsToTheReplica) {
+  const auto g = buildGame(twoHypotheses(0.3));
+  ASSERT_EQ(g.collisions.size(), 1u);
+  EXPECT_EQ(g.collisions[0].owner, 2);
+  EXPECT_EQ(g.collisions[0].other, 0);
+  for (const auto& c : g.problem.constraints) {
+    if (c.owner == 0) {  // the ego's only constraint: its terminal lateral equality
+      EXPECT_EQ(c.kind, ConstraintKind::Equality);
+      EXPECT_EQ(c.first_knot, 10);
+    }
+  }
+  // The replica's lateral bound and collision constraints exist on it and only it.
+  int replica_constraints = 0;
+  for (const auto& c : g.problem.constraints) replica_constraints += c.owner == 2;
+  EXPECT_EQ(replica_constraints, 2);
+}
+
+TEST(MultiHypothesisGame, ExplicitPolitenessReplacesTheOdds) {
+  auto scene = twoHypotheses(0.5);
+  scene.others[1].politeness = 7.0;
+  const auto g = buildGame(scene);
+  EXPECT_DOUBLE_EQ(g.politeness[2], 7.0);
+  EXPECT_DOUBLE_EQ(g.politeness[1], 1.0);
+}
+
+TEST(MultiHypothesisGame, BadScenesAreRejected) {
+  auto s = twoHypotheses(0.5);
+  s.others[1].p = 1.0;
+  EXPECT_THROW(buildGame(s), InvalidProblem);
+  s = twoHypotheses(0.5);
+  s.others[0].p = 0.7;  // 0.7 + 0.5 > 1
+  EXPECT_THROW(buildGame(s), InvalidProblem);
+  s = twoHypotheses(0.5);
+  s.others[0].spec.avoid = {"blue"};
+  EXPECT_THROW(buildGame(s), InvalidProblem);
+  s = twoHypotheses(0.5);
+  s.others[1].agent = "red_stay";
+  EXPECT_THROW(buildGame(s), InvalidProblem);
+  s = twoHypotheses(0.5);
+  s.ego.state[1] = std::nan("");
+  EXPECT_THROW(buildGame(s), InvalidProblem);
+}
+
+}  // namespace
+}  // namespace mhgame::planner
