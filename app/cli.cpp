@@ -37,6 +37,7 @@ int runCli(int argc, char** argv) {
   addSolveCommand(app, opts, action);
   addRunCommand(app, opts, action);
   addSweepCommand(app, opts, action);
+  addBenchCommand(app, opts, action);
   addReportCommand(app, opts, action);
 
   try {

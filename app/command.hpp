@@ -24,6 +24,7 @@ void addOverrideOption(CLI::App& cmd, CommonOptions& opts);
 // One function per subcommand, each in its own app/cmd_NAME.cpp.
 void addSolveCommand(CLI::App& app, CommonOptions& opts, Action& action);   // cmd_solve.cpp
 void addRunCommand(CLI::App& app, CommonOptions& opts, Action& action);     // cmd_run.cpp
+void addBenchCommand(CLI::App& app, CommonOptions& opts, Action& action);   // cmd_bench.cpp
 void addSweepCommand(CLI::App& app, CommonOptions& opts, Action& action);   // cmd_sweep.cpp
 void addReportCommand(CLI::App& app, CommonOptions& opts, Action& action);  // cmd_report.cpp
 

@@ -84,26 +84,29 @@ double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all
           std::abs(ego.road.d - current_target_d) > 0.3)
         return l->dCenter;  // still moving toward it
   }
-  // 4. Blocked by a slower leader: an adjacent lane with more room and speed.
+  // 4. Blocked by a slower leader: pass on the left when the left lane has room and speed.
+  //    Otherwise, with planner.keep_right, return to a free right lane that is not slower.
   const double v_des = cfg.ego.desired_speed;
   const LaneTraffic mine = laneTraffic(ego, all, here.dCenter, here.width);
   auto freeSpeed = [&](const LaneTraffic& t) {
     return t.gap_ahead > 80.0 ? v_des : std::min(v_des, t.speed_ahead);
   };
+  auto adjacent = [&](int side) -> const RoadLane* {  // side +1 left, -1 right
+    for (const RoadLane* l : cont)
+      if (l->index == here.index + side) return l;
+    return nullptr;
+  };
+  auto roomIn = [&](const LaneTraffic& t) { return t.gap_ahead >= 20.0 && t.gap_behind >= 10.0; };
   double best_d = here.dCenter;
-  double best_speed = freeSpeed(mine);
   if (mine.gap_ahead < 80.0 && mine.speed_ahead < v_des - 2.0) {
-    for (const RoadLane* l : cont) {
-      if (std::abs(std::abs(l->dCenter - here.dCenter) - 0.5 * (l->width + here.width)) > 0.5)
-        continue;  // not adjacent
+    if (const RoadLane* l = adjacent(+1)) {
       const LaneTraffic t = laneTraffic(ego, all, l->dCenter, l->width);
-      if (t.gap_ahead < 20.0 || t.gap_behind < 10.0) continue;  // no room to move in
-      const double s_free = freeSpeed(t);
-      if (s_free > best_speed + 1.0) {
-        best_speed = s_free;
-        best_d = l->dCenter;
-      }
+      if (roomIn(t) && freeSpeed(t) > freeSpeed(mine) + 1.0) best_d = l->dCenter;
     }
+  } else if (const RoadLane* r = cfg.planner.keep_right ? adjacent(-1) : nullptr) {
+    const LaneTraffic t = laneTraffic(ego, all, r->dCenter, r->width);
+    if (t.gap_ahead > 120.0 && t.gap_behind > 30.0 && freeSpeed(t) >= freeSpeed(mine))
+      best_d = r->dCenter;
   }
   return best_d;
 }

@@ -111,6 +111,7 @@ void describe(V& v, PlannerSection& c) {
   v("road_edge_margin", c.road_edge_margin, Range<double>{0.0, 5.0});
   v("safety_margin", c.safety_margin, Range<double>{0.0, 10.0});
   v("circles_per_car", c.circles_per_car, Range<int>{1, 8});
+  v("keep_right", c.keep_right);
   v("responsibility", c.responsibility,
     OneOf<Responsibility>{{{"traffic_rules", Responsibility::kTrafficRules},
                            {"replicas", Responsibility::kReplicas}}});

@@ -1,0 +1,185 @@
+// `mhgame bench paper [--repeat R]`: the nine Table I cases of the paper, cold start, timed;
+// `mhgame bench closed-loop`: one default highway episode, real-time factor and replan latency.
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "app/cli.hpp"
+#include "app/command.hpp"
+#include "app/solve_job.hpp"
+#include "sim/closed_loop.hpp"
+#include "sim/scenario_config.hpp"
+
+namespace mhgame::app {
+
+namespace {
+
+struct PaperCase {
+  const char* example;
+  const char* config;
+  std::vector<std::string> overrides;
+  const char* p_label;
+  double paper_total_s, paper_data_s;
+  int paper_lq;
+};
+
+const std::vector<PaperCase>& paperCases() {
+  static const std::vector<PaperCase> cases{
+      {"A", "passing.yaml", {"p.lane_change=0.01"}, "0.01", 2.15, 0.77, 7},
+      {"A", "passing.yaml", {"p.lane_change=0.5"}, "0.50", 1.99, 0.73, 7},
+      {"A", "passing.yaml", {"p.lane_change=0.99"}, "0.99", 3.12, 2.03, 11},
+      {"B", "lane-change.yaml", {"p.fast=0.01"}, "0.01", 2.26, 0.73, 8},
+      {"B", "lane-change.yaml", {"p.fast=0.66"}, "0.66", 19.08, 5.24, 70},
+      {"B", "lane-change.yaml", {"p.fast=0.99"}, "0.99", 2.35, 0.71, 9},
+      {"C", "double-lane-change.yaml", {"p.red_fast=0.99", "p.green_lane_change=0.01"},
+       "0.99, 0.01", 1.92, 0.70, 7},
+      {"C", "double-lane-change.yaml", {"p.red_fast=0.01", "p.green_lane_change=0.99"},
+       "0.01, 0.99", 3.43, 1.04, 13},
+      {"C", "double-lane-change.yaml", {"p.red_fast=0.99", "p.green_lane_change=0.99"},
+       "0.99, 0.99", 30.76, 6.62, 113},
+  };
+  return cases;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n == 0 ? 0.0 : (n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]));
+}
+
+std::string machine() {
+  std::ifstream cpu("/proc/cpuinfo");
+  std::string line, model = "unknown CPU";
+  while (std::getline(cpu, line))
+    if (line.rfind("model name", 0) == 0) {
+      model = line.substr(line.find(':') + 2);
+      break;
+    }
+  return model + ", " + std::to_string(std::thread::hardware_concurrency()) + " cores";
+}
+
+struct BenchArgs {
+  int repeat = 5;
+  std::string out;
+  std::string config;
+  int seed = 1;
+};
+
+int benchPaper(const BenchArgs& a, const CommonOptions& opts) {
+  const std::string dir = std::string(MHGAME_SOURCE_DIR) + "/configs/paper/";
+  nlohmann::json all = nlohmann::json::array();
+  std::ostringstream md;
+  md << "Machine: " << machine() << "; " << a.repeat << " repeats, cold start, median.\n\n";
+  for (const char* concept_name : {"nash", "constraint_preserving"}) {
+    md << "| Ex | p | concept | status | total (ms) | data (ms) | LQ solves | paper total (s) | "
+          "paper LQ | speed-up |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    double sum_ms = 0;
+    for (const auto& c : paperCases()) {
+      std::vector<std::string> ov = opts.overrides;
+      ov.insert(ov.end(), c.overrides.begin(), c.overrides.end());
+      ov.push_back(std::string("solver.stage_equilibrium=") + concept_name);
+      std::vector<double> total, data;
+      std::string status;
+      long lq = 0;
+      for (int r = 0; r < a.repeat; ++r) {
+        SolveJob job;
+        try {
+          job = runSolve(loadScene(dir + c.config, ov));
+        } catch (const std::logic_error& e) {
+          status = std::string("not run: ") + e.what();
+          break;
+        }
+        total.push_back(job.result.stats.time_total);
+        data.push_back(job.result.stats.time_data);
+        status = planner::to_string(job.result.status);
+        lq = job.result.stats.lq_solves;
+      }
+      const double t_ms = 1e3 * median(total), d_ms = 1e3 * median(data);
+      sum_ms += t_ms;
+      md << "| " << c.example << " | " << c.p_label << " | " << concept_name << " | " << status
+         << " | " << std::fixed << std::setprecision(2) << t_ms << " | " << d_ms << " | " << lq
+         << " | " << c.paper_total_s << " | " << c.paper_lq << " | "
+         << std::setprecision(0) << (t_ms > 0 ? 1e3 * c.paper_total_s / t_ms : 0.0) << "x |\n";
+      md.unsetf(std::ios::fixed);
+      all.push_back({{"example", c.example},
+                     {"p", c.p_label},
+                     {"concept", concept_name},
+                     {"status", status},
+                     {"median_total_s", median(total)},
+                     {"median_data_s", median(data)},
+                     {"lq_solves", lq},
+                     {"paper_total_s", c.paper_total_s},
+                     {"paper_data_s", c.paper_data_s},
+                     {"paper_lq_iters", c.paper_lq}});
+    }
+    md << "\nSum of medians (" << concept_name << "): " << std::fixed << std::setprecision(1)
+       << sum_ms << " ms (paper, MATLAB: 67.1 s)\n\n";
+    md.unsetf(std::ios::fixed);
+  }
+  std::cout << md.str();
+  const std::string out = a.out.empty() ? "bench-paper.json" : a.out;
+  std::ofstream f(out);
+  if (!f) throw std::runtime_error("cannot write " + out);
+  f << std::setw(2) << nlohmann::json{{"machine", machine()}, {"repeat", a.repeat}, {"cases", all}}
+    << "\n";
+  std::cout << "JSON in " << out << "\n";
+  return kExitOk;
+}
+
+int benchClosedLoop(const BenchArgs& a, const CommonOptions& opts) {
+  const std::string cfg_path =
+      a.config.empty() ? std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml" : a.config;
+  sim::ScenarioConfig cfg = sim::loadScenario(cfg_path, opts.overrides);
+  cfg.sumo.fcd_output = false;
+  const std::string dir = a.out.empty() ? "out/bench-closed-loop" : a.out;
+  const auto t0 = std::chrono::steady_clock::now();
+  const sim::EpisodeResult r = sim::runEpisode(cfg, a.seed, dir);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const auto& m = r.summary["metrics"];
+  const double sim_s = m.value("duration_s", 0.0) + r.summary.value("ego_start_time_s", 0.0);
+  std::cout << "Machine: " << machine() << "\n"
+            << "| scenario | seed | end | simulated (s) | wall (s) | x real time | replans | "
+               "latency p50 (ms) | p95 (ms) | max (ms) | fallbacks |\n"
+            << "|---|---|---|---|---|---|---|---|---|---|---|\n"
+            << "| " << cfg.name << " | " << a.seed << " | " << r.end_reason << " | " << sim_s
+            << " | " << wall << " | " << (wall > 0 ? sim_s / wall : 0.0) << " | "
+            << m.value("replans", 0) << " | " << m["replan_latency_p50_ms"].dump() << " | "
+            << m["replan_latency_p95_ms"].dump() << " | " << m["replan_latency_max_ms"].dump()
+            << " | " << m.value("fallbacks", 0) << " |\n";
+  return r.exit_code;
+}
+
+}  // namespace
+
+void addBenchCommand(CLI::App& app, CommonOptions& opts, Action& action) {
+  auto args = std::make_shared<BenchArgs>();
+  CLI::App* bench = app.add_subcommand("bench", "Benchmarks reported in the README");
+  bench->require_subcommand(1);
+  CLI::App* paper =
+      bench->add_subcommand("paper", "Solve the paper's nine Table I cases and compare timings");
+  paper->add_option("--repeat", args->repeat, "Repeats per case (median reported)")
+      ->check(CLI::Range(1, 1000));
+  paper->add_option("--out", args->out, "JSON output file (default bench-paper.json)");
+  addOverrideOption(*paper, opts);
+  paper->callback([args, &opts, &action] {
+    action = [args, &opts] { return benchPaper(*args, opts); };
+  });
+  CLI::App* loop = bench->add_subcommand(
+      "closed-loop", "One closed-loop episode: real-time factor and replan latency");
+  loop->add_option("--config", args->config, "Scenario (default configs/sumo/highway.yaml)");
+  loop->add_option("--seed", args->seed, "Traffic seed")->check(CLI::Range(0, 2147483647));
+  loop->add_option("--out", args->out, "Run folder (default out/bench-closed-loop)");
+  addOverrideOption(*loop, opts);
+  loop->callback([args, &opts, &action] {
+    action = [args, &opts] { return benchClosedLoop(*args, opts); };
+  });
+}
+
+}  // namespace mhgame::app

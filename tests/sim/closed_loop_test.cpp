@@ -1,0 +1,205 @@
+// Closed-loop episodes with real SUMO (headless), run through the `mhgame run` binary as a user
+// would: behaviour on scripted situations, determinism, and the errors of bad inputs.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "tests/app/run_binary.hpp"
+
+namespace mhgame::sim {
+namespace {
+
+using mhgame::testing::makeTempDir;
+using mhgame::testing::readFile;
+using mhgame::testing::runMhgame;
+
+std::string scenario(const std::string& name) {
+  return std::string(MHGAME_TEST_DATA_DIR) + "/sim/scenarios/" + name + ".yaml";
+}
+
+struct EpisodeRun {
+  int code;
+  std::string err;
+  std::string dir;
+  nlohmann::json summary;
+  std::vector<std::vector<std::string>> steps;  // rows of steps.csv, header first
+  double col(size_t row, const std::string& name) const {
+    const auto& h = steps.front();
+    for (size_t i = 0; i < h.size(); ++i)
+      if (h[i] == name) return steps[row][i].empty() ? std::nan("") : std::stod(steps[row][i]);
+    ADD_FAILURE() << "no column " << name;
+    return std::nan("");
+  }
+};
+
+EpisodeRun runScenario(const std::string& name, const std::string& extra = "") {
+  EpisodeRun r;
+  r.dir = makeTempDir(name);
+  auto res = runMhgame("run " + scenario(name) + " --no-plot --out " + r.dir + " " + extra);
+  r.code = res.code;
+  r.err = res.err + res.out;
+  std::ifstream s(r.dir + "/summary.json");
+  if (s) r.summary = nlohmann::json::parse(s, nullptr, false);
+  std::stringstream csv(readFile(r.dir + "/steps.csv"));
+  std::string line;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ls(line);
+    std::string c;
+    while (std::getline(ls, c, ',')) cells.push_back(c);
+    if (!line.empty() && line.back() == ',') cells.push_back("");
+    r.steps.push_back(cells);
+  }
+  return r;
+}
+
+double metric(const EpisodeRun& r, const char* key) {
+  const auto& m = r.summary["metrics"][key];
+  return m.is_number() ? m.get<double>() : std::nan("");
+}
+
+TEST(ClosedLoop, FreeRoadHoldsLaneAndDesiredSpeed) {
+  const EpisodeRun r = runScenario("free-road");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.summary["end_reason"], "completed");
+  ASSERT_GT(r.steps.size(), 100u);
+  const double lane_d = r.col(1, "d");
+  for (size_t i = r.steps.size() / 2; i < r.steps.size(); ++i) {
+    EXPECT_NEAR(r.col(i, "v_s"), 30.0, 0.02 * 30.0) << "row " << i;
+    EXPECT_NEAR(r.col(i, "d"), lane_d, 0.2) << "row " << i;
+  }
+  EXPECT_EQ(metric(r, "lane_changes"), 0);
+  EXPECT_EQ(metric(r, "collisions"), 0);
+}
+
+TEST(ClosedLoop, SlowLeaderIsPassedInTheFreeLane) {
+  const EpisodeRun r = runScenario("slow-leader");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(metric(r, "collisions"), 0);
+  EXPECT_GE(metric(r, "lane_changes"), 1);
+  // The slow car drives at 15 m/s from s = 160 at t = 0: by the end the ego is ahead of it.
+  const size_t last = r.steps.size() - 1;
+  const double t = r.col(last, "t");
+  EXPECT_GT(r.col(last, "s"), 160.0 + 15.0 * t + 10.0);
+}
+
+TEST(ClosedLoop, HighLaneChangePriorYieldsEarlierToACutIn) {
+  const EpisodeRun low = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.01");
+  const EpisodeRun high = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.9");
+  ASSERT_EQ(low.code, 0) << low.err;
+  ASSERT_EQ(high.code, 0) << high.err;
+  // Yielding: the first time the ego's speed drops 1 m/s below its start speed.
+  auto firstSlowdown = [](const EpisodeRun& r) {
+    const double v0 = r.col(1, "v_s");
+    for (size_t i = 1; i < r.steps.size(); ++i)
+      if (r.col(i, "v_s") < v0 - 1.0) return r.col(i, "t");
+    return 1e9;
+  };
+  EXPECT_LT(firstSlowdown(high), firstSlowdown(low));
+  EXPECT_GT(metric(high, "min_gap_m"), metric(low, "min_gap_m"));
+}
+
+TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {
+  const EpisodeRun r = runScenario("onramp");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(metric(r, "collisions"), 0);
+  EXPECT_NE(r.summary["end_reason"], "ego_left");
+  // The acceleration lane ends at x = 1100: by then the ego is on a highway lane (y > -3.5).
+  bool passed_end = false;
+  for (size_t i = 1; i < r.steps.size(); ++i) {
+    if (r.col(i, "x") > 1095.0) {
+      passed_end = true;
+      EXPECT_GT(r.col(i, "y"), -3.5) << "still in the acceleration lane at x=" << r.col(i, "x");
+      break;
+    }
+  }
+  EXPECT_TRUE(passed_end);
+}
+
+TEST(ClosedLoop, ForcedOverlapIsDetectedByOurCheck) {
+  const EpisodeRun r = runScenario("overlap");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_GE(metric(r, "collisions_ours"), 1);
+  EXPECT_EQ(r.summary["end_reason"], "collision");
+}
+
+TEST(ClosedLoop, SameSeedSameStepsDifferentSeedDifferentTraffic) {
+  const std::string args = "--set episode.duration_s=6 --set ego.depart_time=20";
+  const std::string da = makeTempDir("da"), db = makeTempDir("db"), dc = makeTempDir("dc");
+  const std::string base = "run " + std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml --no-plot ";
+  ASSERT_EQ(runMhgame(base + "--seed 5 --out " + da + " " + args).code, 0);
+  ASSERT_EQ(runMhgame(base + "--seed 5 --out " + db + " " + args).code, 0);
+  ASSERT_EQ(runMhgame(base + "--seed 6 --out " + dc + " " + args).code, 0);
+  const std::string sa = readFile(da + "/steps.csv"), sb = readFile(db + "/steps.csv"),
+                    sc = readFile(dc + "/steps.csv");
+  ASSERT_FALSE(sa.empty());
+  EXPECT_EQ(sa, sb);
+  EXPECT_NE(sa, sc);
+}
+
+TEST(ClosedLoop, MissingNetworkIsAnInputError) {
+  auto r = runMhgame("run " + scenario("free-road") + " --no-plot --out " + makeTempDir("x") +
+                     " --set sumo.network=/nonexistent/net.xml");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("/nonexistent/net.xml"), std::string::npos) << r.err;
+}
+
+TEST(ClosedLoop, EgoRouteNotOnTheNetworkIsAnInputError) {
+  auto r = runMhgame("run " + scenario("free-road") + " --no-plot --out " + makeTempDir("x") +
+                     " --set ego.route=[nowhere]");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("nowhere"), std::string::npos) << r.err;
+}
+
+TEST(ClosedLoop, UnknownConfigKeyIsAConfigError) {
+  auto r = runMhgame("run " + scenario("free-road") + " --no-plot --set planner.horizon=3");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("did you mean 'horizon_s'"), std::string::npos) << r.err;
+}
+
+TEST(ClosedLoop, EgoNeverInsertedEndsWithARecordedReason) {
+  // A blocker parked on the ego's depart position: SUMO keeps the ego pending.
+  const EpisodeRun r = runScenario(
+      "free-road",
+      "--set episode.insert_timeout_s=3 --set ego.depart_time=2 "
+      "--set 'episode.vehicles=[{id: blocker, route: [hw], depart_lane: \"1\", depart_pos: 100, "
+      "depart_time: 0, depart_speed: 0, max_speed: 0.01}]'");
+  EXPECT_EQ(r.code, 1) << r.err;
+  EXPECT_EQ(r.summary["end_reason"], "sumo_error") << r.summary.dump();
+  EXPECT_NE(r.summary.value("message", "").find("ego"), std::string::npos) << r.summary.dump();
+}
+
+TEST(ClosedLoop, SigintFlushesOutputsWithEndReason) {
+  const std::string dir = makeTempDir("sigint");
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const std::string cfg = std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml";
+    execl(MHGAME_BINARY, MHGAME_BINARY, "run", cfg.c_str(), "--no-plot", "--out", dir.c_str(),
+          "--set", "episode.duration_s=600", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Wait until the episode is under way (steps.csv has rows), then interrupt it.
+  for (int i = 0; i < 600; ++i) {
+    if (readFile(dir + "/steps.csv").size() > 2000) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  kill(pid, SIGINT);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  auto summary = nlohmann::json::parse(readFile(dir + "/summary.json"), nullptr, false);
+  EXPECT_EQ(summary["end_reason"], "interrupted");
+  EXPECT_GT(readFile(dir + "/steps.csv").size(), 2000u);
+}
+
+}  // namespace
+}  // namespace mhgame::sim
