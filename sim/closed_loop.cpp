@@ -83,16 +83,6 @@ EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, d
 
 namespace {
 
-struct StepRow {
-  double t;
-  VehicleInfo ego;
-  SumoPose cmd;
-  std::array<double, 2> accel_cmd;
-  LaneTraffic lane;
-  std::string plan_source;
-  std::string solver_status;
-};
-
 // True if the ego's plan keeps clear of every car's constant-velocity prediction over `horizon`
 // seconds (road-aligned boxes, a small margin).
 bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const VehicleInfo& ego,
@@ -268,10 +258,7 @@ void Episode::insertEgo() {
                        std::to_string(cfg_.ego.depart_pos), std::to_string(cfg_.ego.depart_speed));
   session_->waitForInsertion(kEgoId, cfg_.episode.insert_timeout_s);
   if (cfg_.planner.variant != Variant::kSumo) {
-    sumoCall("ego modes", [] {
-      libsumo::Vehicle::setSpeedMode(kEgoId, 0);
-      libsumo::Vehicle::setLaneChangeMode(kEgoId, 0);
-    });
+    session_->takeControl(kEgoId);
   }
   ego_in_ = true;
   t_ego_start_ = session_->time();
@@ -376,20 +363,13 @@ void Episode::command() {
   const RoadState rs{x[1], x[0], x[3], x[2]};
   const WorldState w = frame_->toWorld(rs);
   last_cmd_ = toSumoPose({w.x, w.y, w.heading}, cfg_.ego.length);
-  sumoCall("moveToXY ego", [&] {
-    libsumo::Vehicle::moveToXY(kEgoId, "", -1, last_cmd_.x, last_cmd_.y, last_cmd_.angleDeg, 2);
-  });
+  session_->moveTo(kEgoId, {w.x, w.y, w.heading}, cfg_.ego.length);
 }
 
 void Episode::detectCollisions(const std::vector<VehicleInfo>& all) {
   // Ours: oriented rectangles, every step, de-duplicated by pair while they overlap.
   std::set<std::pair<std::string, std::string>> now;
-  const OrientedBox eb{{ego_.world.x, ego_.world.y, ego_.world.heading}, ego_.length, ego_.width};
-  for (const auto& v : all) {
-    if (std::abs(v.road.s - ego_.road.s) > 30) continue;
-    const OrientedBox vb{{v.world.x, v.world.y, v.world.heading}, v.length, v.width};
-    if (overlaps(eb, vb)) now.insert({kEgoId, v.id});
-  }
+  for (const auto& id : overlappingVehicles(ego_, all)) now.insert({kEgoId, id});
   for (const auto& pr : now) {
     if (!ours_active_.count(pr)) {
       ++collisions_ours_;
@@ -410,7 +390,7 @@ void Episode::detectCollisions(const std::vector<VehicleInfo>& all) {
 
 void Episode::record(const std::vector<VehicleInfo>& all) {
   const RoadLane& lane = frame_->sectionAt(ego_.road.s).nearestLane(ego_.road.d);
-  const LaneTraffic lt = laneTraffic(ego_, all, lane.dCenter, lane.width);
+  const LaneGaps lt = laneGaps(ego_, all, lane.dCenter, lane.width);
   StepRecord r;
   r.t = session_->time();
   r.s = ego_.road.s;
@@ -418,19 +398,19 @@ void Episode::record(const std::vector<VehicleInfo>& all) {
   r.vs = ego_.road.vs;
   r.vd = ego_.road.vd;
   r.speed = ego_.world.speed;
-  r.laneIndex = lane.index;
-  r.gapAhead = lt.gap_ahead;
-  r.leaderSpeed = std::isfinite(lt.speed_ahead) ? lt.speed_ahead : 0.0;
-  r.gapBehind = lt.gap_behind;
-  r.followerSpeed = lt.speed_behind;
+  r.laneIndex = roadLaneNumber(lane.dCenter, lane.width);  // SUMO's index jumps at edge ends
+  r.gapAhead = lt.gapAhead;
+  r.leaderSpeed = lt.leaderSpeed;
+  r.gapBehind = lt.gapBehind;
+  r.followerSpeed = lt.followerSpeed;
   records_.push_back(r);
   auto num = [](double v) { return std::isfinite(v) ? std::to_string(v) : std::string(); };
   steps_ << r.t << ',' << r.s << ',' << r.d << ',' << r.vs << ',' << r.vd << ',' << ego_.world.x
          << ',' << ego_.world.y << ',' << navigationDegFromHeading(ego_.world.heading) << ','
-         << ego_.world.speed << ',' << lane.index << ',' << last_cmd_.x << ',' << last_cmd_.y << ','
+         << ego_.world.speed << ',' << r.laneIndex << ',' << last_cmd_.x << ',' << last_cmd_.y << ','
          << last_cmd_.angleDeg << ',' << last_accel_[1] << ',' << last_accel_[0] << ','
-         << num(lt.gap_ahead) << ',' << num(lt.speed_ahead) << ',' << num(lt.gap_behind) << ','
-         << lt.speed_behind << ',' << plan_.source << ',' << last_status_ << ',' << hyp_text_
+         << num(lt.gapAhead) << ',' << (lt.leaderId.empty() ? "" : num(lt.leaderSpeed)) << ','
+         << num(lt.gapBehind) << ',' << lt.followerSpeed << ',' << plan_.source << ',' << last_status_ << ',' << hyp_text_
          << '\n';
 }
 
@@ -520,21 +500,6 @@ void Episode::finish(EpisodeResult& r) {
   mc.freeFlowSpeed = cfg_.ego.desired_speed;
   const EpisodeMetrics m = computeMetrics(records_, mc);
   nlohmann::json metrics = toJson(m);
-  // Names with units, as summary.json documents them (and the sweep database stores them).
-  const std::pair<const char*, const char*> units[] = {
-      {"min_gap", "min_gap_m"},
-      {"min_ttc", "min_ttc_s"},
-      {"time_below_headway", "time_headway_below_s"},
-      {"mean_speed", "mean_speed_mps"},
-      {"progress", "progress_m"},
-      {"time_loss", "time_loss_s"},
-      {"duration", "duration_s"}};
-  for (const auto& [from, to] : units) {
-    if (metrics.contains(from)) {
-      metrics[to] = metrics[from];
-      metrics.erase(from);
-    }
-  }
   metrics["collisions"] = collisions_;
   metrics["collisions_ours"] = collisions_ours_;
   metrics["collisions_sumo"] = collisions_sumo_;

@@ -38,25 +38,6 @@ std::vector<const RoadLane*> continuingLanes(const RoadFrame& frame, double s, d
 
 }  // namespace
 
-LaneTraffic laneTraffic(const VehicleInfo& ego, const std::vector<VehicleInfo>& all, double lane_d,
-                        double lane_width) {
-  LaneTraffic t;
-  for (const auto& v : all) {
-    if (v.id == ego.id) continue;
-    if (std::abs(v.road.d - lane_d) > 0.5 * lane_width) continue;
-    const double ds = v.road.s - ego.road.s;
-    const double gap = std::abs(ds) - 0.5 * (v.length + ego.length);
-    if (ds >= 0 && gap < t.gap_ahead) {
-      t.gap_ahead = gap;
-      t.speed_ahead = v.road.vs;
-    } else if (ds < 0 && gap < t.gap_behind) {
-      t.gap_behind = gap;
-      t.speed_behind = v.road.vs;
-    }
-  }
-  return t;
-}
-
 double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                      const RoadFrame& frame, const ScenarioConfig& cfg, double current_target_d) {
   const RoadSection& sec = frame.sectionAt(ego.road.s);
@@ -87,25 +68,25 @@ double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all
   // 4. Blocked by a slower leader: pass on the left when the left lane has room and speed.
   //    Otherwise, with planner.keep_right, return to a free right lane that is not slower.
   const double v_des = cfg.ego.desired_speed;
-  const LaneTraffic mine = laneTraffic(ego, all, here.dCenter, here.width);
-  auto freeSpeed = [&](const LaneTraffic& t) {
-    return t.gap_ahead > 80.0 ? v_des : std::min(v_des, t.speed_ahead);
+  const LaneGaps mine = laneGaps(ego, all, here.dCenter, here.width);
+  auto freeSpeed = [&](const LaneGaps& t) {
+    return t.gapAhead > 80.0 ? v_des : std::min(v_des, t.leaderSpeed);
   };
   auto adjacent = [&](int side) -> const RoadLane* {  // side +1 left, -1 right
     for (const RoadLane* l : cont)
       if (l->index == here.index + side) return l;
     return nullptr;
   };
-  auto roomIn = [&](const LaneTraffic& t) { return t.gap_ahead >= 20.0 && t.gap_behind >= 10.0; };
+  auto roomIn = [&](const LaneGaps& t) { return t.gapAhead >= 20.0 && t.gapBehind >= 10.0; };
   double best_d = here.dCenter;
-  if (mine.gap_ahead < 80.0 && mine.speed_ahead < v_des - 2.0) {
+  if (mine.gapAhead < 80.0 && mine.leaderSpeed < v_des - 2.0) {
     if (const RoadLane* l = adjacent(+1)) {
-      const LaneTraffic t = laneTraffic(ego, all, l->dCenter, l->width);
+      const LaneGaps t = laneGaps(ego, all, l->dCenter, l->width);
       if (roomIn(t) && freeSpeed(t) > freeSpeed(mine) + 1.0) best_d = l->dCenter;
     }
   } else if (const RoadLane* r = cfg.planner.keep_right ? adjacent(-1) : nullptr) {
-    const LaneTraffic t = laneTraffic(ego, all, r->dCenter, r->width);
-    if (t.gap_ahead > 120.0 && t.gap_behind > 30.0 && freeSpeed(t) >= freeSpeed(mine))
+    const LaneGaps t = laneGaps(ego, all, r->dCenter, r->width);
+    if (t.gapAhead > 120.0 && t.gapBehind > 30.0 && freeSpeed(t) >= freeSpeed(mine))
       best_d = r->dCenter;
   }
   return best_d;

@@ -13,7 +13,6 @@
 //   equality) whose avoidance the ego owns.
 // - Collision geometry: each car's rectangle covered by circles (sim/collision.hpp) plus the
 //   safety margin; who owns the ego-replica constraints follows `planner.responsibility`.
-#include <limits>
 #include <string>
 #include <vector>
 
@@ -40,16 +39,6 @@ struct PlannerScene {
   std::string key;                     ///< identity of the agent set (same key: warm start ok)
   double s_origin = 0;
 };
-
-/// The nearest cars ahead and behind the ego within one lane (|d - lane_d| < lane_width / 2).
-struct LaneTraffic {
-  double gap_ahead = std::numeric_limits<double>::infinity();  ///< bumper gap (m)
-  double speed_ahead = std::numeric_limits<double>::infinity();
-  double gap_behind = std::numeric_limits<double>::infinity();
-  double speed_behind = 0;
-};
-LaneTraffic laneTraffic(const VehicleInfo& ego, const std::vector<VehicleInfo>& all, double lane_d,
-                        double lane_width);
 
 /// The lane centre (d) the ego should drive toward: the route's need first (a lane that ends
 /// within `lookahead` m must be left for the nearest lane that continues; ego.target_lane near

@@ -1,0 +1,78 @@
+// Scene selection on plain structs (no SUMO).
+#include "sim/scene.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "sim/collision.hpp"
+
+namespace mhgame::sim {
+
+int relativeLane(double d, double laneCenterD, double laneWidth) {
+  return static_cast<int>(std::lround((d - laneCenterD) / laneWidth));
+}
+
+std::vector<SceneCar> selectCars(const VehicleInfo& ego, const std::vector<VehicleInfo>& others,
+                                 double egoLaneCenterD, double egoLaneWidth,
+                                 const SceneConfig& cfg) {
+  std::vector<SceneCar> cand;
+  for (const VehicleInfo& v : others) {
+    if (v.id == ego.id) continue;
+    const double ds = v.road.s - ego.road.s;
+    if (ds > cfg.rangeAhead || ds < -cfg.rangeBehind) continue;
+    const int rel = relativeLane(v.road.d, egoLaneCenterD, egoLaneWidth);
+    if (std::abs(rel) > cfg.maxLaneOffset) continue;
+    cand.push_back({v, rel, ds, std::abs(ds) - 0.5 * (v.length + ego.length)});
+  }
+  std::sort(cand.begin(), cand.end(), [](const SceneCar& a, const SceneCar& b) {
+    const double da = std::abs(a.ds);
+    const double db = std::abs(b.ds);
+    if (da != db) return da < db;
+    return a.info.id < b.info.id;
+  });
+  if (cfg.maxCars >= 0 && cand.size() > static_cast<std::size_t>(cfg.maxCars)) {
+    cand.resize(static_cast<std::size_t>(cfg.maxCars));
+  }
+  return cand;
+}
+
+int roadLaneNumber(double d, double laneWidth) {
+  return static_cast<int>(std::lround(d / laneWidth));
+}
+
+LaneGaps laneGaps(const VehicleInfo& ego, const std::vector<VehicleInfo>& others,
+                  double egoLaneCenterD, double egoLaneWidth) {
+  LaneGaps g;
+  for (const VehicleInfo& v : others) {
+    if (v.id == ego.id || relativeLane(v.road.d, egoLaneCenterD, egoLaneWidth) != 0) continue;
+    const double ds = v.road.s - ego.road.s;
+    const double gap = std::abs(ds) - 0.5 * (v.length + ego.length);
+    if (ds >= 0.0 && gap < g.gapAhead) {
+      g.gapAhead = gap;
+      g.leaderId = v.id;
+      g.leaderSpeed = v.road.vs;
+    } else if (ds < 0.0 && gap < g.gapBehind) {
+      g.gapBehind = gap;
+      g.followerId = v.id;
+      g.followerSpeed = v.road.vs;
+    }
+  }
+  return g;
+}
+
+std::vector<std::string> overlappingVehicles(const VehicleInfo& ego,
+                                             const std::vector<VehicleInfo>& others) {
+  std::vector<std::string> out;
+  const OrientedBox e{{ego.world.x, ego.world.y, ego.world.heading}, ego.length, ego.width};
+  const double reach = 0.5 * std::hypot(ego.length, ego.width);
+  for (const VehicleInfo& v : others) {
+    if (v.id == ego.id) continue;
+    const double r = reach + 0.5 * std::hypot(v.length, v.width);
+    if (std::hypot(v.world.x - ego.world.x, v.world.y - ego.world.y) > r) continue;
+    if (overlaps(e, {{v.world.x, v.world.y, v.world.heading}, v.length, v.width}))
+      out.push_back(v.id);
+  }
+  return out;
+}
+
+}  // namespace mhgame::sim

@@ -1,0 +1,107 @@
+// Episode metrics against hand-computed cases (no SUMO).
+#include "sim/metrics.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+namespace mhgame::sim {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+TEST(Metrics, TtcAndDrac) {
+  EXPECT_DOUBLE_EQ(timeToCollision(20.0, 5.0), 4.0);
+  EXPECT_EQ(timeToCollision(20.0, 0.0), kInf);
+  EXPECT_EQ(timeToCollision(20.0, -1.0), kInf);
+  EXPECT_EQ(timeToCollision(0.0, 1.0), 0.0);
+  EXPECT_DOUBLE_EQ(drac(20.0, 10.0), 2.5);
+  EXPECT_EQ(drac(20.0, -10.0), 0.0);
+  EXPECT_EQ(drac(kInf, 10.0), 0.0);
+}
+
+TEST(Metrics, EmptyRecord) {
+  const EpisodeMetrics m = computeMetrics({}, MetricsConfig{});
+  EXPECT_EQ(m.steps, 0);
+  EXPECT_EQ(m.minGap, kInf);
+  EXPECT_TRUE(toJson(m)["min_gap_m"].is_null());
+}
+
+TEST(Metrics, HandComputedFourSteps) {
+  // dt = 0.5 s. v_s: 20, 21, 21, 20 -> a: 2, 0, -2 -> jerk: -4, -4.
+  // v_d: 0, 0.5, 0.5, 0 -> a_lat: 1, 0, -1 -> jerk_lat: -2, -2.
+  std::vector<StepRecord> r(4);
+  const double vs[4] = {20, 21, 21, 20};
+  const double vd[4] = {0, 0.5, 0.5, 0};
+  const int lane[4] = {1, 1, 2, 2};
+  const double gapA[4] = {30, 25, 15, kInf};
+  const double leadV[4] = {20, 16, 21, 0};
+  const double gapB[4] = {kInf, 40, 12, 10};
+  const double follV[4] = {0, 20, 25, 22};
+  double s = 0.0;
+  for (int k = 0; k < 4; ++k) {
+    r[k].t = 10.0 + 0.5 * k;
+    r[k].s = s;
+    s += 10.0;
+    r[k].vs = vs[k];
+    r[k].vd = vd[k];
+    r[k].speed = std::hypot(vs[k], vd[k]);
+    r[k].laneIndex = lane[k];
+    r[k].gapAhead = gapA[k];
+    r[k].leaderSpeed = leadV[k];
+    r[k].gapBehind = gapB[k];
+    r[k].followerSpeed = follV[k];
+  }
+  MetricsConfig cfg;
+  cfg.headwayThreshold = 1.0;
+  cfg.freeFlowSpeed = 25.0;
+  const EpisodeMetrics m = computeMetrics(r, cfg);
+  EXPECT_EQ(m.steps, 4);
+  EXPECT_DOUBLE_EQ(m.duration, 1.5);
+  EXPECT_DOUBLE_EQ(m.progress, 30.0);
+  EXPECT_DOUBLE_EQ(m.timeLoss, 1.5 - 30.0 / 25.0);
+  EXPECT_DOUBLE_EQ(m.minGap, 10.0);
+  // TTC ahead: step 1: 25 / (21.006 - 16); step 2: 15 / (21.006 - 21) = huge. Behind: step 2:
+  // 12 / (25 - 21.006) = 3.004..., step 3: 10 / (22 - 20) = 5.
+  const double v1 = std::hypot(21.0, 0.5);
+  EXPECT_NEAR(m.minTtc, std::min(25.0 / (v1 - 16.0), 12.0 / (25.0 - v1)), 1e-12);
+  // DRAC: max of (v1-16)^2/50, (25-v1)^2/24, (22-20)^2/20, (v1-21)^2/30.
+  EXPECT_NEAR(m.maxDrac,
+              std::max((v1 - 16.0) * (v1 - 16.0) / 50.0, (25.0 - v1) * (25.0 - v1) / 24.0), 1e-12);
+  // Headway below 1 s: only step 2 (15 / 21.006 = 0.71 s) counts, for dt = 0.5.
+  EXPECT_DOUBLE_EQ(m.timeBelowHeadway, 0.5);
+  EXPECT_DOUBLE_EQ(m.accelLongMax, 2.0);
+  EXPECT_NEAR(m.accelLongRms, std::sqrt(8.0 / 3.0), 1e-12);
+  EXPECT_DOUBLE_EQ(m.jerkLongMax, 4.0);
+  EXPECT_DOUBLE_EQ(m.jerkLongRms, 4.0);
+  EXPECT_DOUBLE_EQ(m.accelLatMax, 1.0);
+  EXPECT_NEAR(m.accelLatRms, std::sqrt(2.0 / 3.0), 1e-12);
+  EXPECT_DOUBLE_EQ(m.jerkLatRms, 2.0);
+  EXPECT_NEAR(m.meanSpeed, (20.0 + 2 * v1 + 20.0) / 4.0, 1e-12);
+  EXPECT_EQ(m.laneChanges, 1);
+  const nlohmann::json j = toJson(m);
+  EXPECT_DOUBLE_EQ(j["min_gap_m"].get<double>(), 10.0);
+  EXPECT_EQ(j["lane_changes"].get<int>(), 1);
+}
+
+TEST(Metrics, OverlapGivesZeroTtcAndNegativeGap) {
+  std::vector<StepRecord> r(2);
+  r[0].t = 0.0;
+  r[1].t = 0.1;
+  r[0].speed = r[1].speed = 10.0;
+  r[0].gapAhead = 1.0;
+  r[0].leaderSpeed = 5.0;
+  r[1].gapAhead = -0.3;
+  r[1].leaderSpeed = 5.0;
+  r[0].laneIndex = 0;
+  r[1].laneIndex = -1;  // unknown lane: skipped for lane changes
+  const EpisodeMetrics m = computeMetrics(r, MetricsConfig{});
+  EXPECT_DOUBLE_EQ(m.minGap, -0.3);
+  EXPECT_EQ(m.minTtc, 0.0);
+  EXPECT_DOUBLE_EQ(m.maxDrac, 25.0 / 2.0);
+  EXPECT_EQ(m.laneChanges, 0);
+  EXPECT_TRUE(std::isnan(m.timeLoss));
+}
+
+}  // namespace
+}  // namespace mhgame::sim

@@ -1,0 +1,211 @@
+// Road-frame geometry without SUMO: analytic straight lines and sampled arcs, route building.
+#include "sim/road_frame.hpp"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "sim/geometry.hpp"
+
+namespace mhgame::sim {
+namespace {
+
+std::vector<Vec2> arc(Vec2 centre, double r, double a0, double a1, int n) {
+  std::vector<Vec2> p;
+  for (int i = 0; i <= n; ++i) {
+    const double a = a0 + (a1 - a0) * i / n;
+    p.push_back({centre.x + r * std::cos(a), centre.y + r * std::sin(a)});
+  }
+  return p;
+}
+
+double distanceToPolyline(Vec2 p, const std::vector<Vec2>& pts) {
+  double best = 1e300;
+  for (std::size_t i = 1; i < pts.size(); ++i) {
+    const Vec2 ab = pts[i] - pts[i - 1];
+    const double t = std::clamp(dot(p - pts[i - 1], ab) / dot(ab, ab), 0.0, 1.0);
+    best = std::min(best, norm(p - (pts[i - 1] + t * ab)));
+  }
+  return best;
+}
+
+TEST(ReferenceLine, StraightLineIsCartesianWithLeftPositive) {
+  ReferenceLine ref({{10, 5}, {110, 5}});
+  EXPECT_DOUBLE_EQ(ref.length(), 100.0);
+  const auto pr = ref.toRoad({30, 7});
+  EXPECT_NEAR(pr.s, 20.0, 1e-12);
+  EXPECT_NEAR(pr.d, 2.0, 1e-12);  // +y is left of a line heading east
+  const auto pr2 = ref.toRoad({30, 2});
+  EXPECT_NEAR(pr2.d, -3.0, 1e-12);
+  const Vec2 w = ref.toWorld(20.0, -3.0);
+  EXPECT_NEAR(w.x, 30.0, 1e-12);
+  EXPECT_NEAR(w.y, 2.0, 1e-12);
+  EXPECT_NEAR(ref.heading(50.0), 0.0, 1e-12);
+  // Beyond both ends the line is extended straight.
+  EXPECT_NEAR(ref.toRoad({0, 6}).s, -10.0, 1e-12);
+  EXPECT_NEAR(ref.toRoad({120, 6}).s, 110.0, 1e-12);
+}
+
+TEST(ReferenceLine, RejectsDegenerateInput) {
+  EXPECT_THROW(ReferenceLine({{0, 0}}), std::invalid_argument);
+  EXPECT_THROW(ReferenceLine({{0, 0}, {0, 0}}), std::invalid_argument);
+  EXPECT_THROW(ReferenceLine({{0, 0}, {10, 0}, {0, 0}}), std::invalid_argument);
+}
+
+TEST(ReferenceLine, RoundTripOnSampledArcsBothDirections) {
+  std::mt19937 rng(3);
+  for (int dir : {+1, -1}) {
+    // Left turn (CCW) or right turn (CW), radius 120 m, 100 degrees in 4-degree samples.
+    const double a0 = dir > 0 ? -kPi / 2 : kPi / 2;
+    const double a1 = a0 + dir * 100.0 * kPi / 180.0;
+    const std::vector<Vec2> pts = arc({0, dir * 120.0}, 120.0, a0, a1, 25);
+    ReferenceLine ref(pts);
+    std::uniform_real_distribution<double> us(0.0, ref.length());
+    std::uniform_real_distribution<double> ud(-8.0, 8.0);
+    for (int k = 0; k < 2000; ++k) {
+      const double s = us(rng);
+      const double d = ud(rng);
+      const Vec2 w = ref.toWorld(s, d);
+      const auto pr = ref.toRoad(w);
+      ASSERT_NEAR(pr.s, s, 1e-7) << "dir " << dir << " s " << s << " d " << d;
+      ASSERT_NEAR(pr.d, d, 1e-7);
+      const Vec2 w2 = ref.toWorld(pr.s, pr.d);
+      ASSERT_LT(norm(w2 - w), 1e-7);
+      // |d| is the distance to the polyline up to the tiny vertex effect (4-degree turns).
+      ASSERT_NEAR(std::abs(d), distanceToPolyline(w, pts), 1e-3 * std::abs(d) + 1e-9);
+    }
+    // Sign: on a left turn the centre of the circle is on the left (d > 0), and vice versa.
+    const auto c = ref.toRoad({0.0, dir * 120.0 * 0.9});
+    EXPECT_GT(c.d * dir, 0.0);
+  }
+}
+
+TEST(RoadFrame, VelocitiesOnStraightAndArc) {
+  RoadFrame straight = RoadFrame::fromEdges({{"e", {{"e_0", 3.5, {{0, 0}, {100, 0}}}}}});
+  const RoadState r = straight.toRoad({10, 1, 0.1, 20.0});
+  EXPECT_NEAR(r.s, 10.0, 1e-12);
+  EXPECT_NEAR(r.d, 1.0, 1e-12);
+  EXPECT_NEAR(r.vs, 20.0 * std::cos(0.1), 1e-12);
+  EXPECT_NEAR(r.vd, 20.0 * std::sin(0.1), 1e-12);
+
+  // Left arc of radius 200 sampled every 1 degree. A car on the circle of radius 200 - d moving
+  // tangentially at v has ds/dt = v * 200 / (200 - d) and dd/dt = 0.
+  const double R = 200.0;
+  RoadFrame curved =
+      RoadFrame::fromEdges({{"a", {{"a_0", 3.5, arc({0, R}, R, -kPi / 2, 0.0, 90)}}}});
+  for (double d : {-5.0, 0.0, 5.0}) {
+    const double ang = -kPi / 2 + 0.6;
+    const Vec2 p{(R - d) * std::cos(ang), R + (R - d) * std::sin(ang)};
+    const double heading = ang + kPi / 2;
+    const RoadState rs = curved.toRoad({p.x, p.y, heading, 25.0});
+    EXPECT_NEAR(rs.d, d, 0.02);
+    EXPECT_NEAR(rs.vs, 25.0 * R / (R - d), 25.0 * 2e-3) << d;
+    // The true circle crosses the 1-degree chords (sagitta 7.6 mm per 3.5 m): d changes along a
+    // chord, at up to about 0.11 m/s at 25 m/s. SUMO's cars drive on the polyline itself.
+    EXPECT_NEAR(rs.vd, 0.0, 0.12);
+    const WorldState back = curved.toWorld(rs);
+    EXPECT_NEAR(back.x, p.x, 1e-7);
+    EXPECT_NEAR(back.y, p.y, 1e-7);
+    EXPECT_NEAR(wrapAngle(back.heading - heading), 0.0, 1e-9);
+    EXPECT_NEAR(back.speed, 25.0, 1e-9);
+    EXPECT_NEAR(curved.relativeHeading({p.x, p.y, heading, 25.0}), 0.0, 0.01);
+  }
+  // Standing still: heading falls back to the reference heading.
+  const WorldState still = curved.toWorld({100.0, 0.0, 0.0, 0.0});
+  EXPECT_EQ(still.speed, 0.0);
+  EXPECT_NEAR(still.heading, curved.reference().heading(100.0), 1e-12);
+}
+
+TEST(RoadFrame, LaneDropKeepsReferenceOnTheContinuingLanes) {
+  // Like networks/lanedrop: 3 lanes at y = -8.75, -5.25, -1.75, then 2 lanes at -5.25, -1.75,
+  // with an 8 m junction between.
+  auto lane = [](const std::string& id, double y, double x0, double x1) {
+    return LaneGeometry{id, 3.5, {{x0, y}, {x1, y}}};
+  };
+  EdgeGeometry e3{"ld3",
+                  {lane("ld3_0", -8.75, 0, 1496), lane("ld3_1", -5.25, 0, 1496),
+                   lane("ld3_2", -1.75, 0, 1496)}};
+  EdgeGeometry e2{"ld2", {lane("ld2_0", -5.25, 1504, 3000), lane("ld2_1", -1.75, 1504, 3000)}};
+  RoadFrame f = RoadFrame::fromEdges({e3, e2});
+  ASSERT_EQ(f.sections().size(), 2u);
+  EXPECT_NEAR(f.reference().length(), 3000.0, 1e-9);
+  const RoadSection& s3 = f.sections()[0];
+  const RoadSection& s2 = f.sections()[1];
+  EXPECT_NEAR(s3.sBegin, 0.0, 1e-9);
+  EXPECT_NEAR(s3.sEnd, 1496.0, 1e-9);
+  EXPECT_NEAR(s2.sBegin, 1504.0, 1e-9);
+  EXPECT_NEAR(s3.lanes[0].dCenter, -3.5, 1e-9);
+  EXPECT_NEAR(s3.lanes[1].dCenter, 0.0, 1e-9);
+  EXPECT_NEAR(s3.lanes[2].dCenter, 3.5, 1e-9);
+  EXPECT_NEAR(s2.lanes[0].dCenter, 0.0, 1e-9);
+  EXPECT_NEAR(s2.lanes[1].dCenter, 3.5, 1e-9);
+  EXPECT_NEAR(s3.dRightEdge(), -5.25, 1e-9);
+  EXPECT_NEAR(s2.dRightEdge(), -1.75, 1e-9);
+  EXPECT_NEAR(s2.dLeftEdge(), 5.25, 1e-9);
+  EXPECT_EQ(f.sectionAt(100.0).edgeId, "ld3");
+  EXPECT_EQ(f.sectionAt(1500.0).edgeId, "ld2");  // junction gap: the following section
+  EXPECT_EQ(f.sectionAt(5000.0).edgeId, "ld2");
+  EXPECT_EQ(f.sectionIndex("ld2"), 1);
+  EXPECT_EQ(f.sectionIndex("nope"), -1);
+  EXPECT_EQ(s3.nearestLane(-3.0).index, 0);
+  EXPECT_EQ(s3.nearestLane(1.0).index, 1);
+}
+
+TEST(RoadFrame, RampIsOffsetSoThatTheReferenceIsContinuous) {
+  // Like networks/onramp: a ramp lane ends at the start of the acceleration lane merge_0, which has
+  // no successor; the route continues on down_0, the continuation of merge_1.
+  EdgeGeometry ramp{"ramp", {{"ramp_0", 3.5, {{300, -80}, {500, -38}, {650, -16}, {798.5, -8.8}}}}};
+  EdgeGeometry merge{"merge",
+                     {{"merge_0", 3.5, {{801.5, -8.75}, {1096, -8.75}}},
+                      {"merge_1", 3.5, {{801.5, -5.25}, {1096, -5.25}}},
+                      {"merge_2", 3.5, {{801.5, -1.75}, {1096, -1.75}}}}};
+  EdgeGeometry down{"down",
+                    {{"down_0", 3.5, {{1104, -5.25}, {2500, -5.25}}},
+                     {"down_1", 3.5, {{1104, -1.75}, {2500, -1.75}}}}};
+  RoadFrame f = RoadFrame::fromEdges({ramp, merge, down});
+  EXPECT_NEAR(f.sections()[2].lanes[0].dCenter, 0.0, 1e-9);
+  EXPECT_NEAR(f.sections()[1].lanes[1].dCenter, 0.0, 1e-9);
+  EXPECT_NEAR(f.sections()[1].lanes[0].dCenter, -3.5, 1e-9);
+  // The ramp is shifted left to meet merge_1: its lane ends at d = -3.5 (the acceleration lane)
+  // and lies at about -3.5 along its length.
+  // The offset is measured across the ramp's last segment, which meets the highway at 2.8
+  // degrees, so it comes out at 3.40 m; the remaining 0.1 m is bridged in the junction gap.
+  EXPECT_NEAR(f.reference().toRoad({798.5, -8.8}).d, -3.5, 0.15);
+  EXPECT_NEAR(f.reference().toRoad({300, -80}).d, -3.5, 0.15);
+  EXPECT_NEAR(f.sections()[0].lanes[0].dCenter, -3.5, 0.15);
+  EXPECT_NEAR(f.sections()[0].sBegin, 0.0, 1e-9);
+  // Continuous: the reference point at the start of merge is 3.5 m left of merge_0's start.
+  const Vec2 p = f.reference().toWorld(f.sections()[1].sBegin, 0.0);
+  EXPECT_NEAR(p.x, 801.5, 1e-6);
+  EXPECT_NEAR(p.y, -5.25, 1e-6);
+  EXPECT_NEAR(f.reference().heading(f.sections()[0].sEnd - 0.5),
+              f.reference().heading(f.sections()[1].sBegin + 0.5), 0.06);
+}
+
+TEST(SumoPose, NavigationAnglesAndFrontBumper) {
+  EXPECT_NEAR(navigationDegFromHeading(0.0), 90.0, 1e-12);        // east
+  EXPECT_NEAR(navigationDegFromHeading(kPi / 2), 0.0, 1e-12);     // north
+  EXPECT_NEAR(navigationDegFromHeading(kPi), 270.0, 1e-12);       // west
+  EXPECT_NEAR(navigationDegFromHeading(-kPi / 2), 180.0, 1e-12);  // south
+  EXPECT_NEAR(headingFromNavigationDeg(45.0), kPi / 4, 1e-12);    // north-east
+  EXPECT_NEAR(headingFromNavigationDeg(350.0), kPi / 2 + 10.0 * kPi / 180.0, 1e-12);
+  const SumoPose f = toSumoPose({10.0, 20.0, kPi / 2}, 4.0);  // heading north
+  EXPECT_NEAR(f.x, 10.0, 1e-12);
+  EXPECT_NEAR(f.y, 22.0, 1e-12);
+  EXPECT_NEAR(f.angleDeg, 0.0, 1e-12);
+  const Pose c = fromSumoPose({3.0, 4.0, 90.0}, 5.0);  // front bumper at (3, 4), heading east
+  EXPECT_NEAR(c.x, 0.5, 1e-12);
+  EXPECT_NEAR(c.y, 4.0, 1e-12);
+  EXPECT_NEAR(c.heading, 0.0, 1e-12);
+  for (double h = -3.0; h < 3.1; h += 0.5) {
+    const Pose p = fromSumoPose(toSumoPose({1.0, -2.0, h}, 4.5), 4.5);
+    EXPECT_NEAR(p.x, 1.0, 1e-12);
+    EXPECT_NEAR(p.y, -2.0, 1e-12);
+    EXPECT_NEAR(wrapAngle(p.heading - h), 0.0, 1e-12);
+  }
+}
+
+}  // namespace
+}  // namespace mhgame::sim
