@@ -173,6 +173,26 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
       if (it->second == a) fail("agent '" + name + "' cannot avoid itself");
       if (pairs.insert({a, it->second}).second) addCollision(a, it->second);
     }
+    for (const auto& f : s.follow) {
+      auto it = index_of.find(f.leader);
+      if (it == index_of.end() || it->second == a)
+        fail("agent '" + g.agent_names[static_cast<size_t>(a)] + "' follows unknown agent '" +
+             f.leader + "'");
+      if (!std::isfinite(f.gap) || !(f.headway >= 0) || !std::isfinite(f.headway))
+        fail("follow gap must be finite and headway finite and >= 0");
+      Constraint c;
+      c.function = std::make_shared<LinearStateCombination>(
+          std::vector<std::pair<Index, double>>{
+              {prob.dynamics.state_offset(it->second) + DoubleIntegrator::kLong, 1.0},
+              {xo + DoubleIntegrator::kLong, -1.0},
+              {xo + DoubleIntegrator::kVLong, -f.headway}},
+          -f.gap);
+      c.owner = a;
+      c.kind = ConstraintKind::Inequality;
+      c.first_knot = 1;
+      c.last_knot = -1;
+      prob.constraints.push_back(c);
+    }
     if (s.terminal_lateral) {
       Constraint c;
       c.function = make_state_equality(xo + DoubleIntegrator::kLat, *s.terminal_lateral);

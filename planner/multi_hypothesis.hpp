@@ -47,6 +47,14 @@ struct AgentSpec {
   /// (along p_long) with this radius. Empty: the scene's single-circle collision_distance.
   std::vector<double> circle_offsets;
   double circle_radius = 0;
+  /// Following constraints this agent owns: stay behind `leader` by gap + headway * v_long,
+  /// p_long(leader) - p_long(self) - headway * v_long(self) >= gap, at knots 1..T.
+  struct Follow {
+    std::string leader;
+    double gap = 0;
+    double headway = 0;
+  };
+  std::vector<Follow> follow;
 };
 
 /// Another agent of the game: a replica (one hypothesis about a car, with probability p) or a

@@ -196,6 +196,9 @@ void Episode::start() {
     libsumo::VehicleType::setWidth("mhgame_ego", cfg_.ego.width);
     libsumo::VehicleType::setMaxSpeed(
         "mhgame_ego", cfg_.planner.variant == Variant::kSumo ? cfg_.ego.desired_speed : 70.0);
+    // The `sumo` variant drives at exactly the ego's desired speed when free.
+    libsumo::VehicleType::setSpeedFactor("mhgame_ego", 1.0);
+    libsumo::VehicleType::setSpeedDeviation("mhgame_ego", 0.0);
     libsumo::VehicleType::setAccel("mhgame_ego", 3.0);
     libsumo::VehicleType::setDecel("mhgame_ego", 6.0);
     libsumo::VehicleType::setColor("mhgame_ego", libsumo::TraCIColor(0, 90, 255, 255));
@@ -293,17 +296,12 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   for (const auto& h : ps.agents) hyp << h.car << ':' << h.kind << ':' << h.p << ' ';
   hyp_text_ = hyp.str();
 
-  auto game = planner::buildGame(ps.scene);
   planner::SolverOptions opt;
   opt.stage_equilibrium = cfg_.planner.stage_equilibrium;
   opt.max_outer_iterations = cfg_.planner.max_outer_iterations;
   opt.max_lq_solves = cfg_.planner.max_lq_solves;
   opt.tol_step = opt.tol_feasibility = opt.tol_complementarity = cfg_.planner.tolerance;
   opt.time_budget_seconds = cfg_.planner.time_budget_s;
-  if (!solver_ || solver_key_ != ps.key) {
-    solver_ = std::make_unique<planner::GameSolver>(game.problem, opt);
-    solver_key_ = ps.key;
-  }
   planner::WarmStart warm;
   if (last_result_ && last_key_ == ps.key) {
     warm.previous = &*last_result_;
@@ -314,13 +312,27 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   planner::SolveResult res;
   bool solved = false;
   try {
+    // A problem the builder or solver rejects is a failed solve: the fallback keeps the ego
+    // safe, and the message is logged.
+    const auto game = planner::buildGame(ps.scene);
+    if (!solver_ || solver_key_ != ps.key) {
+      solver_ = std::make_unique<planner::GameSolver>(game.problem, opt);
+      solver_key_ = ps.key;
+    }
     res = solver_->solve(game.problem, warm);
     solved = true;
   } catch (const std::exception& ex) {
     res.status = planner::SolveStatus::NumericalFailure;
     res.message = ex.what();
+    spdlog::warn("t={:.1f} s: replan failed: {}", t, ex.what());
+    solver_.reset();
   }
   last_status_ = planner::to_string(res.status);
+  if (res.status != planner::SolveStatus::Converged)
+    spdlog::debug("t={:.1f} s: {} ({}): outer {} lq {} kkt {:.2e} feas {:.2e} dual {:.2e} warm {}",
+                  t, last_status_, res.message, res.stats.outer_iterations, res.stats.lq_solves,
+                  res.stats.kkt_residual, res.stats.feasibility, res.stats.dual_violation,
+                  warm.previous != nullptr);
   ++status_counts_[last_status_];
   const bool ok = solved && res.status == planner::SolveStatus::Converged;
   if (ok) {

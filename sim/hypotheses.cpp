@@ -12,6 +12,7 @@ namespace mhgame::sim {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kStartClearance = 0.1;  // m between circles at the current state
 
 // Lanes of the section at s whose centre continues to the section at s + ahead (a lane is
 // taken to continue when a lane centre there is within half a lane width).
@@ -94,13 +95,30 @@ double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all
 
 namespace {
 
+// Enough circles that the cover sticks out sideways by at most circle_slack * width / 2 (a truck
+// gets more circles than a car), and at least planner.circles_per_car.
+int circleCount(double length, double width, const ScenarioConfig& cfg) {
+  return std::max(cfg.planner.circles_per_car,
+                  circlesForSlack(length, width, cfg.planner.circle_slack));
+}
+
+// Smallest distance between the circles of two covers (road-aligned, centres (d, s)).
+double circleGap(const planner::AgentSpec& a, const planner::AgentSpec& b) {
+  double best = std::numeric_limits<double>::infinity();
+  for (double oa : a.circle_offsets)
+    for (double ob : b.circle_offsets)
+      best = std::min(best, std::hypot(a.state[0] - b.state[0],
+                                       (a.state[1] + oa) - (b.state[1] + ob)));
+  return best - a.circle_radius - b.circle_radius;
+}
+
 planner::AgentSpec carSpec(const VehicleInfo& v, double s_origin, const ScenarioConfig& cfg) {
   planner::AgentSpec a;
   a.state = {v.road.d, v.road.s - s_origin, v.road.vd, v.road.vs};
   a.control_weights = {cfg.hypotheses.control_lat_weight, cfg.hypotheses.control_long_weight};
   a.speed_weight = cfg.hypotheses.speed_weight;
   a.lane_weight = cfg.hypotheses.lane_weight;
-  const CircleCover cover = coverRectangle(v.length, v.width, cfg.planner.circles_per_car);
+  const CircleCover cover = coverRectangle(v.length, v.width, circleCount(v.length, v.width, cfg));
   a.circle_offsets = cover.offsets;
   a.circle_radius = cover.radius + 0.5 * cfg.planner.safety_margin;
   a.bounds.push_back({planner::Component::kVLong, 0.0, kInf});  // no reversing on a highway
@@ -133,7 +151,8 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   e.speed_target = cfg.ego.desired_speed;
   e.lane_weight = pc.lane_weight;
   e.lane_center = ego_target_d;
-  const CircleCover ego_cover = coverRectangle(cfg.ego.length, cfg.ego.width, pc.circles_per_car);
+  const CircleCover ego_cover =
+      coverRectangle(cfg.ego.length, cfg.ego.width, circleCount(cfg.ego.length, cfg.ego.width, cfg));
   e.circle_offsets = ego_cover.offsets;
   e.circle_radius = ego_cover.radius + 0.5 * pc.safety_margin;
   const double half_w = 0.5 * cfg.ego.width + pc.road_edge_margin;
@@ -146,12 +165,24 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   e.bounds.push_back({planner::Component::kALat, -pc.a_lat_max, pc.a_lat_max});
 
   const double prior = cfg.hypotheses.lane_change_prior;
+  const SceneCar* leader = nullptr;
+  const double target_half_width = 0.5 * sec.nearestLane(ego_target_d).width;
+  for (const SceneCar& car : cars) {
+    if (car.ds <= 0 || std::abs(car.info.road.d - ego_target_d) > target_half_width) continue;
+    if (!leader || car.ds < leader->ds) leader = &car;
+  }
   for (const SceneCar& car : cars) {
     const VehicleInfo& v = car.info;
     const RoadSection& csec = frame.sectionAt(v.road.s);
     const RoadLane& lane = csec.nearestLane(v.road.d);
     const bool ahead = car.ds > 0;
-    const planner::AgentSpec base = carSpec(v, s_origin, cfg);
+    planner::AgentSpec base = carSpec(v, s_origin, cfg);
+    // Circles that already overlap the ego's now (a conservative cover beside a wide truck, or a
+    // car closer than the margin) would make the first knots infeasible: shrink this car's
+    // radius to the current clearance, at least to half its width.
+    const double clearance = circleGap(sc.ego, base);
+    if (clearance < kStartClearance)
+      base.circle_radius = std::max(0.5 * v.width, base.circle_radius + clearance - kStartClearance);
 
     if (pc.variant == Variant::kPredictThenPlan) {
       planner::OtherAgentSpec o;
@@ -165,7 +196,7 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
       sc.ego.avoid.push_back(o.agent);
       sc.others.push_back(o);
       out.agents.push_back({v.id, "cv", 0.0, 0.0, v.road.d, v.road.vs});
-      out.key += o.agent + ";";
+      out.key += o.agent + (o.avoids_ego ? "+;" : "-;");  // ownership changes the shape
       continue;
     }
 
@@ -197,6 +228,9 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
           return oddsWeight(p);
       }
     };
+    // The nearest car ahead in the ego's target lane: the ego keeps a time headway behind every
+    // keep-lane replica of it (relaxed to the present gap when it is already closer).
+    const bool is_leader = &car == leader;
     for (size_t k = 0; k < speeds.size(); ++k) {
       const double p =
           p_keep * (cfg.hypotheses.speed_hypotheses ? cfg.hypotheses.speed_priors[k] : 1.0);
@@ -209,16 +243,24 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
       o.spec.speed_target = speeds[k].second;
       o.spec.lane_center = lane.dCenter;
       // Keep-lane: who is responsible for the gap between the ego and this car.
+      // The leader in the ego's target lane gets the following constraint below instead of
+      // circles (both would bound the same longitudinal gap: near-dependent active rows).
+      const bool follows = is_leader && pc.follow_headway_s > 0;
       if (pc.responsibility == Responsibility::kTrafficRules && ahead) {
         o.avoids_ego = false;
-        sc.ego.avoid.push_back(o.agent);
+        if (!follows) sc.ego.avoid.push_back(o.agent);
       } else {
-        o.avoids_ego = true;
+        o.avoids_ego = !follows;
+      }
+      if (follows) {
+        const double gap = 0.5 * (v.length + cfg.ego.length) + pc.follow_min_gap_m;
+        const double now = car.ds - pc.follow_headway_s * ego.road.vs;
+        sc.ego.follow.push_back({o.agent, std::min(gap, now - 0.5), pc.follow_headway_s});
       }
       sc.others.push_back(o);
       out.agents.push_back(
           {v.id, speeds[k].first, p, *o.politeness, lane.dCenter, speeds[k].second});
-      out.key += o.agent + ";";
+      out.key += o.agent + (o.avoids_ego ? "+" : "-") + (follows ? "f;" : ";");  // the shape
     }
     for (const auto& [kind, l] : targets) {
       planner::OtherAgentSpec o;
@@ -233,7 +275,7 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
       o.spec.terminal_lateral = l->dCenter;
       sc.others.push_back(o);
       out.agents.push_back({v.id, kind, p_each, *o.politeness, l->dCenter, v.road.vs});
-      out.key += o.agent + ";";
+      out.key += o.agent + (o.avoids_ego ? "+;" : "-;");  // ownership changes the shape
     }
   }
   return out;

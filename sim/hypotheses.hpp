@@ -36,7 +36,7 @@ struct HypothesisInfo {
 struct PlannerScene {
   planner::MultiHypothesisScene scene;
   std::vector<HypothesisInfo> agents;  ///< one per non-ego agent, in game order
-  std::string key;                     ///< identity of the agent set (same key: warm start ok)
+  std::string key;  ///< agents and constraint ownership: same key, same problem shape
   double s_origin = 0;
 };
 
