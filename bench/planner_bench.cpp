@@ -1,0 +1,148 @@
+// Benchmarks of the planner: one equality-constrained LQ feedback game solve with 4 players,
+// joint state 16, joint control 8, 50 stages and several active collision constraints (the
+// linearisation of the paper's Example A at its converged solution, with its working set), and
+// full SQP solves of Example A.
+#include <benchmark/benchmark.h>
+
+#include <memory>
+
+#include "planner/solver.hpp"
+
+namespace mhgame::planner {
+namespace {
+
+GameProblem example_a(double p) {
+  GameProblem g;
+  auto di = std::make_shared<DoubleIntegrator>(Integrator::ExplicitEuler);
+  g.dynamics = JointDynamics({di, di, di, di});
+  g.horizon = 50;
+  g.dt = 0.5;
+  const double init[4][4] = {{-2, -15, 0, 2.05}, {2, 0, 0, 1}, {2, 0, 0, 1}, {2, 13, 0, 1}};
+  const double rl[4] = {100, 1, 1, 1}, rg[4] = {100, 10, 10, 1}, vt[4] = {2.05, 1, 1, 1};
+  g.x0 = Vector::Zero(16);
+  std::vector<PlayerCost> own(4);
+  for (Index i = 0; i < 4; ++i) {
+    const auto s = static_cast<size_t>(i);
+    g.x0.segment(4 * i, 4) << init[s][0], init[s][1], init[s][2], init[s][3];
+    Matrix R = Matrix::Zero(2, 2);
+    R(0, 0) = rl[s];
+    R(1, 1) = rg[s];
+    own[s].add_running(1.0, make_control_cost(2 * i, R));
+    own[s].add_running(1.0, make_speed_tracking(4 * i + 3, vt[s]));
+  }
+  for (Index i = 0; i < 4; ++i)
+    g.players.push_back({"p" + std::to_string(i), i, own[static_cast<size_t>(i)]});
+  g.players[0].cost.add_scaled(own[2], p / (1 - p), false);
+  g.players[0].cost.add_scaled(own[1], (1 - p) / p, false);
+  auto coll = [&](Index owner, Index other) {
+    Constraint c;
+    c.function = std::make_shared<CollisionAvoidance>(4 * owner, 4 * owner + 1, 4 * other,
+                                                      4 * other + 1, 3.354102);
+    c.owner = owner;
+    g.constraints.push_back(c);
+  };
+  coll(1, 3);
+  coll(2, 0);
+  coll(3, 0);
+  Constraint b;
+  b.function = make_state_lower_bound(8, -2.1);
+  b.owner = 2;
+  g.constraints.push_back(b);
+  const double lanes[4] = {-2, 2, -2, 2};
+  for (Index i = 0; i < 4; ++i) {
+    Constraint c;
+    c.function = make_state_equality(4 * i, lanes[i]);
+    c.owner = i;
+    c.kind = ConstraintKind::Equality;
+    c.first_knot = c.last_knot = 50;
+    g.constraints.push_back(c);
+  }
+  g.guess.kind = InitialGuess::Kind::RolloutState;
+  g.guess.state = g.x0;
+  g.guess.state(3) = 1.0;
+  g.guess.state(10) = -0.1;
+  g.guess.state(11) = 2.0;
+  return g;
+}
+
+void BM_LqGameSolve(benchmark::State& state) {
+  const double p = 0.99;
+  GameProblem g = example_a(p);
+  GameSolver solver(g);
+  SolveResult res = solver.solve(g);
+  // Re-solve warm from the converged result: the last LQ game is the linearisation at the
+  // solution with the final working set.
+  res = solver.solve(g, WarmStart{&res, 0});
+  // Widen the working set: the linearised collision rows of the red lane-change replica
+  // (player 2, vs the ego) and the green car (player 3, vs the ego) at several knots become
+  // active equality rows, as in a working set with several active collision constraints.
+  LqGameDims dims = solver.last_lq_game().dims;
+  for (Index i = 2; i <= 3; ++i) dims.row_cap[static_cast<size_t>(i)] += 1;
+  LqGame lq(dims);
+  {
+    const LqGame& src = solver.last_lq_game();
+    lq.A = src.A;
+    lq.B = src.B;
+    lq.c = src.c;
+    lq.H = src.H;
+    lq.q = src.q;
+    lq.HT = src.HT;
+    lq.qT = src.qT;
+    lq.x0 = src.x0;
+    for (size_t i = 0; i < src.rows.size(); ++i)
+      for (size_t t = 0; t < src.rows[i].size(); ++t) {
+        lq.nrows[i][t] = src.nrows[i][t];
+        lq.rows[i][t].topRows(src.nrows[i][t]) = src.rows[i][t].topRows(src.nrows[i][t]);
+      }
+  }
+  const Index nx = 16, nu = 8;
+  Index collision_rows = 0;
+  for (Index owner : {2, 3}) {
+    CollisionAvoidance coll(4 * owner, 4 * owner + 1, 0, 1, 3.354102);
+    for (Index t : {10, 14, 18, 22, 26, 30}) {
+      const auto s = static_cast<size_t>(owner);
+      const auto ts = static_cast<size_t>(t);
+      Vector gx(nx), gu(nu);
+      coll.gradient(res.xs[ts], res.us[ts], gx, gu);
+      Index& r = lq.nrows[s][ts];
+      lq.rows[s][ts].row(r).setZero();
+      lq.rows[s][ts].row(r).head(nx) = gx.transpose();
+      // Active at the current point + 0.1 (so the solve moves the trajectory).
+      lq.rows[s][ts](r, nx + nu) = coll.value(res.xs[ts], res.us[ts]) - 0.1;
+      ++r;
+      ++collision_rows;
+    }
+  }
+  LqGameSolver lqs(lq.dims);
+  LqSolution sol(lq.dims);
+  Index active = 0;
+  for (const auto& pl : lq.nrows)
+    for (Index n : pl) active += n;
+  for (auto _ : state) {
+    lqs.solve(lq, StageEquilibrium::Nash, {}, sol);
+    benchmark::DoNotOptimize(sol.x.back().data());
+  }
+  state.counters["active_rows"] = static_cast<double>(active);
+  state.counters["collision_rows"] = static_cast<double>(collision_rows);
+  state.counters["lq_residual"] = sol.stationarity_residual;
+  state.counters["status_ok"] = sol.status == LqStatus::Ok ? 1 : 0;
+}
+BENCHMARK(BM_LqGameSolve)->Unit(benchmark::kMicrosecond);
+
+void BM_SolveExampleA(benchmark::State& state) {
+  const double p = static_cast<double>(state.range(0)) / 100.0;
+  GameProblem g = example_a(p);
+  GameSolver solver(g);
+  SolveResult res = solver.make_result();
+  for (auto _ : state) {
+    solver.solve(g, res);
+    benchmark::DoNotOptimize(res.xs.back().data());
+  }
+  state.counters["lq_solves"] = static_cast<double>(res.stats.lq_solves);
+  state.counters["outer"] = static_cast<double>(res.stats.outer_iterations);
+  state.counters["converged"] = res.status == SolveStatus::Converged ? 1 : 0;
+}
+BENCHMARK(BM_SolveExampleA)->Arg(1)->Arg(99)->Unit(benchmark::kMillisecond);
+
+}  // namespace
+}  // namespace mhgame::planner

@@ -1,0 +1,119 @@
+#pragma once
+// Scalar constraint functions c(x, u) with analytic derivatives, and the Constraint record that
+// assigns one to exactly one player over a knot range. Inequalities mean c >= 0, equalities
+// c = 0. A constraint may depend on the joint state but only on its owner's control.
+#include <memory>
+#include <vector>
+
+#include "planner/types.hpp"
+
+namespace mhgame::planner {
+
+class ConstraintFunction {
+ public:
+  virtual ~ConstraintFunction() = default;
+  virtual double value(const Eigen::Ref<const Vector>& x,
+                       const Eigen::Ref<const Vector>& u) const = 0;
+  // Overwrites gx (nx) and gu (nu) with the gradient.
+  virtual void gradient(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u,
+                        Eigen::Ref<Vector> gx, Eigen::Ref<Vector> gu) const = 0;
+  // Adds w * Hessian into Hxx, Hux, Huu.
+  virtual void add_weighted_hessian(const Eigen::Ref<const Vector>& x,
+                                    const Eigen::Ref<const Vector>& u, double w,
+                                    Eigen::Ref<Matrix> Hxx, Eigen::Ref<Matrix> Hux,
+                                    Eigen::Ref<Matrix> Huu) const = 0;
+  // Range [first, last] of joint control indices the function depends on; false if it
+  // depends on the state only.
+  virtual bool control_range(Index* first, Index* last) const = 0;
+  virtual bool is_linear() const = 0;
+  // Throws InvalidProblem if it does not fit the joint dimensions.
+  virtual void validate(Index nx, Index nu) const = 0;
+};
+
+// ||(x[a0], x[a1]) - (x[b0], x[b1]) + offset|| - min_distance >= 0: centre-distance collision
+// avoidance; the constant offset (o0, o1) = (circle offset of a) - (circle offset of b) places
+// the two circles away from the agents' centres (a car covered by several circles).
+class CollisionAvoidance final : public ConstraintFunction {
+ public:
+  CollisionAvoidance(Index a0, Index a1, Index b0, Index b1, double min_distance,
+                     double offset0 = 0.0, double offset1 = 0.0);
+  double value(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u) const override;
+  void gradient(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u,
+                Eigen::Ref<Vector> gx, Eigen::Ref<Vector> gu) const override;
+  void add_weighted_hessian(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u,
+                            double w, Eigen::Ref<Matrix> Hxx, Eigen::Ref<Matrix> Hux,
+                            Eigen::Ref<Matrix> Huu) const override;
+  bool control_range(Index*, Index*) const override { return false; }
+  bool is_linear() const override { return false; }
+  void validate(Index nx, Index nu) const override;
+
+ private:
+  Index idx_[4];
+  double d_;
+  double off_[2];
+};
+
+// Affine in one component: sign * (z[index] - bound) >= 0 (or = 0), z = state or control.
+// sign = +1: lower bound z >= bound; sign = -1: upper bound z <= bound.
+class LinearComponent final : public ConstraintFunction {
+ public:
+  enum class Variable { State, Control };
+  LinearComponent(Variable var, Index index, double sign, double bound);
+  double value(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u) const override;
+  void gradient(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u,
+                Eigen::Ref<Vector> gx, Eigen::Ref<Vector> gu) const override;
+  void add_weighted_hessian(const Eigen::Ref<const Vector>&, const Eigen::Ref<const Vector>&,
+                            double, Eigen::Ref<Matrix>, Eigen::Ref<Matrix>,
+                            Eigen::Ref<Matrix>) const override {}
+  bool control_range(Index* first, Index* last) const override;
+  bool is_linear() const override { return true; }
+  void validate(Index nx, Index nu) const override;
+
+ private:
+  Variable var_;
+  Index index_;
+  double sign_, bound_;
+};
+
+// Sparse affine in the state: sum_k a_k x[i_k] + b >= 0 (or = 0). For example a following
+// (headway) constraint p_leader - p_ego - h v_ego - gap >= 0.
+class LinearStateCombination final : public ConstraintFunction {
+ public:
+  LinearStateCombination(std::vector<std::pair<Index, double>> terms, double offset);
+  double value(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u) const override;
+  void gradient(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u,
+                Eigen::Ref<Vector> gx, Eigen::Ref<Vector> gu) const override;
+  void add_weighted_hessian(const Eigen::Ref<const Vector>&, const Eigen::Ref<const Vector>&,
+                            double, Eigen::Ref<Matrix>, Eigen::Ref<Matrix>,
+                            Eigen::Ref<Matrix>) const override {}
+  bool control_range(Index*, Index*) const override { return false; }
+  bool is_linear() const override { return true; }
+  void validate(Index nx, Index nu) const override;
+
+ private:
+  std::vector<std::pair<Index, double>> terms_;
+  double offset_;
+};
+
+std::shared_ptr<ConstraintFunction> make_state_lower_bound(Index index, double bound);
+std::shared_ptr<ConstraintFunction> make_state_upper_bound(Index index, double bound);
+std::shared_ptr<ConstraintFunction> make_control_lower_bound(Index index, double bound);
+std::shared_ptr<ConstraintFunction> make_control_upper_bound(Index index, double bound);
+// x[index] - value (use as an equality, e.g. terminal p_lat(T) = lane centre).
+std::shared_ptr<ConstraintFunction> make_state_equality(Index index, double value);
+
+enum class ConstraintKind { Equality, Inequality };
+
+// One scalar constraint of one player at knots first_knot..last_knot (inclusive; knot T is the
+// terminal state, where the control is not available). last_knot = -1 means T.
+struct Constraint {
+  std::shared_ptr<const ConstraintFunction> function;
+  Index owner = -1;  // player index
+  ConstraintKind kind = ConstraintKind::Inequality;
+  Index first_knot = 0;
+  Index last_knot = -1;
+  Index last(Index horizon) const { return last_knot < 0 ? horizon : last_knot; }
+  bool active(Index t, Index horizon) const { return t >= first_knot && t <= last(horizon); }
+};
+
+}  // namespace mhgame::planner

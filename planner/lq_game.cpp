@@ -1,0 +1,608 @@
+// Equality-constrained LQ feedback game solver (see lq_game.hpp for the conventions).
+//
+// Backward pass, stage t, player i: stack the player's stage rows and its constraint-to-go
+// composed with the dynamics; Householder-reduce them on the player's own control columns:
+// the first rank_i rows are satisfiable by u^i, the rest do not depend on u^i ("left-over").
+// All players' stationarity (in their own control, others' stage controls fixed: Nash) and
+// satisfiable rows form one square system, affine in x_t, padded to size 2 nu (unused
+// multiplier slots get identity rows). Its solution gives u_t = K_t x_t + k_t. Left-over rows,
+// with the policy substituted, become the player's state constraint-to-go at stage t.
+// Multipliers: with all policies fixed, player i's whole-horizon KKT conditions give costates
+// lambda_t affine in the constraint multipliers; the control stationarity rows then determine
+// the multipliers by a (rank-revealing) least-squares solve whose residual is reported.
+#include "planner/lq_game.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+#include <utility>
+
+#include "planner/dense.hpp"
+
+namespace mhgame::planner {
+
+namespace {
+constexpr double kZeroRow = 1e-10;
+}  // namespace
+
+LqGame::LqGame(const LqGameDims& d) : dims(d) {
+  const Index T = d.horizon, nx = d.nx, nu = d.nu, N = d.num_players();
+  A.assign(static_cast<size_t>(T), Matrix::Zero(nx, nx));
+  B.assign(static_cast<size_t>(T), Matrix::Zero(nx, nu));
+  c.assign(static_cast<size_t>(T), Vector::Zero(nx));
+  H.assign(static_cast<size_t>(N),
+           std::vector<Matrix>(static_cast<size_t>(T), Matrix::Zero(nx + nu, nx + nu)));
+  q.assign(static_cast<size_t>(N),
+           std::vector<Vector>(static_cast<size_t>(T), Vector::Zero(nx + nu)));
+  HT.assign(static_cast<size_t>(N), Matrix::Zero(nx, nx));
+  qT.assign(static_cast<size_t>(N), Vector::Zero(nx));
+  rows.resize(static_cast<size_t>(N));
+  nrows.resize(static_cast<size_t>(N));
+  for (Index i = 0; i < N; ++i) {
+    rows[static_cast<size_t>(i)].assign(
+        static_cast<size_t>(T + 1), Matrix::Zero(d.row_cap[static_cast<size_t>(i)], nx + nu + 1));
+    nrows[static_cast<size_t>(i)].assign(static_cast<size_t>(T + 1), 0);
+  }
+  x0 = Vector::Zero(nx);
+}
+
+void LqGame::clear_rows() {
+  for (auto& v : nrows) std::fill(v.begin(), v.end(), 0);
+}
+
+LqSolution::LqSolution(const LqGameDims& d) {
+  const auto T = static_cast<size_t>(d.horizon);
+  const auto N = static_cast<size_t>(d.num_players());
+  K.assign(T, Matrix::Zero(d.nu, d.nx));
+  k.assign(T, Vector::Zero(d.nu));
+  x.assign(T + 1, Vector::Zero(d.nx));
+  u.assign(T, Vector::Zero(d.nu));
+  lambda.assign(N, std::vector<Vector>(T, Vector::Zero(d.nx)));
+  mu.resize(N);
+  for (size_t i = 0; i < N; ++i) mu[i] = Matrix::Zero(d.row_cap[i], d.horizon + 1);
+  regularisation.assign(N, std::vector<double>(T, 0.0));
+}
+
+LqGameSolver::LqGameSolver(const LqGameDims& d) : dims_(d) {
+  const Index T = d.horizon, nx = d.nx, nu = d.nu, N = d.num_players();
+  if (static_cast<Index>(d.u_dim.size()) != N || static_cast<Index>(d.row_cap.size()) != N)
+    throw InvalidProblem("LqGameDims: per-player vectors of different lengths");
+  Index cap_max = 0, mi_max = 0, nc_max = 0;
+  for (Index i = 0; i < N; ++i) {
+    const auto s = static_cast<size_t>(i);
+    cap_max = std::max(cap_max, d.row_cap[s]);
+    mi_max = std::max(mi_max, d.u_dim[s]);
+    nc_max = std::max(nc_max, d.row_cap[s] * (T + 1));
+    P_.push_back(Matrix::Zero(nx, nx));
+    p_.push_back(Vector::Zero(nx));
+    F_.push_back(Matrix::Zero(d.row_cap[s] + nx, nx + 1));
+    M_.push_back(Matrix::Zero(d.row_cap[s] + nx, nx + nu + 1));
+    BiP_.push_back(Matrix::Zero(d.u_dim[s], nx));
+  }
+  nF_.assign(static_cast<size_t>(N), 0);
+  nM_.assign(static_cast<size_t>(N), 0);
+  rank_.assign(static_cast<size_t>(N), 0);
+  Acl_.assign(static_cast<size_t>(T), Matrix::Zero(nx, nx));
+  ccl_.assign(static_cast<size_t>(T), Vector::Zero(nx));
+  S_ = Matrix::Zero(2 * nu, 2 * nu);
+  R_ = Matrix::Zero(2 * nu, nx + 1);
+  Hreg_ = Matrix::Zero(nx + nu, nx + nu);
+  W1_ = Matrix::Zero(nu, nx);
+  tmpnn_ = Matrix::Zero(nx, nx);
+  Pnew_ = Matrix::Zero(nx, nx);
+  pnew_ = Vector::Zero(nx);
+  tmpn_ = Vector::Zero(nx);
+  tmpn2_ = Vector::Zero(nx);
+  grad_ = Vector::Zero(nx + nu);
+  const Index work = std::max(
+      {cap_max + nx, T * mi_max + 1, (nx + nu) * (nx + nu), nc_max + 1, mi_max * mi_max * 4});
+  work_.assign(static_cast<size_t>(2 * work + 16), 0.0);
+  iwork_.assign(static_cast<size_t>(std::max({4 * nu, nc_max + 1, nx + nu + 1}) + 16), 0);
+  E_ = Matrix::Zero(nx, std::max<Index>(nc_max, 1));
+  E2_ = E_;
+  Wls_ = Matrix::Zero(std::max<Index>(T * mi_max, 1), nc_max + 1);
+  G_ = Matrix::Zero(nx, std::max<Index>(T, 1));
+  for (Index i = 0; i < N; ++i) {
+    Qu_.push_back(Matrix::Zero(nu, nx + nu + 1));
+    Nn_.push_back(Matrix::Zero(d.u_dim[static_cast<size_t>(i)], d.u_dim[static_cast<size_t>(i)]));
+  }
+  nfree_.assign(static_cast<size_t>(N), 0);
+  BP_ = Matrix::Zero(nu, nx);
+  Wcp_ = Matrix::Zero(nu, nu);
+  Ycp_ = Matrix::Zero(nu, nu);
+  WYcp_ = Matrix::Zero(nu, nu);
+  Gcp_ = Matrix::Zero(nu, nu);
+  Pcp_ = Matrix::Zero(nu, nu);
+  Dcp_ = Matrix::Zero(nu, std::max<Index>(mi_max, 1));
+  a_ = Vector::Zero(nx);
+  a2_ = Vector::Zero(nx);
+  col_knot_.assign(static_cast<size_t>(nc_max + 1), 0);
+  col_row_.assign(static_cast<size_t>(nc_max + 1), 0);
+}
+
+namespace {
+
+// Normalises rows [0, nr) of M by the norm of their first `ng` (gradient) entries; drops rows
+// with zero gradient (compacting). Returns the new row count, or -1 if a dropped row has a
+// non-zero constant (last column), i.e. the rows are inconsistent.
+Index normalise_rows(Eigen::Ref<Matrix> M, Index nr, Index ng, double feas_tol) {
+  const Index last = M.cols() - 1;
+  Index out = 0;
+  for (Index r = 0; r < nr; ++r) {
+    const double s = M.row(r).head(ng).norm();
+    if (s <= kZeroRow) {
+      if (std::abs(M(r, last)) > feas_tol) return -1;
+      continue;
+    }
+    if (out != r) M.row(out) = M.row(r);
+    M.row(out) /= s;
+    ++out;
+  }
+  return out;
+}
+
+// Basis Z (mi x (mi - rank), column-major into `out`) of the nullspace of the satisfiable
+// rows' own-control part: rows [0, rank) of W at columns [c0, c0+mi), upper-trapezoidal in
+// pivot order after householder_reduce. Returns mi - rank.
+Index own_nullspace(const Eigen::Ref<const Matrix>& W, Index rank, Index c0, Index mi,
+                    const Index* piv, double* out) {
+  const Index nfree = mi - rank;
+  if (nfree <= 0) return 0;
+  Eigen::Map<Matrix> Z(out, mi, nfree);
+  Index f = 0;
+  for (Index j = 0; j < mi; ++j) {
+    bool is_piv = false;
+    for (Index q = 0; q < rank; ++q)
+      if (piv[q] == c0 + j) is_piv = true;
+    if (is_piv) continue;
+    Z.col(f).setZero();
+    Z(j, f) = 1.0;
+    for (Index kk = rank - 1; kk >= 0; --kk) {
+      double v = -W(kk, c0 + j);
+      for (Index q = kk + 1; q < rank; ++q) v -= W(kk, piv[q]) * Z(piv[q] - c0, f);
+      Z(piv[kk] - c0, f) = v / W(kk, piv[kk]);
+    }
+    Z.col(f).normalize();
+    ++f;
+  }
+  return nfree;
+}
+
+// Is the player's own control Hessian Q (mi x mi) positive definite on that nullspace?
+bool reduced_hessian_pd(const Eigen::Ref<const Matrix>& Q, const Eigen::Ref<const Matrix>& W,
+                        Index rank, Index c0, const Index* piv, double min_eig, double* work) {
+  const Index mi = Q.rows();
+  const Index nfree = own_nullspace(W, rank, c0, mi, piv, work);
+  if (nfree <= 0) return true;
+  Eigen::Map<Matrix> Z(work, mi, nfree);
+  Eigen::Map<Matrix> QZ(work + mi * nfree, mi, nfree);
+  Eigen::Map<Matrix> ZQZ(work + 2 * mi * nfree, nfree, nfree);
+  double* chol = work + 2 * mi * nfree + nfree * nfree;
+  QZ.noalias() = Q * Z;
+  ZQZ.noalias() = Z.transpose() * QZ;
+  return dense::is_positive_definite(ZQZ, min_eig, chol);
+}
+
+}  // namespace
+
+LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
+                             const LqSolverOptions& opt, LqSolution& sol) {
+  const bool cp = concept_kind == StageEquilibrium::ConstraintPreserving;
+  const Index T = dims_.horizon, nx = dims_.nx, nu = dims_.nu, N = dims_.num_players();
+  sol.status = LqStatus::Ok;
+  sol.failed_stage = sol.failed_player = -1;
+  sol.max_regularisation = 0.0;
+  sol.regularised_stages = 0;
+  sol.stationarity_residual = 0.0;
+  sol.min_pivot_ratio = 1.0;
+  auto fail = [&](LqStatus s, Index t, Index i) {
+    sol.status = s;
+    sol.failed_stage = t;
+    sol.failed_player = i;
+    return s;
+  };
+  double* work = work_.data();
+  Index* iwork = iwork_.data();
+
+  // Compresses player i's constraint-to-go F (nF x (nx+1)); false if inconsistent.
+  auto compress_ctg = [&](Index i) {
+    const auto s = static_cast<size_t>(i);
+    Matrix& F = F_[s];
+    Index nf = nF_[s];
+    if (nf == 0) return true;
+    nf = normalise_rows(F.topRows(nf), nf, nx, opt.feasibility_tol);
+    if (nf < 0) return false;
+    const Index r = dense::householder_reduce(F.topRows(nf), nf, 0, nx, opt.rank_tol, iwork, work);
+    for (Index row = r; row < nf; ++row)
+      if (std::abs(F(row, nx)) > opt.feasibility_tol) return false;
+    nF_[s] = r;
+    return true;
+  };
+
+  // Terminal value functions and constraint-to-go.
+  for (Index i = 0; i < N; ++i) {
+    const auto s = static_cast<size_t>(i);
+    P_[s] = g.HT[s];
+    p_[s] = g.qT[s];
+    const Index nr = g.nrows[s][static_cast<size_t>(T)];
+    const Matrix& rows = g.rows[s][static_cast<size_t>(T)];
+    for (Index r = 0; r < nr; ++r) {
+      F_[s].row(r).head(nx) = rows.row(r).head(nx);
+      F_[s](r, nx) = rows(r, nx + nu);
+    }
+    nF_[s] = nr;
+    if (!compress_ctg(i)) return fail(LqStatus::Infeasible, T, i);
+  }
+
+  for (Index t = T - 1; t >= 0; --t) {
+    const auto ts = static_cast<size_t>(t);
+    const Matrix& A = g.A[ts];
+    const Matrix& B = g.B[ts];
+    const Vector& c = g.c[ts];
+    S_.setZero();
+    R_.setZero();
+    Index nmu = 0;
+    for (Index i = 0; i < N; ++i) {
+      const auto s = static_cast<size_t>(i);
+      const Index o = dims_.u_off[s], mi = dims_.u_dim[s];
+      Matrix& M = M_[s];
+      const Matrix& F = F_[s];
+      Index nr = 0;
+      const Index ns = g.nrows[s][ts];
+      if (ns > 0) M.topRows(ns) = g.rows[s][ts].topRows(ns);
+      nr = ns;
+      const Index nf = nF_[s];
+      if (nf > 0) {
+        M.block(nr, 0, nf, nx).noalias() = F.topLeftCorner(nf, nx) * A;
+        M.block(nr, nx, nf, nu).noalias() = F.topLeftCorner(nf, nx) * B;
+        M.col(nx + nu).segment(nr, nf) = F.col(nx).head(nf);
+        M.col(nx + nu).segment(nr, nf).noalias() += F.topLeftCorner(nf, nx) * c;
+        nr += nf;
+      }
+      nr = normalise_rows(M.topRows(nr), nr, nx + nu, opt.feasibility_tol);
+      if (nr < 0) return fail(LqStatus::Infeasible, t, i);
+      Index* piv = iwork + 2 * nu + 2;  // after the LU permutation storage
+      const Index rank =
+          nr > 0 ? dense::householder_reduce(M.topRows(nr), nr, nx + o, mi, opt.rank_tol, piv, work)
+                 : 0;
+      nM_[s] = nr;
+      rank_[s] = rank;
+
+      // Player i's stationarity rows: Q^i_{u^i, .} = H_{u^i, .} + B_i' P (A, B, c) + B_i' p.
+      Matrix& BiP = BiP_[s];
+      BiP.noalias() = B.middleCols(o, mi).transpose() * P_[s];
+      const Matrix& H = g.H[s][ts];
+      S_.block(o, 0, mi, nu) = H.block(nx + o, nx, mi, nu);
+      S_.block(o, 0, mi, nu).noalias() += BiP * B;
+      R_.block(o, 0, mi, nx) = -H.block(nx + o, 0, mi, nx);
+      R_.block(o, 0, mi, nx).noalias() -= BiP * A;
+      R_.col(nx).segment(o, mi) = -g.q[s][ts].segment(nx + o, mi);
+      R_.col(nx).segment(o, mi).noalias() -= BiP * c;
+      R_.col(nx).segment(o, mi).noalias() -= B.middleCols(o, mi).transpose() * p_[s];
+
+      if (cp) {
+        // Constraint-preserving: every player's full control rows of its Q-function.
+        Matrix& Qu = Qu_[s];
+        BP_.noalias() = B.transpose() * P_[s];
+        Qu.leftCols(nx) = H.block(nx, 0, nu, nx);
+        Qu.leftCols(nx).noalias() += BP_ * A;
+        Qu.middleCols(nx, nu) = H.block(nx, nx, nu, nu);
+        Qu.middleCols(nx, nu).noalias() += BP_ * B;
+        Qu.col(nx + nu) = g.q[s][ts].tail(nu);
+        Qu.col(nx + nu).noalias() += BP_ * c;
+        Qu.col(nx + nu).noalias() += B.transpose() * p_[s];
+      }
+      // Regularise the player's own control Hessian only if its reduced Hessian is not PD.
+      double reg = 0.0;
+      if (rank < mi) {
+        const double scale = 1.0 + S_.block(o, o, mi, mi).cwiseAbs().maxCoeff();
+        double delta = 0.0;
+        for (int attempt = 0; attempt < 40; ++attempt) {
+          if (attempt > 0) {
+            delta = delta == 0.0 ? 1e-8 * scale : 4.0 * delta;
+            S_.block(o, o, mi, mi).diagonal().array() += delta - reg;
+            reg = delta;
+          }
+          if (reduced_hessian_pd(S_.block(o, o, mi, mi), M.topRows(std::max<Index>(rank, 1)), rank,
+                                 nx + o, piv, opt.min_hessian_eig * scale, work))
+            break;
+          if (attempt == 39) return fail(LqStatus::Singular, t, i);
+        }
+      }
+      sol.regularisation[s][ts] = reg;
+      if (cp) {
+        if (reg > 0.0) Qu_[s].block(o, nx + o, mi, mi).diagonal().array() += reg;
+        nfree_[s] = own_nullspace(M.topRows(std::max<Index>(rank, 1)), rank, nx + o, mi, piv,
+                                  Nn_[s].data());
+      }
+      if (reg > 0.0) {
+        ++sol.regularised_stages;
+        sol.max_regularisation = std::max(sol.max_regularisation, reg);
+      }
+
+      // Satisfiable rows and their multipliers (Lagrangian J - mu' row), packed after the
+      // controls: the stage system has size nu + sum_i rank_i.
+      for (Index kk = 0; kk < rank; ++kk) {
+        const Index row = nu + nmu + kk;
+        S_.row(row).head(nu) = M.row(kk).segment(nx, nu);
+        R_.row(row).head(nx) = -M.row(kk).head(nx);
+        R_(row, nx) = -M(kk, nx + nu);
+        for (Index a = 0; a < mi; ++a) S_(o + a, row) = -M(kk, nx + o + a);
+      }
+      nmu += rank;
+    }
+    const Index nsys = nu + nmu;
+    double ratio = 1.0;
+    if (cp) {
+      if (!constraint_preserving_stage(opt, &ratio)) return fail(LqStatus::Singular, t, -1);
+    } else if (!dense::lu_full_solve(S_.topLeftCorner(nsys, nsys), R_.topRows(nsys),
+                                     opt.singular_tol, iwork, &ratio)) {
+      return fail(LqStatus::Singular, t, -1);
+    }
+    sol.min_pivot_ratio = std::min(sol.min_pivot_ratio, ratio);
+    Matrix& K = sol.K[ts];
+    Vector& k = sol.k[ts];
+    K = R_.topLeftCorner(nu, nx);
+    k = R_.col(nx).head(nu);
+    Matrix& Acl = Acl_[ts];
+    Vector& ccl = ccl_[ts];
+    Acl = A;
+    Acl.noalias() += B * K;
+    ccl = c;
+    ccl.noalias() += B * k;
+
+    for (Index i = 0; i < N; ++i) {
+      const auto s = static_cast<size_t>(i);
+      const Index o = dims_.u_off[s], mi = dims_.u_dim[s];
+      // Left-over rows with the policy substituted -> constraint-to-go at stage t.
+      const Matrix& M = M_[s];
+      Matrix& F = F_[s];
+      const Index r0 = rank_[s], nl = nM_[s] - rank_[s];
+      if (nl > 0) {
+        F.topLeftCorner(nl, nx) = M.block(r0, 0, nl, nx);
+        F.topLeftCorner(nl, nx).noalias() += M.block(r0, nx, nl, nu) * K;
+        F.col(nx).head(nl) = M.col(nx + nu).segment(r0, nl);
+        F.col(nx).head(nl).noalias() += M.block(r0, nx, nl, nu) * k;
+      }
+      nF_[s] = nl;
+      if (!compress_ctg(i)) return fail(LqStatus::Infeasible, t, i);
+
+      // Value function: V_t(x) = Q^i(x, K x + k).
+      Hreg_ = g.H[s][ts];
+      const double reg = sol.regularisation[s][ts];
+      if (reg > 0.0) Hreg_.block(nx + o, nx + o, mi, mi).diagonal().array() += reg;
+      const auto Hxx = Hreg_.topLeftCorner(nx, nx);
+      const auto Hux = Hreg_.block(nx, 0, nu, nx);
+      const auto Huu = Hreg_.block(nx, nx, nu, nu);
+      const Vector& qv = g.q[s][ts];
+      tmpnn_.noalias() = P_[s] * Acl;
+      tmpn_ = p_[s];
+      tmpn_.noalias() += P_[s] * ccl;
+      // Cross terms are skipped when H_ux = 0 (costs separable in x and u, the usual case).
+      const bool cross = !(Hux.array() == 0.0).all();
+      // P_t = Hxx + Hux'K + K'(Hux + Huu K) + Acl' P_{t+1} Acl is symmetric: accumulate its
+      // lower triangle only (triangular products), then mirror.
+      W1_.noalias() = Huu * K;
+      if (cross) W1_ += Hux;
+      Pnew_ = Hxx;
+      if (cross) Pnew_.noalias() += Hux.transpose() * K;
+      Pnew_.triangularView<Eigen::Lower>() += K.transpose() * W1_;
+      Pnew_.triangularView<Eigen::Lower>() += Acl.transpose() * tmpnn_;
+      auto qu = grad_.head(nu);
+      qu = qv.tail(nu);
+      qu.noalias() += Huu * k;
+      pnew_ = qv.head(nx);
+      pnew_.noalias() += K.transpose() * qu;
+      if (cross) pnew_.noalias() += Hux.transpose() * k;
+      pnew_.noalias() += Acl.transpose() * tmpn_;
+      P_[s] = Pnew_.selfadjointView<Eigen::Lower>();
+      p_[s] = pnew_;
+    }
+  }
+
+  // Stage-0 left-over rows must hold at x0.
+  for (Index i = 0; i < N; ++i) {
+    const auto s = static_cast<size_t>(i);
+    for (Index r = 0; r < nF_[s]; ++r) {
+      const double v = F_[s].row(r).head(nx).dot(g.x0) + F_[s](r, nx);
+      if (std::abs(v) > opt.feasibility_tol * (1.0 + g.x0.cwiseAbs().maxCoeff()))
+        return fail(LqStatus::Infeasible, 0, i);
+    }
+  }
+
+  // Forward rollout.
+  sol.x[0] = g.x0;
+  for (Index t = 0; t < T; ++t) {
+    const auto ts = static_cast<size_t>(t);
+    sol.u[ts] = sol.k[ts];
+    sol.u[ts].noalias() += sol.K[ts] * sol.x[ts];
+    sol.x[ts + 1] = g.c[ts];
+    sol.x[ts + 1].noalias() += g.A[ts] * sol.x[ts];
+    sol.x[ts + 1].noalias() += g.B[ts] * sol.u[ts];
+  }
+  for (Index i = 0; i < N; ++i) recover_multipliers(g, i, sol);
+  return sol.status;
+}
+
+// Constraint-preserving stage system (solver-notes section 6). W stacks every player's
+// satisfiable rows (control part), Y their range-space columns (player j's row k acts along
+// its own control block), P = I - Y (W Y)^{-1} W. Player i's admissible deviations are
+// P E_i N_i (N_i: nullspace of its own satisfiable rows); its stationarity is
+// (P E_i N_i)' grad_u Q^i = 0. With all satisfiable rows this is square in u. Writes the
+// solution [K | k] into R_.topRows(nu).
+bool LqGameSolver::constraint_preserving_stage(const LqSolverOptions& opt, double* ratio) {
+  const Index nx = dims_.nx, nu = dims_.nu, N = dims_.num_players();
+  Index rtot = 0;
+  for (Index j = 0; j < N; ++j) rtot += rank_[static_cast<size_t>(j)];
+  auto S = S_.topLeftCorner(nu, nu);
+  auto R = R_.topRows(nu);
+  S.setZero();
+  R.setZero();
+  Index row = 0;
+  auto Wm = Wcp_.topRows(rtot);
+  auto Ym = Ycp_.leftCols(rtot);
+  Ym.setZero();
+  for (Index j = 0; j < N; ++j) {
+    const auto s = static_cast<size_t>(j);
+    const Index o = dims_.u_off[s], mj = dims_.u_dim[s];
+    const Matrix& M = M_[s];
+    for (Index kk = 0; kk < rank_[s]; ++kk, ++row) {
+      Wm.row(row) = M.row(kk).segment(nx, nu);
+      Ym.col(row).segment(o, mj) = M.row(kk).segment(nx + o, mj).transpose();
+      S.row(row) = M.row(kk).segment(nx, nu);
+      R.row(row).head(nx) = -M.row(kk).head(nx);
+      R(row, nx) = -M(kk, nx + nu);
+    }
+  }
+  // P = I - Y (W Y)^{-1} W.
+  Pcp_.setIdentity();
+  if (rtot > 0) {
+    auto WY = WYcp_.topLeftCorner(rtot, rtot);
+    WY.noalias() = Wm * Ym;
+    auto G = Gcp_.topRows(rtot);
+    G = Wm;
+    double r = 1.0;
+    if (!dense::lu_full_solve(WY, G, opt.singular_tol, iwork_.data(), &r)) return false;
+    Pcp_.noalias() -= Ym * G;
+  }
+  for (Index i = 0; i < N; ++i) {
+    const auto s = static_cast<size_t>(i);
+    const Index o = dims_.u_off[s], mi = dims_.u_dim[s], nf = nfree_[s];
+    if (nf == 0) continue;
+    auto D = Dcp_.leftCols(nf);
+    D.noalias() = Pcp_.middleCols(o, mi) * Eigen::Map<const Matrix>(Nn_[s].data(), mi, nf);
+    const Matrix& Qu = Qu_[s];
+    S.middleRows(row, nf).noalias() = D.transpose() * Qu.middleCols(nx, nu);
+    R.middleRows(row, nf).leftCols(nx).noalias() -= D.transpose() * Qu.leftCols(nx);  // R = 0 here
+    R.middleRows(row, nf).col(nx).noalias() -= D.transpose() * Qu.col(nx + nu);
+    row += nf;
+  }
+  if (row != nu) return false;
+  return dense::lu_full_solve(S, R, opt.singular_tol, iwork_.data(), ratio);
+}
+
+void LqGameSolver::recover_multipliers(const LqGame& g, Index i, LqSolution& sol) {
+  const Index T = dims_.horizon, nx = dims_.nx, nu = dims_.nu;
+  const auto s = static_cast<size_t>(i);
+  const Index o = dims_.u_off[s], mi = dims_.u_dim[s];
+  Index nc_total = 0;
+  for (Index t = 0; t <= T; ++t) nc_total += g.nrows[s][static_cast<size_t>(t)];
+  const Index nrow_ls = T * mi;
+  auto W = Wls_.topLeftCorner(nrow_ls, nc_total + 1);  // column 0: right-hand side
+  W.setZero();
+
+  // Gradient of player i's LQ cost at the solution, and x-gradient through others' policies.
+  auto stage_gradient = [&](Index t) {
+    const auto ts = static_cast<size_t>(t);
+    const Matrix& H = g.H[s][ts];
+    grad_ = g.q[s][ts];
+    grad_.noalias() += H.leftCols(nx) * sol.x[ts];
+    grad_.noalias() += H.rightCols(nu) * sol.u[ts];
+    const double reg = sol.regularisation[s][ts];
+    if (reg > 0.0) grad_.segment(nx + o, mi) += reg * sol.u[ts].segment(o, mi);
+  };
+  // Abar = A + B_{-i} K_{-i} = Acl - B_i K_i is applied as Abar' v = Acl' v - K_i' (B_i' v).
+  auto x_gradient_others = [&](Index t) {  // gx = grad_x + K_{-i}' grad_{u^-i} -> tmpn2_
+    const auto ts = static_cast<size_t>(t);
+    tmpn2_ = grad_.head(nx);
+    tmpn2_.noalias() += sol.K[ts].transpose() * grad_.tail(nu);
+    tmpn2_.noalias() -= sol.K[ts].middleRows(o, mi).transpose() * grad_.segment(nx + o, mi);
+  };
+
+  // lambda_{T-1} = grad l_T - C_T' mu_T.
+  Index nc = 0;
+  {
+    const auto Ts = static_cast<size_t>(T);
+    a_ = g.qT[s];
+    a_.noalias() += g.HT[s] * sol.x[Ts];
+    const Matrix& rows = g.rows[s][Ts];
+    for (Index r = 0; r < g.nrows[s][Ts]; ++r, ++nc) {
+      col_knot_[static_cast<size_t>(nc)] = T;
+      col_row_[static_cast<size_t>(nc)] = r;
+      E_.col(nc) = -rows.row(r).head(nx).transpose();
+    }
+  }
+  for (Index t = T - 1; t >= 0; --t) {
+    const auto ts = static_cast<size_t>(t);
+    const Index rb = t * mi;
+    const auto Bi = g.B[ts].middleCols(o, mi);
+    stage_gradient(t);
+    W.block(rb, 0, mi, 1) = grad_.segment(nx + o, mi);
+    W.block(rb, 0, mi, 1).noalias() += Bi.transpose() * a_;
+    if (nc > 0) W.block(rb, 1, mi, nc).noalias() = Bi.transpose() * E_.leftCols(nc);
+    const Matrix& rows = g.rows[s][ts];
+    const Index ns = g.nrows[s][ts];
+    for (Index r = 0; r < ns; ++r)
+      for (Index a = 0; a < mi; ++a) W(rb + a, 1 + nc + r) = -rows(r, nx + o + a);
+    if (t >= 1) {
+      x_gradient_others(t);
+      G_.col(t) = tmpn2_;
+      const Matrix& Acl = Acl_[ts];
+      const auto Ki = sol.K[ts].middleRows(o, mi);
+      a2_ = tmpn2_;
+      a2_.noalias() += Acl.transpose() * a_;
+      auto Bia = tmpn_.head(mi);  // scratch: B_i' a
+      Bia = W.block(rb, 0, mi, 1) - grad_.segment(nx + o, mi);
+      a2_.noalias() -= Ki.transpose() * Bia;
+      if (nc > 0) {
+        E2_.leftCols(nc).noalias() = Acl.transpose() * E_.leftCols(nc);
+        E2_.leftCols(nc).noalias() -= Ki.transpose() * W.block(rb, 1, mi, nc);
+      }
+      std::swap(a_, a2_);
+      std::swap(E_, E2_);
+    }
+    for (Index r = 0; r < ns; ++r) {
+      col_knot_[static_cast<size_t>(nc + r)] = t;
+      col_row_[static_cast<size_t>(nc + r)] = r;
+      E_.col(nc + r) = -rows.row(r).head(nx).transpose();
+    }
+    nc += ns;
+  }
+
+  // Least squares W_mu mu = -w by Householder with column pivoting.
+  double* work = work_.data();
+  double* muv = work + Wls_.rows() + 8;
+  Index* piv = iwork_.data();
+  const double scale = 1.0 + (nc_total > 0 ? W.rightCols(nc_total).cwiseAbs().maxCoeff() : 0.0);
+  const Index rank =
+      nc_total > 0 ? dense::householder_reduce(W, nrow_ls, 1, nc_total, 1e-10 * scale, piv, work)
+                   : 0;
+  for (Index j = 0; j < nc_total; ++j) muv[j] = 0.0;
+  for (Index kk = rank - 1; kk >= 0; --kk) {
+    double v = -W(kk, 0);
+    for (Index q = kk + 1; q < rank; ++q) v -= W(kk, piv[q]) * muv[piv[q] - 1];
+    muv[piv[kk] - 1] = v / W(kk, piv[kk]);
+  }
+  double res2 = 0.0;
+  for (Index r = rank; r < nrow_ls; ++r) res2 += W(r, 0) * W(r, 0);
+  sol.stationarity_residual = std::max(sol.stationarity_residual, std::sqrt(res2));
+  Matrix& mu = sol.mu[s];
+  mu.setZero();
+  for (Index j = 0; j < nc_total; ++j)
+    mu(col_row_[static_cast<size_t>(j)], col_knot_[static_cast<size_t>(j)]) = muv[j];
+
+  // Costates: lambda_{T-1} = grad l_T - C_T' mu_T; lambda_{t-1} = gx_t + Abar_t' lambda_t - C_t'
+  // mu_t.
+  {
+    const auto Ts = static_cast<size_t>(T);
+    Vector& lam = sol.lambda[s][Ts - 1];
+    lam = g.qT[s];
+    lam.noalias() += g.HT[s] * sol.x[Ts];
+    const Matrix& rows = g.rows[s][Ts];
+    for (Index r = 0; r < g.nrows[s][Ts]; ++r) lam -= mu(r, T) * rows.row(r).head(nx).transpose();
+  }
+  for (Index t = T - 1; t >= 1; --t) {
+    const auto ts = static_cast<size_t>(t);
+    Vector& lam = sol.lambda[s][ts - 1];
+    const Vector& lam_next = sol.lambda[s][ts];
+    lam = G_.col(t);
+    lam.noalias() += Acl_[ts].transpose() * lam_next;
+    auto Bil = grad_.head(mi);  // scratch: B_i' lambda_t
+    Bil.noalias() = g.B[ts].middleCols(o, mi).transpose() * lam_next;
+    lam.noalias() -= sol.K[ts].middleRows(o, mi).transpose() * Bil;
+    const Matrix& rows = g.rows[s][ts];
+    for (Index r = 0; r < g.nrows[s][ts]; ++r) lam -= mu(r, t) * rows.row(r).head(nx).transpose();
+  }
+}
+
+}  // namespace mhgame::planner

@@ -1,0 +1,109 @@
+#pragma once
+// Equality-constrained LQ feedback game: data (HPIPM style: sizes first, allocate once),
+// solution, and the solver (backward pass with constraint-to-go -> affine policies
+// u_t = K_t x_t + k_t for all players, forward rollout, whole-horizon multiplier recovery).
+//
+// Player i at stage t: cost 1/2 z'H z + q'z with z = [x_t; u_t] (joint u), terminal
+// 1/2 x'H_T x + q_T'x; constraints rows [C D e] meaning C x_t + D u_t + e = 0, where D may only
+// be non-zero on player i's control columns. Dynamics x_{t+1} = A x_t + B u_t + c.
+// Lagrangian of player i: J^i + sum_t lambda_t'(f_t - x_{t+1}) - sum mu'(constraint rows);
+// inequality multipliers (when the row is an active c >= 0) must be >= 0.
+#include <vector>
+
+#include "planner/types.hpp"
+
+namespace mhgame::planner {
+
+struct LqGameDims {
+  Index nx = 0, nu = 0, horizon = 0;
+  std::vector<Index> u_off, u_dim;  // per player control block
+  std::vector<Index> row_cap;       // per player: max constraint rows at one knot
+  Index num_players() const { return static_cast<Index>(u_off.size()); }
+};
+
+struct LqGame {
+  LqGame() = default;
+  explicit LqGame(const LqGameDims& dims);
+  LqGameDims dims;
+  std::vector<Matrix> A, B;  // [t], t < T
+  std::vector<Vector> c;
+  std::vector<std::vector<Matrix>> H;  // [i][t], (nx+nu)^2, t < T
+  std::vector<std::vector<Vector>> q;
+  std::vector<Matrix> HT;  // [i], nx x nx
+  std::vector<Vector> qT;
+  // rows[i][t]: row_cap[i] x (nx + nu + 1) buffer, first nrows[i][t] rows used (t = 0..T;
+  // at t = T the control columns must be zero).
+  std::vector<std::vector<Matrix>> rows;
+  std::vector<std::vector<Index>> nrows;
+  Vector x0;
+  void clear_rows();
+};
+
+enum class LqStatus { Ok, Infeasible, Singular };
+
+struct LqSolution {
+  LqSolution() = default;
+  explicit LqSolution(const LqGameDims& dims);
+  LqStatus status = LqStatus::Ok;
+  Index failed_stage = -1, failed_player = -1;
+  std::vector<Matrix> K;                    // [t] nu x nx
+  std::vector<Vector> k;                    // [t] nu
+  std::vector<Vector> x;                    // [t] t = 0..T
+  std::vector<Vector> u;                    // [t] t < T
+  std::vector<std::vector<Vector>> lambda;  // [i][t] costate of stage-t dynamics, t < T
+  std::vector<Matrix> mu;  // [i] row_cap x (T+1): multiplier of row r at knot t = mu[i](r, t)
+  // Regularisation added to player i's own control Hessian at stage t ("proximal" term).
+  std::vector<std::vector<double>> regularisation;  // [i][t]
+  double max_regularisation = 0.0;
+  Index regularised_stages = 0;
+  double stationarity_residual = 0.0;  // max over players of the KKT least-squares residual
+  double min_pivot_ratio = 1.0;        // worst stage-system conditioning indicator
+};
+
+struct LqSolverOptions {
+  double rank_tol = 1e-9;         // on normalised constraint rows
+  double feasibility_tol = 1e-8;  // left-over rows with no gradient must vanish to this
+  double singular_tol = 1e-13;    // stage system pivot ratio below this = singular
+  double min_hessian_eig = 1e-9;  // player's own control Hessian: regularise below this
+};
+
+class LqGameSolver {
+ public:
+  LqGameSolver() = default;
+  explicit LqGameSolver(const LqGameDims& dims);
+  // Solves the game; returns sol.status. Allocation-free once constructed. With
+  // ConstraintPreserving the multipliers are still the least-squares fit of each player's
+  // whole-horizon KKT conditions (others' policies fixed); the fit's residual is reported.
+  LqStatus solve(const LqGame& game, StageEquilibrium concept_kind, const LqSolverOptions& opt,
+                 LqSolution& sol);
+  const LqGameDims& dims() const { return dims_; }
+
+ private:
+  void recover_multipliers(const LqGame& game, Index player, LqSolution& sol);
+  bool constraint_preserving_stage(const LqSolverOptions& opt, double* ratio);
+
+  LqGameDims dims_;
+  // Per player: value function and constraint-to-go (up to nx + cap rows before compression).
+  std::vector<Matrix> P_, F_;
+  std::vector<Vector> p_;
+  std::vector<Index> nF_;
+  std::vector<Matrix> M_;  // per player, (cap + nx) x (nx + nu + 1)
+  std::vector<Index> nM_, rank_;
+  std::vector<Matrix> BiP_;  // per player m_i x nx
+  std::vector<Matrix> Acl_;  // per stage, closed-loop A + B K
+  std::vector<Vector> ccl_;
+  Matrix S_, R_, Hreg_, W1_, tmpnn_, Pnew_;
+  Vector pnew_, tmpn_, tmpn2_, grad_;
+  std::vector<double> work_;
+  std::vector<Index> iwork_;
+  // Multiplier recovery workspace.
+  Matrix E_, E2_, Wls_, G_;
+  // Constraint-preserving concept workspace.
+  std::vector<Matrix> Qu_, Nn_;
+  std::vector<Index> nfree_;
+  Matrix BP_, Wcp_, Ycp_, WYcp_, Gcp_, Pcp_, Dcp_;
+  Vector a_, a2_;
+  std::vector<Index> col_knot_, col_row_;
+};
+
+}  // namespace mhgame::planner

@@ -1,0 +1,155 @@
+#pragma once
+// The constrained feedback Nash game solver (GameSolver): an SQP outer loop (linearise the
+// dynamics and constraints, quadraticise each player's Lagrangian J - mu c + lambda'(f - x+),
+// constraint curvature entering with the minus sign), an active-set method over the
+// inequalities in which every iteration is one equality-constrained LQ feedback game solve
+// (lq_game.hpp): optional primal-dual working-set updates first, then the primal method (ratio
+// test, add the blocking row, drop the most negative multiplier, cycle guard), a backtracking
+// line search on the l1 constraint violation, a KKT-based stop and statuses that never say
+// Converged when a condition fails. Workspace is sized once per problem shape in the
+// constructor; solve(problem, result) does not touch the heap.
+//
+// Convergence (status Converged) requires, at the returned point with the returned
+// multipliers: inf-norm of the LQ step <= tol_step (for stage concept Nash this is every
+// player's first-order stationarity), constraint violation <= tol_feasibility,
+// max |mu g| <= tol_complementarity, and every inequality multiplier >= -tol_dual.
+// With StageEquilibrium::ConstraintPreserving the step condition means stationarity in that
+// concept; the multipliers are then a least-squares fit of each player's Nash KKT conditions
+// and stats.lq_residual (also inside kkt_residual) shows how far the point is from Nash.
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "planner/game.hpp"
+#include "planner/lq_game.hpp"
+
+namespace mhgame::planner {
+
+struct SolverOptions {
+  StageEquilibrium stage_equilibrium = StageEquilibrium::Nash;
+  Index max_outer_iterations = 100;
+  Index max_lq_solves = 2000;             // over the whole solve, active-set iterations included
+  Index max_active_set_iterations = 200;  // per outer iteration
+  double time_budget_seconds = 0.0;       // <= 0: off (default; results machine-independent)
+  double tol_step = 1e-6;                 // inf-norm of the LQ step (stationarity)
+  double tol_feasibility = 1e-6;          // constraint violation (inf-norm)
+  double tol_complementarity = 1e-6;      // max |mu * g| over inequalities
+  double tol_dual = 1e-8;                 // inequality multipliers >= -tol_dual
+  Index max_line_search_steps = 12;
+  // Cap on the inf-norm of an outer step (state and control, problem units): a crude trust
+  // region on top of the line search. Full LQ steps from a poor initial guess can land in a
+  // basin without a dual-feasible working set (Example A at p = 0.5 does with no cap).
+  // <= 0: off.
+  double max_step = 5.0;
+  // Active set: first drop every negative multiplier at once after a full step; on a repeated
+  // working set fall back to dropping the most negative one (classic primal active set).
+  bool batch_drops = false;
+  // Start each active-set solve with primal-dual working-set updates (all violated rows in,
+  // all negative multipliers out, per LQ solve), then the primal method if that cycles.
+  Index primal_dual_iterations = 20;  // 0: primal method only
+  // Stop with DualInfeasible after this many consecutive outer iterations whose active set
+  // found no working set with non-negative multipliers.
+  Index max_dual_infeasible_iterations = 10;
+  LqSolverOptions lq;
+  void validate() const;
+};
+
+struct SolveStats {
+  Index outer_iterations = 0;
+  Index lq_solves = 0;
+  Index active_constraints = 0;  // inequality (constraint, knot) pairs in the final working set
+  double kkt_residual = 0.0;     // max of the four below and the LQ least-squares residual
+  double stationarity = 0.0;     // inf-norm of the last LQ step
+  double feasibility = 0.0;      // max constraint violation at the returned point
+  double complementarity = 0.0;
+  double dual_violation = 0.0;      // max(0, -mu) over active inequalities
+  double lq_residual = 0.0;         // multiplier least-squares residual of the last LQ solve
+  double max_regularisation = 0.0;  // largest proximal term added to a control Hessian
+  Index regularised_stages = 0;     // (player, stage) pairs regularised, summed over LQ solves
+  double min_step_length = 1.0;     // smallest accepted line-search step
+  double time_total = 0.0, time_data = 0.0, time_lq = 0.0;  // seconds
+};
+
+struct SolveResult {
+  SolveStatus status = SolveStatus::NumericalFailure;
+  std::string message;
+  std::vector<Vector> xs;  // T+1 joint states
+  std::vector<Vector> us;  // T joint controls
+  // Joint affine feedback policy u_t = K_t x_t + k_t (rows of player i = its control block).
+  std::vector<Matrix> K;
+  std::vector<Vector> k;
+  // multipliers[c](t): multiplier of constraint c at knot t (0 where inactive / not defined).
+  // Sign convention: Lagrangian J - mu * c(x, u); inequalities need mu >= 0.
+  std::vector<Vector> multipliers;
+  std::vector<std::vector<char>> working_set;  // [c][t] inequality in the working set
+  std::vector<std::vector<Vector>> costates;   // [player][t], t < T
+  SolveStats stats;
+
+  // Player i's block of the policy at stage t.
+  Matrix player_gain(const GameProblem& p, Index player, Index t) const;
+  Vector player_offset(const GameProblem& p, Index player, Index t) const;
+};
+
+struct WarmStart {
+  const SolveResult* previous = nullptr;
+  Index shift = 0;  // stages to shift by (receding horizon)
+};
+
+class GameSolver {
+ public:
+  // Validates the problem and sizes every buffer for its shape. Throws InvalidProblem.
+  explicit GameSolver(const GameProblem& shape, SolverOptions options = {});
+  // Solves a problem of the constructed shape (throws InvalidProblem otherwise).
+  SolveResult solve(const GameProblem& problem, const WarmStart& warm = {});
+  // Allocation-free variant when `result` comes from make_result() (or a previous solve of
+  // this shape); other storage is re-sized first.
+  void solve(const GameProblem& problem, SolveResult& result, const WarmStart& warm = {});
+  SolveResult make_result() const;
+  const SolverOptions& options() const { return opt_; }
+  // The last LQ game (linearisation at the last outer iterate) and its solution (in step
+  // coordinates), for inspection and tests.
+  const LqGame& last_lq_game() const { return lq_; }
+  const LqSolution& last_lq_solution() const { return sol_; }
+  void set_options(const SolverOptions& o);
+
+ private:
+  void check_shape(const GameProblem& p) const;
+  void initialise(const GameProblem& p, const WarmStart& warm);
+  void evaluate_derivatives(const GameProblem& p);
+  void build_rows(const GameProblem& p);
+  double violation(const GameProblem& p, const std::vector<Vector>& xs,
+                   const std::vector<Vector>& us, double* l1) const;
+  double lin_value(Index c, Index t, const std::vector<Vector>& dx,
+                   const std::vector<Vector>& du) const;
+  double dual_violation(const GameProblem& p, const LqSolution& s, Index* worst_c,
+                        Index* worst_t) const;
+  SolveStatus active_set(const GameProblem& p, std::string& msg);
+  void rollout(const GameProblem& p, double alpha);
+  void take_multipliers(const GameProblem& p);
+  void measure(const GameProblem& p);
+  void write_result(const GameProblem& p, SolveResult& r) const;
+  bool time_exceeded() const;
+  std::uint64_t working_set_hash() const;
+
+  SolverOptions opt_;
+  Index nx_, nu_, T_, N_, C_;
+  LqGameDims dims_;
+  LqGame lq_;
+  LqGameSolver lqs_;
+  LqSolution sol_, prev_sol_, best_sol_;
+  std::vector<Vector> xbar_, ubar_, xtrial_, utrial_, dx_, du_;
+  Vector uzero_, gx_, gu_, tmpx_;
+  Matrix dummy_ux_, dummy_uu_;
+  std::vector<Vector> mu_;                                // [c] (T+1)
+  std::vector<std::vector<Vector>> lambda_;               // [i][t]
+  std::vector<std::vector<char>> W_, blocked_, W_best_;   // [c][t]
+  std::vector<std::vector<std::vector<Index>>> row_con_;  // [i][t][r] -> constraint
+  std::vector<Matrix> Gx_, Gu_;                           // [c]: nx x (T+1), nu x (T+1)
+  std::vector<Vector> gval_;                              // [c]: T+1
+  std::vector<std::uint64_t> hashes_;
+  std::vector<std::pair<Index, Index>> added_;
+  double t_start_ = 0.0;
+  SolveStats stats_;
+};
+
+}  // namespace mhgame::planner

@@ -1,0 +1,447 @@
+// Tests of the equality-constrained LQ feedback game solver against independent oracles:
+// coupled Riccati recursion (Basar & Olsder), value iteration, dense whole-trajectory KKT
+// solves (one player; best response of every player), and the open-loop Nash equilibrium.
+#include "planner/lq_game.hpp"
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <random>
+
+#include "lq_test_util.hpp"
+
+namespace mhgame::planner {
+namespace {
+
+using testing::best_response;
+using testing::BestResponse;
+using testing::make_dims;
+using testing::RandomGameSpec;
+
+// Classical game: g^i = 1/2 (x'Q^i x + sum_j u^j' R^ij u^j), x+ = A x + sum_j B_j u^j.
+struct ClassicalGame {
+  Matrix A;
+  std::vector<Matrix> Bj;              // per player
+  std::vector<Matrix> Q;               // per player
+  std::vector<std::vector<Matrix>> R;  // R[i][j]
+  std::vector<Matrix> QT;
+};
+
+// Basar & Olsder Cor. 6.1 style recursion: returns gains P*_j (u^j = -P*_j x) at stage 0.
+std::vector<Matrix> coupled_riccati(const ClassicalGame& cg, Index T,
+                                    std::vector<std::vector<Matrix>>* gains_all = nullptr) {
+  const size_t N = cg.Bj.size();
+  const Index nx = cg.A.rows();
+  std::vector<Matrix> Z = cg.QT;
+  std::vector<Matrix> Pstar(N);
+  if (gains_all) gains_all->assign(static_cast<size_t>(T), {});
+  for (Index t = T - 1; t >= 0; --t) {
+    // Block system: row i: (R^ii + B_i'Z^i B_i) P_i + B_i'Z^i sum_{j!=i} B_j P_j = B_i'Z^i A.
+    std::vector<Index> off(N + 1, 0);
+    for (size_t i = 0; i < N; ++i) off[i + 1] = off[i] + cg.Bj[i].cols();
+    Matrix L = Matrix::Zero(off[N], off[N]);
+    Matrix Rhs = Matrix::Zero(off[N], nx);
+    for (size_t i = 0; i < N; ++i) {
+      for (size_t j = 0; j < N; ++j) {
+        Matrix blk = cg.Bj[i].transpose() * Z[i] * cg.Bj[j];
+        if (i == j) blk += cg.R[i][i];
+        L.block(off[i], off[j], cg.Bj[i].cols(), cg.Bj[j].cols()) = blk;
+      }
+      Rhs.middleRows(off[i], cg.Bj[i].cols()) = cg.Bj[i].transpose() * Z[i] * cg.A;
+    }
+    const Matrix Pall = L.fullPivLu().solve(Rhs);
+    Matrix F = cg.A;
+    for (size_t j = 0; j < N; ++j) {
+      Pstar[j] = Pall.middleRows(off[j], cg.Bj[j].cols());
+      F -= cg.Bj[j] * Pstar[j];
+    }
+    for (size_t i = 0; i < N; ++i) {
+      Matrix Zn = F.transpose() * Z[i] * F + cg.Q[i];
+      for (size_t j = 0; j < N; ++j) Zn += Pstar[j].transpose() * cg.R[i][j] * Pstar[j];
+      Z[i] = Zn;
+    }
+    if (gains_all) (*gains_all)[static_cast<size_t>(t)] = Pstar;
+  }
+  return Pstar;
+}
+
+ClassicalGame random_classical(std::mt19937& rng, Index nx, const std::vector<Index>& m) {
+  ClassicalGame cg;
+  cg.A = Matrix::Identity(nx, nx) + testing::random_matrix(rng, nx, nx, 0.2);
+  const size_t N = m.size();
+  cg.R.assign(N, std::vector<Matrix>(N));
+  for (size_t i = 0; i < N; ++i) {
+    cg.Bj.push_back(testing::random_matrix(rng, nx, m[i], 0.7));
+    cg.Q.push_back(testing::random_spd(rng, nx, 0.2));
+    cg.QT.push_back(testing::random_spd(rng, nx, 0.2));
+  }
+  for (size_t i = 0; i < N; ++i)
+    for (size_t j = 0; j < N; ++j)
+      cg.R[i][j] = i == j ? testing::random_spd(rng, m[j], 1.0)
+                          : Matrix(0.3 * testing::random_spd(rng, m[j], 0.0));
+  return cg;
+}
+
+LqGame to_lq(const ClassicalGame& cg, const LqGameDims& d) {
+  LqGame g(d);
+  const Index nx = d.nx;
+  for (Index t = 0; t < d.horizon; ++t) {
+    const auto ts = static_cast<size_t>(t);
+    g.A[ts] = cg.A;
+    for (size_t j = 0; j < cg.Bj.size(); ++j) g.B[ts].middleCols(d.u_off[j], d.u_dim[j]) = cg.Bj[j];
+    for (size_t i = 0; i < cg.Bj.size(); ++i) {
+      Matrix& H = g.H[i][ts];
+      H.setZero();
+      H.topLeftCorner(nx, nx) = cg.Q[i];
+      for (size_t j = 0; j < cg.Bj.size(); ++j)
+        H.block(nx + d.u_off[j], nx + d.u_off[j], d.u_dim[j], d.u_dim[j]) = cg.R[i][j];
+    }
+  }
+  for (size_t i = 0; i < cg.Bj.size(); ++i) g.HT[i] = cg.QT[i];
+  return g;
+}
+
+TEST(LqGame, UnconstrainedMatchesCoupledRiccati) {
+  std::mt19937 rng(7);
+  for (const std::vector<Index>& m : {std::vector<Index>{1, 2}, std::vector<Index>{2, 1, 2}}) {
+    RandomGameSpec sp;
+    sp.nx = 5;
+    sp.m = m;
+    sp.horizon = 12;
+    const LqGameDims d = make_dims(sp, std::vector<Index>(m.size(), 1));
+    const ClassicalGame cg = random_classical(rng, sp.nx, m);
+    LqGame g = to_lq(cg, d);
+    g.x0 = testing::random_matrix(rng, sp.nx, 1);
+    LqGameSolver solver(d);
+    LqSolution sol(d);
+    ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok);
+    std::vector<std::vector<Matrix>> gains;
+    coupled_riccati(cg, sp.horizon, &gains);
+    for (Index t = 0; t < sp.horizon; ++t)
+      for (size_t j = 0; j < m.size(); ++j) {
+        const Matrix Kj = sol.K[static_cast<size_t>(t)].middleRows(d.u_off[j], d.u_dim[j]);
+        EXPECT_LT((Kj + gains[static_cast<size_t>(t)][j]).norm(), 1e-9 * (1 + Kj.norm()))
+            << "stage " << t << " player " << j;
+        EXPECT_LT(sol.k[static_cast<size_t>(t)].norm(), 1e-12);
+      }
+    EXPECT_EQ(sol.regularised_stages, 0);
+    EXPECT_LT(sol.stationarity_residual, 1e-9);
+  }
+}
+
+TEST(LqGame, StationaryGameMatchesValueIteration) {
+  std::mt19937 rng(11);
+  RandomGameSpec sp;
+  sp.nx = 3;
+  sp.m = {1, 1};
+  sp.horizon = 400;
+  ClassicalGame cg = random_classical(rng, sp.nx, sp.m);
+  cg.A *= 0.8;  // stable enough for the value iteration to converge
+  const LqGameDims d = make_dims(sp, {1, 1});
+  LqGame g = to_lq(cg, d);
+  LqGameSolver solver(d);
+  LqSolution sol(d);
+  ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok);
+  // Value iteration to the fixed point of the coupled algebraic Riccati equations.
+  std::vector<Matrix> prev = coupled_riccati(cg, 1);
+  std::vector<Matrix> cur;
+  Index iters = 2;
+  for (; iters < 5000; iters *= 2) {
+    cur = coupled_riccati(cg, iters);
+    double diff = 0;
+    for (size_t j = 0; j < cur.size(); ++j) diff = std::max(diff, (cur[j] - prev[j]).norm());
+    prev = cur;
+    if (diff < 1e-13) break;
+  }
+  for (size_t j = 0; j < cur.size(); ++j) {
+    const Matrix Kj = sol.K[0].middleRows(d.u_off[j], d.u_dim[j]);
+    EXPECT_LT((Kj + cur[j]).norm(), 1e-8);
+  }
+  // The algebraic fixed point: one more Riccati step does not change the gains.
+  const std::vector<Matrix> more = coupled_riccati(cg, 2 * iters);
+  for (size_t j = 0; j < cur.size(); ++j) EXPECT_LT((more[j] - cur[j]).norm(), 1e-10);
+}
+
+TEST(LqGame, OnePlayerEqualityConstrainedMatchesDenseKkt) {
+  for (unsigned seed : {1u, 2u, 3u, 4u}) {
+    std::mt19937 rng(seed);
+    RandomGameSpec sp;
+    sp.nx = 4;
+    sp.m = {2};
+    sp.horizon = 8;
+    const LqGameDims d = make_dims(sp, {2});
+    LqGame g(d);
+    testing::fill_random_game(rng, sp, g);
+    // Rows at stage 2 (two rows, more than the control can satisfy at once with the terminal
+    // row two stages later), stage 5 and the terminal knot.
+    testing::add_random_row(rng, g, 0, 2);
+    testing::add_random_row(rng, g, 0, 5);
+    testing::add_random_row(rng, g, 0, 6);
+    testing::add_random_row(rng, g, 0, 8);
+    testing::add_random_row(rng, g, 0, 8);
+    LqGameSolver solver(d);
+    LqSolution sol(d);
+    ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok) << seed;
+    BestResponse br;
+    ASSERT_TRUE(best_response(g, sol, 0, br));
+    for (Index t = 0; t <= sp.horizon; ++t)
+      EXPECT_LT((sol.x[static_cast<size_t>(t)] - br.x[static_cast<size_t>(t)]).norm(), 1e-8)
+          << "seed " << seed << " t " << t;
+    for (Index t = 0; t < sp.horizon; ++t)
+      EXPECT_LT((sol.u[static_cast<size_t>(t)] - br.ui[static_cast<size_t>(t)]).norm(), 1e-8);
+    EXPECT_LT((sol.mu[0] - br.mu).norm(), 1e-7 * (1 + br.mu.norm())) << sol.mu[0] << "\n" << br.mu;
+    EXPECT_LT(sol.stationarity_residual, 1e-8);
+    // Constraints hold.
+    for (Index t = 0; t <= sp.horizon; ++t) {
+      const auto ts = static_cast<size_t>(t);
+      for (Index r = 0; r < g.nrows[0][ts]; ++r) {
+        const auto row = g.rows[0][ts].row(r);
+        double v = row.head(sp.nx).dot(sol.x[ts]) + row(sp.nx + 2);
+        if (t < sp.horizon) v += row.segment(sp.nx, 2).dot(sol.u[ts]);
+        EXPECT_NEAR(v, 0.0, 1e-9);
+      }
+    }
+  }
+}
+
+// For every player: fix the others' policies and solve the player's own constrained LQR over
+// the whole horizon (dense KKT). The equilibrium trajectory, controls and multipliers must
+// be the best response.
+void expect_best_responses(const LqGame& g, const LqSolution& sol, double tol) {
+  for (Index i = 0; i < g.dims.num_players(); ++i) {
+    BestResponse br;
+    ASSERT_TRUE(best_response(g, sol, i, br));
+    const auto s = static_cast<size_t>(i);
+    const Index o = g.dims.u_off[s], mi = g.dims.u_dim[s];
+    for (Index t = 0; t <= g.dims.horizon; ++t)
+      EXPECT_LT((sol.x[static_cast<size_t>(t)] - br.x[static_cast<size_t>(t)]).norm(), tol)
+          << "player " << i << " t " << t;
+    for (Index t = 0; t < g.dims.horizon; ++t)
+      EXPECT_LT(
+          (sol.u[static_cast<size_t>(t)].segment(o, mi) - br.ui[static_cast<size_t>(t)]).norm(),
+          tol);
+    EXPECT_LT((sol.mu[s] - br.mu).norm(), 1e2 * tol * (1 + br.mu.norm())) << "player " << i;
+  }
+}
+
+TEST(LqGame, FeedbackNashIsBestResponseOnRandomConstrainedGames) {
+  int solved = 0;
+  for (unsigned seed = 100; seed < 112; ++seed) {
+    std::mt19937 rng(seed);
+    RandomGameSpec sp;
+    sp.nx = 6;
+    sp.m = {2, 1, 2};
+    sp.horizon = 7;
+    const LqGameDims d = make_dims(sp, {2, 2, 2});
+    LqGame g(d);
+    testing::fill_random_game(rng, sp, g);
+    testing::add_random_row(rng, g, 0, 3);
+    testing::add_random_row(rng, g, 0, 7);
+    testing::add_random_row(rng, g, 1, 4);
+    testing::add_random_row(rng, g, 2, 2);
+    testing::add_random_row(rng, g, 2, 6);
+    testing::add_random_row(rng, g, 2, 7);
+    LqGameSolver solver(d);
+    LqSolution sol(d);
+    ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok) << seed;
+    EXPECT_LT(sol.stationarity_residual, 1e-7);
+    expect_best_responses(g, sol, 1e-6);
+    ++solved;
+  }
+  EXPECT_EQ(solved, 12);
+}
+
+// Open-loop Nash equilibrium by one dense solve of all players' trajectory KKT conditions.
+std::vector<Vector> open_loop_nash(const LqGame& g) {
+  const Index nx = g.dims.nx, nu = g.dims.nu, T = g.dims.horizon, N = g.dims.num_players();
+  // Unknowns: x_1..x_T, u_0..u_{T-1}, lambda^i_0..lambda^i_{T-1} for each i.
+  const Index nX = T * nx, nU = T * nu, nL = N * T * nx, n = nX + nU + nL;
+  auto xc = [&](Index t) { return (t - 1) * nx; };
+  auto uc = [&](Index t) { return nX + t * nu; };
+  auto lc = [&](Index i, Index t) { return nX + nU + (i * T + t) * nx; };
+  Matrix M = Matrix::Zero(n, n);
+  Vector b = Vector::Zero(n);
+  Index row = 0;
+  for (Index t = 0; t < T; ++t) {  // dynamics
+    const auto ts = static_cast<size_t>(t);
+    M.block(row, xc(t + 1), nx, nx) = Matrix::Identity(nx, nx);
+    M.block(row, uc(t), nx, nu) = -g.B[ts];
+    if (t >= 1) M.block(row, xc(t), nx, nx) = -g.A[ts];
+    b.segment(row, nx) = g.c[ts] + (t == 0 ? Vector(g.A[ts] * g.x0) : Vector::Zero(nx));
+    row += nx;
+  }
+  for (Index i = 0; i < N; ++i) {
+    const auto s = static_cast<size_t>(i);
+    const Index o = g.dims.u_off[s], mi = g.dims.u_dim[s];
+    for (Index t = 0; t < T; ++t) {
+      const auto ts = static_cast<size_t>(t);
+      const Matrix& H = g.H[s][ts];
+      // d/du^i_t: H_{u^i,x} x_t + H_{u^i,u} u_t + q + B_i' lambda_t = 0.
+      M.block(row, uc(t), mi, nu) = H.block(nx + o, nx, mi, nu);
+      if (t >= 1) M.block(row, xc(t), mi, nx) = H.block(nx + o, 0, mi, nx);
+      M.block(row, lc(i, t), mi, nx) = g.B[ts].middleCols(o, mi).transpose();
+      b.segment(row, mi) = -g.q[s][ts].segment(nx + o, mi);
+      if (t == 0) b.segment(row, mi) -= H.block(nx + o, 0, mi, nx) * g.x0;
+      row += mi;
+      // d/dx_t (t >= 1): H_xx x + H_xu u + q_x + A' lambda_t - lambda_{t-1} = 0.
+      if (t >= 1) {
+        M.block(row, xc(t), nx, nx) = H.topLeftCorner(nx, nx);
+        M.block(row, uc(t), nx, nu) = H.block(0, nx, nx, nu);
+        M.block(row, lc(i, t), nx, nx) = g.A[ts].transpose();
+        M.block(row, lc(i, t - 1), nx, nx) = -Matrix::Identity(nx, nx);
+        b.segment(row, nx) = -g.q[s][ts].head(nx);
+        row += nx;
+      }
+    }
+    M.block(row, xc(T), nx, nx) = g.HT[s];
+    M.block(row, lc(i, T - 1), nx, nx) = -Matrix::Identity(nx, nx);
+    b.segment(row, nx) = -g.qT[s];
+    row += nx;
+  }
+  EXPECT_EQ(row, n);
+  const Vector z = M.fullPivLu().solve(b);
+  std::vector<Vector> xs(static_cast<size_t>(T + 1));
+  xs[0] = g.x0;
+  for (Index t = 1; t <= T; ++t) xs[static_cast<size_t>(t)] = z.segment(xc(t), nx);
+  return xs;
+}
+
+TEST(LqGame, FeedbackAndOpenLoopDifferForTwoCoupledPlayersCoincideForOne) {
+  std::mt19937 rng(5);
+  {
+    RandomGameSpec sp;
+    sp.nx = 4;
+    sp.m = {1, 1};
+    sp.horizon = 10;
+    const LqGameDims d = make_dims(sp, {1, 1});
+    LqGame g(d);
+    testing::fill_random_game(rng, sp, g);
+    LqGameSolver solver(d);
+    LqSolution sol(d);
+    ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok);
+    const auto ol = open_loop_nash(g);
+    double diff = 0;
+    for (size_t t = 0; t < ol.size(); ++t) diff = std::max(diff, (ol[t] - sol.x[t]).norm());
+    EXPECT_GT(diff, 1e-3);
+  }
+  {
+    RandomGameSpec sp;
+    sp.nx = 4;
+    sp.m = {2};
+    sp.horizon = 10;
+    const LqGameDims d = make_dims(sp, {1});
+    LqGame g(d);
+    testing::fill_random_game(rng, sp, g);
+    LqGameSolver solver(d);
+    LqSolution sol(d);
+    ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok);
+    const auto ol = open_loop_nash(g);
+    for (size_t t = 0; t < ol.size(); ++t) EXPECT_LT((ol[t] - sol.x[t]).norm(), 1e-9);
+  }
+}
+
+TEST(LqGame, InconsistentRowsReportInfeasible) {
+  std::mt19937 rng(3);
+  RandomGameSpec sp;
+  sp.nx = 3;
+  sp.m = {1};
+  sp.horizon = 4;
+  const LqGameDims d = make_dims(sp, {2});
+  LqGame g(d);
+  testing::fill_random_game(rng, sp, g);
+  // Two contradictory terminal rows: x_T[0] = 1 and x_T[0] = 2.
+  g.rows[0][4].row(0).setZero();
+  g.rows[0][4](0, 0) = 1.0;
+  g.rows[0][4](0, sp.nx + 1) = -1.0;
+  g.rows[0][4].row(1).setZero();
+  g.rows[0][4](1, 0) = 1.0;
+  g.rows[0][4](1, sp.nx + 1) = -2.0;
+  g.nrows[0][4] = 2;
+  LqGameSolver solver(d);
+  LqSolution sol(d);
+  EXPECT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Infeasible);
+  // A row on the initial state only that x0 violates.
+  g.nrows[0][4] = 0;
+  g.rows[0][0].row(0).setZero();
+  g.rows[0][0](0, 1) = 1.0;
+  g.rows[0][0](0, sp.nx + 1) = -(g.x0(1) + 1.0);
+  g.nrows[0][0] = 1;
+  EXPECT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Infeasible);
+}
+
+}  // namespace
+}  // namespace mhgame::planner
+
+namespace mhgame::planner {
+namespace {
+
+// No player's control enters another player's constraint rows: every row is on the player's
+// own control directly (no constraint-to-go). The two stage concepts must agree.
+TEST(LqGame, StageConceptsAgreeWithoutCrossPlayerRows) {
+  for (unsigned seed = 40; seed < 46; ++seed) {
+    std::mt19937 rng(seed);
+    RandomGameSpec sp;
+    sp.nx = 5;
+    sp.m = {2, 2, 1};
+    sp.horizon = 6;
+    const LqGameDims d = make_dims(sp, {1, 1, 1});
+    LqGame g(d);
+    testing::fill_random_game(rng, sp, g);
+    testing::add_random_row(rng, g, 0, 1);
+    testing::add_random_row(rng, g, 0, 4);
+    testing::add_random_row(rng, g, 1, 2);
+    testing::add_random_row(rng, g, 2, 3);
+    LqGameSolver solver(d);
+    LqSolution a(d), b(d);
+    ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, a), LqStatus::Ok);
+    ASSERT_EQ(solver.solve(g, StageEquilibrium::ConstraintPreserving, {}, b), LqStatus::Ok);
+    for (Index t = 0; t < sp.horizon; ++t) {
+      const auto ts = static_cast<size_t>(t);
+      EXPECT_LT((a.K[ts] - b.K[ts]).norm(), 1e-8 * (1 + a.K[ts].norm())) << seed << " " << t;
+      EXPECT_LT((a.k[ts] - b.k[ts]).norm(), 1e-8 * (1 + a.k[ts].norm()));
+    }
+    for (size_t i = 0; i < 3; ++i)
+      EXPECT_LT((a.mu[i] - b.mu[i]).norm(), 1e-8 * (1 + a.mu[i].norm()));
+    EXPECT_LT(b.stationarity_residual, 1e-7);
+  }
+}
+
+// A player's state row two stages ahead becomes a constraint-to-go row that every player's
+// control reaches through B: the concepts differ, and only Nash passes the best-response check.
+TEST(LqGame, StageConceptsDifferWithCrossPlayerRows) {
+  std::mt19937 rng(77);
+  RandomGameSpec sp;
+  sp.nx = 4;
+  sp.m = {2, 2};
+  sp.horizon = 6;
+  const LqGameDims d = make_dims(sp, {1, 1});
+  LqGame g(d);
+  testing::fill_random_game(rng, sp, g);
+  testing::add_random_row(rng, g, 0, 6);  // terminal state rows
+  testing::add_random_row(rng, g, 1, 6);
+  LqGameSolver solver(d);
+  LqSolution a(d), b(d);
+  ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, a), LqStatus::Ok);
+  ASSERT_EQ(solver.solve(g, StageEquilibrium::ConstraintPreserving, {}, b), LqStatus::Ok);
+  double diff = 0;
+  for (size_t t = 0; t < a.x.size(); ++t) diff = std::max(diff, (a.x[t] - b.x[t]).norm());
+  EXPECT_GT(diff, 1e-4);
+  // Both satisfy every row.
+  for (const LqSolution* s : {&a, &b})
+    for (size_t i = 0; i < 2; ++i) {
+      const auto row = g.rows[i][6].row(0);
+      EXPECT_NEAR(row.head(sp.nx).dot(s->x[6]) + row(sp.nx + 4), 0.0, 1e-9);
+    }
+  expect_best_responses(g, a, 1e-6);
+  // The constraint-preserving solution is not a best response for at least one player.
+  double worst = 0;
+  for (Index i = 0; i < 2; ++i) {
+    BestResponse br;
+    ASSERT_TRUE(best_response(g, b, i, br));
+    for (size_t t = 0; t < br.x.size(); ++t) worst = std::max(worst, (br.x[t] - b.x[t]).norm());
+  }
+  EXPECT_GT(worst, 1e-4);
+}
+
+}  // namespace
+}  // namespace mhgame::planner

@@ -1,0 +1,449 @@
+// Tests of the SQP / active-set game solver on small problems with known answers, the paper's
+// Example A, statuses, warm start, threads and bad input.
+#include "planner/solver.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <thread>
+
+#include "lq_test_util.hpp"
+#include "scenarios.hpp"
+
+namespace mhgame::planner {
+namespace {
+
+// One double integrator, one stage: min r u_long^2 + w (v_long(1) - v*)^2, u_long <= b, and an
+// inactive bound u_lat >= -10. Known active set {u_long <= b} and multiplier
+// mu = -(2 r b + 2 w dt (v0 + dt b - v*)) > 0.
+TEST(Solver, KnownActiveSetAndMultiplier) {
+  GameProblem g;
+  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
+  g.horizon = 1;
+  g.dt = 0.5;
+  g.x0 = Vector::Zero(4);
+  g.x0(3) = 1.0;
+  const double r = 1.0, w = 4.0, vstar = 3.0, b = 0.5, dt = 0.5, v0 = 1.0;
+  Player pl;
+  pl.agent = 0;
+  pl.cost.add_running(1.0, make_control_cost(0, r * Matrix::Identity(2, 2)));
+  pl.cost.add_terminal(w, make_speed_tracking(3, vstar));
+  g.players.push_back(pl);
+  Constraint c1;
+  c1.function = make_control_upper_bound(1, b);
+  c1.owner = 0;
+  c1.first_knot = 0;
+  c1.last_knot = 0;
+  Constraint c2 = c1;
+  c2.function = make_control_lower_bound(0, -10.0);
+  g.constraints = {c1, c2};
+  GameSolver solver(g);
+  const SolveResult res = solver.solve(g);
+  ASSERT_EQ(res.status, SolveStatus::Converged) << res.message;
+  // Unconstrained optimum u = w dt (v* - v0) / (r + w dt^2) = 2 > b.
+  EXPECT_NEAR(res.us[0](1), b, 1e-9);
+  EXPECT_NEAR(res.us[0](0), 0.0, 1e-9);
+  const double mu = -(2 * r * b + 2 * w * dt * (v0 + dt * b - vstar));
+  EXPECT_GT(mu, 0.0);
+  EXPECT_NEAR(res.multipliers[0](0), mu, 1e-8);
+  EXPECT_EQ(res.working_set[0][0], 1);
+  EXPECT_EQ(res.working_set[1][0], 0);
+  EXPECT_NEAR(res.multipliers[1](0), 0.0, 1e-12);
+  EXPECT_EQ(res.stats.active_constraints, 1);
+  EXPECT_LE(res.stats.kkt_residual, 1e-6);
+}
+
+// Honesty: a status is Converged only if every KKT condition holds; any other status comes
+// with the violated condition visible in the statistics.
+void expect_honest_status(const GameProblem& g, const SolveResult& r, const SolverOptions& o) {
+  if (r.status == SolveStatus::Converged) {
+    EXPECT_LE(r.stats.stationarity, o.tol_step);
+    EXPECT_LE(r.stats.feasibility, o.tol_feasibility);
+    EXPECT_LE(r.stats.complementarity, o.tol_complementarity);
+    EXPECT_LE(r.stats.dual_violation, o.tol_dual);
+    for (size_t c = 0; c < g.constraints.size(); ++c) {
+      if (g.constraints[c].kind == ConstraintKind::Inequality) {
+        EXPECT_GE(r.multipliers[c].minCoeff(), -o.tol_dual) << "constraint " << c;
+      }
+    }
+  } else if (r.status == SolveStatus::DualInfeasible) {
+    EXPECT_GT(r.stats.dual_violation, o.tol_dual);
+    EXPECT_FALSE(r.message.empty());
+  } else {
+    EXPECT_FALSE(r.message.empty());
+  }
+}
+
+TEST(Solver, ExampleAExtremeProbabilitiesConverge) {
+  for (double p : {0.01, 0.99}) {
+    GameProblem g = testing::example_a(p);
+    GameSolver solver(g);
+    const SolveResult res = solver.solve(g);
+    EXPECT_EQ(res.status, SolveStatus::Converged) << "p " << p << ": " << res.message;
+    expect_honest_status(g, res, solver.options());
+    // Terminal lanes reached; collision constraints hold at every knot.
+    EXPECT_NEAR(res.xs.back()(0), -2.0, 1e-6);
+    EXPECT_NEAR(res.xs.back()(8), -2.0, 1e-6);
+    EXPECT_NEAR(res.xs.back()(4), 2.0, 1e-6);
+    for (size_t c = 0; c < 3; ++c)
+      for (Index t = 0; t <= g.horizon; ++t) {
+        const auto ts = static_cast<size_t>(t);
+        const Vector u = t < g.horizon ? res.us[ts] : Vector::Zero(8);
+        EXPECT_GE(g.constraints[c].function->value(res.xs[ts], u), -1e-6);
+      }
+    std::printf("Example A p=%.2f: %s outer %ld lq %ld active %ld kkt %.2e reg %.1e time %.1f ms\n",
+                p, to_string(res.status), static_cast<long>(res.stats.outer_iterations),
+                static_cast<long>(res.stats.lq_solves),
+                static_cast<long>(res.stats.active_constraints), res.stats.kkt_residual,
+                res.stats.max_regularisation, 1e3 * res.stats.time_total);
+  }
+}
+
+// Example A at p = 0.5: converges with the default step cap; without it (full SQP steps) this
+// solver ends in a basin with no dual-feasible working set. Either way the status is honest.
+TEST(Solver, ExampleAIntermediateProbability) {
+  GameProblem g = testing::example_a(0.5);
+  {
+    GameSolver solver(g);
+    const SolveResult res = solver.solve(g);
+    EXPECT_EQ(res.status, SolveStatus::Converged) << res.message;
+    expect_honest_status(g, res, solver.options());
+  }
+  SolverOptions o;
+  o.max_step = 0.0;
+  GameSolver solver(g, o);
+  const SolveResult res = solver.solve(g);
+  expect_honest_status(g, res, solver.options());
+  std::printf("Example A p=0.50 without step cap: %s (%s) outer %ld lq %ld dual violation %.2e\n",
+              to_string(res.status), res.message.c_str(),
+              static_cast<long>(res.stats.outer_iterations), static_cast<long>(res.stats.lq_solves),
+              res.stats.dual_violation);
+}
+
+GameProblem one_player_bounds(double lo, double hi) {
+  GameProblem g;
+  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
+  g.horizon = 5;
+  g.dt = 0.5;
+  g.x0 = Vector::Zero(4);
+  Player pl;
+  pl.agent = 0;
+  pl.cost.add_running(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
+  pl.cost.add_running(1.0, make_speed_tracking(3, 2.0));
+  g.players.push_back(pl);
+  Constraint a;
+  a.function = make_state_lower_bound(3, lo);
+  a.owner = 0;
+  a.first_knot = a.last_knot = 3;
+  Constraint b = a;
+  b.function = make_state_upper_bound(3, hi);
+  g.constraints = {a, b};
+  return g;
+}
+
+TEST(Solver, ContradictoryEqualitiesReportInfeasible) {
+  GameProblem g = one_player_bounds(-10, 10);
+  for (double v : {1.0, 2.0}) {
+    Constraint c;
+    c.function = make_state_equality(0, v);
+    c.owner = 0;
+    c.kind = ConstraintKind::Equality;
+    c.first_knot = c.last_knot = g.horizon;
+    g.constraints.push_back(c);
+  }
+  GameSolver solver(g);
+  const SolveResult r = solver.solve(g);
+  EXPECT_EQ(r.status, SolveStatus::Infeasible) << r.message;
+  EXPECT_FALSE(r.message.empty());
+}
+
+TEST(Solver, ContradictoryBoundsAreNotConverged) {
+  // v_long(3) >= 1 and v_long(3) <= 0 cannot both hold.
+  GameProblem g = one_player_bounds(1.0, 0.0);
+  GameSolver solver(g);
+  const SolveResult r = solver.solve(g);
+  EXPECT_NE(r.status, SolveStatus::Converged) << r.message;
+  EXPECT_EQ(r.status, SolveStatus::Infeasible) << to_string(r.status) << ": " << r.message;
+}
+
+TEST(Solver, BoundsFeasibleCaseConvergesWithKktConditions) {
+  // v_long(3) <= 0.5 binds (target speed 2), lower bound inactive.
+  GameProblem g = one_player_bounds(-1.0, 0.5);
+  GameSolver solver(g);
+  const SolveResult r = solver.solve(g);
+  ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
+  EXPECT_NEAR(r.xs[3](3), 0.5, 1e-8);
+  EXPECT_GT(r.multipliers[1](3), 0.0);
+  EXPECT_EQ(r.multipliers[0](3), 0.0);
+  EXPECT_LE(r.stats.kkt_residual, 1e-6);
+}
+
+TEST(Solver, IterationCapReportsMaxIterations) {
+  GameProblem g = testing::example_a(0.01);
+  SolverOptions o;
+  o.max_outer_iterations = 1;
+  GameSolver solver(g, o);
+  const SolveResult r = solver.solve(g);
+  EXPECT_EQ(r.status, SolveStatus::MaxIterations) << r.message;
+  EXPECT_EQ(r.stats.outer_iterations, 1);
+  SolverOptions o2;
+  o2.max_lq_solves = 2;
+  GameSolver solver2(g, o2);
+  const SolveResult r2 = solver2.solve(g);
+  EXPECT_EQ(r2.status, SolveStatus::MaxIterations) << r2.message;
+  EXPECT_LE(r2.stats.lq_solves, 2);
+}
+
+TEST(Solver, TimeBudgetIsOffByDefaultAndHonouredWhenSet) {
+  GameProblem g = testing::example_a(0.01);
+  SolverOptions o;
+  EXPECT_LE(o.time_budget_seconds, 0.0);
+  o.time_budget_seconds = 1e-9;
+  GameSolver solver(g, o);
+  const SolveResult r = solver.solve(g);
+  EXPECT_EQ(r.status, SolveStatus::TimeBudgetExceeded);
+}
+
+TEST(Solver, WarmStartFromOwnResultConvergesImmediately) {
+  GameProblem g = testing::example_a(0.01);
+  GameSolver solver(g);
+  const SolveResult cold = solver.solve(g);
+  ASSERT_EQ(cold.status, SolveStatus::Converged);
+  const SolveResult warm = solver.solve(g, WarmStart{&cold, 0});
+  ASSERT_EQ(warm.status, SolveStatus::Converged);
+  EXPECT_EQ(warm.stats.outer_iterations, 1);
+  EXPECT_LE(warm.stats.lq_solves, 2);
+  for (size_t t = 0; t < cold.xs.size(); ++t) EXPECT_LT((cold.xs[t] - warm.xs[t]).norm(), 1e-6);
+  // Receding horizon: shift by one stage from the next state.
+  GameProblem g1 = g;
+  g1.x0 = cold.xs[1];
+  g1.guess.kind = InitialGuess::Kind::None;
+  const SolveResult shifted = solver.solve(g1, WarmStart{&cold, 1});
+  EXPECT_EQ(shifted.status, SolveStatus::Converged) << shifted.message;
+  EXPECT_LT(shifted.stats.lq_solves, cold.stats.lq_solves);
+}
+
+// At a converged nonlinear game, the LQ game of the final linearisation has the zero step as
+// its feedback Nash equilibrium: every player's best response (others' policies fixed) is the
+// zero step too, with the same multipliers.
+TEST(Solver, ConvergedNonlinearGamePassesBestResponseCheck) {
+  for (double p : {0.01, 0.99}) {
+    GameProblem g = testing::example_a(p);
+    GameSolver solver(g);
+    const SolveResult r = solver.solve(g);
+    ASSERT_EQ(r.status, SolveStatus::Converged) << p;
+    const LqGame& lq = solver.last_lq_game();
+    const LqSolution& sol = solver.last_lq_solution();
+    for (Index i = 0; i < 4; ++i) {
+      testing::BestResponse br;
+      ASSERT_TRUE(testing::best_response(lq, sol, i, br));
+      double dev = 0;
+      for (const auto& x : br.x) dev = std::max(dev, x.cwiseAbs().maxCoeff());
+      for (const auto& u : br.ui) dev = std::max(dev, u.cwiseAbs().maxCoeff());
+      EXPECT_LT(dev, 1e-6) << "p " << p << " player " << i;
+      EXPECT_LT((br.mu - sol.mu[static_cast<size_t>(i)]).cwiseAbs().maxCoeff(),
+                1e-6 * (1 + br.mu.cwiseAbs().maxCoeff()));
+    }
+  }
+}
+
+TEST(Solver, ConcurrentSolvesMatchSequentialOnes) {
+  GameProblem g1 = testing::example_a(0.01), g2 = testing::example_a(0.99);
+  GameSolver s1(g1), s2(g2);
+  const SolveResult a1 = s1.solve(g1), a2 = s2.solve(g2);
+  SolveResult b1, b2;
+  std::thread t1([&] {
+    GameSolver s(g1);
+    b1 = s.solve(g1);
+  });
+  std::thread t2([&] {
+    GameSolver s(g2);
+    b2 = s.solve(g2);
+  });
+  t1.join();
+  t2.join();
+  EXPECT_EQ(a1.status, b1.status);
+  EXPECT_EQ(a2.status, b2.status);
+  EXPECT_EQ(a1.stats.lq_solves, b1.stats.lq_solves);
+  EXPECT_EQ(a2.stats.lq_solves, b2.stats.lq_solves);
+  for (size_t t = 0; t < a1.xs.size(); ++t) {
+    EXPECT_EQ(a1.xs[t], b1.xs[t]);
+    EXPECT_EQ(a2.xs[t], b2.xs[t]);
+  }
+  for (size_t c = 0; c < a1.multipliers.size(); ++c)
+    EXPECT_EQ(a1.multipliers[c], b1.multipliers[c]);
+}
+
+TEST(Solver, BadInputIsAClearError) {
+  const GameProblem good = testing::example_a(0.5);
+  auto expect_invalid = [](const GameProblem& g, const char* what) {
+    try {
+      GameSolver s(g);
+      ADD_FAILURE() << "accepted: " << what;
+    } catch (const InvalidProblem& e) {
+      EXPECT_FALSE(std::string(e.what()).empty());
+    }
+  };
+  {
+    GameProblem g = good;
+    g.x0 = Vector::Zero(15);
+    expect_invalid(g, "x0 size");
+  }
+  {
+    GameProblem g = good;
+    g.x0(3) = std::nan("");
+    expect_invalid(g, "NaN x0");
+  }
+  {
+    GameProblem g = good;
+    g.x0(0) = INFINITY;
+    expect_invalid(g, "inf x0");
+  }
+  {
+    GameProblem g = good;
+    g.players[0].cost.running[0].weight = std::nan("");
+    expect_invalid(g, "NaN weight");
+  }
+  {
+    GameProblem g = good;
+    g.players[1].cost.running[1].weight = INFINITY;
+    expect_invalid(g, "inf weight");
+  }
+  {
+    GameProblem g = good;
+    g.constraints[0].owner = -1;
+    expect_invalid(g, "constraint without player");
+  }
+  {
+    GameProblem g = good;
+    g.horizon = -3;
+    expect_invalid(g, "negative horizon");
+  }
+  {
+    GameProblem g = good;
+    g.horizon = 0;
+    expect_invalid(g, "zero horizon");
+  }
+  {
+    GameProblem g = good;
+    Constraint c;
+    c.function = make_control_upper_bound(0, 1.0);  // player 0's control...
+    c.owner = 1;                                    // ...owned by player 1
+    c.last_knot = 3;
+    g.constraints.push_back(c);
+    expect_invalid(g, "constraint on another player's control");
+  }
+  {
+    GameProblem g = good;
+    g.players[2].agent = 0;
+    expect_invalid(g, "two players on one agent");
+  }
+  {
+    GameProblem g = good;
+    g.players[0].cost.add_terminal(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
+    expect_invalid(g, "terminal cost on control");
+  }
+  {
+    GameProblem g = good;
+    g.players[0].cost.add_running(1.0, make_speed_tracking(99, 1.0));
+    expect_invalid(g, "state index out of range");
+  }
+  EXPECT_THROW(QuadraticControlCost(0, Matrix::Identity(2, 3)), InvalidProblem);
+  EXPECT_THROW(CollisionAvoidance(0, 1, 2, 3, std::nan("")), InvalidProblem);
+  // A solver built for one shape refuses another.
+  GameSolver s(good);
+  GameProblem other = good;
+  other.constraints.pop_back();
+  EXPECT_THROW(s.solve(other), InvalidProblem);
+  SolverOptions bad;
+  bad.tol_step = -1;
+  EXPECT_THROW(GameSolver(good, bad), InvalidProblem);
+}
+
+}  // namespace
+}  // namespace mhgame::planner
+
+namespace mhgame::planner {
+namespace {
+
+// Two unicycles (nonlinear dynamics: the Lagrangian Hessians carry the costate-weighted
+// dynamics curvature) on crossing paths; player 1 owns the collision constraint.
+GameProblem unicycle_game() {
+  GameProblem g;
+  auto uni = std::make_shared<Unicycle>();
+  g.dynamics = JointDynamics({uni, uni});
+  g.horizon = 30;
+  g.dt = 0.2;
+  g.x0 = Vector::Zero(8);
+  g.x0 << 0.0, 0.0, 0.0, 1.0,              // player 0: along +x at speed 1
+      3.0, -2.5, 1.5707963267948966, 1.0;  // player 1: along +y, crossing
+  for (Index i = 0; i < 2; ++i) {
+    Player pl;
+    pl.agent = i;
+    pl.cost.add_running(1.0, make_control_cost(2 * i, Matrix::Identity(2, 2)));
+    pl.cost.add_running(2.0, make_speed_tracking(4 * i + 3, 1.2));
+    g.players.push_back(pl);
+  }
+  g.players[0].cost.add_running(1.0, make_lane_tracking(1, 0.0));  // keep y = 0
+  g.players[1].cost.add_running(1.0, make_lane_tracking(4, 3.0));  // keep x = 3
+  Constraint c;
+  c.function = std::make_shared<CollisionAvoidance>(4, 5, 0, 1, 1.0);
+  c.owner = 1;
+  g.constraints.push_back(c);
+  return g;
+}
+
+TEST(Solver, NonlinearUnicycleGameConvergesToFeedbackNash) {
+  GameProblem g = unicycle_game();
+  GameSolver solver(g);
+  const SolveResult r = solver.solve(g);
+  ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
+  expect_honest_status(g, r, solver.options());
+  EXPECT_GE(r.stats.active_constraints, 1);
+  for (Index t = 0; t <= g.horizon; ++t)
+    EXPECT_GE(g.constraints[0].function->value(r.xs[static_cast<size_t>(t)], Vector::Zero(4)),
+              -1e-6);
+  // Dynamics hold along the returned trajectory.
+  for (Index t = 0; t < g.horizon; ++t) {
+    Vector xn(8);
+    g.dynamics.step(r.xs[static_cast<size_t>(t)], r.us[static_cast<size_t>(t)], g.dt, xn);
+    EXPECT_LT((xn - r.xs[static_cast<size_t>(t + 1)]).norm(), 1e-12);
+  }
+  const LqGame& lq = solver.last_lq_game();
+  const LqSolution& sol = solver.last_lq_solution();
+  for (Index i = 0; i < 2; ++i) {
+    testing::BestResponse br;
+    ASSERT_TRUE(testing::best_response(lq, sol, i, br));
+    double dev = 0;
+    for (const auto& x : br.x) dev = std::max(dev, x.cwiseAbs().maxCoeff());
+    EXPECT_LT(dev, 1e-6) << "player " << i;
+  }
+}
+
+}  // namespace
+}  // namespace mhgame::planner
+
+namespace mhgame::planner {
+namespace {
+
+TEST(Solver, ExampleBExtremeProbabilitiesConverge) {
+  for (double p : {0.01, 0.99}) {
+    GameProblem g = testing::example_b(p);
+    GameSolver solver(g);
+    const SolveResult r = solver.solve(g);
+    EXPECT_EQ(r.status, SolveStatus::Converged) << "p " << p << ": " << r.message;
+    expect_honest_status(g, r, solver.options());
+    EXPECT_NEAR(r.xs.back()(0), -2.0, 1e-6);  // the ego ends in the left lane
+    for (size_t c = 0; c < 3; ++c)
+      for (Index t = 0; t <= g.horizon; ++t)
+        EXPECT_GE(g.constraints[c].function->value(r.xs[static_cast<size_t>(t)], Vector::Zero(8)),
+                  -1e-6);
+    std::printf("Example B p=%.2f: %s outer %ld lq %ld active %ld time %.1f ms\n", p,
+                to_string(r.status), static_cast<long>(r.stats.outer_iterations),
+                static_cast<long>(r.stats.lq_solves), static_cast<long>(r.stats.active_constraints),
+                1e3 * r.stats.time_total);
+  }
+}
+
+}  // namespace
+}  // namespace mhgame::planner
