@@ -58,7 +58,7 @@ struct SolveStats {
   Index outer_iterations = 0;
   Index lq_solves = 0;
   Index active_constraints = 0;  // inequality (constraint, knot) pairs in the final working set
-  double kkt_residual = 0.0;     // max of the four below and the LQ least-squares residual
+  double kkt_residual = 0.0;     // max of the four below and (Nash only) the lq_residual
   double stationarity = 0.0;     // inf-norm of the last LQ step
   double feasibility = 0.0;      // max constraint violation at the returned point
   double complementarity = 0.0;
