@@ -69,9 +69,9 @@ int runSolveCommand(const SolveArgs& a, const CommonOptions& opts) {
       ov.push_back("p." + name + "=" + v);
       const SceneConfig c = loadScene(a.config, ov);
       SolveJob job = runSolve(c);
-      const std::string dir = a.out + "/p_" + name + "=" + v;
+      const std::string dir = a.out + "/p_" + name + "-" + v;
       writeSolveOutputs(job, dir);
-      runs.push_back("p=" + v + "=" + dir + "/trajectory.csv");
+      runs.push_back("p=" + v + "@" + dir + "/trajectory.csv");
       printSummary(job, "p." + name + "=" + v);
       all_converged = all_converged && job.result.status == planner::SolveStatus::Converged;
     }

@@ -32,7 +32,7 @@ nlohmann::json solveStats(const SolveJob& job);
 /// Throws std::runtime_error naming the file on an I/O failure.
 void writeSolveOutputs(const SolveJob& job, const std::string& dir);
 
-/// Runs scripts/plot_solve.py on one or more trajectory files (label=path). Returns false (and
+/// Runs scripts/plot_solve.py on one or more trajectory files (label@path). Returns false (and
 /// logs why) if the plot could not be made; the data files stay valid either way.
 bool plotTrajectories(const std::vector<std::string>& runs, const SceneConfig& config,
                       const std::string& out_png, const std::string& title);

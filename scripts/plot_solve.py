@@ -4,7 +4,7 @@ markers, and a speed-over-time panel. Several runs (for example one per probabil
 `--compare-p`) overlay in one figure, like the paper's figures.
 
 Usage: plot_solve.py --out plot.png --lanes -2,2 --lane-width 4 RUN [RUN ...]
-where RUN is `trajectory.csv` or `LABEL=trajectory.csv`. Run with /usr/bin/python3 (Debian's
+where RUN is `trajectory.csv` or `LABEL@trajectory.csv`. Run with /usr/bin/python3 (Debian's
 matplotlib).
 """
 import argparse
@@ -45,7 +45,7 @@ def read_run(path):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("runs", nargs="+", help="trajectory.csv or LABEL=trajectory.csv")
+    ap.add_argument("runs", nargs="+", help="trajectory.csv or LABEL@trajectory.csv")
     ap.add_argument("--out", required=True)
     ap.add_argument("--lanes", default="-2,2", help="lane centres, comma separated")
     ap.add_argument("--lane-width", type=float, default=4.0)
@@ -55,7 +55,7 @@ def main():
 
     runs = []
     for r in args.runs:
-        label, path = (r.split("=", 1) if "=" in r else ("", r))
+        label, path = (r.split("@", 1) if "@" in r else ("", r))
         runs.append((label, read_run(path)))
     centres = [float(c) for c in args.lanes.split(",") if c.strip()]
     half = args.lane_width / 2
