@@ -39,7 +39,29 @@ int runCli(int argc, char** argv) {
   addSweepCommand(app, opts, action);
   addBenchCommand(app, opts, action);
   addReportCommand(app, opts, action);
+  addReplayCommand(app, opts, action);
 
+  // An unknown command word gets a clear message (CLI11 would only say a subcommand is needed).
+  for (int i = 1; i < argc; ++i) {
+    const std::string arg = argv[i];
+    if (arg == "--log-level") {
+      ++i;
+      continue;
+    }
+    if (arg.empty() || arg[0] == '-') continue;
+    std::string names;
+    bool known = false;
+    for (const CLI::App* sub : app.get_subcommands({})) {
+      names += (names.empty() ? "" : ", ") + sub->get_name();
+      known = known || sub->get_name() == arg;
+    }
+    if (!known) {
+      std::cerr << "mhgame: unknown command '" << arg << "' (commands: " << names
+                << "); see mhgame --help\n";
+      return kExitUsage;
+    }
+    break;
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -27,5 +27,6 @@ void addRunCommand(CLI::App& app, CommonOptions& opts, Action& action);     // c
 void addBenchCommand(CLI::App& app, CommonOptions& opts, Action& action);   // cmd_bench.cpp
 void addSweepCommand(CLI::App& app, CommonOptions& opts, Action& action);   // cmd_sweep.cpp
 void addReportCommand(CLI::App& app, CommonOptions& opts, Action& action);  // cmd_report.cpp
+void addReplayCommand(CLI::App& app, CommonOptions& opts, Action& action);  // cmd_replay.cpp
 
 }  // namespace mhgame::app

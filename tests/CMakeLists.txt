@@ -19,3 +19,14 @@ mhgame_test_suite(common_tests common mhgame_common)
 mhgame_test_suite(planner_tests planner mhgame_planner)
 mhgame_test_suite(sim_tests sim mhgame_sim)
 mhgame_test_suite(app_tests app mhgame_app)
+
+# The replay suite (tests/replay/README.md): fixed traffic seeds against their golden records,
+# exact (trajectory hash) in optimized builds, within the tolerances under the sanitizers.
+set(MHGAME_REPLAY_MODE "")
+if(MHGAME_SANITIZE)
+  set(MHGAME_REPLAY_MODE --tolerance)
+endif()
+add_test(NAME replay COMMAND mhgame replay ${CMAKE_CURRENT_SOURCE_DIR}/replay
+                             --out ${CMAKE_CURRENT_BINARY_DIR}/replay-out ${MHGAME_REPLAY_MODE})
+set_tests_properties(replay PROPERTIES LABELS replay ENVIRONMENT SUMO_HOME=/usr/share/sumo
+                                       TIMEOUT 900)

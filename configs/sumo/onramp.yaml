@@ -1,0 +1,32 @@
+# On-ramp merge: the ego enters from the 1-lane ramp onto a 2-lane highway; it must merge from
+# the acceleration lane (edge merge, lane 0, ends at x = 1096) into the highway's lanes before it
+# ends, then drive on along hw_down. Background traffic on the highway and the ramp. Relative
+# paths start at this file's folder.
+name: onramp
+description: "on-ramp merge onto a 2-lane highway in traffic, 40 s"
+sumo:
+  network: ../../networks/onramp/onramp.net.xml
+  routes: [../../networks/onramp/onramp.rou.xml]
+  step_length: 0.1
+  seed: 3
+ego:
+  route: [ramp, merge, hw_down]
+  depart_lane: "0"
+  depart_pos: 250
+  depart_time: 30          # let the background traffic fill the road first
+  depart_speed: 20
+  desired_speed: 28
+episode:
+  duration_s: 40
+  stop_on_collision: true
+planner:
+  variant: game
+  horizon_s: 6
+  knot_dt: 0.2
+  replan_period_s: 0.2
+scene:
+  range_ahead_m: 100
+  range_behind_m: 50
+  max_cars: 3
+hypotheses:
+  lane_change_prior: 0.1
