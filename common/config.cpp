@@ -131,7 +131,8 @@ YAML::Node Document::nodeAt(const std::string& key_path) const {
       const size_t index = std::stoul(key_path.substr(i + 1, close - i - 1));
       if (!cur.IsSequence() || index >= cur.size()) return YAML::Node(YAML::NodeType::Undefined);
       const YAML::Node& seq = cur;
-      cur.reset(seq[index]);
+      const YAML::Node item = seq[index];
+      cur.reset(item);
       i = close + 1;
       continue;
     }
@@ -139,7 +140,9 @@ YAML::Node Document::nodeAt(const std::string& key_path) const {
     if (end == std::string::npos) end = key_path.size();
     if (!cur.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
     const YAML::Node& map = cur;
-    cur.reset(map[key_path.substr(i, end - i)]);
+    const YAML::Node child = map[key_path.substr(i, end - i)];
+    if (!child.IsDefined()) return YAML::Node(YAML::NodeType::Undefined);  // no zombie reset
+    cur.reset(child);
     i = end;
   }
   return cur;

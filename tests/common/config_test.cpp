@@ -239,6 +239,15 @@ TEST(Config, MissingFileNamesIt) {
   }
 }
 
+TEST(Config, NodeAtFindsNestedKeysAndReportsMissingOnes) {
+  Document doc = Document::fromString("a:\n  b: [1, {c: 2}]\n", "t.yaml");
+  EXPECT_EQ(doc.nodeAt("a.b[1].c").as<int>(), 2);
+  EXPECT_EQ(doc.locate(doc.nodeAt("a.b[1].c"), "a.b[1].c"), "t.yaml:2:14");
+  EXPECT_FALSE(doc.nodeAt("a.x").IsDefined());
+  EXPECT_FALSE(doc.nodeAt("a.b[5]").IsDefined());
+  EXPECT_FALSE(doc.nodeAt("a.b[1].z").IsDefined());
+}
+
 TEST(Config, ClosestKeyOnlyForPlausibleTypos) {
   EXPECT_EQ(closestKey("iteratons", {"iterations", "tolerance"}), "iterations");
   EXPECT_EQ(closestKey("zzzzzzzzzz", {"iterations", "tolerance"}), "");
