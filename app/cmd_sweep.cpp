@@ -5,6 +5,7 @@
 
 #include "app/cli.hpp"
 #include "app/command.hpp"
+#include "sim/scenario_config.hpp"
 #include "sim/sweep_config.hpp"
 #include "sim/sweep_runner.hpp"
 #include "sim/sweep_slurm.hpp"
@@ -33,6 +34,13 @@ int runSweep(const SweepArgs& a, const CommonOptions& opts) {
   if (a.file.empty())
     throw config::ConfigError("(command line)", "", "mhgame sweep needs a SWEEP.yaml file");
   const sim::SweepSpec spec = sim::loadSweep(a.file, opts.overrides);
+  // With the real runner as the worker, dry-parse its config for every parameter set and
+  // variant: an unknown key or a bad value fails here, before any run starts.
+  if (spec.command.empty()) {
+    sim::checkRunConfigs(spec, [](const std::string& base, const std::vector<std::string>& ov) {
+      (void)sim::loadScenario(base, ov);
+    });
+  }
   const std::string out = a.out.empty() ? "results/" + spec.name : a.out;
 
   if (a.merge) {

@@ -9,6 +9,7 @@ seeds: {first: 1, count: 2}
 variants: [game, ignore]
 timeout_s: 600
 jobs: 2
+run_args: [--no-plot]   # mhgame run: skip the per-run plot
 slurm:
   shards: 4
   time: "00:30:00"

@@ -12,6 +12,7 @@ seeds: {first: 1, count: 20}
 variants: [game, ignore, cautious, predict_then_plan, sumo]
 timeout_s: 1800
 jobs: 2
+run_args: [--no-plot]   # mhgame run: skip the per-run plot
 slurm:
   shards: 35          # 20 runs per array task
   time: "04:00:00"

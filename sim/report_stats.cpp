@@ -1,0 +1,565 @@
+// Report statistics (Wilson, quantiles, seeded bootstrap, paired bootstrap) and the report's
+// markdown, CSV and plotting script.
+#include "sim/report_stats.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+namespace mhgame::sim {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (unsigned char c : s) {
+    h ^= c;
+    h *= 1099511628211ULL;
+  }
+  return h;
+}
+
+std::optional<double> asNumber(const std::string& s) {
+  if (s.empty()) return std::nullopt;
+  char* end = nullptr;
+  const double d = std::strtod(s.c_str(), &end);
+  if (end != s.c_str() + s.size()) return std::nullopt;
+  return d;
+}
+
+std::string fmt(double x, int prec = 3) {
+  if (!std::isfinite(x)) return "n/a";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*g", prec, x);
+  return buf;
+}
+std::string fmtFixed(double x, int prec = 2) {
+  if (!std::isfinite(x)) return "n/a";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.*f", prec, x);
+  return buf;
+}
+std::string csvNum(double x) {
+  if (!std::isfinite(x)) return "";
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.10g", x);
+  return buf;
+}
+std::string csvText(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string out = "\"";
+  for (char c : s) out += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return out + "\"";
+}
+
+// Values of a metric over runs (NULLs left out).
+std::vector<double> values(const std::vector<const RunRecord*>& runs, const std::string& metric) {
+  std::vector<double> out;
+  for (const auto* r : runs) {
+    const auto v = r->metric(metric);
+    if (v && std::isfinite(*v)) out.push_back(*v);
+  }
+  return out;
+}
+
+// The key pairing runs across variants: the seed and every parameter except `by`.
+std::string pairKey(const RunRecord& r, const std::string& by) {
+  std::string k = std::to_string(r.seed);
+  for (const auto& [key, v] : r.params)
+    if (key != by) k += ";" + key + "=" + v;
+  return k;
+}
+
+std::string paramValue(const RunRecord& r, const std::string& by) {
+  if (by.empty()) return "";
+  const std::string* v = r.param(by);
+  return v ? *v : "";
+}
+
+struct MetricDef {
+  const char* name;
+  MetricSummary GroupStats::*field;
+};
+const std::vector<MetricDef>& summarizedMetrics() {
+  static const std::vector<MetricDef> defs{{"min_ttc_s", &GroupStats::min_ttc},
+                                           {"min_gap_m", &GroupStats::min_gap},
+                                           {"jerk_long_rms", &GroupStats::jerk_long_rms},
+                                           {"jerk_lat_rms", &GroupStats::jerk_lat_rms},
+                                           {"accel_long_rms", &GroupStats::accel_long_rms},
+                                           {"accel_lat_rms", &GroupStats::accel_lat_rms},
+                                           {"mean_speed_mps", &GroupStats::mean_speed},
+                                           {"time_loss_s", &GroupStats::time_loss}};
+  return defs;
+}
+
+}  // namespace
+
+Interval wilsonInterval(std::size_t k, std::size_t n, double z) {
+  if (n == 0) return {0, 1};
+  const double nn = static_cast<double>(n);
+  const double p = static_cast<double>(k) / nn;
+  const double z2 = z * z;
+  const double denom = 1 + z2 / nn;
+  const double center = (p + z2 / (2 * nn)) / denom;
+  const double half = z * std::sqrt(p * (1 - p) / nn + z2 / (4 * nn * nn)) / denom;
+  return {std::max(0.0, center - half), std::min(1.0, center + half)};
+}
+
+double quantile(std::vector<double> x, double q) {
+  if (x.empty()) return kNaN;
+  std::sort(x.begin(), x.end());
+  const double h = (static_cast<double>(x.size()) - 1) * q;
+  const auto lo = static_cast<std::size_t>(std::floor(h));
+  const std::size_t hi = std::min(lo + 1, x.size() - 1);
+  return x[lo] + (h - static_cast<double>(lo)) * (x[hi] - x[lo]);
+}
+
+double mean(const std::vector<double>& x) {
+  if (x.empty()) return kNaN;
+  double s = 0;
+  for (double v : x) s += v;
+  return s / static_cast<double>(x.size());
+}
+
+std::uint64_t SplitMix64::next() {
+  std::uint64_t z = (state_ += 0x9E3779B97F4A7C15ULL);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+std::uint64_t SplitMix64::below(std::uint64_t n) {
+  // Reject the low values that would bias x % n: threshold = 2^64 mod n.
+  const std::uint64_t threshold = (0 - n) % n;
+  while (true) {
+    const std::uint64_t x = next();
+    if (x >= threshold) return x % n;
+  }
+}
+
+Interval bootstrapMeanInterval(const std::vector<double>& x, std::uint64_t seed, int resamples,
+                               double level) {
+  if (x.empty()) return {kNaN, kNaN};
+  SplitMix64 rng(seed);
+  std::vector<double> means;
+  means.reserve(static_cast<std::size_t>(resamples));
+  const std::uint64_t n = x.size();
+  for (int b = 0; b < resamples; ++b) {
+    double s = 0;
+    for (std::uint64_t i = 0; i < n; ++i) s += x[rng.below(n)];
+    means.push_back(s / static_cast<double>(n));
+  }
+  return {quantile(means, (1 - level) / 2), quantile(means, (1 + level) / 2)};
+}
+
+PairedDiff pairedBootstrap(const std::vector<double>& a, const std::vector<double>& b,
+                           std::uint64_t seed, int resamples, double level) {
+  if (a.size() != b.size()) throw std::invalid_argument("pairedBootstrap: sizes differ");
+  std::vector<double> d(a.size());
+  for (std::size_t i = 0; i < a.size(); ++i) d[i] = a[i] - b[i];
+  PairedDiff out;
+  out.n = d.size();
+  out.mean_diff = mean(d);
+  out.ci = bootstrapMeanInterval(d, seed, resamples, level);
+  return out;
+}
+
+MetricSummary summarize(const std::vector<double>& x, std::uint64_t seed, int resamples) {
+  MetricSummary s;
+  s.n = x.size();
+  s.mean = mean(x);
+  s.median = quantile(x, 0.5);
+  s.p5 = quantile(x, 0.05);
+  s.p95 = quantile(x, 0.95);
+  s.mean_ci = bootstrapMeanInterval(x, seed, resamples);
+  return s;
+}
+
+bool hadCollision(const RunRecord& r) {
+  if (r.end_reason == "collision") return true;
+  const auto c = r.metric("collisions");
+  return c && *c > 0;
+}
+
+Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts) {
+  Report rep;
+  std::vector<std::string> keys;  // parameter keys in first-seen order
+  std::vector<std::string> variants;
+  std::set<std::string> sweeps;
+  for (const auto& r : runs) {
+    sweeps.insert(r.sweep_id);
+    for (const auto& [k, v] : r.params)
+      if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
+    if (std::find(variants.begin(), variants.end(), r.variant) == variants.end())
+      variants.push_back(r.variant);
+  }
+  rep.sweep_ids.assign(sweeps.begin(), sweeps.end());
+  rep.by = opts.by.empty() ? (keys.empty() ? "" : keys.front()) : opts.by;
+  if (!rep.by.empty() && std::find(keys.begin(), keys.end(), rep.by) == keys.end()) {
+    std::string list;
+    for (const auto& k : keys) list += (list.empty() ? "" : ", ") + k;
+    throw std::runtime_error("--by " + rep.by + ": no run has this parameter (parameters: " +
+                             (list.empty() ? "none" : list) + ")");
+  }
+  rep.baseline = opts.baseline;
+  if (rep.baseline.empty())
+    rep.baseline = std::find(variants.begin(), variants.end(), "game") != variants.end()
+                       ? "game"
+                       : (variants.empty() ? "" : variants.front());
+
+  // Parameter values: numeric order if all are numbers, else first-seen order.
+  std::vector<std::string> pvalues;
+  for (const auto& r : runs) {
+    const std::string v = paramValue(r, rep.by);
+    if (std::find(pvalues.begin(), pvalues.end(), v) == pvalues.end()) pvalues.push_back(v);
+  }
+  const bool numeric = std::all_of(pvalues.begin(), pvalues.end(),
+                                   [](const std::string& s) { return asNumber(s).has_value(); });
+  if (numeric)
+    std::stable_sort(
+        pvalues.begin(), pvalues.end(),
+        [](const std::string& a, const std::string& b) { return *asNumber(a) < *asNumber(b); });
+
+  std::map<std::pair<std::string, std::string>, std::vector<const RunRecord*>> all, ok;
+  for (const auto& r : runs) {
+    const auto key = std::make_pair(paramValue(r, rep.by), r.variant);
+    all[key].push_back(&r);
+    if (r.status == "ok") ok[key].push_back(&r);
+    ++rep.total_runs;
+    if (r.status != "ok") ++rep.failed_runs;
+  }
+  for (const auto& pv : pvalues) {
+    for (const auto& variant : variants) {
+      const auto key = std::make_pair(pv, variant);
+      if (!all.count(key)) continue;
+      const auto& fin = ok[key];
+      GroupStats g;
+      g.param_value = pv;
+      g.variant = variant;
+      g.runs = all[key].size();
+      g.ok = fin.size();
+      g.failed = g.runs - g.ok;
+      for (const auto* r : fin) g.collisions += hadCollision(*r) ? 1 : 0;
+      g.collision_ci = wilsonInterval(g.collisions, g.ok);
+      for (const auto& def : summarizedMetrics()) {
+        const std::uint64_t s = opts.seed ^ fnv1a(pv + "|" + variant + "|" + def.name);
+        g.*(def.field) = summarize(values(fin, def.name), s, opts.resamples);
+      }
+      double fallbacks = 0, replans = 0;
+      for (const auto* r : fin) {
+        fallbacks += r->metric("fallbacks").value_or(0);
+        replans += r->metric("replans").value_or(0);
+      }
+      g.fallback_rate = replans > 0 ? fallbacks / replans : kNaN;
+      g.latency_p50_ms = quantile(values(fin, "replan_latency_p50_ms"), 0.5);
+      g.latency_p95_ms = quantile(values(fin, "replan_latency_p95_ms"), 0.5);
+      rep.groups.push_back(std::move(g));
+    }
+  }
+
+  // Paired comparisons against the baseline on the same seeds (and other parameters).
+  const std::vector<std::string> paired_metrics{"collision",     "min_ttc_s",   "min_gap_m",
+                                                "jerk_long_rms", "time_loss_s", "mean_speed_mps"};
+  for (const auto& pv : pvalues) {
+    const auto base_it = ok.find({pv, rep.baseline});
+    if (base_it == ok.end()) continue;
+    std::map<std::string, const RunRecord*> base;
+    for (const auto* r : base_it->second) base[pairKey(*r, rep.by)] = r;
+    for (const auto& variant : variants) {
+      if (variant == rep.baseline) continue;
+      const auto it = ok.find({pv, variant});
+      if (it == ok.end()) continue;
+      for (const auto& m : paired_metrics) {
+        std::vector<std::pair<std::string, std::pair<double, double>>> pairs;
+        for (const auto* r : it->second) {
+          const auto b = base.find(pairKey(*r, rep.by));
+          if (b == base.end()) continue;
+          std::optional<double> va, vb;
+          if (m == "collision") {
+            va = hadCollision(*r) ? 1.0 : 0.0;
+            vb = hadCollision(*b->second) ? 1.0 : 0.0;
+          } else {
+            va = r->metric(m);
+            vb = b->second->metric(m);
+          }
+          if (va && vb && std::isfinite(*va) && std::isfinite(*vb))
+            pairs.push_back({b->first, {*va, *vb}});
+        }
+        if (pairs.empty()) continue;
+        std::sort(pairs.begin(), pairs.end());  // by pair key: independent of storage order
+        std::vector<double> a, b;
+        for (const auto& p : pairs) {
+          a.push_back(p.second.first);
+          b.push_back(p.second.second);
+        }
+        PairedRow row;
+        row.param_value = pv;
+        row.variant = variant;
+        row.baseline = rep.baseline;
+        row.metric = m;
+        row.diff = pairedBootstrap(a, b, opts.seed ^ fnv1a(pv + "|" + variant + "|paired|" + m),
+                                   opts.resamples);
+        rep.paired.push_back(std::move(row));
+      }
+    }
+  }
+  return rep;
+}
+
+std::string reportMarkdown(const Report& rep, const std::string& db_path,
+                           const std::vector<std::string>& figures) {
+  std::ostringstream md;
+  const std::string by = rep.by.empty() ? "(no parameter)" : rep.by;
+  md << "# Sweep report\n\n";
+  md << "Source: `" << db_path << "`; sweep";
+  md << (rep.sweep_ids.size() == 1 ? " " : "s ");
+  for (std::size_t i = 0; i < rep.sweep_ids.size(); ++i)
+    md << (i ? ", " : "") << "`" << rep.sweep_ids[i] << "`";
+  md << ". " << rep.total_runs << " runs, " << rep.failed_runs
+     << " failed or timed out (left out of the statistics). Grouped by `" << by
+     << "` and variant.\n\n";
+  md << "Intervals are 95 %: Wilson score for rates, percentile bootstrap (2000 resamples, "
+        "seeded) for means. Minimum TTC leaves out runs in which no TTC was observed.\n\n";
+
+  md << "## Safety\n\n";
+  md << "| " << by
+     << " | variant | runs | ok | collisions | collision rate [95% CI] | "
+        "min TTC n | min TTC median | min TTC p5 | min TTC mean [95% CI] | min gap median | "
+        "min gap p5 | min gap mean [95% CI] |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& g : rep.groups) {
+    const double rate = g.ok ? static_cast<double>(g.collisions) / static_cast<double>(g.ok) : kNaN;
+    md << "| " << g.param_value << " | " << g.variant << " | " << g.runs << " | " << g.ok << " | "
+       << g.collisions << " | " << fmtFixed(rate, 3) << " [" << fmtFixed(g.collision_ci.lo, 3)
+       << ", " << fmtFixed(g.collision_ci.hi, 3) << "] | " << g.min_ttc.n << " | "
+       << fmt(g.min_ttc.median) << " | " << fmt(g.min_ttc.p5) << " | " << fmt(g.min_ttc.mean)
+       << " [" << fmt(g.min_ttc.mean_ci.lo) << ", " << fmt(g.min_ttc.mean_ci.hi) << "] | "
+       << fmt(g.min_gap.median) << " | " << fmt(g.min_gap.p5) << " | " << fmt(g.min_gap.mean)
+       << " [" << fmt(g.min_gap.mean_ci.lo) << ", " << fmt(g.min_gap.mean_ci.hi) << "] |\n";
+  }
+  auto ci = [](const MetricSummary& m) {
+    return fmt(m.mean) + " [" + fmt(m.mean_ci.lo) + ", " + fmt(m.mean_ci.hi) + "]";
+  };
+  md << "\n## Comfort and efficiency (means [95% CI])\n\n";
+  md << "| " << by
+     << " | variant | jerk long RMS | jerk lat RMS | accel long RMS | "
+        "accel lat RMS | mean speed (m/s) | time loss (s) | fallback rate | replan p50 (ms) | "
+        "replan p95 (ms) |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& g : rep.groups) {
+    md << "| " << g.param_value << " | " << g.variant << " | " << ci(g.jerk_long_rms) << " | "
+       << ci(g.jerk_lat_rms) << " | " << ci(g.accel_long_rms) << " | " << ci(g.accel_lat_rms)
+       << " | " << ci(g.mean_speed) << " | " << ci(g.time_loss) << " | "
+       << fmtFixed(g.fallback_rate, 3) << " | " << fmt(g.latency_p50_ms) << " | "
+       << fmt(g.latency_p95_ms) << " |\n";
+  }
+  md << "\nReplan latency: median over runs of each run's p50 and p95.\n";
+  if (!rep.paired.empty()) {
+    md << "\n## Paired comparisons with `" << rep.baseline << "` (same seeds)\n\n";
+    md << "Difference variant - " << rep.baseline
+       << " per seed; mean and paired-bootstrap 95 % interval. `collision` is the difference "
+          "in collision rate.\n\n";
+    md << "| " << by << " | variant | metric | pairs | mean difference [95% CI] |\n";
+    md << "|---|---|---|---|---|\n";
+    for (const auto& p : rep.paired) {
+      md << "| " << p.param_value << " | " << p.variant << " | " << p.metric << " | " << p.diff.n
+         << " | " << fmt(p.diff.mean_diff) << " [" << fmt(p.diff.ci.lo) << ", " << fmt(p.diff.ci.hi)
+         << "] |\n";
+    }
+  }
+  if (!figures.empty()) {
+    md << "\n## Figures\n\n";
+    for (const auto& f : figures) md << "![" << f << "](" << f << ")\n\n";
+  }
+  return md.str();
+}
+
+std::string reportCsv(const Report& rep) {
+  std::ostringstream out;
+  out << "by,param_value,variant,runs,ok,failed,collisions,collision_rate,collision_lo,"
+         "collision_hi";
+  for (const auto& def : summarizedMetrics()) {
+    const std::string n = def.name;
+    out << "," << n << "_n," << n << "_mean," << n << "_median," << n << "_p5," << n << "_p95," << n
+        << "_ci_lo," << n << "_ci_hi";
+  }
+  out << ",fallback_rate,replan_latency_p50_ms,replan_latency_p95_ms\n";
+  for (const auto& g : rep.groups) {
+    const double rate = g.ok ? static_cast<double>(g.collisions) / static_cast<double>(g.ok) : kNaN;
+    out << csvText(rep.by) << "," << csvText(g.param_value) << "," << csvText(g.variant) << ","
+        << g.runs << "," << g.ok << "," << g.failed << "," << g.collisions << "," << csvNum(rate)
+        << "," << csvNum(g.collision_ci.lo) << "," << csvNum(g.collision_ci.hi);
+    for (const auto& def : summarizedMetrics()) {
+      const MetricSummary& m = g.*(def.field);
+      out << "," << m.n << "," << csvNum(m.mean) << "," << csvNum(m.median) << "," << csvNum(m.p5)
+          << "," << csvNum(m.p95) << "," << csvNum(m.mean_ci.lo) << "," << csvNum(m.mean_ci.hi);
+    }
+    out << "," << csvNum(g.fallback_rate) << "," << csvNum(g.latency_p50_ms) << ","
+        << csvNum(g.latency_p95_ms) << "\n";
+  }
+  return out.str();
+}
+
+std::string pairedCsv(const Report& rep) {
+  std::ostringstream out;
+  out << "by,param_value,variant,baseline,metric,pairs,mean_diff,ci_lo,ci_hi\n";
+  for (const auto& p : rep.paired) {
+    out << csvText(rep.by) << "," << csvText(p.param_value) << "," << csvText(p.variant) << ","
+        << csvText(p.baseline) << "," << p.metric << "," << p.diff.n << ","
+        << csvNum(p.diff.mean_diff) << "," << csvNum(p.diff.ci.lo) << "," << csvNum(p.diff.ci.hi)
+        << "\n";
+  }
+  return out.str();
+}
+
+std::string runsCsv(const std::vector<RunRecord>& runs, const std::string& by) {
+  static const std::vector<std::string> cols{"min_ttc_s",    "min_gap_m",      "jerk_long_rms",
+                                             "jerk_lat_rms", "accel_long_rms", "mean_speed_mps",
+                                             "time_loss_s"};
+  std::ostringstream out;
+  out << "param_value,variant,seed,status,end_reason,collision";
+  for (const auto& c : cols) out << "," << c;
+  out << "\n";
+  for (const auto& r : runs) {
+    out << csvText(paramValue(r, by)) << "," << csvText(r.variant) << "," << r.seed << ","
+        << r.status << "," << csvText(r.end_reason) << "," << (hadCollision(r) ? 1 : 0);
+    for (const auto& c : cols) {
+      const auto v = r.metric(c);
+      out << "," << (v ? csvNum(*v) : "");
+    }
+    out << "\n";
+  }
+  return out.str();
+}
+
+const char* plotScript() {
+  return R"PY(# Plots of an mhgame sweep report; written by `mhgame report`, run with /usr/bin/python3.
+# Usage: plot_report.py OUT_DIR   (reads summary.csv and runs.csv there, writes *.png)
+import csv
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+
+out = sys.argv[1]
+by = sys.argv[2] if len(sys.argv) > 2 else "parameter"
+
+
+def read(name):
+    with open(os.path.join(out, name), newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def num(s):
+    try:
+        return float(s)
+    except (TypeError, ValueError):
+        return None
+
+
+summary = read("summary.csv")
+runs = [r for r in read("runs.csv") if r["status"] == "ok"]
+variants = []
+for r in summary:
+    if r["variant"] not in variants:
+        variants.append(r["variant"])
+pvalues = []
+for r in summary:
+    if r["param_value"] not in pvalues:
+        pvalues.append(r["param_value"])
+numeric = all(num(p) is not None for p in pvalues) and len(pvalues) > 0
+xpos = {p: (num(p) if numeric else i) for i, p in enumerate(pvalues)}
+colors = {v: plt.cm.tab10(i % 10) for i, v in enumerate(variants)}
+
+# Collision rate against the parameter, Wilson 95 % interval bars.
+fig, ax = plt.subplots(figsize=(7, 4.5))
+for v in variants:
+    rows = [r for r in summary if r["variant"] == v and num(r["collision_rate"]) is not None]
+    xs = [xpos[r["param_value"]] for r in rows]
+    ys = [num(r["collision_rate"]) for r in rows]
+    lo = [y - num(r["collision_lo"]) for y, r in zip(ys, rows)]
+    hi = [num(r["collision_hi"]) - y for y, r in zip(ys, rows)]
+    ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=v, color=colors[v])
+ax.set_xlabel(by)
+ax.set_ylabel("collision rate (Wilson 95% CI)")
+ax.set_ylim(-0.02, 1.02)
+if not numeric:
+    ax.set_xticks(range(len(pvalues)), pvalues)
+ax.grid(alpha=0.3)
+ax.legend()
+fig.tight_layout()
+fig.savefig(os.path.join(out, "collision_rate.png"), dpi=120)
+plt.close(fig)
+
+
+def boxes(metric, ylabel, fname):
+    fig, ax = plt.subplots(figsize=(max(6, 1.2 * len(pvalues) * max(1, len(variants)) / 2), 4.5))
+    width = 0.8 / max(1, len(variants))
+    handles = []
+    for j, v in enumerate(variants):
+        data, pos = [], []
+        for i, p in enumerate(pvalues):
+            vals = [num(r[metric]) for r in runs
+                    if r["variant"] == v and r["param_value"] == p and num(r[metric]) is not None]
+            if vals:
+                data.append(vals)
+                pos.append(i - 0.4 + width * (j + 0.5))
+        if data:
+            b = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True,
+                           manage_ticks=False)
+            for patch in b["boxes"]:
+                patch.set_facecolor(colors[v])
+                patch.set_alpha(0.6)
+            handles.append(plt.Rectangle((0, 0), 1, 1, color=colors[v], alpha=0.6, label=v))
+    ax.set_xticks(range(len(pvalues)), pvalues)
+    ax.set_xlabel(by)
+    ax.set_ylabel(ylabel)
+    ax.grid(alpha=0.3, axis="y")
+    if handles:
+        ax.legend(handles=handles)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, fname), dpi=120)
+    plt.close(fig)
+
+
+boxes("min_ttc_s", "minimum TTC (s)", "box_min_ttc.png")
+boxes("jerk_long_rms", "longitudinal jerk RMS (m/s^3)", "box_jerk.png")
+
+# Safety against efficiency, one colour per variant (small: runs, large: group means).
+fig, ax = plt.subplots(figsize=(7, 4.5))
+ykey = "min_ttc_s" if any(num(r["min_ttc_s"]) is not None for r in runs) else "min_gap_m"
+for v in variants:
+    pts = [(num(r["time_loss_s"]), num(r[ykey])) for r in runs if r["variant"] == v]
+    pts = [p for p in pts if p[0] is not None and p[1] is not None]
+    if pts:
+        ax.scatter([p[0] for p in pts], [p[1] for p in pts], s=12, alpha=0.4, color=colors[v])
+    rows = [r for r in summary if r["variant"] == v]
+    mx = [num(r["time_loss_s_mean"]) for r in rows]
+    my = [num(r[ykey + "_mean"]) for r in rows]
+    mm = [(a, b) for a, b in zip(mx, my) if a is not None and b is not None]
+    if mm:
+        ax.scatter([p[0] for p in mm], [p[1] for p in mm], s=70, marker="D", color=colors[v],
+                   edgecolor="black", label=v)
+ax.set_xlabel("time loss (s)  [efficiency: lower is better]")
+ax.set_ylabel(("minimum TTC (s)" if ykey == "min_ttc_s" else "minimum gap (m)")
+              + "  [safety: higher is better]")
+ax.grid(alpha=0.3)
+ax.legend()
+fig.tight_layout()
+fig.savefig(os.path.join(out, "safety_efficiency.png"), dpi=120)
+plt.close(fig)
+print("plots written to", out)
+)PY";
+}
+
+}  // namespace mhgame::sim

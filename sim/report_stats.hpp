@@ -1,0 +1,115 @@
+#pragma once
+// Statistics of a sweep's results (`mhgame report`): Wilson score intervals for rates,
+// quantiles, percentile-bootstrap intervals of the mean (seeded, so reports are reproducible),
+// paired bootstrap of differences between variants on the same seeds, and the report itself
+// (markdown, CSV, plot data and a matplotlib script).
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "sim/results_db.hpp"
+
+namespace mhgame::sim {
+
+struct Interval {
+  double lo = 0, hi = 0;
+};
+
+/// Wilson score interval of k successes in n trials (z = 1.959964: 95 %). n = 0 gives [0, 1].
+Interval wilsonInterval(std::size_t k, std::size_t n, double z = 1.959963984540054);
+
+/// Quantile with linear interpolation between order statistics (R type 7, numpy's default).
+/// `q` in [0, 1]; the sample need not be sorted. NaN for an empty sample.
+double quantile(std::vector<double> x, double q);
+double mean(const std::vector<double>& x);
+
+/// A small deterministic PRNG (splitmix64) so bootstrap results are the same on every platform.
+class SplitMix64 {
+ public:
+  explicit SplitMix64(std::uint64_t seed) : state_(seed) {}
+  std::uint64_t next();
+  /// Uniform integer in [0, n) (Lemire's method with rejection; unbiased).
+  std::uint64_t below(std::uint64_t n);
+
+ private:
+  std::uint64_t state_;
+};
+
+/// Percentile bootstrap interval of the mean: `resamples` resamples with replacement, the
+/// (1-level)/2 and (1+level)/2 quantiles of their means. Empty sample: NaN bounds.
+Interval bootstrapMeanInterval(const std::vector<double>& x, std::uint64_t seed,
+                               int resamples = 2000, double level = 0.95);
+
+/// Paired comparison of a and b (same length, same seeds in the same order): the mean of
+/// a[i] - b[i] and its bootstrap interval (pairs resampled together).
+struct PairedDiff {
+  std::size_t n = 0;
+  double mean_diff = 0;
+  Interval ci;
+};
+PairedDiff pairedBootstrap(const std::vector<double>& a, const std::vector<double>& b,
+                           std::uint64_t seed, int resamples = 2000, double level = 0.95);
+
+/// Distribution summary of one metric in one group.
+struct MetricSummary {
+  std::size_t n = 0;  ///< runs with a value (NULL values are left out)
+  double mean = 0, median = 0, p5 = 0, p95 = 0;
+  Interval mean_ci;
+};
+MetricSummary summarize(const std::vector<double>& x, std::uint64_t seed, int resamples = 2000);
+
+/// One row of the report: a parameter value and a variant.
+struct GroupStats {
+  std::string param_value;  ///< value of the --by key ("" if none)
+  std::string variant;
+  std::size_t runs = 0;    ///< every stored run of the group
+  std::size_t ok = 0;      ///< finished runs (the statistics use these)
+  std::size_t failed = 0;  ///< failed or timed out
+  std::size_t collisions = 0;
+  Interval collision_ci;
+  MetricSummary min_ttc, min_gap, jerk_long_rms, jerk_lat_rms, accel_long_rms, accel_lat_rms,
+      mean_speed, time_loss;
+  double fallback_rate = 0;  ///< fallbacks / replans, pooled (NaN without replans)
+  double latency_p50_ms = 0, latency_p95_ms = 0;  ///< medians over runs of per-run p50 / p95
+};
+
+/// A paired comparison of one variant against the baseline on the same seeds.
+struct PairedRow {
+  std::string param_value, variant, baseline, metric;
+  PairedDiff diff;
+};
+
+struct ReportOptions {
+  std::string by;  ///< parameter key to group by; empty: the first parameter of the runs
+  std::uint64_t seed = 20240613;
+  int resamples = 2000;
+  std::string baseline;  ///< variant the others are compared with; empty: "game" or the first
+};
+
+struct Report {
+  std::string by;
+  std::string baseline;
+  std::vector<std::string> sweep_ids;
+  std::vector<GroupStats> groups;
+  std::vector<PairedRow> paired;
+  std::size_t total_runs = 0, failed_runs = 0;
+};
+
+/// Whether a finished run had a collision (metric `collisions` > 0 or end reason "collision").
+bool hadCollision(const RunRecord& r);
+
+/// Computes the report from stored runs. Throws std::runtime_error for an unknown --by key.
+Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts);
+
+std::string reportMarkdown(const Report& rep, const std::string& db_path,
+                           const std::vector<std::string>& figures);
+std::string reportCsv(const Report& rep);
+std::string pairedCsv(const Report& rep);
+/// One line per run with the values the plots need.
+std::string runsCsv(const std::vector<RunRecord>& runs, const std::string& by);
+/// The matplotlib script (run with /usr/bin/python3 SCRIPT OUT_DIR).
+const char* plotScript();
+
+}  // namespace mhgame::sim

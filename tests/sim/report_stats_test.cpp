@@ -1,0 +1,211 @@
+// Report statistics against hand-computed small cases (Wilson, quantiles, bootstrap, paired
+// bootstrap), the grouping of runs, and `mhgame report` end to end.
+#include "sim/report_stats.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+
+#include "tests/app/run_binary.hpp"
+
+namespace mhgame::sim {
+namespace {
+namespace fs = std::filesystem;
+
+TEST(ReportStats, WilsonIntervalMatchesHandComputedValues) {
+  // 0/10: centre = (z^2/2n)/(1+z^2/n) = 0.138766, half width the same.
+  Interval w = wilsonInterval(0, 10);
+  EXPECT_NEAR(w.lo, 0.0, 1e-12);
+  EXPECT_NEAR(w.hi, 0.277532, 1e-5);
+  // 5/10: 0.5 -+ z sqrt(0.025 + z^2/400) / (1 + z^2/10) = 0.5 -+ 0.263408.
+  w = wilsonInterval(5, 10);
+  EXPECT_NEAR(w.lo, 0.236592, 1e-5);
+  EXPECT_NEAR(w.hi, 0.763408, 1e-5);
+  // 1/2: 0.5 -+ 0.405469.
+  w = wilsonInterval(1, 2);
+  EXPECT_NEAR(w.lo, 0.094531, 1e-5);
+  EXPECT_NEAR(w.hi, 0.905469, 1e-5);
+  // 10/10 mirrors 0/10.
+  w = wilsonInterval(10, 10);
+  EXPECT_NEAR(w.lo, 1 - 0.277532, 1e-5);
+  EXPECT_NEAR(w.hi, 1.0, 1e-12);
+  w = wilsonInterval(0, 0);
+  EXPECT_EQ(w.lo, 0.0);
+  EXPECT_EQ(w.hi, 1.0);
+}
+
+TEST(ReportStats, QuantilesInterpolateLinearly) {
+  EXPECT_DOUBLE_EQ(quantile({4, 1, 3, 2}, 0.5), 2.5);
+  EXPECT_DOUBLE_EQ(quantile({4, 1, 3, 2}, 0.05), 1.15);  // h = 3 * 0.05 = 0.15
+  EXPECT_DOUBLE_EQ(quantile({3, 1, 2}, 0.5), 2.0);
+  EXPECT_DOUBLE_EQ(quantile({7}, 0.05), 7.0);
+  EXPECT_DOUBLE_EQ(quantile({1, 2}, 1.0), 2.0);
+  EXPECT_TRUE(std::isnan(quantile({}, 0.5)));
+}
+
+TEST(ReportStats, SplitMixIsTheReferenceGenerator) {
+  SplitMix64 r(0);
+  EXPECT_EQ(r.next(), 0xE220A8397B1DCDAFULL);  // splitmix64's published first output for seed 0
+  SplitMix64 a(7), b(7);
+  for (int i = 0; i < 10; ++i) EXPECT_EQ(a.next(), b.next());
+  for (int i = 0; i < 100; ++i) EXPECT_LT(a.below(3), 3u);
+}
+
+TEST(ReportStats, BootstrapOfHandComputableSamples) {
+  // A constant sample: every resample mean is the constant.
+  Interval c = bootstrapMeanInterval({2, 2, 2}, 1);
+  EXPECT_DOUBLE_EQ(c.lo, 2);
+  EXPECT_DOUBLE_EQ(c.hi, 2);
+  c = bootstrapMeanInterval({5}, 1);
+  EXPECT_DOUBLE_EQ(c.lo, 5);
+  EXPECT_DOUBLE_EQ(c.hi, 5);
+  // {0, 1}: resample means 0, 0.5, 1 with probabilities 1/4, 1/2, 1/4 -> [0, 1].
+  c = bootstrapMeanInterval({0, 1}, 3);
+  EXPECT_DOUBLE_EQ(c.lo, 0);
+  EXPECT_DOUBLE_EQ(c.hi, 1);
+  // {0, 0, 0, 1}: mean = K/4 with K ~ Bin(4, 1/4); P(K <= 2) = 0.949 < 0.975 < P(K <= 3) =
+  // 0.996, so the 97.5 % quantile is 3/4 and the 2.5 % quantile 0 (P(K = 0) = 0.316).
+  c = bootstrapMeanInterval({0, 0, 0, 1}, 11, 20000);
+  EXPECT_DOUBLE_EQ(c.lo, 0);
+  EXPECT_DOUBLE_EQ(c.hi, 0.75);
+  EXPECT_TRUE(std::isnan(bootstrapMeanInterval({}, 1).lo));
+}
+
+TEST(ReportStats, BootstrapIsDeterministicForASeed) {
+  const std::vector<double> x{1.5, 2.25, 9, 4, 4.5, 0.5, 3};
+  const Interval a = bootstrapMeanInterval(x, 42), b = bootstrapMeanInterval(x, 42);
+  EXPECT_EQ(a.lo, b.lo);
+  EXPECT_EQ(a.hi, b.hi);
+  EXPECT_LT(a.lo, mean(x));
+  EXPECT_GT(a.hi, mean(x));
+}
+
+TEST(ReportStats, PairedBootstrapOfDifferences) {
+  PairedDiff d = pairedBootstrap({1, 2, 3}, {0, 1, 2}, 5);  // differences all 1
+  EXPECT_EQ(d.n, 3u);
+  EXPECT_DOUBLE_EQ(d.mean_diff, 1);
+  EXPECT_DOUBLE_EQ(d.ci.lo, 1);
+  EXPECT_DOUBLE_EQ(d.ci.hi, 1);
+  d = pairedBootstrap({0, 2}, {0, 1}, 5);  // differences {0, 1}
+  EXPECT_DOUBLE_EQ(d.mean_diff, 0.5);
+  EXPECT_DOUBLE_EQ(d.ci.lo, 0);
+  EXPECT_DOUBLE_EQ(d.ci.hi, 1);
+  EXPECT_THROW(pairedBootstrap({1}, {1, 2}, 1), std::invalid_argument);
+}
+
+RunRecord run(const std::string& variant, int seed, const std::string& p, bool collision,
+              double ttc) {
+  RunRecord r;
+  r.sweep_id = "s";
+  r.variant = variant;
+  r.seed = seed;
+  r.run_key = variant + std::to_string(seed) + p;
+  r.params = {{"prior", p}};
+  r.status = "ok";
+  r.end_reason = collision ? "collision" : "completed";
+  r.metrics = {{"collisions", collision ? 1.0 : 0.0},
+               {"min_ttc_s", ttc},
+               {"replans", 100},
+               {"fallbacks", 5}};
+  return r;
+}
+
+TEST(ReportStats, GroupsByParameterAndVariantWithPairedComparisons) {
+  std::vector<RunRecord> runs;
+  // prior 0.9 listed first: numeric order still puts 0.1 first.
+  for (int s = 1; s <= 3; ++s) runs.push_back(run("game", s, "0.9", false, 3.0));
+  runs.push_back(run("game", 1, "0.1", true, 1.0));
+  runs.push_back(run("game", 2, "0.1", false, 2.0));
+  runs.push_back(run("game", 3, "0.1", false, 3.0));
+  runs.push_back(run("ignore", 1, "0.1", true, 0.5));
+  runs.push_back(run("ignore", 2, "0.1", true, 1.0));
+  runs.push_back(run("ignore", 3, "0.1", false, 2.0));
+  RunRecord failed = run("ignore", 4, "0.1", false, 0);
+  failed.status = "failed";
+  runs.push_back(failed);
+  const Report rep = buildReport(runs, {});
+  EXPECT_EQ(rep.by, "prior");
+  EXPECT_EQ(rep.baseline, "game");
+  ASSERT_EQ(rep.groups.size(), 3u);
+  const GroupStats& g = rep.groups[0];
+  EXPECT_EQ(g.param_value, "0.1");
+  EXPECT_EQ(g.variant, "game");
+  EXPECT_EQ(g.collisions, 1u);
+  EXPECT_NEAR(g.collision_ci.hi, wilsonInterval(1, 3).hi, 1e-12);
+  EXPECT_DOUBLE_EQ(g.min_ttc.median, 2.0);
+  EXPECT_DOUBLE_EQ(g.min_ttc.p5, 1.1);
+  EXPECT_DOUBLE_EQ(g.fallback_rate, 0.05);
+  const GroupStats& ig = rep.groups[1];
+  EXPECT_EQ(ig.variant, "ignore");
+  EXPECT_EQ(ig.runs, 4u);
+  EXPECT_EQ(ig.ok, 3u);
+  EXPECT_EQ(ig.failed, 1u);
+  EXPECT_EQ(ig.collisions, 2u);
+  // ignore - game on seeds 1..3: collisions {0, 1, 0}, min TTC {-0.5, -1, -1}.
+  bool saw_collision = false, saw_ttc = false;
+  for (const auto& p : rep.paired) {
+    if (p.param_value != "0.1") continue;
+    if (p.metric == "collision") {
+      saw_collision = true;
+      EXPECT_EQ(p.diff.n, 3u);
+      EXPECT_NEAR(p.diff.mean_diff, 1.0 / 3, 1e-12);
+    }
+    if (p.metric == "min_ttc_s") {
+      saw_ttc = true;
+      EXPECT_NEAR(p.diff.mean_diff, -2.5 / 3, 1e-12);
+      EXPECT_GE(p.diff.ci.lo, -1.0);
+      EXPECT_LE(p.diff.ci.hi, -0.5);
+    }
+  }
+  EXPECT_TRUE(saw_collision);
+  EXPECT_TRUE(saw_ttc);
+  ReportOptions bad;
+  bad.by = "nope";
+  EXPECT_THROW(buildReport(runs, bad), std::runtime_error);
+  // The same inputs give the same report, to the last digit.
+  EXPECT_EQ(reportCsv(buildReport(runs, {})), reportCsv(rep));
+  EXPECT_NE(reportMarkdown(rep, "x.sqlite", {}).find("| 0.1 | ignore | 4 | 3 | 2 |"),
+            std::string::npos);
+}
+
+TEST(ReportCommand, WritesMarkdownCsvAndPlots) {
+  const std::string dir = testing::makeTempDir("report");
+  const std::string data = std::string(MHGAME_TEST_DATA_DIR) + "/sim/data";
+  auto r = testing::runMhgame("sweep " + data + "/smoke_sweep.yaml --out " + dir + "/out");
+  ASSERT_EQ(r.code, 0) << r.err;
+  r = testing::runMhgame("report " + dir + "/out/results.sqlite --out " + dir + "/rep");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string md = testing::readFile(dir + "/rep/report.md");
+  EXPECT_NE(md.find("collision rate [95% CI]"), std::string::npos);
+  EXPECT_NE(md.find("Paired comparisons with `game`"), std::string::npos);
+  EXPECT_TRUE(fs::exists(dir + "/rep/summary.csv"));
+  EXPECT_TRUE(fs::exists(dir + "/rep/paired.csv"));
+  const bool matplotlib =
+      std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") == 0;
+  if (matplotlib) {
+    for (const char* f :
+         {"collision_rate.png", "box_min_ttc.png", "box_jerk.png", "safety_efficiency.png"})
+      EXPECT_TRUE(fs::exists(dir + "/rep/" + f)) << f << "\n"
+                                                 << testing::readFile(dir + "/rep/plot.log");
+  }
+  // Deterministic: a second report is identical.
+  const std::string csv = testing::readFile(dir + "/rep/summary.csv");
+  ASSERT_EQ(
+      testing::runMhgame("report " + dir + "/out/results.sqlite --no-plots --out " + dir + "/rep2")
+          .code,
+      0);
+  EXPECT_EQ(testing::readFile(dir + "/rep2/summary.csv"), csv);
+  // Errors: an unknown --by key, a file that is not a results database.
+  r = testing::runMhgame("report " + dir + "/out/results.sqlite --by nope --out " + dir + "/x");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("--by nope"), std::string::npos) << r.err;
+  r = testing::runMhgame("report " + data + "/sweep_base.yaml");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("not a usable SQLite database"), std::string::npos) << r.err;
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace mhgame::sim
