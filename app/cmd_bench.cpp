@@ -38,12 +38,27 @@ const std::vector<PaperCase>& paperCases() {
       {"B", "lane-change.yaml", {"p.fast=0.01"}, "0.01", 2.26, 0.73, 8},
       {"B", "lane-change.yaml", {"p.fast=0.66"}, "0.66", 19.08, 5.24, 70},
       {"B", "lane-change.yaml", {"p.fast=0.99"}, "0.99", 2.35, 0.71, 9},
-      {"C", "double-lane-change.yaml", {"p.red_fast=0.99", "p.green_lane_change=0.01"},
-       "0.99, 0.01", 1.92, 0.70, 7},
-      {"C", "double-lane-change.yaml", {"p.red_fast=0.01", "p.green_lane_change=0.99"},
-       "0.01, 0.99", 3.43, 1.04, 13},
-      {"C", "double-lane-change.yaml", {"p.red_fast=0.99", "p.green_lane_change=0.99"},
-       "0.99, 0.99", 30.76, 6.62, 113},
+      {"C",
+       "double-lane-change.yaml",
+       {"p.red_fast=0.99", "p.green_lane_change=0.01"},
+       "0.99, 0.01",
+       1.92,
+       0.70,
+       7},
+      {"C",
+       "double-lane-change.yaml",
+       {"p.red_fast=0.01", "p.green_lane_change=0.99"},
+       "0.01, 0.99",
+       3.43,
+       1.04,
+       13},
+      {"C",
+       "double-lane-change.yaml",
+       {"p.red_fast=0.99", "p.green_lane_change=0.99"},
+       "0.99, 0.99",
+       30.76,
+       6.62,
+       113},
   };
   return cases;
 }
@@ -105,8 +120,8 @@ int benchPaper(const BenchArgs& a, const CommonOptions& opts) {
       sum_ms += t_ms;
       md << "| " << c.example << " | " << c.p_label << " | " << concept_name << " | " << status
          << " | " << std::fixed << std::setprecision(2) << t_ms << " | " << d_ms << " | " << lq
-         << " | " << c.paper_total_s << " | " << c.paper_lq << " | "
-         << std::setprecision(0) << (t_ms > 0 ? 1e3 * c.paper_total_s / t_ms : 0.0) << "x |\n";
+         << " | " << c.paper_total_s << " | " << c.paper_lq << " | " << std::setprecision(0)
+         << (t_ms > 0 ? 1e3 * c.paper_total_s / t_ms : 0.0) << "x |\n";
       md.unsetf(std::ios::fixed);
       all.push_back({{"example", c.example},
                      {"p", c.p_label},
@@ -168,18 +183,16 @@ void addBenchCommand(CLI::App& app, CommonOptions& opts, Action& action) {
       ->check(CLI::Range(1, 1000));
   paper->add_option("--out", args->out, "JSON output file (default bench-paper.json)");
   addOverrideOption(*paper, opts);
-  paper->callback([args, &opts, &action] {
-    action = [args, &opts] { return benchPaper(*args, opts); };
-  });
+  paper->callback(
+      [args, &opts, &action] { action = [args, &opts] { return benchPaper(*args, opts); }; });
   CLI::App* loop = bench->add_subcommand(
       "closed-loop", "One closed-loop episode: real-time factor and replan latency");
   loop->add_option("--config", args->config, "Scenario (default configs/sumo/highway.yaml)");
   loop->add_option("--seed", args->seed, "Traffic seed")->check(CLI::Range(0, 2147483647));
   loop->add_option("--out", args->out, "Run folder (default out/bench-closed-loop)");
   addOverrideOption(*loop, opts);
-  loop->callback([args, &opts, &action] {
-    action = [args, &opts] { return benchClosedLoop(*args, opts); };
-  });
+  loop->callback(
+      [args, &opts, &action] { action = [args, &opts] { return benchClosedLoop(*args, opts); }; });
 }
 
 }  // namespace mhgame::app

@@ -667,11 +667,9 @@ void GameSolver::measure(const GameProblem& p) {
   // residual is part of the KKT residual. Under ConstraintPreserving they are a least-squares fit
   // of the Nash conditions, which that concept does not satisfy: its stationarity is the step
   // norm, and the fit residual stays reported on its own (stats.lq_residual).
-  stats_.kkt_residual = std::max({stats_.stationarity, stats_.feasibility, stats_.complementarity,
-                                  stats_.dual_violation,
-                                  opt_.stage_equilibrium == StageEquilibrium::Nash
-                                      ? stats_.lq_residual
-                                      : 0.0});
+  stats_.kkt_residual = std::max(
+      {stats_.stationarity, stats_.feasibility, stats_.complementarity, stats_.dual_violation,
+       opt_.stage_equilibrium == StageEquilibrium::Nash ? stats_.lq_residual : 0.0});
 }
 
 SolveResult GameSolver::solve(const GameProblem& problem, const WarmStart& warm) {
@@ -762,8 +760,7 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
         stats_.feasibility <= opt_.tol_feasibility &&
         stats_.complementarity <= opt_.tol_complementarity &&
         stats_.dual_violation <= opt_.tol_dual &&
-        (opt_.stage_equilibrium != StageEquilibrium::Nash ||
-         stats_.lq_residual <= opt_.tol_step)) {
+        (opt_.stage_equilibrium != StageEquilibrium::Nash || stats_.lq_residual <= opt_.tol_step)) {
       status = SolveStatus::Converged;
       done = true;
       break;

@@ -419,11 +419,11 @@ void Episode::record(const std::vector<VehicleInfo>& all) {
   auto num = [](double v) { return std::isfinite(v) ? std::to_string(v) : std::string(); };
   steps_ << r.t << ',' << r.s << ',' << r.d << ',' << r.vs << ',' << r.vd << ',' << ego_.world.x
          << ',' << ego_.world.y << ',' << navigationDegFromHeading(ego_.world.heading) << ','
-         << ego_.world.speed << ',' << r.laneIndex << ',' << last_cmd_.x << ',' << last_cmd_.y << ','
-         << last_cmd_.angleDeg << ',' << last_accel_[1] << ',' << last_accel_[0] << ','
+         << ego_.world.speed << ',' << r.laneIndex << ',' << last_cmd_.x << ',' << last_cmd_.y
+         << ',' << last_cmd_.angleDeg << ',' << last_accel_[1] << ',' << last_accel_[0] << ','
          << num(lt.gapAhead) << ',' << (lt.leaderId.empty() ? "" : num(lt.leaderSpeed)) << ','
-         << num(lt.gapBehind) << ',' << lt.followerSpeed << ',' << plan_.source << ',' << last_status_ << ',' << hyp_text_
-         << '\n';
+         << num(lt.gapBehind) << ',' << lt.followerSpeed << ',' << plan_.source << ','
+         << last_status_ << ',' << hyp_text_ << '\n';
 }
 
 void Episode::snapshot(const std::vector<VehicleInfo>& all, const std::string& why) {

@@ -107,8 +107,8 @@ double circleGap(const planner::AgentSpec& a, const planner::AgentSpec& b) {
   double best = std::numeric_limits<double>::infinity();
   for (double oa : a.circle_offsets)
     for (double ob : b.circle_offsets)
-      best = std::min(best, std::hypot(a.state[0] - b.state[0],
-                                       (a.state[1] + oa) - (b.state[1] + ob)));
+      best = std::min(best,
+                      std::hypot(a.state[0] - b.state[0], (a.state[1] + oa) - (b.state[1] + ob)));
   return best - a.circle_radius - b.circle_radius;
 }
 
@@ -151,8 +151,8 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   e.speed_target = cfg.ego.desired_speed;
   e.lane_weight = pc.lane_weight;
   e.lane_center = ego_target_d;
-  const CircleCover ego_cover =
-      coverRectangle(cfg.ego.length, cfg.ego.width, circleCount(cfg.ego.length, cfg.ego.width, cfg));
+  const CircleCover ego_cover = coverRectangle(cfg.ego.length, cfg.ego.width,
+                                               circleCount(cfg.ego.length, cfg.ego.width, cfg));
   e.circle_offsets = ego_cover.offsets;
   e.circle_radius = ego_cover.radius + 0.5 * pc.safety_margin;
   const double half_w = 0.5 * cfg.ego.width + pc.road_edge_margin;
@@ -182,7 +182,8 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
     // radius to the current clearance, at least to half its width.
     const double clearance = circleGap(sc.ego, base);
     if (clearance < kStartClearance)
-      base.circle_radius = std::max(0.5 * v.width, base.circle_radius + clearance - kStartClearance);
+      base.circle_radius =
+          std::max(0.5 * v.width, base.circle_radius + clearance - kStartClearance);
 
     if (pc.variant == Variant::kPredictThenPlan) {
       planner::OtherAgentSpec o;

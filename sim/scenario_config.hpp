@@ -91,9 +91,9 @@ struct PlannerSection {
   double follow_min_gap_m = 2.0;  ///< bumper gap at standstill
   double road_edge_margin = 0.2;  ///< m kept between the ego's side and the road edge
   double safety_margin = 0.3;     ///< m added to the collision circles' radii
-  int circles_per_car = 2;      ///< at least this many circles per vehicle
-  double circle_slack = 0.6;    ///< and enough that radius <= (1 + slack) * width / 2
-  bool keep_right = false;  ///< return to a free right lane after passing
+  int circles_per_car = 2;        ///< at least this many circles per vehicle
+  double circle_slack = 0.6;      ///< and enough that radius <= (1 + slack) * width / 2
+  bool keep_right = false;        ///< return to a free right lane after passing
   /// Who owns a collision constraint between the ego and a keep-lane replica: traffic_rules (the
   /// car behind: the ego for cars ahead of it, the replica for cars behind; lane-change replicas
   /// always own theirs) or replicas (every replica, as in the paper).

@@ -4,6 +4,8 @@
 
 namespace mhgame::sim {
 
-std::string sumoVersion() { return libsumo::Simulation::getVersion().second; }
+std::string sumoVersion() {
+  return libsumo::Simulation::getVersion().second;
+}
 
 }  // namespace mhgame::sim

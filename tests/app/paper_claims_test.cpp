@@ -90,10 +90,10 @@ TEST_P(PaperConcepts, EveryCaseEndsWithAnHonestStatus) {
     expectHonest(solvePaper("lane-change.yaml", {concept_name, std::string("p.fast=") + p}),
                  std::string("B p=") + p);
   for (auto [p1, p2] : {std::pair{"0.99", "0.01"}, {"0.01", "0.99"}, {"0.99", "0.99"}})
-    expectHonest(solvePaper("double-lane-change.yaml",
-                            {concept_name, std::string("p.red_fast=") + p1,
-                             std::string("p.green_lane_change=") + p2}),
-                 std::string("C ") + p1 + "," + p2);
+    expectHonest(
+        solvePaper("double-lane-change.yaml", {concept_name, std::string("p.red_fast=") + p1,
+                                               std::string("p.green_lane_change=") + p2}),
+        std::string("C ") + p1 + "," + p2);
 }
 
 INSTANTIATE_TEST_SUITE_P(Concepts, PaperConcepts,
@@ -140,7 +140,8 @@ TEST(PaperA, HighProbabilityReplicaCostMatchesItsSoloCost) {
   ASSERT_EQ(res.status, SolveStatus::Converged) << res.message;
   SolveJob alone{{}, game, res};
   const double solo_cost = playerCost(alone, 0);
-  EXPECT_NEAR(in_game, solo_cost, 0.05 * solo_cost) << "in game " << in_game << " alone " << solo_cost;
+  EXPECT_NEAR(in_game, solo_cost, 0.05 * solo_cost)
+      << "in game " << in_game << " alone " << solo_cost;
 }
 
 TEST(PaperA, StayReplicaIsTheSameForEveryP) {
@@ -162,8 +163,9 @@ TEST(PaperA, StayReplicaIsTheSameForEveryP) {
 TEST(PaperB, FinalPositionInterpolatesNonLinearlyUnderConstraintPreserving) {
   std::map<std::string, double> final_long;
   for (const char* p : {"0.01", "0.5", "0.6667", "0.99"}) {
-    const SolveJob j = solvePaper("lane-change.yaml", {"solver.stage_equilibrium=constraint_preserving",
-                                                       std::string("p.fast=") + p});
+    const SolveJob j =
+        solvePaper("lane-change.yaml",
+                   {"solver.stage_equilibrium=constraint_preserving", std::string("p.fast=") + p});
     final_long[p] = state(j, "ego", j.result.xs.size() - 1, 1);
   }
   EXPECT_LT(final_long["0.01"], final_long["0.5"]);

@@ -139,7 +139,8 @@ TEST(ClosedLoop, ForcedOverlapIsDetectedByOurCheck) {
 TEST(ClosedLoop, SameSeedSameStepsDifferentSeedDifferentTraffic) {
   const std::string args = "--set episode.duration_s=6 --set ego.depart_time=20";
   const std::string da = makeTempDir("da"), db = makeTempDir("db"), dc = makeTempDir("dc");
-  const std::string base = "run " + std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml --no-plot ";
+  const std::string base =
+      "run " + std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml --no-plot ";
   ASSERT_EQ(runMhgame(base + "--seed 5 --out " + da + " " + args).code, 0);
   ASSERT_EQ(runMhgame(base + "--seed 5 --out " + db + " " + args).code, 0);
   ASSERT_EQ(runMhgame(base + "--seed 6 --out " + dc + " " + args).code, 0);
