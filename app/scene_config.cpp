@@ -98,17 +98,6 @@ void describe(V& v, HypothesisConfig& c) {
 }
 
 template <class V>
-void describe(V& v, SolverConfig& c) {
-  v("stage_equilibrium", c.stage_equilibrium,
-    OneOf<planner::StageEquilibrium>{
-        {{"nash", planner::StageEquilibrium::Nash},
-         {"constraint_preserving", planner::StageEquilibrium::ConstraintPreserving}}});
-  v("max_outer_iterations", c.max_outer_iterations, Range<int>{1, 100000});
-  v("max_lq_solves", c.max_lq_solves, Range<int>{1, 10000000});
-  v("tolerance", c.tolerance, Above<double>{0.0, 1.0});
-  v("time_budget_s", c.time_budget_s, Range<double>{0.0, 1e6});
-}
-template <class V>
 void describe(V& v, HorizonConfig& c) {
   v("knots", c.knots, Range<int>{1, 10000});
   v("dt", c.dt, Above<double>{0.0, 1e3});

@@ -22,6 +22,7 @@
 
 #include "common/config.hpp"
 #include "planner/multi_hypothesis.hpp"
+#include "sim/solver_section.hpp"
 
 namespace mhgame::app {
 
@@ -68,13 +69,7 @@ struct HypothesisConfig {
   AgentConfig model;
 };
 
-struct SolverConfig {
-  planner::StageEquilibrium stage_equilibrium = planner::StageEquilibrium::Nash;
-  int max_outer_iterations = 100;
-  int max_lq_solves = 2000;
-  double tolerance = 1e-6;
-  double time_budget_s = 0;  ///< 0: no wall-clock budget (results independent of machine speed)
-};
+using SolverConfig = sim::SolverSection;  ///< the `solver:` section
 
 struct HorizonConfig {
   int knots = 50;

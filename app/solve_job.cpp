@@ -15,21 +15,9 @@ namespace mhgame::app {
 namespace fs = std::filesystem;
 using planner::Index;
 
-planner::SolverOptions solverOptions(const SolverConfig& c) {
-  planner::SolverOptions o;
-  o.stage_equilibrium = c.stage_equilibrium;
-  o.max_outer_iterations = c.max_outer_iterations;
-  o.max_lq_solves = c.max_lq_solves;
-  o.tol_step = c.tolerance;
-  o.tol_feasibility = c.tolerance;
-  o.tol_complementarity = c.tolerance;
-  o.time_budget_seconds = c.time_budget_s;
-  return o;
-}
-
 SolveJob runSolve(const SceneConfig& config) {
   SolveJob job{config, planner::buildGame(toScene(config)), {}};
-  planner::GameSolver solver(job.game.problem, solverOptions(config.solver));
+  planner::GameSolver solver(job.game.problem, sim::toSolverOptions(config.solver));
   job.result = solver.solve(job.game.problem);
   return job;
 }

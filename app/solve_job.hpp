@@ -17,9 +17,6 @@ struct SolveJob {
   planner::SolveResult result;
 };
 
-/// The solver options a scene config asks for.
-planner::SolverOptions solverOptions(const SolverConfig& c);
-
 /// Builds the game of the scene and solves it (cold start). Throws planner::InvalidProblem for a
 /// bad scene; a solver failure is a status in the result, not an exception.
 SolveJob runSolve(const SceneConfig& config);

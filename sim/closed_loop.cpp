@@ -296,12 +296,7 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   for (const auto& h : ps.agents) hyp << h.car << ':' << h.kind << ':' << h.p << ' ';
   hyp_text_ = hyp.str();
 
-  planner::SolverOptions opt;
-  opt.stage_equilibrium = cfg_.planner.stage_equilibrium;
-  opt.max_outer_iterations = cfg_.planner.max_outer_iterations;
-  opt.max_lq_solves = cfg_.planner.max_lq_solves;
-  opt.tol_step = opt.tol_feasibility = opt.tol_complementarity = cfg_.planner.tolerance;
-  opt.time_budget_seconds = cfg_.planner.time_budget_s;
+  const planner::SolverOptions opt = toSolverOptions(cfg_.planner.solver);
   planner::WarmStart warm;
   if (last_result_ && last_key_ == ps.key) {
     warm.previous = &*last_result_;

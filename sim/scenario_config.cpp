@@ -91,14 +91,7 @@ void describe(V& v, PlannerSection& c) {
   v("horizon_s", c.horizon_s, Above<double>{0.0, 60.0});
   v("knot_dt", c.knot_dt, Above<double>{0.0, 5.0});
   v("replan_period_s", c.replan_period_s, Above<double>{0.0, 60.0});
-  v("stage_equilibrium", c.stage_equilibrium,
-    OneOf<planner::StageEquilibrium>{
-        {{"nash", planner::StageEquilibrium::Nash},
-         {"constraint_preserving", planner::StageEquilibrium::ConstraintPreserving}}});
-  v("max_outer_iterations", c.max_outer_iterations, Range<int>{1, 100000});
-  v("max_lq_solves", c.max_lq_solves, Range<int>{1, 10000000});
-  v("tolerance", c.tolerance, Above<double>{0.0, 1.0});
-  v("time_budget_s", c.time_budget_s, Range<double>{0.0, 1e4});
+  describeSolverFields(v, c.solver);
   v("accel_lat_weight", c.accel_lat_weight, Above<double>{0.0, 1e9});
   v("accel_long_weight", c.accel_long_weight, Above<double>{0.0, 1e9});
   v("speed_weight", c.speed_weight, kWeight);

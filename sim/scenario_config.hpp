@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "planner/types.hpp"
+#include "sim/solver_section.hpp"
 
 namespace mhgame::sim {
 
@@ -71,11 +72,9 @@ struct PlannerSection {
   double horizon_s = 6;
   double knot_dt = 0.2;
   double replan_period_s = 0.2;
-  planner::StageEquilibrium stage_equilibrium = planner::StageEquilibrium::Nash;
-  int max_outer_iterations = 20;
-  int max_lq_solves = 400;
-  double tolerance = 1e-4;
-  double time_budget_s = 0;  ///< 0: off (results independent of machine speed)
+  /// Solver settings (keys planner.stage_equilibrium, max_outer_iterations, max_lq_solves,
+  /// tolerance, time_budget_s), with caps suited to replanning at 5 Hz.
+  SolverSection solver{planner::StageEquilibrium::Nash, 20, 400, 1e-4, 0.0};
   /// Ego costs: u' diag(accel_lat_weight, accel_long_weight) u + speed_weight (v - v*)^2 +
   /// lane_weight (d - centre of the nearest or target lane)^2.
   double accel_lat_weight = 4;

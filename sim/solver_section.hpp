@@ -1,0 +1,53 @@
+#pragma once
+// The solver settings of a config, shared by scene configs (`mhgame solve`, section `solver:`)
+// and closed-loop scenarios (`mhgame run`, inside `planner:`): one description of the keys, one
+// mapping to planner::SolverOptions.
+#include "common/config.hpp"
+#include "planner/solver.hpp"
+
+namespace mhgame::sim {
+
+struct SolverSection {
+  planner::StageEquilibrium stage_equilibrium = planner::StageEquilibrium::Nash;
+  int max_outer_iterations = 100;
+  int max_lq_solves = 2000;
+  double tolerance = 1e-6;   ///< on the step, feasibility and complementarity
+  double time_budget_s = 0;  ///< 0: no wall-clock budget (results independent of machine speed)
+};
+
+/// The keys of a SolverSection, described into whatever section `v` reads or writes.
+template <class V>
+void describeSolverFields(V& v, SolverSection& c) {
+  using config::Above;
+  using config::OneOf;
+  using config::Range;
+  v("stage_equilibrium", c.stage_equilibrium,
+    OneOf<planner::StageEquilibrium>{
+        {{"nash", planner::StageEquilibrium::Nash},
+         {"constraint_preserving", planner::StageEquilibrium::ConstraintPreserving}}});
+  v("max_outer_iterations", c.max_outer_iterations, Range<int>{1, 100000});
+  v("max_lq_solves", c.max_lq_solves, Range<int>{1, 10000000});
+  v("tolerance", c.tolerance, Above<double>{0.0, 1.0});
+  v("time_budget_s", c.time_budget_s, Range<double>{0.0, 1e6});
+}
+
+/// As a section of its own (`solver:` in scene configs).
+template <class V>
+void describe(V& v, SolverSection& c) {
+  describeSolverFields(v, c);
+}
+
+/// The planner's options for these settings.
+inline planner::SolverOptions toSolverOptions(const SolverSection& c) {
+  planner::SolverOptions o;
+  o.stage_equilibrium = c.stage_equilibrium;
+  o.max_outer_iterations = c.max_outer_iterations;
+  o.max_lq_solves = c.max_lq_solves;
+  o.tol_step = c.tolerance;
+  o.tol_feasibility = c.tolerance;
+  o.tol_complementarity = c.tolerance;
+  o.time_budget_seconds = c.time_budget_s;
+  return o;
+}
+
+}  // namespace mhgame::sim
