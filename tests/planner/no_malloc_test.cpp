@@ -8,14 +8,22 @@
 #include "planner/solver.hpp"
 #include "scenarios.hpp"
 
-extern "C" void* __libc_malloc(size_t);
-extern "C" void* __libc_calloc(size_t, size_t);
-extern "C" void* __libc_realloc(void*, size_t);
-
 namespace {
 thread_local bool g_counting = false;
 thread_local long g_allocs = 0;
 }  // namespace
+
+// AddressSanitizer owns malloc itself: interposing it too crashes the binary at start-up, so the
+// sanitizer build skips these tests (the release build runs them).
+#if defined(__SANITIZE_ADDRESS__)
+#define MHGAME_SKIP_WITHOUT_INTERPOSER() \
+  GTEST_SKIP() << "malloc interposer disabled under AddressSanitizer"
+#else
+#define MHGAME_SKIP_WITHOUT_INTERPOSER() (void)0
+
+extern "C" void* __libc_malloc(size_t);
+extern "C" void* __libc_calloc(size_t, size_t);
+extern "C" void* __libc_realloc(void*, size_t);
 
 extern "C" void* malloc(size_t n) {
   if (g_counting) ++g_allocs;
@@ -29,6 +37,7 @@ extern "C" void* realloc(void* p, size_t n) {
   if (g_counting) ++g_allocs;
   return __libc_realloc(p, n);
 }
+#endif
 
 namespace mhgame::planner {
 namespace {
@@ -43,6 +52,7 @@ struct CountAllocations {
 };
 
 TEST(NoMalloc, CounterSeesAllocations) {
+  MHGAME_SKIP_WITHOUT_INTERPOSER();
   long n = 0;
   {
     CountAllocations c;
@@ -54,6 +64,7 @@ TEST(NoMalloc, CounterSeesAllocations) {
 }
 
 TEST(NoMalloc, SolveLoopDoesNotAllocate) {
+  MHGAME_SKIP_WITHOUT_INTERPOSER();
   for (double p : {0.01, 0.99}) {
     GameProblem g = testing::example_a(p);
     GameSolver solver(g);
@@ -84,6 +95,7 @@ namespace mhgame::planner {
 namespace {
 
 TEST(NoMalloc, ConstraintPreservingSolveDoesNotAllocate) {
+  MHGAME_SKIP_WITHOUT_INTERPOSER();
   GameProblem g = testing::example_a(0.01);
   SolverOptions o;
   o.stage_equilibrium = StageEquilibrium::ConstraintPreserving;
