@@ -36,6 +36,11 @@ target_compile_options(mhgame_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshad
 if(MHGAME_WERROR)
   target_compile_options(mhgame_warnings INTERFACE -Werror)
 endif()
+if(MHGAME_SANITIZE)
+  # GCC 12 reports false "may be used uninitialized" warnings inside libstdc++ (std::function in
+  # <regex>) when ASan instrumentation is on; the Release build keeps the warning.
+  target_compile_options(mhgame_warnings INTERFACE -Wno-maybe-uninitialized)
+endif()
 
 if(MHGAME_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
