@@ -112,7 +112,14 @@ struct Constraint {
   ConstraintKind kind = ConstraintKind::Inequality;
   Index first_knot = 0;
   Index last_knot = -1;
+  // Optional per-knot shift added to the function's value (empty: none; else horizon + 1
+  // entries): one constraint whose bound varies over the horizon, e.g. a following gap that is
+  // relaxed now and recovers over the first seconds, with the problem's shape unchanged.
+  std::vector<double> knot_offset;
   Index last(Index horizon) const { return last_knot < 0 ? horizon : last_knot; }
+  double offset(Index t) const {
+    return knot_offset.empty() ? 0.0 : knot_offset[static_cast<size_t>(t)];
+  }
   bool active(Index t, Index horizon) const { return t >= first_knot && t <= last(horizon); }
 };
 

@@ -66,6 +66,13 @@ void GameProblem::validate() const {
     if (con.first_knot < 0 || last > horizon || last < con.first_knot)
       fail(what() + ": invalid knot range [" + std::to_string(con.first_knot) + ", " +
            std::to_string(last) + "] for horizon " + std::to_string(horizon));
+    if (!con.knot_offset.empty()) {
+      if (static_cast<Index>(con.knot_offset.size()) != horizon + 1)
+        fail(what() + ": knot_offset has " + std::to_string(con.knot_offset.size()) +
+             " entries, the horizon needs " + std::to_string(horizon + 1));
+      for (double o : con.knot_offset)
+        if (!std::isfinite(o)) fail(what() + ": knot_offset has a non-finite entry");
+    }
     const Index off = control_offset(con.owner), dim = control_dim(con.owner);
     Index first = 0, lastc = 0;
     if (con.function->control_range(&first, &lastc)) {

@@ -2,6 +2,7 @@
 // cost, constraint ownership.
 #include "planner/multi_hypothesis.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <set>
@@ -180,6 +181,8 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
              f.leader + "'");
       if (!std::isfinite(f.gap) || !(f.headway >= 0) || !std::isfinite(f.headway))
         fail("follow gap must be finite and headway finite and >= 0");
+      if (std::isnan(f.start_gap) || !(f.recovery_rate >= 0) || !std::isfinite(f.recovery_rate))
+        fail("follow start_gap must not be NaN and recovery_rate must be finite and >= 0");
       Constraint c;
       c.function = std::make_shared<LinearStateCombination>(
           std::vector<std::pair<Index, double>>{
@@ -191,6 +194,14 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
       c.kind = ConstraintKind::Inequality;
       c.first_knot = 1;
       c.last_knot = -1;
+      if (f.start_gap < f.gap) {
+        c.knot_offset.assign(static_cast<size_t>(scene.knots + 1), 0.0);
+        for (Index t = 0; t <= scene.knots; ++t) {
+          const double need =
+              std::min(f.gap, f.start_gap + f.recovery_rate * static_cast<double>(t) * scene.dt);
+          c.knot_offset[static_cast<size_t>(t)] = f.gap - need;
+        }
+      }
       prob.constraints.push_back(c);
     }
     if (s.terminal_lateral) {

@@ -240,7 +240,7 @@ void GameSolver::evaluate_derivatives(const GameProblem& p) {
       const auto ts = static_cast<size_t>(t);
       const Vector& x = xbar_[ts];
       const Vector& u = t < T_ ? ubar_[ts] : uzero_;
-      gval_[cs](t) = con.function->value(x, u);
+      gval_[cs](t) = con.function->value(x, u) + con.offset(t);
       con.function->gradient(x, u, gx_, gu_);
       Gx_[cs].col(t) = gx_;
       Gu_[cs].col(t) = gu_;
@@ -301,7 +301,7 @@ double GameSolver::violation(const GameProblem& p, const std::vector<Vector>& xs
     const Constraint& con = p.constraints[static_cast<size_t>(c)];
     for (Index t = con.first_knot; t <= con.last(T_); ++t) {
       const auto ts = static_cast<size_t>(t);
-      const double g = con.function->value(xs[ts], t < T_ ? us[ts] : uzero_);
+      const double g = con.function->value(xs[ts], t < T_ ? us[ts] : uzero_) + con.offset(t);
       const double v = con.kind == ConstraintKind::Equality ? std::abs(g) : std::max(0.0, -g);
       vmax = std::max(vmax, v);
       vsum += v;
@@ -466,8 +466,19 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
     stats_.regularised_stages += sol_.regularised_stages;
     stats_.max_regularisation = std::max(stats_.max_regularisation, sol_.max_regularisation);
     if (st != LqStatus::Ok) {
+      if (added_.size() > 1 && have_prev && st == LqStatus::Infeasible) {
+        // A batch of violated rows (phase 1, most violated first) made the linearised
+        // constraints inconsistent: retry with its more violated half; the rest may come back
+        // in a later batch. A single row that fails, or a batch that makes the stage system
+        // singular (near-dependent rows), is excluded below.
+        const size_t keep = added_.size() / 2;
+        for (size_t j = keep; j < added_.size(); ++j)
+          W_[static_cast<size_t>(added_[j].first)][static_cast<size_t>(added_[j].second)] = 0;
+        added_.resize(keep);
+        continue;
+      }
       if (!added_.empty() && have_prev) {
-        // The blocking constraint(s) made the working set infeasible / singular: exclude them
+        // The blocking constraint made the working set infeasible / singular: exclude it
         // for this outer iteration and continue from the previous LQ solution.
         for (const auto& a : added_) {
           W_[static_cast<size_t>(a.first)][static_cast<size_t>(a.second)] = 0;
@@ -557,7 +568,12 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
           }
         }
       }
-      if (!added_.empty()) continue;
+      if (!added_.empty()) {
+        std::sort(added_.begin(), added_.end(), [&](const auto& a, const auto& b) {
+          return lin_value(a.first, a.second, dx_, du_) < lin_value(b.first, b.second, dx_, du_);
+        });
+        continue;
+      }
       cur_feasible = true;
     }
     // Full step taken with no blocking constraint: check the multipliers.

@@ -256,7 +256,11 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
       if (follows) {
         const double gap = 0.5 * (v.length + cfg.ego.length) + pc.follow_min_gap_m;
         const double now = car.ds - pc.follow_headway_s * ego.road.vs;
-        sc.ego.follow.push_back({o.agent, std::min(gap, now - 0.5), pc.follow_headway_s});
+        // Closer than that now: relaxed to the present gap (less the 0.5 m the first knot cannot
+        // avoid), which must then grow back; a constant relaxation would let the gap shrink by
+        // 0.5 m at every replan.
+        sc.ego.follow.push_back(
+            {o.agent, gap, pc.follow_headway_s, now - 0.5, pc.follow_recovery_mps});
       }
       sc.others.push_back(o);
       out.agents.push_back(

@@ -103,6 +103,7 @@ void describe(V& v, PlannerSection& c) {
   v("a_lat_max", c.a_lat_max, Above<double>{0.0, 20.0});
   v("follow_headway_s", c.follow_headway_s, Range<double>{0.0, 10.0});
   v("follow_min_gap_m", c.follow_min_gap_m, Range<double>{0.0, 100.0});
+  v("follow_recovery_mps", c.follow_recovery_mps, Range<double>{0.0, 100.0});
   v("road_edge_margin", c.road_edge_margin, Range<double>{0.0, 5.0});
   v("safety_margin", c.safety_margin, Range<double>{0.0, 10.0});
   v("circles_per_car", c.circles_per_car, Range<int>{1, 8});

@@ -88,6 +88,9 @@ struct PlannerSection {
   double a_lat_max = 2;
   double follow_headway_s = 1.0;  ///< time headway kept behind the leader in the target lane
   double follow_min_gap_m = 2.0;  ///< bumper gap at standstill
+  /// When the ego is closer than the headway gap (a cut-in, a merge), the gap it must keep is
+  /// relaxed to the present one and must grow back at this rate (m per s of the horizon).
+  double follow_recovery_mps = 2.0;
   double road_edge_margin = 0.2;  ///< m kept between the ego's side and the road edge
   double safety_margin = 0.3;     ///< m added to the collision circles' radii
   int circles_per_car = 2;        ///< at least this many circles per vehicle

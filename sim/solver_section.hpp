@@ -13,6 +13,10 @@ struct SolverSection {
   int max_lq_solves = 2000;
   double tolerance = 1e-6;   ///< on the step, feasibility and complementarity
   double time_budget_s = 0;  ///< 0: no wall-clock budget (results independent of machine speed)
+  double max_step = 5.0;     ///< cap on the inf-norm of an outer step; 0: no cap
+  int primal_dual_iterations = 20;  ///< primal-dual working-set updates before the primal method
+  bool batch_drops = false;         ///< primal method: drop every negative multiplier at once first
+  int max_active_set_iterations = 200;  ///< LQ solves of one active-set solve (per outer step)
 };
 
 /// The keys of a SolverSection, described into whatever section `v` reads or writes.
@@ -29,6 +33,10 @@ void describeSolverFields(V& v, SolverSection& c) {
   v("max_lq_solves", c.max_lq_solves, Range<int>{1, 10000000});
   v("tolerance", c.tolerance, Above<double>{0.0, 1.0});
   v("time_budget_s", c.time_budget_s, Range<double>{0.0, 1e6});
+  v("max_step", c.max_step, Range<double>{0.0, 1e9});
+  v("primal_dual_iterations", c.primal_dual_iterations, Range<int>{0, 100000});
+  v("batch_drops", c.batch_drops);
+  v("max_active_set_iterations", c.max_active_set_iterations, Range<int>{1, 10000000});
 }
 
 /// As a section of its own (`solver:` in scene configs).
@@ -47,6 +55,10 @@ inline planner::SolverOptions toSolverOptions(const SolverSection& c) {
   o.tol_feasibility = c.tolerance;
   o.tol_complementarity = c.tolerance;
   o.time_budget_seconds = c.time_budget_s;
+  o.max_step = c.max_step;
+  o.primal_dual_iterations = c.primal_dual_iterations;
+  o.batch_drops = c.batch_drops;
+  o.max_active_set_iterations = c.max_active_set_iterations;
   return o;
 }
 

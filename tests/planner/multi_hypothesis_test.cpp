@@ -3,7 +3,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
+
+#include "planner/solver.hpp"
 
 namespace mhgame::planner {
 namespace {
@@ -107,6 +110,60 @@ TEST(MultiHypothesisGame, BadScenesAreRejected) {
   EXPECT_THROW(buildGame(s), InvalidProblem);
   s = twoHypotheses(0.5);
   s.ego.state[1] = std::nan("");
+  EXPECT_THROW(buildGame(s), InvalidProblem);
+}
+
+// The ego starts 15 m behind a leader at the same speed, with a 1 s headway and a 7 m gap
+// required (27 m in all): the following gap is relaxed to the present one and must recover at
+// 2 m/s. Oracle: the schedule min(gap, start + rate t dt), evaluated on the solved trajectory.
+TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
+  MultiHypothesisScene s;
+  s.knots = 30;
+  s.dt = 0.2;
+  s.ego.state = {0, 0, 0, 20};
+  s.ego.control_weights = {1, 1};
+  s.ego.speed_weight = 1;
+  s.ego.speed_target = 20;
+  OtherAgentSpec lead;
+  lead.agent = "leader";
+  lead.car = "leader";
+  lead.avoids_ego = false;
+  lead.spec.state = {0, 15, 0, 20};
+  lead.spec.control_weights = {1, 1};
+  lead.spec.speed_weight = 1;
+  lead.spec.speed_target = 20;
+  s.others = {lead};
+  const double gap = 7.0, headway = 1.0, rate = 2.0;
+  const double start = 15.0 - headway * 20.0 - 0.5;  // what holds now, less 0.5 m
+  s.ego.follow.push_back({"leader", gap, headway, start, rate});
+  const auto g = buildGame(s);
+  GameSolver solver(g.problem);
+  const SolveResult r = solver.solve(g.problem);
+  ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
+  double last_slack = 0;
+  for (Index t = 1; t <= s.knots; ++t) {
+    const Vector& x = r.xs[static_cast<size_t>(t)];
+    const double value = x(4 + 1) - x(1) - headway * x(3);  // p_long(L) - p_long(E) - h v(E)
+    const double need = std::min(gap, start + rate * static_cast<double>(t) * s.dt);
+    EXPECT_GE(value, need - 1e-6) << "knot " << t;
+    last_slack = value - need;
+  }
+  // The ego would rather keep its speed: the recovering bound is active at the end.
+  EXPECT_NEAR(last_slack, 0.0, 1e-6);
+  // Without a recovery rate the relaxation stays constant (the old behaviour): the ego keeps
+  // its speed and the gap never grows.
+  s.ego.follow[0].recovery_rate = 0.0;
+  const auto g0 = buildGame(s);
+  GameSolver solver0(g0.problem);
+  const SolveResult r0 = solver0.solve(g0.problem);
+  ASSERT_EQ(r0.status, SolveStatus::Converged) << r0.message;
+  const Vector& xT = r0.xs.back();
+  EXPECT_NEAR(xT(5) - xT(1), 15.0, 1e-6);
+  // Bad values are rejected.
+  s.ego.follow[0].recovery_rate = -1.0;
+  EXPECT_THROW(buildGame(s), InvalidProblem);
+  s.ego.follow[0].recovery_rate = 1.0;
+  s.ego.follow[0].start_gap = std::nan("");
   EXPECT_THROW(buildGame(s), InvalidProblem);
 }
 

@@ -166,6 +166,40 @@ TEST(Solver, ContradictoryBoundsAreNotConverged) {
   EXPECT_EQ(r.status, SolveStatus::Infeasible) << to_string(r.status) << ": " << r.message;
 }
 
+// Two lower bounds on the same speed, both violated by the start (v = 0): v_long >= 1 and
+// v_long >= 2 at knots 2..5. As equalities together they are inconsistent, so the active set's
+// first batch of violated rows fails; it must not then drop every row (the solve would ignore
+// the bounds) but retry with the more violated half and converge with v_long = 2 where they
+// bind (the target speed is 0).
+TEST(Solver, InconsistentBatchOfViolatedRowsIsBisected) {
+  GameProblem g;
+  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
+  g.horizon = 6;
+  g.dt = 0.5;
+  g.x0 = Vector::Zero(4);
+  Player pl;
+  pl.agent = 0;
+  pl.cost.add_running(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
+  pl.cost.add_running(1.0, make_speed_tracking(3, 0.0));
+  g.players.push_back(pl);
+  for (double lo : {1.0, 2.0}) {
+    Constraint c;
+    c.function = make_state_lower_bound(3, lo);
+    c.owner = 0;
+    c.first_knot = 2;
+    c.last_knot = 5;
+    g.constraints.push_back(c);
+  }
+  GameSolver solver(g);
+  const SolveResult r = solver.solve(g);
+  ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
+  for (Index t = 2; t <= 5; ++t) {
+    EXPECT_GE(r.xs[static_cast<size_t>(t)](3), 2.0 - 1e-8) << "knot " << t;
+    EXPECT_EQ(r.multipliers[0](t), 0.0) << "the weaker bound is not active at knot " << t;
+  }
+  EXPECT_GT(r.multipliers[1](5), 0.0);
+}
+
 TEST(Solver, BoundsFeasibleCaseConvergesWithKktConditions) {
   // v_long(3) <= 0.5 binds (target speed 2), lower bound inactive.
   GameProblem g = one_player_bounds(-1.0, 0.5);
