@@ -194,7 +194,18 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
       c.kind = ConstraintKind::Inequality;
       c.first_knot = 1;
       c.last_knot = -1;
-      if (f.start_gap < f.gap) {
+      if (!f.relaxed.empty()) {
+        if (static_cast<Index>(f.relaxed.size()) != scene.knots + 1)
+          fail("follow relaxation of '" + g.agent_names[static_cast<size_t>(a)] + "' has " +
+               std::to_string(f.relaxed.size()) + " entries, the horizon needs " +
+               std::to_string(scene.knots + 1));
+        c.knot_offset.assign(static_cast<size_t>(scene.knots + 1), 0.0);
+        for (Index t = 0; t <= scene.knots; ++t) {
+          const double r = f.relaxed[static_cast<size_t>(t)];
+          if (!std::isfinite(r)) fail("follow relaxation entries must be finite");
+          c.knot_offset[static_cast<size_t>(t)] = f.gap - std::min(f.gap, r);
+        }
+      } else if (f.start_gap < f.gap) {
         c.knot_offset.assign(static_cast<size_t>(scene.knots + 1), 0.0);
         for (Index t = 0; t <= scene.knots; ++t) {
           const double need =

@@ -58,6 +58,9 @@ struct AgentSpec {
     double headway = 0;
     double start_gap = std::numeric_limits<double>::infinity();  ///< inf: no relaxation
     double recovery_rate = 0;                                    ///< m/s; 0: stays at start_gap
+    /// Or a relaxation per knot (knots + 1 entries; replaces start_gap and recovery_rate): the
+    /// required gap at knot t is min(gap, relaxed[t]).
+    std::vector<double> relaxed;
   };
   std::vector<Follow> follow;
 };

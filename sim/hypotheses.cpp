@@ -125,6 +125,39 @@ planner::AgentSpec carSpec(const VehicleInfo& v, double s_origin, const Scenario
   return a;
 }
 
+// The ego's following constraint behind `leader`. The required gap (p_long(L) - p_long(E) -
+// h v(E) >= gap) is relaxed, knot by knot, to what the ego can hold from the present state by
+// braking at half its strongest deceleration until it matches the leader's speed (the leader at
+// constant speed), less the 0.5 m the first knot cannot avoid, plus `recovery_mps` per second:
+// after a cut-in or a merge the gap shrinks no faster than a firm brake allows and then grows
+// back. A constant relaxation to the present gap would let the gap shrink at every replan. The
+// schedule has an entry per knot whether it relaxes anything or not, so the problem's shape
+// does not change from one replan to the next.
+planner::AgentSpec::Follow followLeader(const std::string& leader, double gap, double ds,
+                                        double v_ego, double v_leader, const PlannerSection& pc,
+                                        int knots, double dt) {
+  planner::AgentSpec::Follow f;
+  f.leader = leader;
+  f.gap = gap;
+  f.headway = pc.follow_headway_s;
+  const double h = pc.follow_headway_s;
+  const double b = std::max(0.5, 0.5 * std::abs(pc.a_long_min));
+  const double t_match = std::max(0.0, (v_ego - v_leader) / b);
+  auto nominal = [&](double t) {  // p_long(L) - p_long(E) - h v(E) under the nominal brake
+    const double tb = std::min(t, t_match);
+    const double v = v_ego - b * tb;
+    const double ds_t =
+        ds + (v_leader - v_ego) * tb + 0.5 * b * tb * tb + (v_leader - v) * (t - tb);
+    return ds_t - h * v;
+  };
+  f.relaxed.resize(static_cast<size_t>(knots + 1));
+  for (int t = 0; t <= knots; ++t) {
+    const double tt = t * dt;
+    f.relaxed[static_cast<size_t>(t)] = nominal(tt) - 0.5 + pc.follow_recovery_mps * tt;
+  }
+  return f;
+}
+
 double oddsWeight(double p) {
   return p / (1.0 - p);
 }
@@ -194,10 +227,19 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
       o.spec = base;
       o.spec.bounds = {{planner::Component::kALat, 0.0, 0.0},
                        {planner::Component::kALong, 0.0, 0.0}};
-      sc.ego.avoid.push_back(o.agent);
+      // The same constraints as the game: a time headway behind the leader in the target
+      // lane (on its prediction), circles against every other prediction.
+      const bool follows = &car == leader && pc.follow_headway_s > 0;
+      if (follows) {
+        const double gap = 0.5 * (v.length + cfg.ego.length) + pc.follow_min_gap_m;
+        sc.ego.follow.push_back(
+            followLeader(o.agent, gap, car.ds, ego.road.vs, v.road.vs, pc, sc.knots, sc.dt));
+      } else {
+        sc.ego.avoid.push_back(o.agent);
+      }
       sc.others.push_back(o);
       out.agents.push_back({v.id, "cv", 0.0, 0.0, v.road.d, v.road.vs});
-      out.key += o.agent + (o.avoids_ego ? "+;" : "-;");  // ownership changes the shape
+      out.key += o.agent + (o.avoids_ego ? "+" : "-") + (follows ? "f;" : ";");  // the shape
       continue;
     }
 
@@ -255,12 +297,8 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
       }
       if (follows) {
         const double gap = 0.5 * (v.length + cfg.ego.length) + pc.follow_min_gap_m;
-        const double now = car.ds - pc.follow_headway_s * ego.road.vs;
-        // Closer than that now: relaxed to the present gap (less the 0.5 m the first knot cannot
-        // avoid), which must then grow back; a constant relaxation would let the gap shrink by
-        // 0.5 m at every replan.
         sc.ego.follow.push_back(
-            {o.agent, gap, pc.follow_headway_s, now - 0.5, pc.follow_recovery_mps});
+            followLeader(o.agent, gap, car.ds, ego.road.vs, v.road.vs, pc, sc.knots, sc.dt));
       }
       sc.others.push_back(o);
       out.agents.push_back(

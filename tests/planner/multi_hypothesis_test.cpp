@@ -135,7 +135,7 @@ TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
   s.others = {lead};
   const double gap = 7.0, headway = 1.0, rate = 2.0;
   const double start = 15.0 - headway * 20.0 - 0.5;  // what holds now, less 0.5 m
-  s.ego.follow.push_back({"leader", gap, headway, start, rate});
+  s.ego.follow.push_back({"leader", gap, headway, start, rate, {}});
   const auto g = buildGame(s);
   GameSolver solver(g.problem);
   const SolveResult r = solver.solve(g.problem);
@@ -159,6 +159,25 @@ TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
   ASSERT_EQ(r0.status, SolveStatus::Converged) << r0.message;
   const Vector& xT = r0.xs.back();
   EXPECT_NEAR(xT(5) - xT(1), 15.0, 1e-6);
+  // A per-knot relaxation replaces start_gap and rate: here the gap may shrink by 1 m a knot
+  // for 5 knots (a nominal brake after a cut-in), then it must be back at 7 m by the end.
+  s.ego.follow[0].relaxed.resize(static_cast<size_t>(s.knots + 1));
+  for (Index t = 0; t <= s.knots; ++t)
+    s.ego.follow[0].relaxed[static_cast<size_t>(t)] =
+        t <= 5 ? start - static_cast<double>(t) : start - 5.0 + 2.0 * static_cast<double>(t - 5);
+  const auto g2 = buildGame(s);
+  GameSolver solver2(g2.problem);
+  const SolveResult r2 = solver2.solve(g2.problem);
+  ASSERT_EQ(r2.status, SolveStatus::Converged) << r2.message;
+  for (Index t = 1; t <= s.knots; ++t) {
+    const Vector& x = r2.xs[static_cast<size_t>(t)];
+    const double need = std::min(gap, s.ego.follow[0].relaxed[static_cast<size_t>(t)]);
+    EXPECT_GE(x(5) - x(1) - headway * x(3), need - 1e-6) << "knot " << t;
+  }
+  EXPECT_GE(r2.xs.back()(5) - r2.xs.back()(1) - headway * r2.xs.back()(3), gap - 1e-6);
+  s.ego.follow[0].relaxed.pop_back();  // one entry short
+  EXPECT_THROW(buildGame(s), InvalidProblem);
+  s.ego.follow[0].relaxed.clear();
   // Bad values are rejected.
   s.ego.follow[0].recovery_rate = -1.0;
   EXPECT_THROW(buildGame(s), InvalidProblem);
