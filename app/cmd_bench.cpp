@@ -158,16 +158,24 @@ int benchClosedLoop(const BenchArgs& a, const CommonOptions& opts) {
   const sim::EpisodeResult r = sim::runEpisode(cfg, a.seed, dir);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const auto& m = r.summary["metrics"];
-  const double sim_s = m.value("duration_s", 0.0) + r.summary.value("ego_start_time_s", 0.0);
+  // The episode's simulated time (from the ego's insertion) over the whole wall time (SUMO's
+  // warm-up before the ego departs included): a conservative real-time factor.
+  const double episode_s = m.value("duration_s", 0.0);
+  const double warmup_s = r.summary.value("ego_start_time_s", 0.0);
+  auto ms = [&](const char* key) {
+    std::ostringstream o;
+    o << std::fixed << std::setprecision(1) << m.value(key, 0.0);
+    return o.str();
+  };
   std::cout << "Machine: " << machine() << "\n"
-            << "| scenario | seed | end | simulated (s) | wall (s) | x real time | replans | "
-               "latency p50 (ms) | p95 (ms) | max (ms) | fallbacks |\n"
-            << "|---|---|---|---|---|---|---|---|---|---|---|\n"
-            << "| " << cfg.name << " | " << a.seed << " | " << r.end_reason << " | " << sim_s
-            << " | " << wall << " | " << (wall > 0 ? sim_s / wall : 0.0) << " | "
-            << m.value("replans", 0) << " | " << m["replan_latency_p50_ms"].dump() << " | "
-            << m["replan_latency_p95_ms"].dump() << " | " << m["replan_latency_max_ms"].dump()
-            << " | " << m.value("fallbacks", 0) << " |\n";
+            << "| scenario | seed | end | episode (s) | warm-up (s) | wall (s) | x real time | "
+               "replans | latency p50 (ms) | p95 (ms) | max (ms) | fallbacks |\n"
+            << "|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+            << std::fixed << std::setprecision(1) << "| " << cfg.name << " | " << a.seed << " | "
+            << r.end_reason << " | " << episode_s << " | " << warmup_s << " | " << wall << " | "
+            << (wall > 0 ? episode_s / wall : 0.0) << " | " << m.value("replans", 0) << " | "
+            << ms("replan_latency_p50_ms") << " | " << ms("replan_latency_p95_ms") << " | "
+            << ms("replan_latency_max_ms") << " | " << m.value("fallbacks", 0) << " |\n";
   return r.exit_code;
 }
 
