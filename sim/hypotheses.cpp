@@ -126,11 +126,13 @@ planner::AgentSpec carSpec(const VehicleInfo& v, double s_origin, const Scenario
 }
 
 // The ego's following constraint behind `leader`. The required gap (p_long(L) - p_long(E) -
-// h v(E) >= gap) is relaxed, knot by knot, to what the ego can hold from the present state by
-// braking at half its strongest deceleration until it matches the leader's speed (the leader at
-// constant speed), less the 0.5 m the first knot cannot avoid, plus `recovery_mps` per second:
-// after a cut-in or a merge the gap shrinks no faster than a firm brake allows and then grows
-// back. A constant relaxation to the present gap would let the gap shrink at every replan. The
+// h v(E) >= gap) is relaxed, knot by knot, to the lesser of the present value and what the ego
+// holds by braking at half its strongest deceleration until it matches the leader's speed (the
+// leader at constant speed), less the 0.5 m the first knot cannot avoid, plus
+// `follow_recovery_mps` per second: the gap must grow back, and after a cut-in or a merge it
+// shrinks no faster than a firm brake allows. The present value alone (a ramp from it) cannot
+// be met while closing in fast; the brake alone forces a hard brake whenever the ego is inside
+// the gap. A constant relaxation to the present gap would let the gap shrink at every replan. The
 // schedule has an entry per knot whether it relaxes anything or not, so the problem's shape
 // does not change from one replan to the next.
 planner::AgentSpec::Follow followLeader(const std::string& leader, double gap, double ds,
@@ -153,7 +155,8 @@ planner::AgentSpec::Follow followLeader(const std::string& leader, double gap, d
   f.relaxed.resize(static_cast<size_t>(knots + 1));
   for (int t = 0; t <= knots; ++t) {
     const double tt = t * dt;
-    f.relaxed[static_cast<size_t>(t)] = nominal(tt) - 0.5 + pc.follow_recovery_mps * tt;
+    f.relaxed[static_cast<size_t>(t)] =
+        std::min(nominal(0.0), nominal(tt)) - 0.5 + pc.follow_recovery_mps * tt;
   }
   return f;
 }
