@@ -347,8 +347,7 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
     // The previous plan is kept only while it still covers the checked window (half the
     // horizon) and is clear over it: an old plan is not followed past its end.
     const double window = cfg_.planner.horizon_s * 0.5;
-    const bool covers = !plan_.empty() &&
-                        plan_.t0 + plan_.dt * static_cast<double>(plan_.x.size() - 1) >= t + window;
+    const bool covers = plan_.covers(t, window);
     if (covers && plan_.source != "brake" && planIsClear(plan_, t, window, ego_, near, 0.2)) {
       ++kept_previous_;
       plan_.source = "previous";

@@ -31,6 +31,10 @@ struct EgoPlan {
   std::string source;                    ///< solve, previous, brake
 
   bool empty() const { return x.empty(); }
+  /// Time of the last knot (t0 if empty).
+  double endTime() const { return x.empty() ? t0 : t0 + dt * static_cast<double>(x.size() - 1); }
+  /// Does the plan still reach `window` seconds past t (a fallback may keep it only then)?
+  bool covers(double t, double window) const { return !x.empty() && endTime() >= t + window; }
   /// State at time t (constant acceleration within a stage; constant velocity past the end).
   std::array<double, 4> at(double t) const;
   /// Control applied at time t (zero past the end).

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <thread>
 
+#include "sim/closed_loop.hpp"
 #include "tests/app/run_binary.hpp"
 
 namespace mhgame::sim {
@@ -63,6 +64,19 @@ EpisodeRun runScenario(const std::string& name, const std::string& extra = "") {
 double metric(const EpisodeRun& r, const char* key) {
   const auto& m = r.summary["metrics"][key];
   return m.is_number() ? m.get<double>() : std::nan("");
+}
+
+// A fallback keeps the previous plan only while that plan still reaches the checked window:
+// a 6 s plan made at t = 10 s covers a 3 s window until t = 13 s, not after.
+TEST(EgoPlan, CoversAWindowOnlyUntilItsEnd) {
+  const EgoPlan p = brakingPlan(10.0, {0.0, 100.0, 0.0, 20.0}, 0.0, 0.2, 30, 3.0);
+  ASSERT_EQ(p.x.size(), 31u);
+  EXPECT_NEAR(p.endTime(), 16.0, 1e-12);
+  EXPECT_TRUE(p.covers(10.0, 3.0));
+  EXPECT_TRUE(p.covers(12.9, 3.0));
+  EXPECT_FALSE(p.covers(13.1, 3.0));
+  EXPECT_FALSE(p.covers(20.0, 3.0));
+  EXPECT_FALSE(EgoPlan{}.covers(0.0, 0.0));
 }
 
 TEST(ClosedLoop, FreeRoadHoldsLaneAndDesiredSpeed) {
