@@ -135,12 +135,14 @@ planner::AgentSpec carSpec(const VehicleInfo& v, double s_origin, const Scenario
 // the gap. A constant relaxation to the present gap would let the gap shrink at every replan. The
 // schedule has an entry per knot whether it relaxes anything or not, so the problem's shape
 // does not change from one replan to the next.
-planner::AgentSpec::Follow followLeader(const std::string& leader, double gap, double ds,
-                                        double v_ego, double v_leader, const PlannerSection& pc,
+planner::AgentSpec::Follow followLeader(const std::string& leader, const VehicleInfo& car,
+                                        double ds, double v_ego, const ScenarioConfig& cfg,
                                         int knots, double dt) {
+  const PlannerSection& pc = cfg.planner;
+  const double v_leader = car.road.vs;
   planner::AgentSpec::Follow f;
   f.leader = leader;
-  f.gap = gap;
+  f.gap = 0.5 * (car.length + cfg.ego.length) + pc.follow_min_gap_m;
   f.headway = pc.follow_headway_s;
   const double h = pc.follow_headway_s;
   const double b = std::max(0.5, 0.5 * std::abs(pc.a_long_min));
@@ -234,9 +236,8 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
       // lane (on its prediction), circles against every other prediction.
       const bool follows = &car == leader && pc.follow_headway_s > 0;
       if (follows) {
-        const double gap = 0.5 * (v.length + cfg.ego.length) + pc.follow_min_gap_m;
         sc.ego.follow.push_back(
-            followLeader(o.agent, gap, car.ds, ego.road.vs, v.road.vs, pc, sc.knots, sc.dt));
+            followLeader(o.agent, v, car.ds, ego.road.vs, cfg, sc.knots, sc.dt));
       } else {
         sc.ego.avoid.push_back(o.agent);
       }
@@ -299,9 +300,8 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
         o.avoids_ego = !follows;
       }
       if (follows) {
-        const double gap = 0.5 * (v.length + cfg.ego.length) + pc.follow_min_gap_m;
         sc.ego.follow.push_back(
-            followLeader(o.agent, gap, car.ds, ego.road.vs, v.road.vs, pc, sc.knots, sc.dt));
+            followLeader(o.agent, v, car.ds, ego.road.vs, cfg, sc.knots, sc.dt));
       }
       sc.others.push_back(o);
       out.agents.push_back(
