@@ -2,7 +2,9 @@
 #include "planner/constraints.hpp"
 
 #include <cmath>
+#include <limits>
 #include <string>
+#include <utility>
 
 namespace mhgame::planner {
 
@@ -13,17 +15,40 @@ constexpr double kMinDistance = 1e-9;
 
 CollisionAvoidance::CollisionAvoidance(Index a0, Index a1, Index b0, Index b1, double min_distance,
                                        double offset0, double offset1)
-    : idx_{a0, a1, b0, b1}, d_(min_distance), off_{offset0, offset1} {
+    : CollisionAvoidance(a0, a1, b0, b1, min_distance, std::vector<Offset>{{offset0, offset1}}) {}
+
+CollisionAvoidance::CollisionAvoidance(Index a0, Index a1, Index b0, Index b1, double min_distance,
+                                       std::vector<Offset> offsets)
+    : idx_{a0, a1, b0, b1}, d_(min_distance), off_(std::move(offsets)) {
   if (!std::isfinite(min_distance) || min_distance < 0)
     throw InvalidProblem("CollisionAvoidance: distance must be finite and non-negative");
-  if (!std::isfinite(offset0) || !std::isfinite(offset1))
-    throw InvalidProblem("CollisionAvoidance: circle offsets must be finite");
+  if (off_.empty()) throw InvalidProblem("CollisionAvoidance: needs at least one circle offset");
+  for (const Offset& o : off_)
+    if (!std::isfinite(o[0]) || !std::isfinite(o[1]))
+      throw InvalidProblem("CollisionAvoidance: circle offsets must be finite");
+}
+
+void CollisionAvoidance::closest(const Eigen::Ref<const Vector>& x, double* dx, double* dy,
+                                 double* r) const {
+  const double bx = x(idx_[0]) - x(idx_[2]), by = x(idx_[1]) - x(idx_[3]);
+  double best = std::numeric_limits<double>::infinity();
+  for (const Offset& o : off_) {
+    const double ex = bx + o[0], ey = by + o[1];
+    const double r2 = ex * ex + ey * ey;
+    if (r2 < best) {  // strict: the first closest offset wins a tie
+      best = r2;
+      *dx = ex;
+      *dy = ey;
+    }
+  }
+  *r = std::sqrt(best);
 }
 
 double CollisionAvoidance::value(const Eigen::Ref<const Vector>& x,
                                  const Eigen::Ref<const Vector>&) const {
-  const double dx = x(idx_[0]) - x(idx_[2]) + off_[0], dy = x(idx_[1]) - x(idx_[3]) + off_[1];
-  return std::sqrt(dx * dx + dy * dy) - d_;
+  double dx = 0, dy = 0, r = 0;
+  closest(x, &dx, &dy, &r);
+  return r - d_;
 }
 
 void CollisionAvoidance::gradient(const Eigen::Ref<const Vector>& x,
@@ -31,8 +56,8 @@ void CollisionAvoidance::gradient(const Eigen::Ref<const Vector>& x,
                                   Eigen::Ref<Vector> gu) const {
   gx.setZero();
   gu.setZero();
-  const double dx = x(idx_[0]) - x(idx_[2]) + off_[0], dy = x(idx_[1]) - x(idx_[3]) + off_[1];
-  const double r = std::sqrt(dx * dx + dy * dy);
+  double dx = 0, dy = 0, r = 0;
+  closest(x, &dx, &dy, &r);
   double ex = 1.0, ey = 0.0;
   if (r > kMinDistance) {
     ex = dx / r;
@@ -48,8 +73,8 @@ void CollisionAvoidance::add_weighted_hessian(const Eigen::Ref<const Vector>& x,
                                               const Eigen::Ref<const Vector>&, double w,
                                               Eigen::Ref<Matrix> Hxx, Eigen::Ref<Matrix>,
                                               Eigen::Ref<Matrix>) const {
-  const double dx = x(idx_[0]) - x(idx_[2]) + off_[0], dy = x(idx_[1]) - x(idx_[3]) + off_[1];
-  const double r = std::sqrt(dx * dx + dy * dy);
+  double dx = 0, dy = 0, r = 0;
+  closest(x, &dx, &dy, &r);
   if (r <= kMinDistance) return;
   const double ex = dx / r, ey = dy / r;
   // d^2 r / dd^2 = (I - e e') / r for d = p_a - p_b.

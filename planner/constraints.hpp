@@ -2,6 +2,7 @@
 // Scalar constraint functions c(x, u) with analytic derivatives, and the Constraint record that
 // assigns one to exactly one player over a knot range. Inequalities mean c >= 0, equalities
 // c = 0. A constraint may depend on the joint state but only on its owner's control.
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -33,10 +34,20 @@ class ConstraintFunction {
 // ||(x[a0], x[a1]) - (x[b0], x[b1]) + offset|| - min_distance >= 0: centre-distance collision
 // avoidance; the constant offset (o0, o1) = (circle offset of a) - (circle offset of b) places
 // the two circles away from the agents' centres (a car covered by several circles).
+//
+// With several offsets the value is the least over them: one constraint for two cars covered
+// by circles, the distance of their closest pair of circles. (One constraint per pair of
+// circles would put up to n_a * n_b nearly parallel rows at a knot, some exact duplicates when
+// the cars have the same length: a degenerate working set whose multipliers are not unique.)
+// The derivatives are those of the closest pair (the first on a tie): the function is smooth
+// wherever that pair is unique.
 class CollisionAvoidance final : public ConstraintFunction {
  public:
+  using Offset = std::array<double, 2>;
   CollisionAvoidance(Index a0, Index a1, Index b0, Index b1, double min_distance,
                      double offset0 = 0.0, double offset1 = 0.0);
+  CollisionAvoidance(Index a0, Index a1, Index b0, Index b1, double min_distance,
+                     std::vector<Offset> offsets);
   double value(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u) const override;
   void gradient(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u,
                 Eigen::Ref<Vector> gx, Eigen::Ref<Vector> gu) const override;
@@ -46,11 +57,14 @@ class CollisionAvoidance final : public ConstraintFunction {
   bool control_range(Index*, Index*) const override { return false; }
   bool is_linear() const override { return false; }
   void validate(Index nx, Index nu) const override;
+  const std::vector<Offset>& offsets() const { return off_; }
 
  private:
+  // The closest offset's centre difference (dx, dy) and its length.
+  void closest(const Eigen::Ref<const Vector>& x, double* dx, double* dy, double* r) const;
   Index idx_[4];
   double d_;
-  double off_[2];
+  std::vector<Offset> off_;
 };
 
 // Affine in one component: sign * (z[index] - bound) >= 0 (or = 0), z = state or control.

@@ -200,6 +200,32 @@ TEST(Models, CostDerivatives) {
   EXPECT_NEAR(StateTrackingCost(3, 1.5).value(x, u), 2.5 * 2.5, 1e-14);
 }
 
+// A circle set's value is the least of its circle pairs' values, and its gradient is the
+// closest pair's: the oracle is one single-offset function per pair.
+TEST(Models, CircleSetCollisionIsItsClosestPair) {
+  std::mt19937 rng(11);
+  const Index nx = 8, nu = 4;
+  const std::vector<CollisionAvoidance::Offset> offs{{0.0, -3.0}, {0.0, 0.0}, {0.0, 3.0}};
+  const CollisionAvoidance set(0, 1, 4, 5, 2.0, offs);
+  for (int trial = 0; trial < 20; ++trial) {
+    const Vector x = random_vec(rng, nx, 4.0), u = random_vec(rng, nu, 1.0);
+    double best = 1e300;
+    size_t arg = 0;
+    for (size_t k = 0; k < offs.size(); ++k) {
+      const double v = CollisionAvoidance(0, 1, 4, 5, 2.0, offs[k][0], offs[k][1]).value(x, u);
+      if (v < best) {
+        best = v;
+        arg = k;
+      }
+    }
+    EXPECT_NEAR(set.value(x, u), best, 1e-14);
+    Vector g1(nx), g2(nx), gu(nu);
+    set.gradient(x, u, g1, gu);
+    CollisionAvoidance(0, 1, 4, 5, 2.0, offs[arg][0], offs[arg][1]).gradient(x, u, g2, gu);
+    EXPECT_LT((g1 - g2).cwiseAbs().maxCoeff(), 1e-14);
+  }
+}
+
 TEST(Models, PlayerCostStageRanges) {
   PlayerCost pc;
   pc.add_running(2.0, make_lane_tracking(0, 1.0), 3);
@@ -249,6 +275,10 @@ TEST(Models, ConstraintDerivatives) {
   const Index nx = 8, nu = 4;
   check_constraint(CollisionAvoidance(0, 1, 4, 5, 3.354102), nx, nu, rng);
   check_constraint(CollisionAvoidance(0, 1, 4, 5, 1.5, 0.7, -0.3), nx, nu, rng);  // offsets
+  // Several offsets (two cars covered by circles): the closest pair's derivatives. Random
+  // points are away from ties between pairs, where the function is not differentiable.
+  check_constraint(CollisionAvoidance(0, 1, 4, 5, 1.5, {{0.0, -2.0}, {0.0, 0.0}, {0.3, 2.5}}), nx,
+                   nu, rng);
   check_constraint(*make_state_lower_bound(2, -2.1), nx, nu, rng);
   check_constraint(*make_state_upper_bound(6, 1.0), nx, nu, rng);
   check_constraint(*make_control_lower_bound(1, -3.0), nx, nu, rng);
@@ -259,6 +289,8 @@ TEST(Models, ConstraintDerivatives) {
   x(1) = 4.0;
   EXPECT_NEAR(CollisionAvoidance(0, 1, 4, 5, 3.354102).value(x, u), 5.0 - 3.354102, 1e-14);
   EXPECT_NEAR(make_state_upper_bound(0, 1.0)->value(x, u), -2.0, 1e-14);
+  EXPECT_THROW(CollisionAvoidance(0, 1, 4, 5, 1.0, std::vector<CollisionAvoidance::Offset>{}),
+               InvalidProblem);
   EXPECT_NEAR(make_state_equality(1, 2.0)->value(x, u), 2.0, 1e-14);
 }
 
