@@ -8,6 +8,8 @@
 #include <utility>
 #ifdef MHGAME_SOLVER_TRACE
 #include <cstdio>
+#include <cstdlib>
+#include <typeinfo>
 #endif
 
 namespace mhgame::planner {
@@ -370,6 +372,8 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
   bool batch = opt_.batch_drops;
   Index last_drop_c = -1, last_drop_t = -1;
   const double tol_lin = 1e-10;
+  bool singular_bisect = false;  // halving a phase-1 batch that made the stage system singular
+  constexpr double kBisectPivot = 1e-10;
   // Primal-dual phase (optional): W <- {working inequalities with mu >= 0} U {violated ones},
   // until the working set repeats; a repeat that is not a fixed point hands over to the
   // primal (ratio-test) method below.
@@ -448,7 +452,13 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
     }
     build_rows(p);
     const double t0 = now_seconds();
-    const LqStatus st = lqs_.solve(lq_, opt_.stage_equilibrium, opt_.lq, sol_);
+    LqStatus st = lqs_.solve(lq_, opt_.stage_equilibrium, opt_.lq, sol_);
+    // While a batch is being halved because it made the stage system singular, a part that
+    // is barely regular (pivot ratio below kBisectPivot) counts as singular too: accepting it
+    // would accept a near-singular working set with huge multipliers.
+    if (st == LqStatus::Ok && singular_bisect && !added_.empty() &&
+        sol_.min_pivot_ratio < kBisectPivot)
+      st = LqStatus::Singular;
 #ifdef MHGAME_SOLVER_TRACE
     {
       Index nw = 0;
@@ -459,6 +469,15 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
                    static_cast<long>(it), static_cast<long>(nw), static_cast<int>(st),
                    static_cast<long>(sol_.failed_stage), static_cast<long>(sol_.failed_player),
                    sol_.min_pivot_ratio, cur_feasible ? 1 : 0);
+      if (st != LqStatus::Ok && std::getenv("MHGAME_TRACE_W")) {
+        for (Index c = 0; c < C_; ++c) {
+          std::fprintf(stderr, "    W c%ld:", static_cast<long>(c));
+          for (Index t = 0; t <= T_; ++t)
+            if (W_[static_cast<size_t>(c)][static_cast<size_t>(t)])
+              std::fprintf(stderr, " %ld", static_cast<long>(t));
+          std::fprintf(stderr, "\n");
+        }
+      }
     }
 #endif
     stats_.time_lq += now_seconds() - t0;
@@ -466,7 +485,10 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
     stats_.regularised_stages += sol_.regularised_stages;
     stats_.max_regularisation = std::max(stats_.max_regularisation, sol_.max_regularisation);
     if (st != LqStatus::Ok) {
-      if (added_.size() > 1 && have_prev && st == LqStatus::Infeasible) {
+      if (added_.size() > 1 && have_prev &&
+          (st == LqStatus::Infeasible ||
+           (opt_.bisect_singular_batches && st == LqStatus::Singular))) {
+        if (st == LqStatus::Singular) singular_bisect = true;
         // A batch of violated rows (phase 1, most violated first) made the linearised
         // constraints inconsistent: retry with its more violated half; the rest may come back
         // in a later batch. A single row that fails, or a batch that makes the stage system
@@ -485,6 +507,7 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
           blocked_[static_cast<size_t>(a.first)][static_cast<size_t>(a.second)] = 1;
         }
         added_.clear();
+        singular_bisect = false;
         std::swap(sol_, prev_sol_);
         build_rows(p);  // row maps of the restored working set
       } else if (last_drop_c >= 0 && have_prev) {
@@ -509,6 +532,7 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
       }
     } else {
       added_.clear();
+      singular_bisect = false;
       prev_sol_ = sol_;
       have_prev = true;
     }
@@ -707,6 +731,16 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
   stats_ = SolveStats{};
   r.message.clear();
   initialise(p, warm);
+#ifdef MHGAME_SOLVER_TRACE
+  for (Index c = 0; c < C_; ++c) {
+    const Constraint& con = p.constraints[static_cast<size_t>(c)];
+    std::fprintf(stderr, "  con %ld: owner %ld %s %s knots %ld-%ld g0 %.3f%.0f\n",
+                 static_cast<long>(c), static_cast<long>(con.owner), typeid(*con.function).name(),
+                 con.kind == ConstraintKind::Equality ? "eq" : "ineq",
+                 static_cast<long>(con.first_knot), static_cast<long>(con.last(T_)),
+                 con.function->value(p.x0, Vector::Zero(nu_)) + con.offset(0), 0.0);
+  }
+#endif
   SolveStatus status = SolveStatus::MaxIterations;
   std::string& msg = r.message;
   bool done = false;

@@ -47,6 +47,13 @@ struct SolverOptions {
   // Start each active-set solve with primal-dual working-set updates (all violated rows in,
   // all negative multipliers out, per LQ solve), then the primal method if that cycles.
   Index primal_dual_iterations = 20;  // 0: primal method only
+  // Phase 1 adds every violated row at once; a batch that makes the linearised rows
+  // inconsistent is halved (most violated first) until it is not. With this on, a batch that
+  // makes the stage system singular is halved too, and while halving, a part whose pivot
+  // ratio is below 1e-10 counts as singular. Off, a singular batch is excluded whole for the
+  // outer iteration (the step then ignores those rows). On helps the closed loop (a lane
+  // drop: 37 -> 17 fallbacks) and costs the paper's Example B LQ solves (22 -> 137 at p = 0.01).
+  bool bisect_singular_batches = false;
   // Stop with DualInfeasible after this many consecutive outer iterations whose active set
   // found no working set with non-negative multipliers.
   Index max_dual_infeasible_iterations = 10;

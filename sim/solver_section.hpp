@@ -16,7 +16,8 @@ struct SolverSection {
   double max_step = 5.0;     ///< cap on the inf-norm of an outer step; 0: no cap
   int primal_dual_iterations = 20;  ///< primal-dual working-set updates before the primal method
   bool batch_drops = false;         ///< primal method: drop every negative multiplier at once first
-  int max_active_set_iterations = 200;  ///< LQ solves of one active-set solve (per outer step)
+  int max_active_set_iterations = 200;   ///< LQ solves of one active-set solve (per outer step)
+  bool bisect_singular_batches = false;  ///< halve a phase-1 batch that makes the system singular
 };
 
 /// The keys of a SolverSection, described into whatever section `v` reads or writes.
@@ -37,6 +38,7 @@ void describeSolverFields(V& v, SolverSection& c) {
   v("primal_dual_iterations", c.primal_dual_iterations, Range<int>{0, 100000});
   v("batch_drops", c.batch_drops);
   v("max_active_set_iterations", c.max_active_set_iterations, Range<int>{1, 10000000});
+  v("bisect_singular_batches", c.bisect_singular_batches);
 }
 
 /// As a section of its own (`solver:` in scene configs).
@@ -59,6 +61,7 @@ inline planner::SolverOptions toSolverOptions(const SolverSection& c) {
   o.primal_dual_iterations = c.primal_dual_iterations;
   o.batch_drops = c.batch_drops;
   o.max_active_set_iterations = c.max_active_set_iterations;
+  o.bisect_singular_batches = c.bisect_singular_batches;
   return o;
 }
 

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <thread>
+#include <utility>
 
 #include "lq_test_util.hpp"
 #include "scenarios.hpp"
@@ -279,6 +280,27 @@ TEST(Solver, ConvergedNonlinearGamePassesBestResponseCheck) {
                 1e-6 * (1 + br.mu.cwiseAbs().maxCoeff()));
     }
   }
+}
+
+// The solver's workspace depends on the shape only through how many constraints each player
+// owns: a problem whose constraints change owners with the same counts (here Example A's first
+// constraint swapped with one of another owner, which keeps every player's count) is solved by
+// a solver built for the original exactly as by a fresh one.
+TEST(Solver, ConstraintsThatChangeOwnersWithTheSameCountsReuseTheSolver) {
+  const GameProblem g1 = testing::example_a(0.5);
+  GameProblem g2 = g1;
+  size_t j = 1;
+  while (j < g2.constraints.size() && g2.constraints[j].owner == g2.constraints[0].owner) ++j;
+  ASSERT_LT(j, g2.constraints.size());
+  std::swap(g2.constraints[0], g2.constraints[j]);
+  GameSolver reused(g1), fresh(g2);
+  (void)reused.solve(g1);  // leave state from the other problem behind
+  const SolveResult a = reused.solve(g2), b = fresh.solve(g2);
+  EXPECT_EQ(a.status, SolveStatus::Converged) << a.message;
+  EXPECT_EQ(a.status, b.status);
+  EXPECT_EQ(a.stats.lq_solves, b.stats.lq_solves);
+  for (size_t t = 0; t < a.xs.size(); ++t) EXPECT_EQ(a.xs[t], b.xs[t]);
+  for (size_t c = 0; c < a.multipliers.size(); ++c) EXPECT_EQ(a.multipliers[c], b.multipliers[c]);
 }
 
 TEST(Solver, ConcurrentSolvesMatchSequentialOnes) {
