@@ -134,8 +134,9 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
   }
 
   // Constraints: each on its owner only.
-  // One constraint per pair of circles; an agent without circles is one circle at its centre
-  // and the pair's distance is the scene's collision_distance.
+  // One constraint per pair of agents: the distance of their closest pair of circles (see
+  // CollisionAvoidance). An agent without circles is one circle at its centre and the pair's
+  // distance is the scene's collision_distance.
   auto addCollision = [&](Index owner, Index other) {
     const AgentSpec& sa = *specs[static_cast<size_t>(owner)];
     const AgentSpec& sb = *specs[static_cast<size_t>(other)];
@@ -144,21 +145,23 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
     const auto& oa = circles ? sa.circle_offsets : zero;
     const auto& ob = circles ? sb.circle_offsets : zero;
     const double dist = circles ? sa.circle_radius + sb.circle_radius : scene.collision_distance;
-    for (double a_off : oa) {
+    std::vector<CollisionAvoidance::Offset> offsets;
+    for (double a_off : oa)
       for (double b_off : ob) {
-        Constraint c;
-        c.function = std::make_shared<CollisionAvoidance>(
-            prob.dynamics.position_index(owner, 0), prob.dynamics.position_index(owner, 1),
-            prob.dynamics.position_index(other, 0), prob.dynamics.position_index(other, 1), dist,
-            0.0, a_off - b_off);
-        c.owner = owner;
-        c.kind = ConstraintKind::Inequality;
-        c.first_knot = 1;  // knot 0 is the given initial state
-        c.last_knot = -1;  // through the terminal knot
-        g.collisions.push_back({static_cast<Index>(prob.constraints.size()), owner, other});
-        prob.constraints.push_back(c);
+        const CollisionAvoidance::Offset o{0.0, a_off - b_off};
+        if (std::find(offsets.begin(), offsets.end(), o) == offsets.end()) offsets.push_back(o);
       }
-    }
+    Constraint c;
+    c.function = std::make_shared<CollisionAvoidance>(
+        prob.dynamics.position_index(owner, 0), prob.dynamics.position_index(owner, 1),
+        prob.dynamics.position_index(other, 0), prob.dynamics.position_index(other, 1), dist,
+        std::move(offsets));
+    c.owner = owner;
+    c.kind = ConstraintKind::Inequality;
+    c.first_knot = 1;  // knot 0 is the given initial state
+    c.last_knot = -1;  // through the terminal knot
+    g.collisions.push_back({static_cast<Index>(prob.constraints.size()), owner, other});
+    prob.constraints.push_back(c);
   };
   std::set<std::pair<Index, Index>> pairs;
   for (Index a = 0; a < n; ++a) {
@@ -212,6 +215,26 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
               std::min(f.gap, f.start_gap + f.recovery_rate * static_cast<double>(t) * scene.dt);
           c.knot_offset[static_cast<size_t>(t)] = f.gap - need;
         }
+      }
+      prob.constraints.push_back(c);
+    }
+    if (s.lane_end) {
+      const auto& le = *s.lane_end;
+      if (!std::isfinite(le.s_end) || !std::isfinite(le.line) || (le.side != 1 && le.side != -1) ||
+          !(le.slope >= 0) || !std::isfinite(le.slope))
+        fail("agent '" + g.agent_names[static_cast<size_t>(a)] +
+             "': lane_end needs finite s_end and line, side +1 or -1 and a finite slope >= 0");
+      Constraint c;
+      c.function = le.side > 0 ? make_state_lower_bound(xo + DoubleIntegrator::kLat, le.line)
+                               : make_state_upper_bound(xo + DoubleIntegrator::kLat, le.line);
+      c.owner = a;
+      c.kind = ConstraintKind::Inequality;
+      c.first_knot = 1;
+      c.last_knot = -1;
+      c.knot_offset.assign(static_cast<size_t>(scene.knots + 1), 0.0);
+      for (Index t = 0; t <= scene.knots; ++t) {
+        const double s_t = s.state[1] + s.state[3] * static_cast<double>(t) * scene.dt;
+        c.knot_offset[static_cast<size_t>(t)] = le.slope * std::max(0.0, le.s_end - s_t);
       }
       prob.constraints.push_back(c);
     }

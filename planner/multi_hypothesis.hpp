@@ -63,6 +63,18 @@ struct AgentSpec {
     std::vector<double> relaxed;
   };
   std::vector<Follow> follow;
+  /// Optional: the agent's lane ends at p_long = s_end; by then its centre must be past `line`
+  /// on the side `side` (+1: p_lat >= line, -1: p_lat <= line). Before the end the bound is
+  /// loosened by slope * (s_end - s_t), where s_t is where the agent's present speed takes it by
+  /// knot t (a per-knot bound, knots 1..T: a lane change that must be done by the time the
+  /// agent reaches the end at that speed; braking does not loosen it).
+  struct LaneEnd {
+    double s_end = 0;
+    double line = 0;
+    double side = 1;
+    double slope = 0.1;
+  };
+  std::optional<LaneEnd> lane_end;
 };
 
 /// Another agent of the game: a replica (one hypothesis about a car, with probability p) or a
@@ -111,7 +123,7 @@ struct MultiHypothesisGame {
 /// Builds the game of paper section III-B: one player per agent; the ego's running cost plus
 /// politeness-weighted copies of every other agent's running cost; each agent's own
 /// constraints (bounds, terminal lateral equality) on itself; collision constraints owned by
-/// the avoiding agent at knots 1..T (one per pair of circles when agents carry circles). Throws
+/// the avoiding agent at knots 1..T (one per pair of agents: their closest circles). Throws
 /// InvalidProblem on a bad scene (a probability outside (0, 1), a car's probabilities summing above
 /// 1, an unknown or duplicate agent name).
 MultiHypothesisGame buildGame(const MultiHypothesisScene& scene);

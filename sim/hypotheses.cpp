@@ -39,6 +39,35 @@ std::vector<const RoadLane*> continuingLanes(const RoadFrame& frame, double s, d
 
 }  // namespace
 
+std::optional<LaneEndAhead> laneEndAhead(const RoadFrame& frame, double s, double d, double ahead) {
+  const auto& secs = frame.sections();
+  const RoadSection& here = frame.sectionAt(s);
+  const RoadLane& lane = here.nearestLane(d);
+  auto has = [](const RoadSection& sec, double dc) {
+    for (const auto& l : sec.lanes)
+      if (std::abs(l.dCenter - dc) < 0.5 * l.width) return true;
+    return false;
+  };
+  size_t k = 0;
+  while (k < secs.size() && &secs[k] != &here) ++k;
+  for (size_t j = k + 1; j < secs.size() && secs[j].sBegin <= s + ahead; ++j) {
+    if (has(secs[j], lane.dCenter)) continue;
+    // The lane ends with section j - 1; the nearest lane of this section that goes on.
+    const RoadLane* next = nullptr;
+    for (const auto& l : here.lanes)
+      if (l.index != lane.index && has(secs[j], l.dCenter) &&
+          (!next || std::abs(l.dCenter - lane.dCenter) < std::abs(next->dCenter - lane.dCenter)))
+        next = &l;
+    if (!next) return std::nullopt;  // the road itself ends
+    LaneEndAhead e;
+    e.s_end = secs[j - 1].sEnd;
+    e.side = next->dCenter > lane.dCenter ? 1.0 : -1.0;
+    e.line = e.side > 0 ? next->dRight() : next->dLeft();
+    return e;
+  }
+  return std::nullopt;
+}
+
 double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                      const RoadFrame& frame, const ScenarioConfig& cfg, double current_target_d) {
   const RoadSection& sec = frame.sectionAt(ego.road.s);
@@ -201,6 +230,23 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   e.bounds.push_back({planner::Component::kVLong, pc.v_min, pc.v_max});
   e.bounds.push_back({planner::Component::kALong, pc.a_long_min, pc.a_long_max});
   e.bounds.push_back({planner::Component::kALat, -pc.a_lat_max, pc.a_lat_max});
+  // An ending lane: the ego's centre must be on the continuing lane by the lane's end.
+  const double v_now = std::max(ego.road.vs, 5.0);
+  if (const auto end = laneEndAhead(frame, ego.road.s, ego.road.d, v_now * pc.horizon_s + 50.0);
+      end && end->s_end > ego.road.s) {
+    planner::AgentSpec::LaneEnd le;
+    le.s_end = end->s_end - s_origin;
+    le.side = end->side;
+    le.line = end->line + end->side * pc.lane_end_margin;
+    le.slope = sec.nearestLane(ego.road.d).width / (v_now * pc.lane_end_funnel_s);
+    // Starting outside the funnel (late, or the end came into view close by): the steepest
+    // demand that the present state meets, reaching the line by the end.
+    const double miss = le.side * (le.line - ego.road.d);  // lateral distance still to go
+    const double left = end->s_end - ego.road.s;
+    if (miss > le.slope * left) le.slope = miss / left + 1e-6;
+    e.lane_end = le;
+    out.key += "lane_end;";
+  }
 
   const double prior = cfg.hypotheses.lane_change_prior;
   const SceneCar* leader = nullptr;

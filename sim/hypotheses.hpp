@@ -13,6 +13,7 @@
 //   equality) whose avoidance the ego owns.
 // - Collision geometry: each car's rectangle covered by circles (sim/collision.hpp) plus the
 //   safety margin; who owns the ego-replica constraints follows `planner.responsibility`.
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -47,6 +48,16 @@ struct PlannerScene {
 /// (NaN at the start). `all` are every other vehicle's states.
 double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                      const RoadFrame& frame, const ScenarioConfig& cfg, double current_target_d);
+
+/// The end of the lane at (s, d) within `ahead` m, if it ends there while a neighbouring lane
+/// continues: where it ends (road-frame s) and the line (d) between it and the nearest
+/// continuing lane, with the side of that line the continuing lane is on (+1 left, -1 right).
+struct LaneEndAhead {
+  double s_end = 0;
+  double line = 0;
+  double side = 1;
+};
+std::optional<LaneEndAhead> laneEndAhead(const RoadFrame& frame, double s, double d, double ahead);
 
 /// Builds the planner scene for one replan.
 PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCar>& cars,

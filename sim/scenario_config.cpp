@@ -105,6 +105,8 @@ void describe(V& v, PlannerSection& c) {
   v("follow_min_gap_m", c.follow_min_gap_m, Range<double>{0.0, 100.0});
   v("follow_recovery_mps", c.follow_recovery_mps, Range<double>{0.0, 100.0});
   v("road_edge_margin", c.road_edge_margin, Range<double>{0.0, 5.0});
+  v("lane_end_margin", c.lane_end_margin, Range<double>{0.0, 5.0});
+  v("lane_end_funnel_s", c.lane_end_funnel_s, Above<double>{0.0, 100.0});
   v("safety_margin", c.safety_margin, Range<double>{0.0, 10.0});
   v("circles_per_car", c.circles_per_car, Range<int>{1, 8});
   v("circle_slack", c.circle_slack, Above<double>{0.0, 10.0});

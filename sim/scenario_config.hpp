@@ -67,14 +67,24 @@ struct EpisodeSection {
 enum class Variant { kGame, kIgnore, kCautious, kPredictThenPlan, kSumo };
 enum class Responsibility { kTrafficRules, kReplicas };
 
+inline SolverSection closedLoopSolverDefaults() {
+  SolverSection s;
+  s.max_outer_iterations = 20;
+  s.max_lq_solves = 400;
+  s.tolerance = 1e-4;
+  s.bisect_singular_batches = true;
+  return s;
+}
+
 struct PlannerSection {
   Variant variant = Variant::kGame;
   double horizon_s = 6;
   double knot_dt = 0.2;
   double replan_period_s = 0.2;
   /// Solver settings (keys planner.stage_equilibrium, max_outer_iterations, max_lq_solves,
-  /// tolerance, time_budget_s), with caps suited to replanning at 5 Hz.
-  SolverSection solver{planner::StageEquilibrium::Nash, 20, 400, 1e-4, 0.0};
+  /// tolerance, time_budget_s, ...), with caps suited to replanning at 5 Hz and singular
+  /// phase-1 batches halved (planner.bisect_singular_batches).
+  SolverSection solver = closedLoopSolverDefaults();
   /// Ego costs: u' diag(accel_lat_weight, accel_long_weight) u + speed_weight (v - v*)^2 +
   /// lane_weight (d - centre of the nearest or target lane)^2.
   double accel_lat_weight = 4;
@@ -92,10 +102,15 @@ struct PlannerSection {
   /// relaxed to the present one and must grow back at this rate (m per s of the horizon).
   double follow_recovery_mps = 2.0;
   double road_edge_margin = 0.2;  ///< m kept between the ego's side and the road edge
-  double safety_margin = 0.3;     ///< m added to the collision circles' radii
-  int circles_per_car = 2;        ///< at least this many circles per vehicle
-  double circle_slack = 0.6;      ///< and enough that radius <= (1 + slack) * width / 2
-  bool keep_right = false;        ///< return to a free right lane after passing
+  /// An ending lane (lane drop, acceleration lane): the ego's centre must be this far past the
+  /// line to the continuing lane when it reaches the lane's end, and the bound opens before the
+  /// end by one lane width per lane_end_funnel_s of travel at the present speed.
+  double lane_end_margin = 0.5;
+  double lane_end_funnel_s = 3.0;
+  double safety_margin = 0.3;  ///< m added to the collision circles' radii
+  int circles_per_car = 2;     ///< at least this many circles per vehicle
+  double circle_slack = 0.6;   ///< and enough that radius <= (1 + slack) * width / 2
+  bool keep_right = false;     ///< return to a free right lane after passing
   /// Who owns a collision constraint between the ego and a keep-lane replica: traffic_rules (the
   /// car behind: the ego for cars ahead of it, the replica for cars behind; lane-change replicas
   /// always own theirs) or replicas (every replica, as in the paper).

@@ -87,6 +87,31 @@ TEST(MultiHypothesisGame, CollisionWithTheEgoBelongsToTheReplica) {
   EXPECT_EQ(replica_constraints, 2);
 }
 
+// Cars covered by circles: one collision constraint per pair of agents (not per pair of
+// circles), whose value is the gap of the closest circles.
+TEST(MultiHypothesisGame, CircleCoveredCarsGetOneCollisionConstraintPerPair) {
+  auto scene = twoHypotheses(0.3);
+  scene.ego.circle_offsets = {-1.5, 0.0, 1.5};
+  scene.ego.circle_radius = 1.2;
+  for (auto& o : scene.others) {
+    o.spec.circle_offsets = {-1.5, 0.0, 1.5};
+    o.spec.circle_radius = 1.2;
+  }
+  const auto g = buildGame(scene);
+  ASSERT_EQ(g.collisions.size(), 1u);
+  const Constraint& c = g.problem.constraints[static_cast<size_t>(g.collisions[0].constraint)];
+  const auto* f = dynamic_cast<const CollisionAvoidance*>(c.function.get());
+  ASSERT_NE(f, nullptr);
+  EXPECT_EQ(f->offsets().size(), 5u);  // differences -3, -1.5, 0, 1.5, 3 (duplicates merged)
+  // Replica 2 m to the side, 5 m ahead of the ego: its rear circle and the ego's front circle
+  // are 2 m longitudinally apart: hypot(2, 2) - 2.4.
+  const Index nx = g.problem.dynamics.state_dim(), nu = g.problem.dynamics.control_dim();
+  Vector x = Vector::Zero(nx), u = Vector::Zero(nu);
+  x(8 + DoubleIntegrator::kLat) = 2.0;
+  x(8 + DoubleIntegrator::kLong) = 5.0;
+  EXPECT_NEAR(c.function->value(x, u), std::hypot(2.0, 2.0) - 2.4, 1e-12);
+}
+
 TEST(MultiHypothesisGame, ExplicitPolitenessReplacesTheOdds) {
   auto scene = twoHypotheses(0.5);
   scene.others[1].politeness = 7.0;
@@ -183,6 +208,64 @@ TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
   EXPECT_THROW(buildGame(s), InvalidProblem);
   s.ego.follow[0].recovery_rate = 1.0;
   s.ego.follow[0].start_gap = std::nan("");
+  EXPECT_THROW(buildGame(s), InvalidProblem);
+}
+
+// An ending lane: the ego alone, in a lane at p_lat = 0 that ends at p_long = 100, with lane
+// cost keeping it there. The bound p_lat >= 1.75 + 0.5 - slope * max(0, 100 - s_t), where s_t is
+// the present speed's prediction, must hold at every knot (the oracle: the bound evaluated
+// here), bind before the end, and leave the ego past the line from the end on.
+TEST(MultiHypothesisGame, EndingLaneIsLeftByItsEnd) {
+  MultiHypothesisScene s;
+  s.knots = 30;
+  s.dt = 0.2;
+  s.ego.state = {0, 0, 0, 20};
+  s.ego.control_weights = {1, 1};
+  s.ego.speed_weight = 1;
+  s.ego.speed_target = 20;
+  s.ego.lane_weight = 1;
+  s.ego.lane_center = 0;  // the cost alone would keep the ego in the ending lane
+  s.ego.bounds.push_back({Component::kALat, -2, 2});
+  const AgentSpec::LaneEnd le{100.0, 2.25, 1.0, 3.5 / (20.0 * 3.0)};
+  s.ego.lane_end = le;
+  const auto g = buildGame(s);
+  GameSolver solver(g.problem);
+  const SolveResult r = solver.solve(g.problem);
+  ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
+  double min_slack = 1e9;
+  for (Index t = 1; t <= s.knots; ++t) {
+    const Vector& x = r.xs[static_cast<size_t>(t)];
+    const double s_t = 20.0 * static_cast<double>(t) * s.dt;
+    const double need = le.line - le.slope * std::max(0.0, le.s_end - s_t);
+    EXPECT_GE(x(0), need - 1e-6) << "knot " << t;
+    min_slack = std::min(min_slack, x(0) - need);
+    if (s_t >= le.s_end) {
+      EXPECT_GE(x(0), le.line - 1e-6) << "knot " << t;
+    }
+  }
+  EXPECT_NEAR(min_slack, 0.0, 1e-6);  // the lane cost pulls back: the bound is active
+  // Without the lane end the ego stays in its lane.
+  s.ego.lane_end.reset();
+  const auto g0 = buildGame(s);
+  GameSolver solver0(g0.problem);
+  const SolveResult r0 = solver0.solve(g0.problem);
+  ASSERT_EQ(r0.status, SolveStatus::Converged) << r0.message;
+  EXPECT_NEAR(r0.xs.back()(0), 0.0, 1e-6);
+  // A right-hand continuing lane (side -1) mirrors it; bad values are rejected.
+  s.ego.lane_end = AgentSpec::LaneEnd{100.0, -2.25, -1.0, le.slope};
+  const auto gm = buildGame(s);
+  GameSolver solverm(gm.problem);
+  const SolveResult rm = solverm.solve(gm.problem);
+  ASSERT_EQ(rm.status, SolveStatus::Converged) << rm.message;
+  for (Index t = 0; t <= s.knots; ++t)
+    EXPECT_NEAR(rm.xs[static_cast<size_t>(t)](0), -r.xs[static_cast<size_t>(t)](0), 1e-6);
+  s.ego.lane_end->side = 0.5;
+  EXPECT_THROW(buildGame(s), InvalidProblem);
+  s.ego.lane_end->side = 1;
+  s.ego.lane_end->slope = -1;
+  EXPECT_THROW(buildGame(s), InvalidProblem);
+  s.ego.lane_end->slope = 0.1;
+  s.ego.lane_end->s_end = std::nan("");
   EXPECT_THROW(buildGame(s), InvalidProblem);
 }
 

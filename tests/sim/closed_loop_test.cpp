@@ -5,6 +5,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -141,6 +142,54 @@ TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {
     }
   }
   EXPECT_TRUE(passed_end);
+}
+
+// A lane drop (networks/lanedrop: the right lane ends at s = 1496): the ego, starting in the
+// ending lane, is on a continuing lane (d > -1.75) before it gets there, without a collision.
+// Seed 3 with the cautious variant is the case that once stayed in the lane until SUMO stopped
+// it at the lane's end.
+TEST(ClosedLoop, LaneDropIsLeftBeforeTheLaneEnds) {
+  EpisodeRun r;
+  r.dir = makeTempDir("lanedrop");
+  const auto res = runMhgame("run " + std::string(MHGAME_SOURCE_DIR) +
+                             "/configs/sumo/lanedrop.yaml --no-plot --seed 3 --set "
+                             "planner.variant=cautious --set episode.duration_s=25 --out " +
+                             r.dir);
+  ASSERT_EQ(res.code, 0) << res.err;
+  std::ifstream sj(r.dir + "/summary.json");
+  r.summary = nlohmann::json::parse(sj, nullptr, false);
+  EXPECT_EQ(r.summary["end_reason"], "completed");
+  EXPECT_EQ(metric(r, "collisions"), 0);
+  std::stringstream csv(readFile(r.dir + "/steps.csv"));
+  std::string line;
+  std::getline(csv, line);
+  std::vector<std::string> head;
+  {
+    std::stringstream ls(line);
+    std::string c;
+    while (std::getline(ls, c, ',')) head.push_back(c);
+  }
+  const auto col = [&](const std::string& name) {
+    return static_cast<size_t>(std::find(head.begin(), head.end(), name) - head.begin());
+  };
+  const size_t is = col("s"), id = col("d");
+  ASSERT_LT(id, head.size());
+  bool started_in_ending_lane = false, reached_end = false;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> cells;
+    std::stringstream ls(line);
+    std::string c;
+    while (std::getline(ls, c, ',')) cells.push_back(c);
+    const double s = std::stod(cells[is]), d = std::stod(cells[id]);
+    if (!started_in_ending_lane && d < -1.75) started_in_ending_lane = true;
+    if (s >= 1490.0) {
+      reached_end = true;
+      EXPECT_GT(d, -1.75) << "still in the ending lane at s = " << s;
+      break;
+    }
+  }
+  EXPECT_TRUE(started_in_ending_lane);
+  EXPECT_TRUE(reached_end);
 }
 
 TEST(ClosedLoop, ForcedOverlapIsDetectedByOurCheck) {

@@ -8,6 +8,7 @@
 #include <random>
 
 #include "sim/geometry.hpp"
+#include "sim/hypotheses.hpp"
 
 namespace mhgame::sim {
 namespace {
@@ -151,6 +152,27 @@ TEST(RoadFrame, LaneDropKeepsReferenceOnTheContinuingLanes) {
   EXPECT_EQ(f.sectionIndex("nope"), -1);
   EXPECT_EQ(s3.nearestLane(-3.0).index, 0);
   EXPECT_EQ(s3.nearestLane(1.0).index, 1);
+
+  // The lane at d = -3.5 ends with its edge at s = 1496; the line to the continuing lane is at
+  // d = -1.75, which the ego must be left of (+1). Out of reach, or on a continuing lane: none.
+  const auto end = laneEndAhead(f, 1300.0, -3.4, 300.0);
+  ASSERT_TRUE(end.has_value());
+  EXPECT_NEAR(end->s_end, 1496.0, 1e-9);
+  EXPECT_NEAR(end->line, -1.75, 1e-9);
+  EXPECT_EQ(end->side, 1.0);
+  EXPECT_FALSE(laneEndAhead(f, 1000.0, -3.4, 300.0).has_value());
+  EXPECT_FALSE(laneEndAhead(f, 1300.0, 0.2, 300.0).has_value());
+  EXPECT_FALSE(laneEndAhead(f, 1300.0, 3.5, 300.0).has_value());
+  // Mirrored (the left lane ends): the line is the continuing lane's left edge, side -1.
+  EdgeGeometry m3{
+      "m3",
+      {lane("m3_0", -5.25, 0, 1496), lane("m3_1", -1.75, 0, 1496), lane("m3_2", 1.75, 0, 1496)}};
+  EdgeGeometry m2{"m2", {lane("m2_0", -5.25, 1504, 3000), lane("m2_1", -1.75, 1504, 3000)}};
+  const RoadFrame fm = RoadFrame::fromEdges({m3, m2});
+  const auto endm = laneEndAhead(fm, 1400.0, 7.0, 300.0);
+  ASSERT_TRUE(endm.has_value());
+  EXPECT_NEAR(endm->line, 5.25, 1e-9);
+  EXPECT_EQ(endm->side, -1.0);
 }
 
 TEST(RoadFrame, RampIsOffsetSoThatTheReferenceIsContinuous) {
