@@ -138,10 +138,8 @@ TEST(MultiHypothesisGame, BadScenesAreRejected) {
   EXPECT_THROW(buildGame(s), InvalidProblem);
 }
 
-// The ego starts 15 m behind a leader at the same speed, with a 1 s headway and a 7 m gap
-// required (27 m in all): the following gap is relaxed to the present one and must recover at
-// 2 m/s. Oracle: the schedule min(gap, start + rate t dt), evaluated on the solved trajectory.
-TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
+// A 6 s scene at 0.2 s knots with the ego at p = (0, 0) driving 20 m/s, which it would keep.
+MultiHypothesisScene egoAt20() {
   MultiHypothesisScene s;
   s.knots = 30;
   s.dt = 0.2;
@@ -149,6 +147,20 @@ TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
   s.ego.control_weights = {1, 1};
   s.ego.speed_weight = 1;
   s.ego.speed_target = 20;
+  return s;
+}
+
+SolveResult solveScene(const MultiHypothesisScene& s) {
+  const auto g = buildGame(s);
+  GameSolver solver(g.problem);
+  return solver.solve(g.problem);
+}
+
+// The ego starts 15 m behind a leader at the same speed, with a 1 s headway and a 7 m gap
+// required (27 m in all): the following gap is relaxed to the present one and must recover at
+// 2 m/s. Oracle: the schedule min(gap, start + rate t dt), evaluated on the solved trajectory.
+TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
+  MultiHypothesisScene s = egoAt20();
   OtherAgentSpec lead;
   lead.agent = "leader";
   lead.car = "leader";
@@ -161,9 +173,7 @@ TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
   const double gap = 7.0, headway = 1.0, rate = 2.0;
   const double start = 15.0 - headway * 20.0 - 0.5;  // what holds now, less 0.5 m
   s.ego.follow.push_back({"leader", gap, headway, start, rate, {}});
-  const auto g = buildGame(s);
-  GameSolver solver(g.problem);
-  const SolveResult r = solver.solve(g.problem);
+  const SolveResult r = solveScene(s);
   ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
   double last_slack = 0;
   for (Index t = 1; t <= s.knots; ++t) {
@@ -178,9 +188,7 @@ TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
   // Without a recovery rate the relaxation stays constant (the old behaviour): the ego keeps
   // its speed and the gap never grows.
   s.ego.follow[0].recovery_rate = 0.0;
-  const auto g0 = buildGame(s);
-  GameSolver solver0(g0.problem);
-  const SolveResult r0 = solver0.solve(g0.problem);
+  const SolveResult r0 = solveScene(s);
   ASSERT_EQ(r0.status, SolveStatus::Converged) << r0.message;
   const Vector& xT = r0.xs.back();
   EXPECT_NEAR(xT(5) - xT(1), 15.0, 1e-6);
@@ -190,9 +198,7 @@ TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
   for (Index t = 0; t <= s.knots; ++t)
     s.ego.follow[0].relaxed[static_cast<size_t>(t)] =
         t <= 5 ? start - static_cast<double>(t) : start - 5.0 + 2.0 * static_cast<double>(t - 5);
-  const auto g2 = buildGame(s);
-  GameSolver solver2(g2.problem);
-  const SolveResult r2 = solver2.solve(g2.problem);
+  const SolveResult r2 = solveScene(s);
   ASSERT_EQ(r2.status, SolveStatus::Converged) << r2.message;
   for (Index t = 1; t <= s.knots; ++t) {
     const Vector& x = r2.xs[static_cast<size_t>(t)];
@@ -216,21 +222,13 @@ TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
 // the present speed's prediction, must hold at every knot (the oracle: the bound evaluated
 // here), bind before the end, and leave the ego past the line from the end on.
 TEST(MultiHypothesisGame, EndingLaneIsLeftByItsEnd) {
-  MultiHypothesisScene s;
-  s.knots = 30;
-  s.dt = 0.2;
-  s.ego.state = {0, 0, 0, 20};
-  s.ego.control_weights = {1, 1};
-  s.ego.speed_weight = 1;
-  s.ego.speed_target = 20;
+  MultiHypothesisScene s = egoAt20();
   s.ego.lane_weight = 1;
   s.ego.lane_center = 0;  // the cost alone would keep the ego in the ending lane
   s.ego.bounds.push_back({Component::kALat, -2, 2});
   const AgentSpec::LaneEnd le{100.0, 2.25, 1.0, 3.5 / (20.0 * 3.0)};
   s.ego.lane_end = le;
-  const auto g = buildGame(s);
-  GameSolver solver(g.problem);
-  const SolveResult r = solver.solve(g.problem);
+  const SolveResult r = solveScene(s);
   ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
   double min_slack = 1e9;
   for (Index t = 1; t <= s.knots; ++t) {
@@ -246,16 +244,12 @@ TEST(MultiHypothesisGame, EndingLaneIsLeftByItsEnd) {
   EXPECT_NEAR(min_slack, 0.0, 1e-6);  // the lane cost pulls back: the bound is active
   // Without the lane end the ego stays in its lane.
   s.ego.lane_end.reset();
-  const auto g0 = buildGame(s);
-  GameSolver solver0(g0.problem);
-  const SolveResult r0 = solver0.solve(g0.problem);
+  const SolveResult r0 = solveScene(s);
   ASSERT_EQ(r0.status, SolveStatus::Converged) << r0.message;
   EXPECT_NEAR(r0.xs.back()(0), 0.0, 1e-6);
   // A right-hand continuing lane (side -1) mirrors it; bad values are rejected.
   s.ego.lane_end = AgentSpec::LaneEnd{100.0, -2.25, -1.0, le.slope};
-  const auto gm = buildGame(s);
-  GameSolver solverm(gm.problem);
-  const SolveResult rm = solverm.solve(gm.problem);
+  const SolveResult rm = solveScene(s);
   ASSERT_EQ(rm.status, SolveStatus::Converged) << rm.message;
   for (Index t = 0; t <= s.knots; ++t)
     EXPECT_NEAR(rm.xs[static_cast<size_t>(t)](0), -r.xs[static_cast<size_t>(t)](0), 1e-6);
