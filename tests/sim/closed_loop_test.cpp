@@ -105,11 +105,14 @@ TEST(ClosedLoop, SlowLeaderIsPassedInTheFreeLane) {
   EXPECT_GT(r.col(last, "s"), 160.0 + 15.0 * t + 10.0);
 }
 
-// DISABLED: does not hold yet. On this scenario the cold-start solves at t = 1.1-1.5 s end
-// DualInfeasible, so the low-prior ego brakes (fallback) before the cut-in even starts, and after
-// the cut-in both runs spend most replans in fallbacks (Infeasible / MaxIterations). The check
-// stays here, unchanged, for when the solver handles these problems; run it with
-// --gtest_also_run_disabled_tests.
+// DISABLED: does not hold yet. At p = 0.01 the cold-start solves at t = 1.2-1.6 s end
+// DualInfeasible (the lane-change replica's collision rows at the last knots get negative
+// multipliers that re-block at once when dropped), so the low-prior ego brakes by the fallback
+// (first slowdown 1.7 s) before the cut-in starts. After the cut-in both priors spend most
+// replans in fallbacks (MaxIterations: the primal active set drops one of ~60 negative
+// multipliers per LQ solve; p = 0.9: 61 of 80 replans), and the high prior's minimum gap is the
+// smaller (5.5 m against 6.5 m). The check stays here, unchanged, for when the solver handles
+// these problems; run it with --gtest_also_run_disabled_tests.
 TEST(ClosedLoop, DISABLED_HighLaneChangePriorYieldsEarlierToACutIn) {
   const EpisodeRun low = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.01");
   const EpisodeRun high = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.9");
