@@ -323,31 +323,49 @@ std::uint64_t GameSolver::working_set_hash() const {
   return h;
 }
 
-// Multipliers of working-set inequalities in an LQ solution: returns max(0, -min mu) and the
-// (constraint, knot) of the most negative one.
-double GameSolver::dual_violation(const GameProblem& p, const LqSolution& s, Index* worst_c,
-                                  Index* worst_t) const {
-  // Returns max(0, -min mu) over working-set inequalities; (worst_c, worst_t) is the most
-  // negative one that may still be dropped (not marked "kept"), or -1.
-  double worst = 0.0, worst_droppable = 0.0;
-  if (worst_c) *worst_c = -1;
+template <class F>
+void GameSolver::for_each_free_inequality(const GameProblem& p, F&& f) const {
+  for (Index c = 0; c < C_; ++c) {
+    const auto cs = static_cast<size_t>(c);
+    const Constraint& con = p.constraints[cs];
+    if (con.kind != ConstraintKind::Inequality) continue;
+    for (Index t = con.first_knot; t <= con.last(T_); ++t) {
+      const auto ts = static_cast<size_t>(t);
+      if (!W_[cs][ts] && !blocked_[cs][ts]) f(c, t);
+    }
+  }
+}
+
+template <class F>
+void GameSolver::for_each_working_inequality(const GameProblem& p, const LqSolution& s,
+                                             F&& f) const {
   for (Index i = 0; i < N_; ++i) {
     const auto is = static_cast<size_t>(i);
     for (Index t = 0; t <= T_; ++t) {
       const auto ts = static_cast<size_t>(t);
       for (Index r = 0; r < lq_.nrows[is][ts]; ++r) {
         const Index c = row_con_[is][ts][static_cast<size_t>(r)];
-        if (p.constraints[static_cast<size_t>(c)].kind != ConstraintKind::Inequality) continue;
-        const double m = s.mu[is](r, t);
-        worst = std::max(worst, -m);
-        if (W_[static_cast<size_t>(c)][ts] == 1 && -m > worst_droppable) {
-          worst_droppable = -m;
-          if (worst_c) *worst_c = c;
-          if (worst_t) *worst_t = t;
-        }
+        if (p.constraints[static_cast<size_t>(c)].kind == ConstraintKind::Inequality)
+          f(c, t, s.mu[is](r, t));
       }
     }
   }
+}
+
+// Returns max(0, -min mu) over working-set inequalities of an LQ solution; (worst_c, worst_t)
+// is the most negative one that may still be dropped (not marked "kept"), or -1.
+double GameSolver::dual_violation(const GameProblem& p, const LqSolution& s, Index* worst_c,
+                                  Index* worst_t) const {
+  double worst = 0.0, worst_droppable = 0.0;
+  if (worst_c) *worst_c = -1;
+  for_each_working_inequality(p, s, [&](Index c, Index t, double m) {
+    worst = std::max(worst, -m);
+    if (W_[static_cast<size_t>(c)][static_cast<size_t>(t)] == 1 && -m > worst_droppable) {
+      worst_droppable = -m;
+      if (worst_c) *worst_c = c;
+      if (worst_t) *worst_t = t;
+    }
+  });
   return worst;
 }
 
@@ -401,33 +419,19 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
 #endif
       if (st != LqStatus::Ok) break;
       Index changes = 0;
-      for (Index i = 0; i < N_; ++i) {
-        const auto is = static_cast<size_t>(i);
-        for (Index t = 0; t <= T_; ++t) {
-          const auto ts = static_cast<size_t>(t);
-          for (Index r = 0; r < lq_.nrows[is][ts]; ++r) {
-            const auto c = static_cast<size_t>(row_con_[is][ts][static_cast<size_t>(r)]);
-            if (p.constraints[c].kind == ConstraintKind::Inequality &&
-                sol_.mu[is](r, t) < -opt_.tol_dual) {
-              W_[c][ts] = 0;
-              ++changes;
-            }
-          }
+      for_each_working_inequality(p, sol_, [&](Index c, Index t, double mu) {
+        if (mu < -opt_.tol_dual) {
+          W_[static_cast<size_t>(c)][static_cast<size_t>(t)] = 0;
+          ++changes;
         }
-      }
-      for (Index c = 0; c < C_; ++c) {
-        const auto cs = static_cast<size_t>(c);
-        const Constraint& con = p.constraints[cs];
-        if (con.kind != ConstraintKind::Inequality) continue;
-        for (Index t = con.first_knot; t <= con.last(T_); ++t) {
-          const auto ts = static_cast<size_t>(t);
-          if (W_[cs][ts]) continue;
-          if (lin_value(c, t, sol_.x, sol_.u) < -opt_.lq.feasibility_tol) {
-            W_[cs][ts] = 1;
-            ++changes;
-          }
+      });
+      // (Nothing is blocked yet in this phase.)
+      for_each_free_inequality(p, [&](Index c, Index t) {
+        if (lin_value(c, t, sol_.x, sol_.u) < -opt_.lq.feasibility_tol) {
+          W_[static_cast<size_t>(c)][static_cast<size_t>(t)] = 1;
+          ++changes;
         }
-      }
+      });
       if (changes == 0) {
         for (Index t = 0; t <= T_; ++t) {
           dx_[static_cast<size_t>(t)] = sol_.x[static_cast<size_t>(t)];
@@ -540,24 +544,17 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
       // Ratio test from the current point toward the new solution.
       double alpha = 1.0;
       Index bc = -1, bt = -1;
-      for (Index c = 0; c < C_; ++c) {
-        const auto cs = static_cast<size_t>(c);
-        const Constraint& con = p.constraints[cs];
-        if (con.kind != ConstraintKind::Inequality) continue;
-        for (Index t = con.first_knot; t <= con.last(T_); ++t) {
-          const auto ts = static_cast<size_t>(t);
-          if (W_[cs][ts] || blocked_[cs][ts]) continue;
-          const double vn = lin_value(c, t, sol_.x, sol_.u);
-          if (vn >= -tol_lin) continue;
-          const double vc = std::max(0.0, lin_value(c, t, dx_, du_));
-          const double a = vc / (vc - vn);
-          if (a < alpha) {
-            alpha = a;
-            bc = c;
-            bt = t;
-          }
+      for_each_free_inequality(p, [&](Index c, Index t) {
+        const double vn = lin_value(c, t, sol_.x, sol_.u);
+        if (vn >= -tol_lin) return;
+        const double vc = std::max(0.0, lin_value(c, t, dx_, du_));
+        const double a = vc / (vc - vn);
+        if (a < alpha) {
+          alpha = a;
+          bc = c;
+          bt = t;
         }
-      }
+      });
       for (Index t = 0; t <= T_; ++t) {
         const auto ts = static_cast<size_t>(t);
         dx_[ts] += alpha * (sol_.x[ts] - dx_[ts]);
@@ -579,19 +576,12 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
         if (t < T_) du_[ts] = sol_.u[ts];
       }
       // Phase 1: add every violated inequality at once.
-      for (Index c = 0; c < C_; ++c) {
-        const auto cs = static_cast<size_t>(c);
-        const Constraint& con = p.constraints[cs];
-        if (con.kind != ConstraintKind::Inequality) continue;
-        for (Index t = con.first_knot; t <= con.last(T_); ++t) {
-          const auto ts = static_cast<size_t>(t);
-          if (W_[cs][ts] || blocked_[cs][ts]) continue;
-          if (lin_value(c, t, dx_, du_) < -opt_.lq.feasibility_tol) {
-            W_[cs][ts] = 1;
-            added_.push_back({c, t});
-          }
+      for_each_free_inequality(p, [&](Index c, Index t) {
+        if (lin_value(c, t, dx_, du_) < -opt_.lq.feasibility_tol) {
+          W_[static_cast<size_t>(c)][static_cast<size_t>(t)] = 1;
+          added_.push_back({c, t});
         }
-      }
+      });
       if (!added_.empty()) {
         std::sort(added_.begin(), added_.end(), [&](const auto& a, const auto& b) {
           return lin_value(a.first, a.second, dx_, du_) < lin_value(b.first, b.second, dx_, du_);
@@ -629,19 +619,11 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
     }
     if (hashes_.size() < hashes_.capacity()) hashes_.push_back(h);
     if (batch) {
-      // Drop every working-set inequality with a negative multiplier.
-      for (Index i = 0; i < N_; ++i) {
-        const auto is = static_cast<size_t>(i);
-        for (Index t = 0; t <= T_; ++t) {
-          const auto ts = static_cast<size_t>(t);
-          for (Index r = 0; r < lq_.nrows[is][ts]; ++r) {
-            const auto c = static_cast<size_t>(row_con_[is][ts][static_cast<size_t>(r)]);
-            if (p.constraints[c].kind == ConstraintKind::Inequality && W_[c][ts] == 1 &&
-                sol_.mu[is](r, t) < -opt_.tol_dual)
-              W_[c][ts] = 0;
-          }
-        }
-      }
+      // Drop every (droppable) working-set inequality with a negative multiplier.
+      for_each_working_inequality(p, sol_, [&](Index c, Index t, double mu) {
+        char& w = W_[static_cast<size_t>(c)][static_cast<size_t>(t)];
+        if (w == 1 && mu < -opt_.tol_dual) w = 0;
+      });
     } else {
       W_[static_cast<size_t>(wc)][static_cast<size_t>(wt)] = 0;
     }

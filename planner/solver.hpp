@@ -130,6 +130,12 @@ class GameSolver {
                    const std::vector<Vector>& du) const;
   double dual_violation(const GameProblem& p, const LqSolution& s, Index* worst_c,
                         Index* worst_t) const;
+  // f(c, t) for every inequality (constraint, knot) outside the working set and not blocked.
+  template <class F>
+  void for_each_free_inequality(const GameProblem& p, F&& f) const;
+  // f(c, t, mu) for every inequality row of the working set in the last LQ game's rows.
+  template <class F>
+  void for_each_working_inequality(const GameProblem& p, const LqSolution& s, F&& f) const;
   SolveStatus active_set(const GameProblem& p, std::string& msg);
   void rollout(const GameProblem& p, double alpha);
   void take_multipliers(const GameProblem& p);
