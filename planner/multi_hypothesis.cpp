@@ -184,8 +184,6 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
              f.leader + "'");
       if (!std::isfinite(f.gap) || !(f.headway >= 0) || !std::isfinite(f.headway))
         fail("follow gap must be finite and headway finite and >= 0");
-      if (std::isnan(f.start_gap) || !(f.recovery_rate >= 0) || !std::isfinite(f.recovery_rate))
-        fail("follow start_gap must not be NaN and recovery_rate must be finite and >= 0");
       Constraint c;
       c.function = std::make_shared<LinearStateCombination>(
           std::vector<std::pair<Index, double>>{
@@ -207,13 +205,6 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
           const double r = f.relaxed[static_cast<size_t>(t)];
           if (!std::isfinite(r)) fail("follow relaxation entries must be finite");
           c.knot_offset[static_cast<size_t>(t)] = f.gap - std::min(f.gap, r);
-        }
-      } else if (f.start_gap < f.gap) {
-        c.knot_offset.assign(static_cast<size_t>(scene.knots + 1), 0.0);
-        for (Index t = 0; t <= scene.knots; ++t) {
-          const double need =
-              std::min(f.gap, f.start_gap + f.recovery_rate * static_cast<double>(t) * scene.dt);
-          c.knot_offset[static_cast<size_t>(t)] = f.gap - need;
         }
       }
       prob.constraints.push_back(c);

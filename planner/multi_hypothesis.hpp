@@ -49,17 +49,14 @@ struct AgentSpec {
   double circle_radius = 0;
   /// Following constraints this agent owns: stay behind `leader` by gap + headway * v_long,
   /// p_long(leader) - p_long(self) - headway * v_long(self) >= gap, at knots 1..T.
-  /// When the agent starts closer than that, set `start_gap` (< gap) to what holds now: the
-  /// required gap at knot t is then min(gap, start_gap + recovery_rate * t * dt), so the gap
-  /// must recover (recovery_rate > 0) instead of staying relaxed for the whole horizon.
+  /// When the agent starts closer than that, `relaxed` (knots + 1 entries) relaxes it knot by
+  /// knot: the required gap at knot t is min(gap, relaxed[t]), e.g. the present gap growing
+  /// back at some rate, so that it must recover instead of staying relaxed. Empty: no
+  /// relaxation.
   struct Follow {
     std::string leader;
     double gap = 0;
     double headway = 0;
-    double start_gap = std::numeric_limits<double>::infinity();  ///< inf: no relaxation
-    double recovery_rate = 0;                                    ///< m/s; 0: stays at start_gap
-    /// Or a relaxation per knot (knots + 1 entries; replaces start_gap and recovery_rate): the
-    /// required gap at knot t is min(gap, relaxed[t]).
     std::vector<double> relaxed;
   };
   std::vector<Follow> follow;

@@ -158,7 +158,7 @@ SolveResult solveScene(const MultiHypothesisScene& s) {
 
 // The ego starts 15 m behind a leader at the same speed, with a 1 s headway and a 7 m gap
 // required (27 m in all): the following gap is relaxed to the present one and must recover at
-// 2 m/s. Oracle: the schedule min(gap, start + rate t dt), evaluated on the solved trajectory.
+// 2 m/s. Oracle: the schedule min(gap, relaxed[t]), evaluated on the solved trajectory.
 TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
   MultiHypothesisScene s = egoAt20();
   OtherAgentSpec lead;
@@ -170,50 +170,52 @@ TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
   lead.spec.speed_weight = 1;
   lead.spec.speed_target = 20;
   s.others = {lead};
-  const double gap = 7.0, headway = 1.0, rate = 2.0;
+  const double gap = 7.0, headway = 1.0;
   const double start = 15.0 - headway * 20.0 - 0.5;  // what holds now, less 0.5 m
-  s.ego.follow.push_back({"leader", gap, headway, start, rate, {}});
+  auto ramp = [&](double rate) {                     // start, growing by rate m/s
+    std::vector<double> r(static_cast<size_t>(s.knots + 1));
+    for (Index t = 0; t <= s.knots; ++t)
+      r[static_cast<size_t>(t)] = start + rate * static_cast<double>(t) * s.dt;
+    return r;
+  };
+  auto holds = [&](const SolveResult& res, double* last_slack) {
+    const auto& need = s.ego.follow[0].relaxed;
+    for (Index t = 1; t <= s.knots; ++t) {
+      const Vector& x = res.xs[static_cast<size_t>(t)];
+      const double value = x(4 + 1) - x(1) - headway * x(3);  // p_long(L) - p_long(E) - h v(E)
+      const double n = std::min(gap, need[static_cast<size_t>(t)]);
+      EXPECT_GE(value, n - 1e-6) << "knot " << t;
+      if (last_slack) *last_slack = value - n;
+    }
+  };
+  s.ego.follow.push_back({"leader", gap, headway, ramp(2.0)});
   const SolveResult r = solveScene(s);
   ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
-  double last_slack = 0;
-  for (Index t = 1; t <= s.knots; ++t) {
-    const Vector& x = r.xs[static_cast<size_t>(t)];
-    const double value = x(4 + 1) - x(1) - headway * x(3);  // p_long(L) - p_long(E) - h v(E)
-    const double need = std::min(gap, start + rate * static_cast<double>(t) * s.dt);
-    EXPECT_GE(value, need - 1e-6) << "knot " << t;
-    last_slack = value - need;
-  }
+  double last_slack = 1e9;
+  holds(r, &last_slack);
   // The ego would rather keep its speed: the recovering bound is active at the end.
   EXPECT_NEAR(last_slack, 0.0, 1e-6);
-  // Without a recovery rate the relaxation stays constant (the old behaviour): the ego keeps
-  // its speed and the gap never grows.
-  s.ego.follow[0].recovery_rate = 0.0;
+  // A constant relaxation (rate 0, the old behaviour): the ego keeps its speed and the gap
+  // never grows.
+  s.ego.follow[0].relaxed = ramp(0.0);
   const SolveResult r0 = solveScene(s);
   ASSERT_EQ(r0.status, SolveStatus::Converged) << r0.message;
   const Vector& xT = r0.xs.back();
   EXPECT_NEAR(xT(5) - xT(1), 15.0, 1e-6);
-  // A per-knot relaxation replaces start_gap and rate: here the gap may shrink by 1 m a knot
-  // for 5 knots (a nominal brake after a cut-in), then it must be back at 7 m by the end.
-  s.ego.follow[0].relaxed.resize(static_cast<size_t>(s.knots + 1));
+  // Any schedule: here the gap may shrink by 1 m a knot for 5 knots (a nominal brake after a
+  // cut-in), then it must be back at 7 m by the end.
   for (Index t = 0; t <= s.knots; ++t)
     s.ego.follow[0].relaxed[static_cast<size_t>(t)] =
         t <= 5 ? start - static_cast<double>(t) : start - 5.0 + 2.0 * static_cast<double>(t - 5);
   const SolveResult r2 = solveScene(s);
   ASSERT_EQ(r2.status, SolveStatus::Converged) << r2.message;
-  for (Index t = 1; t <= s.knots; ++t) {
-    const Vector& x = r2.xs[static_cast<size_t>(t)];
-    const double need = std::min(gap, s.ego.follow[0].relaxed[static_cast<size_t>(t)]);
-    EXPECT_GE(x(5) - x(1) - headway * x(3), need - 1e-6) << "knot " << t;
-  }
+  holds(r2, nullptr);
   EXPECT_GE(r2.xs.back()(5) - r2.xs.back()(1) - headway * r2.xs.back()(3), gap - 1e-6);
-  s.ego.follow[0].relaxed.pop_back();  // one entry short
+  // Bad schedules are rejected: one entry short, a non-finite entry.
+  s.ego.follow[0].relaxed.pop_back();
   EXPECT_THROW(buildGame(s), InvalidProblem);
-  s.ego.follow[0].relaxed.clear();
-  // Bad values are rejected.
-  s.ego.follow[0].recovery_rate = -1.0;
-  EXPECT_THROW(buildGame(s), InvalidProblem);
-  s.ego.follow[0].recovery_rate = 1.0;
-  s.ego.follow[0].start_gap = std::nan("");
+  s.ego.follow[0].relaxed = ramp(1.0);
+  s.ego.follow[0].relaxed[3] = std::nan("");
   EXPECT_THROW(buildGame(s), InvalidProblem);
 }
 
