@@ -224,7 +224,8 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
       c.last_knot = -1;
       c.knot_offset.assign(static_cast<size_t>(scene.knots + 1), 0.0);
       for (Index t = 0; t <= scene.knots; ++t) {
-        const double s_t = s.state[1] + s.state[3] * static_cast<double>(t) * scene.dt;
+        const double s_t = s.state[DoubleIntegrator::kLong] +
+                           s.state[DoubleIntegrator::kVLong] * static_cast<double>(t) * scene.dt;
         c.knot_offset[static_cast<size_t>(t)] = le.slope * std::max(0.0, le.s_end - s_t);
       }
       prob.constraints.push_back(c);

@@ -494,9 +494,10 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
            (opt_.bisect_singular_batches && st == LqStatus::Singular))) {
         if (st == LqStatus::Singular) singular_bisect = true;
         // A batch of violated rows (phase 1, most violated first) made the linearised
-        // constraints inconsistent: retry with its more violated half; the rest may come back
-        // in a later batch. A single row that fails, or a batch that makes the stage system
-        // singular (near-dependent rows), is excluded below.
+        // constraints inconsistent (or, with bisect_singular_batches, the stage system
+        // singular): retry with its more violated half; the rest may come back in a later
+        // batch. A single row that fails, or a singular batch without the option, is excluded
+        // below.
         const size_t keep = added_.size() / 2;
         for (size_t j = keep; j < added_.size(); ++j)
           W_[static_cast<size_t>(added_[j].first)][static_cast<size_t>(added_[j].second)] = 0;
@@ -716,11 +717,11 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
 #ifdef MHGAME_SOLVER_TRACE
   for (Index c = 0; c < C_; ++c) {
     const Constraint& con = p.constraints[static_cast<size_t>(c)];
-    std::fprintf(stderr, "  con %ld: owner %ld %s %s knots %ld-%ld g0 %.3f%.0f\n",
-                 static_cast<long>(c), static_cast<long>(con.owner), typeid(*con.function).name(),
+    std::fprintf(stderr, "  con %ld: owner %ld %s %s knots %ld-%ld g0 %.4f\n", static_cast<long>(c),
+                 static_cast<long>(con.owner), typeid(*con.function).name(),
                  con.kind == ConstraintKind::Equality ? "eq" : "ineq",
                  static_cast<long>(con.first_knot), static_cast<long>(con.last(T_)),
-                 con.function->value(p.x0, Vector::Zero(nu_)) + con.offset(0), 0.0);
+                 con.function->value(p.x0, Vector::Zero(nu_)) + con.offset(0));
   }
 #endif
   SolveStatus status = SolveStatus::MaxIterations;

@@ -14,6 +14,13 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kStartClearance = 0.1;  // m between circles at the current state
 
+// Does `sec` have a lane whose centre is within half a lane width of d (the lane at d goes on)?
+bool hasLaneAt(const RoadSection& sec, double d) {
+  for (const auto& l : sec.lanes)
+    if (std::abs(l.dCenter - d) < 0.5 * l.width) return true;
+  return false;
+}
+
 // Lanes of the section at s whose centre continues to the section at s + ahead (a lane is
 // taken to continue when a lane centre there is within half a lane width).
 std::vector<const RoadLane*> continuingLanes(const RoadFrame& frame, double s, double ahead) {
@@ -23,11 +30,7 @@ std::vector<const RoadLane*> continuingLanes(const RoadFrame& frame, double s, d
   for (const auto& lane : here.lanes) {
     bool continues = true;
     for (double probe = s; probe <= s_ahead + 1e-9; probe += 20.0) {
-      const RoadSection& sec = frame.sectionAt(probe);
-      bool found = false;
-      for (const auto& l2 : sec.lanes)
-        if (std::abs(l2.dCenter - lane.dCenter) < 0.5 * l2.width) found = true;
-      if (!found) {
+      if (!hasLaneAt(frame.sectionAt(probe), lane.dCenter)) {
         continues = false;
         break;
       }
@@ -43,19 +46,13 @@ std::optional<LaneEndAhead> laneEndAhead(const RoadFrame& frame, double s, doubl
   const auto& secs = frame.sections();
   const RoadSection& here = frame.sectionAt(s);
   const RoadLane& lane = here.nearestLane(d);
-  auto has = [](const RoadSection& sec, double dc) {
-    for (const auto& l : sec.lanes)
-      if (std::abs(l.dCenter - dc) < 0.5 * l.width) return true;
-    return false;
-  };
-  size_t k = 0;
-  while (k < secs.size() && &secs[k] != &here) ++k;
+  const size_t k = static_cast<size_t>(frame.sectionIndex(here.edgeId));
   for (size_t j = k + 1; j < secs.size() && secs[j].sBegin <= s + ahead; ++j) {
-    if (has(secs[j], lane.dCenter)) continue;
+    if (hasLaneAt(secs[j], lane.dCenter)) continue;
     // The lane ends with section j - 1; the nearest lane of this section that goes on.
     const RoadLane* next = nullptr;
     for (const auto& l : here.lanes)
-      if (l.index != lane.index && has(secs[j], l.dCenter) &&
+      if (l.index != lane.index && hasLaneAt(secs[j], l.dCenter) &&
           (!next || std::abs(l.dCenter - lane.dCenter) < std::abs(next->dCenter - lane.dCenter)))
         next = &l;
     if (!next) return std::nullopt;  // the road itself ends

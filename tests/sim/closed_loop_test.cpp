@@ -5,7 +5,6 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -41,10 +40,12 @@ struct EpisodeRun {
   }
 };
 
-EpisodeRun runScenario(const std::string& name, const std::string& extra = "") {
+// Runs `mhgame run CONFIG` and reads its summary and steps.
+EpisodeRun runConfig(const std::string& config, const std::string& tag,
+                     const std::string& extra = "") {
   EpisodeRun r;
-  r.dir = makeTempDir(name);
-  auto res = runMhgame("run " + scenario(name) + " --no-plot --out " + r.dir + " " + extra);
+  r.dir = makeTempDir(tag);
+  auto res = runMhgame("run " + config + " --no-plot --out " + r.dir + " " + extra);
   r.code = res.code;
   r.err = res.err + res.out;
   std::ifstream s(r.dir + "/summary.json");
@@ -60,6 +61,10 @@ EpisodeRun runScenario(const std::string& name, const std::string& extra = "") {
     r.steps.push_back(cells);
   }
   return r;
+}
+
+EpisodeRun runScenario(const std::string& name, const std::string& extra = "") {
+  return runConfig(scenario(name), name, extra);
 }
 
 double metric(const EpisodeRun& r, const char* key) {
@@ -152,39 +157,17 @@ TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {
 // Seed 3 with the cautious variant is the case that once stayed in the lane until SUMO stopped
 // it at the lane's end.
 TEST(ClosedLoop, LaneDropIsLeftBeforeTheLaneEnds) {
-  EpisodeRun r;
-  r.dir = makeTempDir("lanedrop");
-  const auto res = runMhgame("run " + std::string(MHGAME_SOURCE_DIR) +
-                             "/configs/sumo/lanedrop.yaml --no-plot --seed 3 --set "
-                             "planner.variant=cautious --set episode.duration_s=25 --out " +
-                             r.dir);
-  ASSERT_EQ(res.code, 0) << res.err;
-  std::ifstream sj(r.dir + "/summary.json");
-  r.summary = nlohmann::json::parse(sj, nullptr, false);
+  const EpisodeRun r =
+      runConfig(std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/lanedrop.yaml", "lanedrop",
+                "--seed 3 --set planner.variant=cautious --set "
+                "episode.duration_s=25");
+  ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.summary["end_reason"], "completed");
   EXPECT_EQ(metric(r, "collisions"), 0);
-  std::stringstream csv(readFile(r.dir + "/steps.csv"));
-  std::string line;
-  std::getline(csv, line);
-  std::vector<std::string> head;
-  {
-    std::stringstream ls(line);
-    std::string c;
-    while (std::getline(ls, c, ',')) head.push_back(c);
-  }
-  const auto col = [&](const std::string& name) {
-    return static_cast<size_t>(std::find(head.begin(), head.end(), name) - head.begin());
-  };
-  const size_t is = col("s"), id = col("d");
-  ASSERT_LT(id, head.size());
   bool started_in_ending_lane = false, reached_end = false;
-  while (std::getline(csv, line)) {
-    std::vector<std::string> cells;
-    std::stringstream ls(line);
-    std::string c;
-    while (std::getline(ls, c, ',')) cells.push_back(c);
-    const double s = std::stod(cells[is]), d = std::stod(cells[id]);
-    if (!started_in_ending_lane && d < -1.75) started_in_ending_lane = true;
+  for (size_t i = 1; i < r.steps.size(); ++i) {
+    const double s = r.col(i, "s"), d = r.col(i, "d");
+    if (d < -1.75) started_in_ending_lane = true;
     if (s >= 1490.0) {
       reached_end = true;
       EXPECT_GT(d, -1.75) << "still in the ending lane at s = " << s;
