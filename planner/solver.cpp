@@ -26,6 +26,7 @@ void SolverOptions::validate() const {
   if (max_outer_iterations < 1) bad("max_outer_iterations must be >= 1");
   if (max_lq_solves < 1) bad("max_lq_solves must be >= 1");
   if (max_active_set_iterations < 1) bad("max_active_set_iterations must be >= 1");
+  if (max_phase1_exclusions < 0) bad("max_phase1_exclusions must be >= 0 (0: no cap)");
   if (max_line_search_steps < 1) bad("max_line_search_steps must be >= 1");
   if (!std::isfinite(time_budget_seconds)) bad("time_budget_seconds must be finite");
   if (!std::isfinite(max_step)) bad("max_step must be finite");
@@ -391,6 +392,15 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
   Index last_drop_c = -1, last_drop_t = -1;
   const double tol_lin = 1e-10;
   bool singular_bisect = false;  // halving a phase-1 batch that made the stage system singular
+  Index phase1_exclusions = 0;
+  // Phase-1 batch size: all violated rows until a batch has to be halved; then twice the part
+  // that was taken (1 after a row is excluded), doubling after each batch taken whole. Rows
+  // that one batch could not take usually cannot be taken by the next one either (the same
+  // constraint at the next knots), and halving from the full set each time costs log2(batch)
+  // LQ solves per row taken or excluded.
+  constexpr Index kAllRows = std::numeric_limits<Index>::max();
+  Index phase1_batch = kAllRows;
+  bool phase1_halved = false;
   constexpr double kBisectPivot = 1e-10;
   // Primal-dual phase (optional): W <- {working inequalities with mu >= 0} U {violated ones},
   // until the working set repeats; a repeat that is not a fixed point hands over to the
@@ -499,6 +509,7 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
         // batch. A single row that fails, or a singular batch without the option, is excluded
         // below.
         const size_t keep = added_.size() / 2;
+        phase1_halved = !cur_feasible;
         for (size_t j = keep; j < added_.size(); ++j)
           W_[static_cast<size_t>(added_[j].first)][static_cast<size_t>(added_[j].second)] = 0;
         added_.resize(keep);
@@ -515,6 +526,16 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
         singular_bisect = false;
         std::swap(sol_, prev_sol_);
         build_rows(p);  // row maps of the restored working set
+        if (!cur_feasible) {
+          phase1_batch = 1;
+          phase1_halved = false;
+        }
+        if (!cur_feasible && opt_.max_phase1_exclusions > 0 &&
+            ++phase1_exclusions >= opt_.max_phase1_exclusions) {
+          msg = "phase 1 excluded " + std::to_string(phase1_exclusions) +
+                " violated rows the linearised constraints cannot take (max_phase1_exclusions)";
+          return SolveStatus::Infeasible;
+        }
       } else if (last_drop_c >= 0 && have_prev) {
         // Dropping that constraint made the working set singular / inconsistent: keep it
         // (it will not be dropped again in this outer iteration) and restore the solution.
@@ -536,6 +557,14 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
         return st == LqStatus::Infeasible ? SolveStatus::Infeasible : SolveStatus::NumericalFailure;
       }
     } else {
+      if (!cur_feasible && !added_.empty()) {
+        const Index taken = static_cast<Index>(added_.size());
+        if (phase1_halved)
+          phase1_batch = 2 * taken;
+        else if (phase1_batch != kAllRows)
+          phase1_batch = std::min(2 * phase1_batch, kAllRows / 4);
+        phase1_halved = false;
+      }
       added_.clear();
       singular_bisect = false;
       prev_sol_ = sol_;
@@ -587,6 +616,11 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
         std::sort(added_.begin(), added_.end(), [&](const auto& a, const auto& b) {
           return lin_value(a.first, a.second, dx_, du_) < lin_value(b.first, b.second, dx_, du_);
         });
+        if (static_cast<Index>(added_.size()) > phase1_batch) {
+          for (size_t j = static_cast<size_t>(phase1_batch); j < added_.size(); ++j)
+            W_[static_cast<size_t>(added_[j].first)][static_cast<size_t>(added_[j].second)] = 0;
+          added_.resize(static_cast<size_t>(phase1_batch));
+        }
         continue;
       }
       cur_feasible = true;

@@ -54,6 +54,13 @@ struct SolverOptions {
   // outer iteration (the step then ignores those rows). On helps the closed loop (a lane
   // drop: 37 -> 17 fallbacks) and costs the paper's Example B LQ solves (22 -> 137 at p = 0.01).
   bool bisect_singular_batches = false;
+  // Phase 1 (the current point infeasible): stop with Infeasible once this many violated rows
+  // have been excluded because the linearised constraints could not take them (a single row
+  // that still fails after halving). When the linearisation is out of reach from x0 (a speed
+  // or gap that the acceleration bounds cannot reach in time) rows are excluded one by one
+  // until an iteration cap; each costs an LQ solve (after a halving, the next batch is twice
+  // the part taken, and one row after an exclusion). 0: no cap.
+  Index max_phase1_exclusions = 0;
   // Stop with DualInfeasible after this many consecutive outer iterations whose active set
   // found no working set with non-negative multipliers.
   Index max_dual_infeasible_iterations = 10;

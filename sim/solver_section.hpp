@@ -18,6 +18,7 @@ struct SolverSection {
   bool batch_drops = false;         ///< primal method: drop every negative multiplier at once first
   int max_active_set_iterations = 200;   ///< LQ solves of one active-set solve (per outer step)
   bool bisect_singular_batches = false;  ///< halve a phase-1 batch that makes the system singular
+  int max_phase1_exclusions = 0;  ///< phase 1: Infeasible after this many excluded rows; 0: no cap
 };
 
 /// The keys of a SolverSection, described into whatever section `v` reads or writes.
@@ -39,6 +40,7 @@ void describeSolverFields(V& v, SolverSection& c) {
   v("batch_drops", c.batch_drops);
   v("max_active_set_iterations", c.max_active_set_iterations, Range<int>{1, 10000000});
   v("bisect_singular_batches", c.bisect_singular_batches);
+  v("max_phase1_exclusions", c.max_phase1_exclusions, Range<int>{0, 10000000});
 }
 
 /// As a section of its own (`solver:` in scene configs).
@@ -62,6 +64,7 @@ inline planner::SolverOptions toSolverOptions(const SolverSection& c) {
   o.batch_drops = c.batch_drops;
   o.max_active_set_iterations = c.max_active_set_iterations;
   o.bisect_singular_batches = c.bisect_singular_batches;
+  o.max_phase1_exclusions = c.max_phase1_exclusions;
   return o;
 }
 

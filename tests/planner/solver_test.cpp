@@ -201,6 +201,61 @@ TEST(Solver, InconsistentBatchOfViolatedRowsIsBisected) {
   EXPECT_GT(r.multipliers[1](5), 0.0);
 }
 
+// A speed the bounded acceleration cannot reach in time: v_long >= 12 at knots 1..30 from rest
+// with a_long <= 1 (dt = 0.5, so v_long(t) <= 0.5 t: knots 1..23 are out of reach), and a speed
+// target that makes the acceleration bound bind first. Phase 1's linearisations cannot take the
+// speed rows out of reach; they are excluded one by one.
+// - The cap on such exclusions (max_phase1_exclusions) turns that into an early Infeasible that
+//   names the option; without the cap the solve does not claim convergence either.
+// - After a row is excluded the next batch is one row: each further exclusion costs one LQ
+//   solve, not the log2(batch) of halving the whole set of violated rows again.
+GameProblem unreachable_speed() {
+  GameProblem g;
+  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
+  g.horizon = 30;
+  g.dt = 0.5;
+  g.x0 = Vector::Zero(4);
+  Player pl;
+  pl.agent = 0;
+  pl.cost.add_running(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
+  pl.cost.add_running(10.0, make_speed_tracking(3, 30.0));  // the bound on a_long binds first
+  g.players.push_back(pl);
+  Constraint v;
+  v.function = make_state_lower_bound(3, 12.0);
+  v.owner = 0;
+  v.first_knot = 1;
+  v.last_knot = 30;
+  Constraint a;
+  a.function = make_control_upper_bound(1, 1.0);
+  a.owner = 0;
+  a.first_knot = 0;
+  a.last_knot = 29;
+  g.constraints = {v, a};
+  return g;
+}
+
+TEST(Solver, RowsOutOfReachFromTheStartEndPhaseOneAtTheExclusionCap) {
+  const GameProblem g = unreachable_speed();
+  SolverOptions capped;
+  capped.max_phase1_exclusions = 3;
+  GameSolver solver(g, capped);
+  const SolveResult r = solver.solve(g);
+  EXPECT_EQ(r.status, SolveStatus::Infeasible) << to_string(r.status) << ": " << r.message;
+  EXPECT_NE(r.message.find("max_phase1_exclusions"), std::string::npos) << r.message;
+
+  SolverOptions capped13 = capped;
+  capped13.max_phase1_exclusions = 13;
+  GameSolver solver13(g, capped13);
+  const SolveResult r13 = solver13.solve(g);
+  EXPECT_EQ(r13.status, SolveStatus::Infeasible) << to_string(r13.status) << ": " << r13.message;
+  EXPECT_LE(r13.stats.lq_solves - r.stats.lq_solves, 2 * (13 - 3))
+      << "10 more exclusions cost " << r13.stats.lq_solves - r.stats.lq_solves << " LQ solves";
+
+  GameSolver uncapped(g);
+  const SolveResult u = uncapped.solve(g);
+  EXPECT_NE(u.status, SolveStatus::Converged) << u.message;
+}
+
 TEST(Solver, BoundsFeasibleCaseConvergesWithKktConditions) {
   // v_long(3) <= 0.5 binds (target speed 2), lower bound inactive.
   GameProblem g = one_player_bounds(-1.0, 0.5);
