@@ -73,7 +73,7 @@ inline SolverSection closedLoopSolverDefaults() {
   s.max_lq_solves = 400;
   s.tolerance = 1e-4;
   s.bisect_singular_batches = true;
-  s.max_phase1_exclusions = 48;
+  s.max_phase1_exclusions = 24;
   return s;
 }
 
