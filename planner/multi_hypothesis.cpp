@@ -65,6 +65,8 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
   if (scene.knots < 1) fail("the horizon needs at least one stage (knots >= 1)");
   if (!(scene.dt > 0) || !std::isfinite(scene.dt)) fail("dt must be finite and > 0");
   if (!(scene.collision_distance > 0)) fail("collision_distance must be > 0");
+  if (!(scene.collision_recovery_s >= 0) || !std::isfinite(scene.collision_recovery_s))
+    fail("collision_recovery_s must be finite and >= 0 (0: off)");
 
   MultiHypothesisGame g;
   std::vector<const AgentSpec*> specs{&scene.ego};
@@ -160,6 +162,23 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
     c.kind = ConstraintKind::Inequality;
     c.first_knot = 1;  // knot 0 is the given initial state
     c.last_knot = -1;  // through the terminal knot
+    if (scene.collision_recovery_s > 0) {
+      // The distance of the closest circles is 1-Lipschitz in the relative position, which
+      // the initial velocities move by dt |v_rel| up to knot 1: with explicit Euler
+      // g(x_1) >= g(x_0) - dt |v_rel| whatever the controls.
+      const double g0 = c.function->value(prob.x0, Vector::Zero(prob.dynamics.control_dim()));
+      const double v_rel =
+          std::hypot(sa.state[DoubleIntegrator::kVLat] - sb.state[DoubleIntegrator::kVLat],
+                     sa.state[DoubleIntegrator::kVLong] - sb.state[DoubleIntegrator::kVLong]);
+      const double e1 = std::max(0.0, -(g0 - scene.dt * v_rel));
+      if (e1 > 0.0) {
+        c.knot_offset.assign(static_cast<size_t>(scene.knots + 1), 0.0);
+        for (Index t = 1; t <= scene.knots; ++t)
+          c.knot_offset[static_cast<size_t>(t)] =
+              e1 * std::max(0.0, 1.0 - static_cast<double>(t - 1) * scene.dt /
+                                           scene.collision_recovery_s);
+      }
+    }
     g.collisions.push_back({static_cast<Index>(prob.constraints.size()), owner, other});
     prob.constraints.push_back(c);
   };

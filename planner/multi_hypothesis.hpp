@@ -98,8 +98,15 @@ struct MultiHypothesisScene {
   double dt = 0.5;
   Integrator integrator = Integrator::ExplicitEuler;
   double collision_distance = 3.354102;  ///< centre distance between two single-circle agents
-  AgentSpec ego;                         ///< agent "ego", always agent 0
-  std::vector<OtherAgentSpec> others;    ///< agents 1..N-1 in this order
+  /// A collision constraint already violated at the start, or one the initial velocities carry
+  /// into violation at knot 1 (by up to dt |v_rel|), is relaxed by that violation at knot 1,
+  /// and the relaxation shrinks linearly to zero over this many seconds. Otherwise such a start
+  /// makes the game infeasible from x0 (under explicit Euler knot 1 follows from x0 alone; under
+  /// zero-order hold the controls add dt^2/2 times the relative acceleration). 0: off (the
+  /// paper's scenes).
+  double collision_recovery_s = 0.0;
+  AgentSpec ego;                       ///< agent "ego", always agent 0
+  std::vector<OtherAgentSpec> others;  ///< agents 1..N-1 in this order
 };
 
 /// A collision constraint of the built game, for reporting its multipliers.

@@ -521,6 +521,11 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
         for (const auto& a : added_) {
           W_[static_cast<size_t>(a.first)][static_cast<size_t>(a.second)] = 0;
           blocked_[static_cast<size_t>(a.first)][static_cast<size_t>(a.second)] = 1;
+#ifdef MHGAME_SOLVER_TRACE
+          std::fprintf(stderr, "    excluded c %ld t %ld (phase 1: %d) value %.3e\n",
+                       static_cast<long>(a.first), static_cast<long>(a.second),
+                       cur_feasible ? 0 : 1, lin_value(a.first, a.second, dx_, du_));
+#endif
         }
         added_.clear();
         singular_bisect = false;

@@ -205,6 +205,7 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   sc.knots = std::max(1, static_cast<int>(std::lround(pc.horizon_s / pc.knot_dt)));
   sc.dt = pc.knot_dt;
   sc.integrator = planner::Integrator::ZeroOrderHold;
+  sc.collision_recovery_s = pc.collision_recovery_s;
 
   // The ego.
   const RoadSection& sec = frame.sectionAt(ego.road.s);

@@ -109,9 +109,12 @@ struct PlannerSection {
   double lane_end_margin = 0.5;
   double lane_end_funnel_s = 3.0;
   double safety_margin = 0.3;  ///< m added to the collision circles' radii
-  int circles_per_car = 2;     ///< at least this many circles per vehicle
-  double circle_slack = 0.6;   ///< and enough that radius <= (1 + slack) * width / 2
-  bool keep_right = false;     ///< return to a free right lane after passing
+  /// s over which a collision constraint violated at the start (circles overlapping, e.g. a
+  /// car alongside while the ego straddles a lane line) must recover; 0: required at once
+  double collision_recovery_s = 2.0;
+  int circles_per_car = 2;    ///< at least this many circles per vehicle
+  double circle_slack = 0.6;  ///< and enough that radius <= (1 + slack) * width / 2
+  bool keep_right = false;    ///< return to a free right lane after passing
   /// Who owns a collision constraint between the ego and a keep-lane replica: traffic_rules (the
   /// car behind: the ego for cars ahead of it, the replica for cars behind; lane-change replicas
   /// always own theirs) or replicas (every replica, as in the paper).

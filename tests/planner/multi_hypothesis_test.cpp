@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "planner/solver.hpp"
@@ -136,6 +137,9 @@ TEST(MultiHypothesisGame, BadScenesAreRejected) {
   s = twoHypotheses(0.5);
   s.ego.state[1] = std::nan("");
   EXPECT_THROW(buildGame(s), InvalidProblem);
+  s = twoHypotheses(0.5);
+  s.collision_recovery_s = -1.0;
+  EXPECT_THROW(buildGame(s), InvalidProblem);
 }
 
 // A 6 s scene at 0.2 s knots with the ego at p = (0, 0) driving 20 m/s, which it would keep.
@@ -154,6 +158,50 @@ SolveResult solveScene(const MultiHypothesisScene& s) {
   const auto g = buildGame(s);
   GameSolver solver(g.problem);
   return solver.solve(g.problem);
+}
+
+// The ego starts alongside a car whose circles overlap its own (centres 2.5 m apart
+// sideways, radii 1.5 + 1.5): the ego's collision constraint is violated at knot 0 and, with
+// equal velocities under explicit Euler, at knot 1 whatever the controls. Without a recovery
+// time the game cannot be solved; with one the violation may persist at knot 1 and must
+// shrink linearly to zero over collision_recovery_s. Oracle: the closest-circle distance by
+// hand on the solved trajectory, against that schedule.
+TEST(MultiHypothesisGame, InitialOverlapRecoversOverTheRecoveryTime) {
+  MultiHypothesisScene s = egoAt20();
+  s.ego.circle_offsets = {-1.5, 0.0, 1.5};
+  s.ego.circle_radius = 1.5;
+  s.ego.avoid = {"car"};
+  OtherAgentSpec car;
+  car.agent = "car";
+  car.avoids_ego = false;
+  car.spec.state = {2.5, 0, 0, 20};
+  car.spec.control_weights = {1, 1};
+  car.spec.speed_weight = 1;
+  car.spec.speed_target = 20;
+  car.spec.circle_offsets = s.ego.circle_offsets;
+  car.spec.circle_radius = 1.5;
+  s.others = {car};
+  const double e1 = 3.0 - 2.5;  // the overlap at knots 0 and 1
+
+  EXPECT_NE(solveScene(s).status, SolveStatus::Converged);
+
+  s.collision_recovery_s = 1.0;
+  const SolveResult r = solveScene(s);
+  ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
+  auto gap = [&](Index t) {
+    const Vector& x = r.xs[static_cast<size_t>(t)];
+    double best = std::numeric_limits<double>::infinity();
+    for (double oa : s.ego.circle_offsets)
+      for (double ob : car.spec.circle_offsets)
+        best = std::min(best, std::hypot(x(4) - x(0), (x(5) + ob) - (x(1) + oa)));
+    return best - 3.0;
+  };
+  EXPECT_NEAR(gap(1), -e1, 1e-9);
+  for (Index t = 1; t <= s.knots; ++t) {
+    const double allowed = e1 * std::max(0.0, 1.0 - static_cast<double>(t - 1) * s.dt / 1.0);
+    EXPECT_GE(gap(t), -allowed - 1e-6) << "knot " << t;
+  }
+  EXPECT_GE(gap(s.knots), -1e-6);  // recovered in full by the end
 }
 
 // The ego starts 15 m behind a leader at the same speed, with a 1 s headway and a 7 m gap
