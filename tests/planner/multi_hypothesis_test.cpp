@@ -154,6 +154,19 @@ MultiHypothesisScene egoAt20() {
   return s;
 }
 
+// Another car at 20 m/s that keeps its speed, at road-frame state {d, s, 0, 20}.
+OtherAgentSpec carAt20(const std::string& name, double d, double s) {
+  OtherAgentSpec car;
+  car.agent = name;
+  car.car = name;
+  car.avoids_ego = false;
+  car.spec.state = {d, s, 0, 20};
+  car.spec.control_weights = {1, 1};
+  car.spec.speed_weight = 1;
+  car.spec.speed_target = 20;
+  return car;
+}
+
 SolveResult solveScene(const MultiHypothesisScene& s) {
   const auto g = buildGame(s);
   GameSolver solver(g.problem);
@@ -171,13 +184,7 @@ TEST(MultiHypothesisGame, InitialOverlapRecoversOverTheRecoveryTime) {
   s.ego.circle_offsets = {-1.5, 0.0, 1.5};
   s.ego.circle_radius = 1.5;
   s.ego.avoid = {"car"};
-  OtherAgentSpec car;
-  car.agent = "car";
-  car.avoids_ego = false;
-  car.spec.state = {2.5, 0, 0, 20};
-  car.spec.control_weights = {1, 1};
-  car.spec.speed_weight = 1;
-  car.spec.speed_target = 20;
+  OtherAgentSpec car = carAt20("car", 2.5, 0.0);
   car.spec.circle_offsets = s.ego.circle_offsets;
   car.spec.circle_radius = 1.5;
   s.others = {car};
@@ -209,15 +216,7 @@ TEST(MultiHypothesisGame, InitialOverlapRecoversOverTheRecoveryTime) {
 // 2 m/s. Oracle: the schedule min(gap, relaxed[t]), evaluated on the solved trajectory.
 TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
   MultiHypothesisScene s = egoAt20();
-  OtherAgentSpec lead;
-  lead.agent = "leader";
-  lead.car = "leader";
-  lead.avoids_ego = false;
-  lead.spec.state = {0, 15, 0, 20};
-  lead.spec.control_weights = {1, 1};
-  lead.spec.speed_weight = 1;
-  lead.spec.speed_target = 20;
-  s.others = {lead};
+  s.others = {carAt20("leader", 0.0, 15.0)};
   const double gap = 7.0, headway = 1.0;
   const double start = 15.0 - headway * 20.0 - 0.5;  // what holds now, less 0.5 m
   auto ramp = [&](double rate) {                     // start, growing by rate m/s

@@ -121,17 +121,24 @@ TEST(Solver, ExampleAIntermediateProbability) {
               res.stats.dual_violation);
 }
 
-GameProblem one_player_bounds(double lo, double hi) {
+// One double integrator at rest, horizon knots of dt: cost |u|^2 + w (v_long - v*)^2, no
+// constraints yet.
+GameProblem one_integrator(Index horizon, double dt, double speed_target, double speed_weight) {
   GameProblem g;
   g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
-  g.horizon = 5;
-  g.dt = 0.5;
+  g.horizon = horizon;
+  g.dt = dt;
   g.x0 = Vector::Zero(4);
   Player pl;
   pl.agent = 0;
   pl.cost.add_running(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
-  pl.cost.add_running(1.0, make_speed_tracking(3, 2.0));
+  pl.cost.add_running(speed_weight, make_speed_tracking(3, speed_target));
   g.players.push_back(pl);
+  return g;
+}
+
+GameProblem one_player_bounds(double lo, double hi) {
+  GameProblem g = one_integrator(5, 0.5, 2.0, 1.0);
   Constraint a;
   a.function = make_state_lower_bound(3, lo);
   a.owner = 0;
@@ -173,16 +180,7 @@ TEST(Solver, ContradictoryBoundsAreNotConverged) {
 // the bounds) but retry with the more violated half and converge with v_long = 2 where they
 // bind (the target speed is 0).
 TEST(Solver, InconsistentBatchOfViolatedRowsIsBisected) {
-  GameProblem g;
-  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
-  g.horizon = 6;
-  g.dt = 0.5;
-  g.x0 = Vector::Zero(4);
-  Player pl;
-  pl.agent = 0;
-  pl.cost.add_running(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
-  pl.cost.add_running(1.0, make_speed_tracking(3, 0.0));
-  g.players.push_back(pl);
+  GameProblem g = one_integrator(6, 0.5, 0.0, 1.0);
   for (double lo : {1.0, 2.0}) {
     Constraint c;
     c.function = make_state_lower_bound(3, lo);
@@ -210,16 +208,7 @@ TEST(Solver, InconsistentBatchOfViolatedRowsIsBisected) {
 // - After a row is excluded the next batch is one row: each further exclusion costs one LQ
 //   solve, not the log2(batch) of halving the whole set of violated rows again.
 GameProblem unreachable_speed() {
-  GameProblem g;
-  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
-  g.horizon = 30;
-  g.dt = 0.5;
-  g.x0 = Vector::Zero(4);
-  Player pl;
-  pl.agent = 0;
-  pl.cost.add_running(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
-  pl.cost.add_running(10.0, make_speed_tracking(3, 30.0));  // the bound on a_long binds first
-  g.players.push_back(pl);
+  GameProblem g = one_integrator(30, 0.5, 30.0, 10.0);  // the bound on a_long binds first
   Constraint v;
   v.function = make_state_lower_bound(3, 12.0);
   v.owner = 0;
