@@ -69,16 +69,31 @@ EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, d
   std::array<double, 4> x = x0;
   p.x.push_back(x);
   for (int k = 0; k < knots; ++k) {
-    // Lateral: critically damped PD toward the lane centre; longitudinal: brake to a stop.
-    const double a_d = std::clamp(-1.0 * (x[0] - lane_d) - 2.0 * x[2], -2.0, 2.0);
+    // Lateral: critically damped PD toward the lane centre; longitudinal: brake to a stop. A car
+    // does not slide sideways: the lateral speed stays within 0.3 times the longitudinal one,
+    // so the lateral motion ends when the car stops.
     double a_s = -decel;
     if (x[3] + a_s * dt < 0) a_s = -x[3] / dt;
+    const double vd_max = 0.3 * (x[3] + a_s * dt);
+    const double a_d = std::clamp(std::clamp(-1.0 * (x[0] - lane_d) - 2.0 * x[2], -2.0, 2.0),
+                                  (-vd_max - x[2]) / dt, (vd_max - x[2]) / dt);
     x = {x[0] + x[2] * dt + 0.5 * a_d * dt * dt, x[1] + x[3] * dt + 0.5 * a_s * dt * dt,
          x[2] + a_d * dt, x[3] + a_s * dt};
     p.u.push_back({a_d, a_s});
     p.x.push_back(x);
   }
   return p;
+}
+
+double fallbackDeceleration(double v_ego, double gap, double v_leader, double min_gap,
+                            double comfortable, double max_decel) {
+  const double hi = std::max(comfortable, max_decel);
+  if (!std::isfinite(gap)) return comfortable;
+  const double v_l = std::max(0.0, v_leader);
+  const double room = gap - min_gap + v_l * v_l / (2.0 * hi);
+  if (gap <= min_gap || room <= 0.0) return hi;
+  const double v = std::max(0.0, v_ego);
+  return std::clamp(v * v / (2.0 * room), comfortable, hi);
 }
 
 namespace {
@@ -354,10 +369,16 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
     } else {
       ++braking_;
       const RoadLane& l = frame_->sectionAt(ego_.road.s).nearestLane(ego_.road.d);
+      // As hard as a leader braking at the ego's own limit requires, at least 3 m/s^2: a fixed
+      // 3 m/s^2 ran into a leader braking for a lane drop (lanedrop seed 4).
+      const LaneGaps lg = laneGaps(ego_, all, l.dCenter, l.width);
+      const double decel =
+          fallbackDeceleration(ego_.road.vs, lg.gapAhead, lg.leaderSpeed,
+                               cfg_.planner.follow_min_gap_m, 3.0, -cfg_.planner.a_long_min);
       plan_ = brakingPlan(
           t, {ego_.road.d, ego_.road.s, ego_.road.vd, ego_.road.vs}, l.dCenter,
           cfg_.planner.knot_dt,
-          static_cast<int>(std::lround(cfg_.planner.horizon_s / cfg_.planner.knot_dt)), 3.0);
+          static_cast<int>(std::lround(cfg_.planner.horizon_s / cfg_.planner.knot_dt)), decel);
     }
     last_result_.reset();
   }

@@ -45,6 +45,13 @@ struct EgoPlan {
 EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, double dt, int knots,
                     double decel);
 
+/// Deceleration (> 0) of the braking fallback: `comfortable`, or more if the ego would not stop
+/// `min_gap` behind a leader `gap` ahead at `v_leader` that itself brakes at `max_decel` from
+/// now on: v^2 / (2 (gap - min_gap + v_leader^2 / (2 max_decel))), at most `max_decel` (also
+/// when the gap is already below min_gap). No leader: an infinite gap.
+double fallbackDeceleration(double v_ego, double gap, double v_leader, double min_gap,
+                            double comfortable, double max_decel);
+
 struct EpisodeResult {
   std::string end_reason;  ///< completed, collision, ego_left, route_end, interrupted, ...
   std::string message;     ///< detail for errors

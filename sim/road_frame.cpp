@@ -301,8 +301,15 @@ WorldState RoadFrame::toWorld(const RoadState& r) const {
   const ReferenceLine::Jacobian J = ref_.jacobian(r.s, r.d);
   const Vec2 v = r.vs * J.ds + r.vd * J.dd;
   const double speed = norm(v);
-  const double heading = speed > 1e-6 ? headingOf(v) : ref_.heading(r.s);
-  return {p.x, p.y, heading, speed};
+  // The heading of the velocity; below kHeadingSpeed it blends into the road's heading (all of
+  // it at a standstill). Near a standstill the direction of a small velocity is meaningless: a
+  // lateral 1e-4 m/s at vs = 0 would turn the car across the road, and SUMO then reads the
+  // jump of the front bumper as speed.
+  constexpr double kHeadingSpeed = 0.5;  // m/s
+  if (speed >= kHeadingSpeed) return {p.x, p.y, headingOf(v), speed};
+  const double h = ref_.heading(r.s);
+  const Vec2 vh = v + (kHeadingSpeed - speed) * Vec2{std::cos(h), std::sin(h)};
+  return {p.x, p.y, headingOf(vh), speed};
 }
 
 double RoadFrame::relativeHeading(const WorldState& w) const {

@@ -7,6 +7,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
@@ -83,6 +84,33 @@ TEST(EgoPlan, CoversAWindowOnlyUntilItsEnd) {
   EXPECT_FALSE(p.covers(13.1, 3.0));
   EXPECT_FALSE(p.covers(20.0, 3.0));
   EXPECT_FALSE(EgoPlan{}.covers(0.0, 0.0));
+}
+
+// The braking fallback does not slide sideways: its lateral speed stays within 0.3 times the
+// longitudinal one, so it is zero once the car has stopped (a lateral speed at a standstill
+// once turned the commanded heading across the road).
+TEST(EgoPlan, BrakingPlanStopsItsLateralMotionWithTheCar) {
+  const EgoPlan p = brakingPlan(0.0, {1.0, 0.0, 0.5, 2.0}, 0.0, 0.2, 30, 3.0);
+  for (const auto& x : p.x) EXPECT_LE(std::abs(x[2]), 0.3 * x[3] + 1e-12);
+  EXPECT_EQ(p.x.back()[3], 0.0);
+  EXPECT_EQ(p.x.back()[2], 0.0);
+}
+
+// Kinematic oracle: with the leader braking at b from v_l and the ego at a from v, the ego
+// stops min_gap behind the leader's stopping point when v^2 / (2 a) = gap - min_gap + v_l^2 /
+// (2 b).
+TEST(EgoPlan, FallbackBrakesAsHardAsABrakingLeaderRequires) {
+  const double b = 6.0, comfortable = 3.0, min_gap = 2.0;
+  EXPECT_EQ(fallbackDeceleration(25.0, std::numeric_limits<double>::infinity(), 0.0, min_gap,
+                                 comfortable, b),
+            comfortable);  // no leader
+  EXPECT_EQ(fallbackDeceleration(20.0, 200.0, 20.0, min_gap, comfortable, b), comfortable);
+  const double v = 21.3, gap = 40.0, v_l = 11.4;
+  const double a = fallbackDeceleration(v, gap, v_l, min_gap, comfortable, b);
+  EXPECT_NEAR(v * v / (2.0 * a), gap - min_gap + v_l * v_l / (2.0 * b), 1e-9);
+  EXPECT_GT(a, comfortable);
+  EXPECT_EQ(fallbackDeceleration(v, 22.0, v_l, min_gap, comfortable, b), b);  // capped
+  EXPECT_EQ(fallbackDeceleration(v, 1.0, v_l, min_gap, comfortable, b), b);   // inside min_gap
 }
 
 TEST(ClosedLoop, FreeRoadHoldsLaneAndDesiredSpeed) {

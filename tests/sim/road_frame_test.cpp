@@ -117,6 +117,11 @@ TEST(RoadFrame, VelocitiesOnStraightAndArc) {
   const WorldState still = curved.toWorld({100.0, 0.0, 0.0, 0.0});
   EXPECT_EQ(still.speed, 0.0);
   EXPECT_NEAR(still.heading, curved.reference().heading(100.0), 1e-12);
+  // Almost still with a tiny lateral velocity: the car keeps (nearly) the road's heading rather
+  // than turning across the road (at vs = 0 the velocity alone points sideways).
+  const WorldState creeping = curved.toWorld({100.0, 0.0, 0.0, -1e-4});
+  EXPECT_NEAR(wrapAngle(creeping.heading - curved.reference().heading(100.0)), 0.0, 1e-3);
+  EXPECT_NEAR(creeping.speed, 1e-4, 1e-6);
 }
 
 TEST(RoadFrame, LaneDropKeepsReferenceOnTheContinuingLanes) {
