@@ -206,6 +206,20 @@ TEST(ClosedLoop, LaneDropIsLeftBeforeTheLaneEnds) {
   EXPECT_TRUE(reached_end);
 }
 
+// Lanedrop seed 4 (game): the leader brakes hard for the lane drop while the solves are
+// Infeasible for 4 s. The braking fallback at a fixed 3 m/s^2 rear-ended it at t = 64.1 s, and
+// once stopped the ego slid off the road sideways. Now it stops behind the leader and drives on.
+TEST(ClosedLoop, BrakingFallbackStopsBehindALeaderBrakingForALaneDrop) {
+  const EpisodeRun r = runConfig(std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/lanedrop.yaml",
+                                 "lanedrop-4", "--seed 4 --set episode.duration_s=26");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.summary["end_reason"], "completed");
+  EXPECT_EQ(metric(r, "collisions"), 0);
+  EXPECT_GT(metric(r, "fallbacks_braking"), 0) << "the case no longer exercises the fallback";
+  for (size_t i = 1; i < r.steps.size(); ++i)
+    EXPECT_GT(r.col(i, "d"), -9.0) << "off the road at t = " << r.col(i, "t");
+}
+
 TEST(ClosedLoop, ForcedOverlapIsDetectedByOurCheck) {
   const EpisodeRun r = runScenario("overlap");
   ASSERT_EQ(r.code, 0) << r.err;
