@@ -138,14 +138,15 @@ TEST(ClosedLoop, SlowLeaderIsPassedInTheFreeLane) {
   EXPECT_GT(r.col(last, "s"), 160.0 + 15.0 * t + 10.0);
 }
 
-// DISABLED: does not hold yet. After the cut-in both priors spend most replans in fallbacks
-// (p = 0.01: 28 of 80, p = 0.9: 61 of 80). The earlier slowdown holds, narrowly (4.5 s against
-// 4.7 s); the larger minimum gap does not (5.5 m against 6.5 m). The failing solves start from
-// an infeasible point: phase 1 (and the primal-dual start) puts the violated collision rows at
-// consecutive knots into the working set as equalities, which pins the distance at every knot;
-// the LQ steps then ask for lateral accelerations of about 1e3 m/s^2 (stage pivot ratios near
-// 1e-12) and the acceleration bounds cannot be taken. The check stays here, unchanged, for when
-// the solver handles these problems; run it with --gtest_also_run_disabled_tests.
+// DISABLED: does not hold yet. After the cut-in the high prior spends most replans in
+// fallbacks (p = 0.01: 13 of 80, p = 0.9: 57 of 80). The earlier slowdown holds, narrowly
+// (4.3 s against 4.4 s); the larger minimum gap does not (7.5 m against 8.3 m). The failing
+// solves start from an infeasible point: phase 1 (and the primal-dual start) puts the violated
+// collision rows at consecutive knots into the working set as equalities, which pins the
+// distance at every knot; the LQ steps then ask for lateral accelerations of about 1e3 m/s^2
+// (stage pivot ratios near 1e-12) and the acceleration bounds cannot be taken. The check stays
+// here, unchanged, for when the solver handles these problems; run it with
+// --gtest_also_run_disabled_tests.
 TEST(ClosedLoop, DISABLED_HighLaneChangePriorYieldsEarlierToACutIn) {
   const EpisodeRun low = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.01");
   const EpisodeRun high = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.9");
