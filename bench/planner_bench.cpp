@@ -118,8 +118,11 @@ void BM_LqGameSolve(benchmark::State& state) {
   Index active = 0;
   for (const auto& pl : lq.nrows)
     for (Index n : pl) active += n;
+  // Arg 1: block products on the agents' block-diagonal dynamics (the default); 0: dense.
+  LqSolverOptions lqo;
+  lqo.exploit_block_structure = state.range(0) != 0;
   for (auto _ : state) {
-    lqs.solve(lq, StageEquilibrium::Nash, {}, sol);
+    lqs.solve(lq, StageEquilibrium::Nash, lqo, sol);
     benchmark::DoNotOptimize(sol.x.back().data());
   }
   state.counters["active_rows"] = static_cast<double>(active);
@@ -127,7 +130,7 @@ void BM_LqGameSolve(benchmark::State& state) {
   state.counters["lq_residual"] = sol.stationarity_residual;
   state.counters["status_ok"] = sol.status == LqStatus::Ok ? 1 : 0;
 }
-BENCHMARK(BM_LqGameSolve)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_LqGameSolve)->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
 
 void BM_SolveExampleA(benchmark::State& state) {
   const double p = static_cast<double>(state.range(0)) / 100.0;

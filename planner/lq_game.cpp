@@ -23,6 +23,61 @@ namespace mhgame::planner {
 
 namespace {
 constexpr double kZeroRow = 1e-10;
+using AgentBlock = LqGameDims::AgentBlock;
+
+// Block-diagonal A, B (agents' blocks of XD states and UD controls, Eigen::Dynamic for any):
+// PA = P A, PB = P B, G = B'P A, E = B'P B, v = P c + p, Btv = B' v.
+template <int XD, int UD>
+void block_products(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
+                    const Matrix& P, const Vector& c, const Vector& p, Matrix& PA, Matrix& PB,
+                    Matrix& G, Matrix& E, Vector& v, Vector& Btv) {
+  for (const auto& a : agents) {
+    const auto Ajj = A.block<XD, XD>(a.x_off, a.x_off, a.x_dim, a.x_dim);
+    const auto Bjj = B.block<XD, UD>(a.x_off, a.u_off, a.x_dim, a.u_dim);
+    const auto Pc = P.middleCols<XD>(a.x_off, a.x_dim);
+    PA.middleCols<XD>(a.x_off, a.x_dim).noalias() = Pc.lazyProduct(Ajj);
+    PB.middleCols<UD>(a.u_off, a.u_dim).noalias() = Pc.lazyProduct(Bjj);
+  }
+  v = p;
+  if ((c.array() != 0.0).any()) v.noalias() += P * c;  // c = 0 on a dynamically feasible point
+  for (const auto& a : agents) {
+    const auto Bjj = B.block<XD, UD>(a.x_off, a.u_off, a.x_dim, a.u_dim);
+    G.middleRows<UD>(a.u_off, a.u_dim).noalias() =
+        Bjj.transpose().lazyProduct(PA.middleRows<XD>(a.x_off, a.x_dim));
+    E.middleRows<UD>(a.u_off, a.u_dim).noalias() =
+        Bjj.transpose().lazyProduct(PB.middleRows<XD>(a.x_off, a.x_dim));
+    Btv.segment<UD>(a.u_off, a.u_dim).noalias() = Bjj.transpose() * v.segment<XD>(a.x_off, a.x_dim);
+  }
+}
+
+// Acl = A + B K, ccl = c + B k with block-diagonal B.
+template <int XD, int UD>
+void block_closed_loop(const std::vector<AgentBlock>& agents, const Matrix& B, const Matrix& K,
+                       const Vector& k, Matrix& Acl, Vector& ccl) {
+  for (const auto& a : agents) {
+    const auto Bjj = B.block<XD, UD>(a.x_off, a.u_off, a.x_dim, a.u_dim);
+    Acl.middleRows<XD>(a.x_off, a.x_dim).noalias() +=
+        Bjj.lazyProduct(K.middleRows<UD>(a.u_off, a.u_dim));
+    ccl.segment<XD>(a.x_off, a.x_dim).noalias() += Bjj * k.segment<UD>(a.u_off, a.u_dim);
+  }
+}
+
+// Pnew += A'(PA); pnew += A'w; qu += B'w with block-diagonal A, B.
+template <int XD, int UD>
+void block_value_terms(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
+                       const Matrix& PA, const Vector& w, Matrix& Pnew, Vector& pnew,
+                       Eigen::Ref<Vector> qu) {
+  for (const auto& a : agents) {
+    const auto Ajj = A.block<XD, XD>(a.x_off, a.x_off, a.x_dim, a.x_dim);
+    const auto Bjj = B.block<XD, UD>(a.x_off, a.u_off, a.x_dim, a.u_dim);
+    Pnew.middleRows<XD>(a.x_off, a.x_dim).noalias() +=
+        Ajj.transpose().lazyProduct(PA.middleRows<XD>(a.x_off, a.x_dim));
+    pnew.segment<XD>(a.x_off, a.x_dim).noalias() +=
+        Ajj.transpose() * w.segment<XD>(a.x_off, a.x_dim);
+    qu.segment<UD>(a.u_off, a.u_dim).noalias() += Bjj.transpose() * w.segment<XD>(a.x_off, a.x_dim);
+  }
+}
+
 }  // namespace
 
 LqGame::LqGame(const LqGameDims& d) : dims(d) {
@@ -107,6 +162,27 @@ LqGameSolver::LqGameSolver(const LqGameDims& d) : dims_(d) {
     Nn_.push_back(Matrix::Zero(d.u_dim[static_cast<size_t>(i)], d.u_dim[static_cast<size_t>(i)]));
   }
   nfree_.assign(static_cast<size_t>(N), 0);
+  if (!d.agents.empty()) {
+    Index xo = 0, uo = 0;
+    for (const auto& a : d.agents) {
+      if (a.x_off != xo || a.u_off != uo || a.x_dim < 0 || a.u_dim < 0)
+        throw InvalidProblem("LqGameDims: agent blocks must partition x and u in order");
+      xo += a.x_dim;
+      uo += a.u_dim;
+    }
+    if (xo != nx || uo != nu)
+      throw InvalidProblem("LqGameDims: agent blocks must partition x and u in order");
+    for (Index i = 0; i < N; ++i) {
+      PA_.push_back(Matrix::Zero(nx, nx));
+      PB_.push_back(Matrix::Zero(nx, nu));
+      Gb_.push_back(Matrix::Zero(nu, nx));
+      Eb_.push_back(Matrix::Zero(nu, nu));
+      vb_.push_back(Vector::Zero(nx));
+    }
+    Btv_ = Vector::Zero(nu);
+    uniform42_ = std::all_of(d.agents.begin(), d.agents.end(),
+                             [](const auto& a) { return a.x_dim == 4 && a.u_dim == 2; });
+  }
   BP_ = Matrix::Zero(nu, nx);
   Wcp_ = Matrix::Zero(nu, nu);
   Ycp_ = Matrix::Zero(nu, nu);
@@ -185,6 +261,24 @@ bool reduced_hessian_pd(const Eigen::Ref<const Matrix>& Q, const Eigen::Ref<cons
 
 }  // namespace
 
+bool LqGameSolver::blocks_valid(const LqGame& g) const {
+  if (dims_.agents.empty()) return false;
+  const Index nx = dims_.nx;
+  for (size_t t = 0; t < g.A.size(); ++t) {
+    for (const auto& a : dims_.agents) {
+      // Column blocks of agent a: non-zero only in its own state rows.
+      const auto Ac = g.A[t].middleCols(a.x_off, a.x_dim);
+      const auto Bc = g.B[t].middleCols(a.u_off, a.u_dim);
+      if ((Ac.topRows(a.x_off).array() != 0.0).any() ||
+          (Ac.bottomRows(nx - a.x_off - a.x_dim).array() != 0.0).any() ||
+          (Bc.topRows(a.x_off).array() != 0.0).any() ||
+          (Bc.bottomRows(nx - a.x_off - a.x_dim).array() != 0.0).any())
+        return false;
+    }
+  }
+  return true;
+}
+
 LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
                              const LqSolverOptions& opt, LqSolution& sol) {
   const bool cp = concept_kind == StageEquilibrium::ConstraintPreserving;
@@ -203,6 +297,7 @@ LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
   };
   double* work = work_.data();
   Index* iwork = iwork_.data();
+  const bool blk = opt.exploit_block_structure && blocks_valid(g);
 
   // Compresses player i's constraint-to-go F (nF x (nx+1)); false if inconsistent.
   auto compress_ctg = [&](Index i) {
@@ -269,18 +364,40 @@ LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
       rank_[s] = rank;
 
       // Player i's stationarity rows: Q^i_{u^i, .} = H_{u^i, .} + B_i' P (A, B, c) + B_i' p.
-      Matrix& BiP = BiP_[s];
-      BiP.noalias() = B.middleCols(o, mi).transpose() * P_[s];
       const Matrix& H = g.H[s][ts];
-      S_.block(o, 0, mi, nu) = H.block(nx + o, nx, mi, nu);
-      S_.block(o, 0, mi, nu).noalias() += BiP * B;
-      R_.block(o, 0, mi, nx) = -H.block(nx + o, 0, mi, nx);
-      R_.block(o, 0, mi, nx).noalias() -= BiP * A;
-      R_.col(nx).segment(o, mi) = -g.q[s][ts].segment(nx + o, mi);
-      R_.col(nx).segment(o, mi).noalias() -= BiP * c;
-      R_.col(nx).segment(o, mi).noalias() -= B.middleCols(o, mi).transpose() * p_[s];
+      if (blk) {
+        // Block-diagonal A and B: P A, P B, B'P A, B'P B and B'(P c + p) for every control
+        // row at once (the value update below reuses them), agent block by agent block.
+        Matrix &PA = PA_[s], &PB = PB_[s], &G = Gb_[s], &E = Eb_[s];
+        Vector& v = vb_[s];
+        const Matrix& P = P_[s];
+        if (uniform42_)
+          block_products<4, 2>(dims_.agents, A, B, P, c, p_[s], PA, PB, G, E, v, Btv_);
+        else
+          block_products<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, A, B, P, c, p_[s], PA, PB, G,
+                                                         E, v, Btv_);
+        S_.block(o, 0, mi, nu) = H.block(nx + o, nx, mi, nu) + E.middleRows(o, mi);
+        R_.block(o, 0, mi, nx) = -H.block(nx + o, 0, mi, nx) - G.middleRows(o, mi);
+        R_.col(nx).segment(o, mi) = -g.q[s][ts].segment(nx + o, mi) - Btv_.segment(o, mi);
+        if (cp) {
+          Matrix& Qu = Qu_[s];
+          Qu.leftCols(nx) = H.block(nx, 0, nu, nx) + G;
+          Qu.middleCols(nx, nu) = H.block(nx, nx, nu, nu) + E;
+          Qu.col(nx + nu) = g.q[s][ts].tail(nu) + Btv_;
+        }
+      } else {
+        Matrix& BiP = BiP_[s];
+        BiP.noalias() = B.middleCols(o, mi).transpose() * P_[s];
+        S_.block(o, 0, mi, nu) = H.block(nx + o, nx, mi, nu);
+        S_.block(o, 0, mi, nu).noalias() += BiP * B;
+        R_.block(o, 0, mi, nx) = -H.block(nx + o, 0, mi, nx);
+        R_.block(o, 0, mi, nx).noalias() -= BiP * A;
+        R_.col(nx).segment(o, mi) = -g.q[s][ts].segment(nx + o, mi);
+        R_.col(nx).segment(o, mi).noalias() -= BiP * c;
+        R_.col(nx).segment(o, mi).noalias() -= B.middleCols(o, mi).transpose() * p_[s];
+      }
 
-      if (cp) {
+      if (cp && !blk) {
         // Constraint-preserving: every player's full control rows of its Q-function.
         Matrix& Qu = Qu_[s];
         BP_.noalias() = B.transpose() * P_[s];
@@ -347,9 +464,16 @@ LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
     Matrix& Acl = Acl_[ts];
     Vector& ccl = ccl_[ts];
     Acl = A;
-    Acl.noalias() += B * K;
     ccl = c;
-    ccl.noalias() += B * k;
+    if (blk) {
+      if (uniform42_)
+        block_closed_loop<4, 2>(dims_.agents, B, K, k, Acl, ccl);
+      else
+        block_closed_loop<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, B, K, k, Acl, ccl);
+    } else {
+      Acl.noalias() += B * K;
+      ccl.noalias() += B * k;
+    }
 
     for (Index i = 0; i < N; ++i) {
       const auto s = static_cast<size_t>(i);
@@ -368,13 +492,47 @@ LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
       if (!compress_ctg(i)) return fail(LqStatus::Infeasible, t, i);
 
       // Value function: V_t(x) = Q^i(x, K x + k).
-      Hreg_ = g.H[s][ts];
+      // With a regularisation the player's own control block of H gets it (in a copy).
       const double reg = sol.regularisation[s][ts];
-      if (reg > 0.0) Hreg_.block(nx + o, nx + o, mi, mi).diagonal().array() += reg;
-      const auto Hxx = Hreg_.topLeftCorner(nx, nx);
-      const auto Hux = Hreg_.block(nx, 0, nu, nx);
-      const auto Huu = Hreg_.block(nx, nx, nu, nu);
+      if (reg > 0.0) {
+        Hreg_ = g.H[s][ts];
+        Hreg_.block(nx + o, nx + o, mi, mi).diagonal().array() += reg;
+      }
+      const Matrix& Hs = reg > 0.0 ? Hreg_ : g.H[s][ts];
+      const auto Hxx = Hs.topLeftCorner(nx, nx);
+      const auto Hux = Hs.block(nx, 0, nu, nx);
+      const auto Huu = Hs.block(nx, nx, nu, nu);
       const Vector& qv = g.q[s][ts];
+      if (blk) {
+        // P_t = Hxx + A'P A + K'Y + Y'K with Y = B'P A + Hux + 1/2 (B'P B + Huu) K, and
+        // p_t = qx + Hux'k + K'(qu + Huu k) + Acl'(P c + p + P B k) (P, p of stage t+1).
+        const bool cross = !(Hux.array() == 0.0).all();
+        Matrix &PA = PA_[s], &PB = PB_[s], &E = Eb_[s];
+        E += Huu;
+        W1_ = Gb_[s];
+        if (cross) W1_ += Hux;
+        W1_.noalias() += 0.5 * E * K;
+        Pnew_ = Hxx;
+        tmpnn_.noalias() = K.transpose() * W1_;
+        Pnew_ += tmpnn_;
+        Pnew_ += tmpnn_.transpose();
+        Vector& w = vb_[s];
+        w.noalias() += PB * k;
+        auto qu = grad_.head(nu);
+        qu = qv.tail(nu);
+        qu.noalias() += Huu * k;
+        pnew_ = qv.head(nx);
+        if (cross) pnew_.noalias() += Hux.transpose() * k;
+        if (uniform42_)
+          block_value_terms<4, 2>(dims_.agents, A, B, PA, w, Pnew_, pnew_, qu);
+        else
+          block_value_terms<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, A, B, PA, w, Pnew_, pnew_,
+                                                            qu);
+        pnew_.noalias() += K.transpose() * qu;
+        P_[s] = Pnew_.selfadjointView<Eigen::Lower>();
+        p_[s] = pnew_;
+        continue;
+      }
       tmpnn_.noalias() = P_[s] * Acl;
       tmpn_ = p_[s];
       tmpn_.noalias() += P_[s] * ccl;

@@ -18,6 +18,14 @@ struct LqGameDims {
   Index nx = 0, nu = 0, horizon = 0;
   std::vector<Index> u_off, u_dim;  // per player control block
   std::vector<Index> row_cap;       // per player: max constraint rows at one knot
+  // Optional dynamics structure: agents whose state and control blocks partition x and u (in
+  // order), with A and B block-diagonal by agent (product dynamics). The solver checks the
+  // zeros of A and B on every solve and uses block products only when they hold (and the
+  // option exploit_block_structure is on); empty: dense products.
+  struct AgentBlock {
+    Index x_off = 0, x_dim = 0, u_off = 0, u_dim = 0;
+  };
+  std::vector<AgentBlock> agents;
   Index num_players() const { return static_cast<Index>(u_off.size()); }
 };
 
@@ -65,6 +73,9 @@ struct LqSolverOptions {
   double feasibility_tol = 1e-8;  // left-over rows with no gradient must vanish to this
   double singular_tol = 1e-13;    // stage system pivot ratio below this = singular
   double min_hessian_eig = 1e-9;  // player's own control Hessian: regularise below this
+  // Use the agents' block-diagonal dynamics (LqGameDims::agents) in the value-function
+  // products. Same equilibrium up to rounding; off: dense products (the reference in tests).
+  bool exploit_block_structure = true;
 };
 
 class LqGameSolver {
@@ -90,6 +101,12 @@ class LqGameSolver {
   std::vector<Matrix> M_;  // per player, (cap + nx) x (nx + nu + 1)
   std::vector<Index> nM_, rank_;
   std::vector<Matrix> BiP_;  // per player m_i x nx
+  // Block path, per player: PB = P B, G = B'P A, E = B'P B, v = P c + p (P, p of stage t+1).
+  std::vector<Matrix> PA_, PB_, Gb_, Eb_;
+  std::vector<Vector> vb_;
+  Vector Btv_;
+  bool uniform42_ = false;  // every agent block 4 states x 2 controls (fixed-size kernels)
+  bool blocks_valid(const LqGame& g) const;
   std::vector<Matrix> Acl_;  // per stage, closed-loop A + B K
   std::vector<Vector> ccl_;
   Matrix S_, R_, Hreg_, W1_, tmpnn_, Pnew_;

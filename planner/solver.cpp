@@ -60,6 +60,10 @@ GameSolver::GameSolver(const GameProblem& shape, SolverOptions options) : opt_(o
     dims_.u_dim.push_back(shape.control_dim(i));
   }
   for (const auto& c : shape.constraints) ++dims_.row_cap[static_cast<size_t>(c.owner)];
+  // Product dynamics: A and B are block-diagonal by agent (the LQ solver checks the zeros).
+  for (Index a = 0; a < shape.dynamics.num_agents(); ++a)
+    dims_.agents.push_back({shape.dynamics.state_offset(a), shape.dynamics.agent_state_dim(a),
+                            shape.dynamics.control_offset(a), shape.dynamics.agent_control_dim(a)});
   lq_ = LqGame(dims_);
   lqs_ = LqGameSolver(dims_);
   sol_ = LqSolution(dims_);

@@ -445,3 +445,119 @@ TEST(LqGame, StageConceptsDifferWithCrossPlayerRows) {
 
 }  // namespace
 }  // namespace mhgame::planner
+
+// Product dynamics (A, B block-diagonal by agent): the block products of the value update give
+// the dense products' equilibrium (both stage concepts) and pass the best-response check. A
+// game whose A couples two agents, with the same agent blocks declared, is detected and solved
+// with dense products.
+namespace mhgame::planner {
+namespace {
+using testing::make_dims;
+using testing::RandomGameSpec;
+void make_block_diagonal(LqGame& g, const std::vector<LqGameDims::AgentBlock>& agents) {
+  for (size_t t = 0; t < g.A.size(); ++t) {
+    Matrix A = Matrix::Zero(g.dims.nx, g.dims.nx), B = Matrix::Zero(g.dims.nx, g.dims.nu);
+    for (const auto& a : agents) {
+      A.block(a.x_off, a.x_off, a.x_dim, a.x_dim) =
+          g.A[t].block(a.x_off, a.x_off, a.x_dim, a.x_dim);
+      B.block(a.x_off, a.u_off, a.x_dim, a.u_dim) =
+          g.B[t].block(a.x_off, a.u_off, a.x_dim, a.u_dim);
+    }
+    g.A[t] = A;
+    g.B[t] = B;
+  }
+}
+
+double rel(const Matrix& a, const Matrix& b) {
+  return (a - b).norm() / (1.0 + b.norm());
+}
+}  // namespace
+
+TEST(LqGame, BlockDiagonalDynamicsMatchDenseProducts) {
+  // Agents of 4 states x 2 controls (the fixed-size kernels) and of mixed sizes (dynamic ones).
+  const std::vector<std::vector<std::pair<Index, Index>>> layouts = {{{4, 2}, {4, 2}, {4, 2}},
+                                                                     {{3, 1}, {2, 2}, {4, 1}}};
+  for (const auto& layout : layouts) {
+    for (unsigned seed = 300; seed < 306; ++seed) {
+      std::mt19937 rng(seed);
+      RandomGameSpec sp;
+      sp.m.clear();
+      sp.nx = 0;
+      for (const auto& [xd, ud] : layout) {
+        sp.nx += xd;
+        sp.m.push_back(ud);
+      }
+      sp.horizon = 8;
+      LqGameDims d = make_dims(sp, {2, 2, 2});
+      Index xo = 0, uo = 0;
+      for (const auto& [xd, ud] : layout) {
+        d.agents.push_back({xo, xd, uo, ud});
+        xo += xd;
+        uo += ud;
+      }
+      LqGame g(d);
+      testing::fill_random_game(rng, sp, g);
+      make_block_diagonal(g, d.agents);
+      testing::add_random_row(rng, g, 0, 3);
+      testing::add_random_row(rng, g, 0, 8);
+      testing::add_random_row(rng, g, 1, 5);
+      testing::add_random_row(rng, g, 2, 2);
+      testing::add_random_row(rng, g, 2, 6);
+      LqGameSolver solver(d);
+      LqSolverOptions dense_opt;
+      dense_opt.exploit_block_structure = false;
+      for (StageEquilibrium concept_kind :
+           {StageEquilibrium::Nash, StageEquilibrium::ConstraintPreserving}) {
+        LqSolution blk(d), dense(d);
+        ASSERT_EQ(solver.solve(g, concept_kind, {}, blk), LqStatus::Ok) << seed;
+        ASSERT_EQ(solver.solve(g, concept_kind, dense_opt, dense), LqStatus::Ok) << seed;
+        for (Index t = 0; t < sp.horizon; ++t) {
+          const auto ts = static_cast<size_t>(t);
+          EXPECT_LT(rel(blk.K[ts], dense.K[ts]), 1e-10) << seed << " t " << t;
+          EXPECT_LT(rel(blk.k[ts], dense.k[ts]), 1e-10) << seed << " t " << t;
+        }
+        for (Index t = 0; t <= sp.horizon; ++t)
+          EXPECT_LT(rel(blk.x[static_cast<size_t>(t)], dense.x[static_cast<size_t>(t)]), 1e-10);
+        for (size_t i = 0; i < 3; ++i) EXPECT_LT(rel(blk.mu[i], dense.mu[i]), 1e-8) << seed;
+        if (concept_kind == StageEquilibrium::Nash) expect_best_responses(g, blk, 1e-6);
+      }
+    }
+  }
+}
+
+TEST(LqGame, CoupledDynamicsWithDeclaredAgentBlocksUseDenseProducts) {
+  std::mt19937 rng(321);
+  RandomGameSpec sp;
+  sp.nx = 8;
+  sp.m = {2, 2};
+  sp.horizon = 6;
+  LqGameDims d = make_dims(sp, {1, 1});
+  d.agents = {{0, 4, 0, 2}, {4, 4, 2, 2}};
+  LqGame g(d);
+  testing::fill_random_game(rng, sp, g);
+  make_block_diagonal(g, d.agents);
+  g.A[3](1, 6) = 0.4;  // agent 0's state depends on agent 1's at one stage
+  testing::add_random_row(rng, g, 0, 4);
+  testing::add_random_row(rng, g, 1, 6);
+  LqGameSolver solver(d);
+  LqSolverOptions dense_opt;
+  dense_opt.exploit_block_structure = false;
+  LqSolution a(d), b(d);
+  ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, a), LqStatus::Ok);
+  ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, dense_opt, b), LqStatus::Ok);
+  for (size_t t = 0; t < a.K.size(); ++t) EXPECT_EQ(a.K[t], b.K[t]) << "t " << t;  // same path
+  expect_best_responses(g, a, 1e-6);
+}
+
+TEST(LqGame, AgentBlocksThatDoNotPartitionTheStateAreRejected) {
+  RandomGameSpec sp;
+  sp.nx = 8;
+  sp.m = {2, 2};
+  LqGameDims d = make_dims(sp, {1, 1});
+  d.agents = {{0, 4, 0, 2}, {4, 3, 2, 2}};  // 7 of 8 states
+  EXPECT_THROW(LqGameSolver{d}, InvalidProblem);
+  d.agents = {{0, 4, 0, 2}, {3, 5, 2, 2}};  // overlapping
+  EXPECT_THROW(LqGameSolver{d}, InvalidProblem);
+}
+
+}  // namespace mhgame::planner
