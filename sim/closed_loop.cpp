@@ -153,7 +153,7 @@ class Episode {
   const std::atomic<bool>* stop_;
   std::unique_ptr<SumoSession> session_;
   std::optional<RoadFrame> frame_;
-  std::ofstream steps_, snaps_;
+  std::ofstream steps_, snaps_, replans_csv_;
   double t_ego_start_ = 0, next_replan_ = 0, next_snapshot_ = 0, s_origin_ = 0;
   double target_d_ = std::numeric_limits<double>::quiet_NaN();
   VehicleInfo ego_;
@@ -163,7 +163,8 @@ class Episode {
   std::string last_key_;
   std::unique_ptr<planner::GameSolver> solver_;
   std::string solver_key_;
-  std::string last_status_ = "none", hyp_text_;
+  std::string last_status_ = "none", hyp_text_, last_message_;
+  planner::SolveStats last_stats_;
   SumoPose last_cmd_{};
   std::array<double, 2> last_accel_{0, 0};
   // Counters.
@@ -228,7 +229,12 @@ void Episode::start() {
 
   steps_.open(out_ + "/steps.csv");
   snaps_.open(out_ + "/snapshots.csv");
-  if (!steps_ || !snaps_) throw SimError(SimError::Kind::kInput, "cannot write into " + out_);
+  replans_csv_.open(out_ + "/replans.csv");
+  if (!steps_ || !snaps_ || !replans_csv_)
+    throw SimError(SimError::Kind::kInput, "cannot write into " + out_);
+  replans_csv_ << std::setprecision(9);
+  replans_csv_ << "t,status,plan,players,warm,outer_iterations,lq_solves,active_constraints,"
+                  "kkt_residual,latency_ms,message\n";
   steps_ << std::setprecision(9);
   snaps_ << std::setprecision(9);
   steps_ << "t,s,d,v_s,v_d,x,y,heading_deg,speed,lane,cmd_x,cmd_y,cmd_angle,cmd_a_s,cmd_a_d,"
@@ -338,6 +344,8 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
     solver_.reset();
   }
   last_status_ = planner::to_string(res.status);
+  last_stats_ = res.stats;
+  last_message_ = res.message;
   if (res.status != planner::SolveStatus::Converged)
     spdlog::debug("t={:.1f} s: {} ({}): outer {} lq {} kkt {:.2e} feas {:.2e} dual {:.2e} warm {}",
                   t, last_status_, res.message, res.stats.outer_iterations, res.stats.lq_solves,
@@ -384,6 +392,14 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   }
   latency_ms_.push_back(
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall0).count());
+  // One row per replan: what the solver did and what the ego follows.
+  std::string message = last_message_;
+  for (char& ch : message)
+    if (ch == ',' || ch == '\n' || ch == '"') ch = ';';
+  replans_csv_ << t << ',' << last_status_ << ',' << plan_.source << ',' << ps.agents.size() + 1
+               << ',' << (warm.previous != nullptr ? 1 : 0) << ',' << last_stats_.outer_iterations
+               << ',' << last_stats_.lq_solves << ',' << last_stats_.active_constraints << ','
+               << last_stats_.kkt_residual << ',' << latency_ms_.back() << ',' << message << '\n';
   next_replan_ += cfg_.planner.replan_period_s;
 }
 
@@ -525,6 +541,7 @@ EpisodeResult Episode::run() {
 void Episode::finish(EpisodeResult& r) {
   steps_.flush();
   snaps_.flush();
+  replans_csv_.flush();
   if (session_) session_->close();
   MetricsConfig mc;
   mc.headwayThreshold = cfg_.metrics.headway_threshold_s;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
@@ -161,6 +162,44 @@ TEST(ClosedLoop, DISABLED_HighLaneChangePriorYieldsEarlierToACutIn) {
   };
   EXPECT_LT(firstSlowdown(high), firstSlowdown(low));
   EXPECT_GT(metric(high, "min_gap_m"), metric(low, "min_gap_m"));
+}
+
+// replans.csv: one row per replan, consistent with the summary's counts; the ego follows a
+// new solution exactly when the solve converged.
+TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
+  const EpisodeRun r = runScenario("cut-in");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::stringstream csv(readFile(r.dir + "/replans.csv"));
+  std::string line;
+  ASSERT_TRUE(std::getline(csv, line));
+  EXPECT_EQ(line,
+            "t,status,plan,players,warm,outer_iterations,lq_solves,active_constraints,"
+            "kkt_residual,latency_ms,message");
+  std::map<std::string, int> statuses;
+  int rows = 0, fallbacks = 0;
+  double last_t = -1;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> c;
+    std::stringstream ls(line);
+    std::string cell;
+    while (std::getline(ls, cell, ',')) c.push_back(cell);
+    ASSERT_GE(c.size(), 10u) << line;
+    ++rows;
+    ++statuses[c[1]];
+    EXPECT_GT(std::stod(c[0]), last_t);
+    last_t = std::stod(c[0]);
+    EXPECT_EQ(c[2] == "solve", c[1] == "Converged") << line;
+    EXPECT_TRUE(c[2] == "solve" || c[2] == "previous" || c[2] == "brake") << line;
+    if (c[2] != "solve") ++fallbacks;
+    EXPECT_GE(std::stoi(c[3]), 2) << line;  // the ego and at least one replica
+    EXPECT_GE(std::stoi(c[6]), 1) << line;  // LQ solves
+    EXPECT_GE(std::stod(c[9]), 0.0) << line;
+  }
+  EXPECT_EQ(rows, metric(r, "replans"));
+  EXPECT_EQ(fallbacks, metric(r, "fallbacks"));
+  std::map<std::string, int> expected;
+  for (const auto& [k, v] : r.summary["solver_status_counts"].items()) expected[k] = v.get<int>();
+  EXPECT_EQ(statuses, expected);
 }
 
 TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {
