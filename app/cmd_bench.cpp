@@ -1,12 +1,15 @@
 // `mhgame bench paper [--repeat R]`: the nine Table I cases of the paper, cold start, timed;
-// `mhgame bench closed-loop`: one default highway episode, real-time factor and replan latency.
+// `mhgame bench closed-loop`: one default highway episode, real-time factor and replan latency;
+// `mhgame bench scenes FILE`: re-solves the planner scenes a run recorded (scenes.jsonl).
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
@@ -15,7 +18,10 @@
 #include "app/command.hpp"
 #include "app/solve_job.hpp"
 #include "sim/closed_loop.hpp"
+#include "sim/metrics.hpp"
+#include "sim/receding_solver.hpp"
 #include "sim/scenario_config.hpp"
+#include "sim/scene_io.hpp"
 
 namespace mhgame::app {
 
@@ -85,6 +91,7 @@ struct BenchArgs {
   std::string out;
   std::string config;
   int seed = 1;
+  std::string scenes;
 };
 
 int benchPaper(const BenchArgs& a, const CommonOptions& opts) {
@@ -179,6 +186,79 @@ int benchClosedLoop(const BenchArgs& a, const CommonOptions& opts) {
   return r.exit_code;
 }
 
+// Re-solves recorded scenes in order with the replan protocol of the closed loop (warm start
+// from the last converged solve of the same shape): same scenes, same config -> the statuses
+// and LQ counts of the recording run's replans.csv. With --out, one CSV row per scene.
+int benchScenes(const BenchArgs& a, const CommonOptions& opts) {
+  const std::string cfg_path =
+      a.config.empty() ? std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml" : a.config;
+  const sim::ScenarioConfig cfg = sim::loadScenario(cfg_path, opts.overrides);
+  std::ifstream in(a.scenes);
+  if (!in) {
+    std::cerr << "error: cannot read " << a.scenes
+              << " (record one with `mhgame run CONFIG --set episode.record_scenes=true`)\n";
+    return kExitUsage;
+  }
+  std::ofstream csv;
+  if (!a.out.empty()) {
+    csv.open(a.out);
+    if (!csv) {
+      std::cerr << "error: cannot write " << a.out << "\n";
+      return kExitFailure;
+    }
+    csv << std::setprecision(9) << "t,status,warm,outer_iterations,lq_solves,solve_ms\n";
+  }
+  sim::RecedingHorizonSolver rhs(
+      sim::toSolverOptions(cfg.planner.solver),
+      static_cast<planner::Index>(std::lround(cfg.planner.replan_period_s / cfg.planner.knot_dt)));
+  std::map<std::string, int> statuses;
+  std::vector<double> ms, lq_conv;
+  long lq_total = 0;
+  std::string line;
+  for (int n = 1; std::getline(in, line); ++n) {
+    if (line.empty()) continue;
+    double t = 0;
+    std::string key;
+    planner::MultiHypothesisScene scene;
+    try {
+      const auto j = nlohmann::json::parse(line);
+      t = j.at("t").get<double>();
+      key = j.at("key").get<std::string>();
+      scene = sim::sceneFromJson(j.at("scene"));
+    } catch (const std::exception& e) {
+      std::cerr << "error: " << a.scenes << " line " << n << ": " << e.what() << "\n";
+      return kExitUsage;
+    }
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto att = rhs.solve(scene, key);
+    const double dt_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    const std::string st = planner::to_string(att.result.status);
+    ++statuses[st];
+    ms.push_back(dt_ms);
+    lq_total += att.result.stats.lq_solves;
+    if (att.result.status == planner::SolveStatus::Converged)
+      lq_conv.push_back(static_cast<double>(att.result.stats.lq_solves));
+    if (csv)
+      csv << t << ',' << st << ',' << (att.warm ? 1 : 0) << ',' << att.result.stats.outer_iterations
+          << ',' << att.result.stats.lq_solves << ',' << dt_ms << '\n';
+  }
+  double total = 0;
+  for (double v : ms) total += v;
+  std::ostringstream st;
+  for (const auto& [k, v] : statuses) st << (st.tellp() > 0 ? ", " : "") << k << " " << v;
+  std::cout << "Machine: " << machine() << "\n"
+            << "| scenes | statuses | LQ solves | converged: LQ p50 / p95 | solve p50 / p95 / max "
+               "(ms) | total (s) |\n"
+            << "|---|---|---|---|---|---|\n"
+            << std::fixed << std::setprecision(1) << "| " << ms.size() << " | " << st.str() << " | "
+            << lq_total << " | " << sim::percentile(lq_conv, 0.5) << " / "
+            << sim::percentile(lq_conv, 0.95) << " | " << sim::percentile(ms, 0.5) << " / "
+            << sim::percentile(ms, 0.95) << " / " << sim::percentile(ms, 1.0) << " | "
+            << std::setprecision(2) << total / 1000.0 << " |\n";
+  return kExitOk;
+}
+
 }  // namespace
 
 void addBenchCommand(CLI::App& app, CommonOptions& opts, Action& action) {
@@ -201,6 +281,15 @@ void addBenchCommand(CLI::App& app, CommonOptions& opts, Action& action) {
   addOverrideOption(*loop, opts);
   loop->callback(
       [args, &opts, &action] { action = [args, &opts] { return benchClosedLoop(*args, opts); }; });
+  CLI::App* scenes = bench->add_subcommand(
+      "scenes", "Re-solve the planner scenes a run recorded (episode.record_scenes), in order");
+  scenes->add_option("scenes", args->scenes, "scenes.jsonl of a run")->required();
+  scenes->add_option("--config", args->config,
+                     "Scenario whose planner settings to use (default configs/sumo/highway.yaml)");
+  scenes->add_option("--out", args->out, "Per-scene CSV (t, status, warm, outer, LQ solves, ms)");
+  addOverrideOption(*scenes, opts);
+  scenes->callback(
+      [args, &opts, &action] { action = [args, &opts] { return benchScenes(*args, opts); }; });
 }
 
 }  // namespace mhgame::app

@@ -21,8 +21,10 @@
 #include "planner/solver.hpp"
 #include "sim/collision.hpp"
 #include "sim/hypotheses.hpp"
+#include "sim/receding_solver.hpp"
 #include "sim/road_frame_sumo.hpp"
 #include "sim/scene.hpp"
+#include "sim/scene_io.hpp"
 #include "sim/sim_error.hpp"
 #include "sim/sumo_session.hpp"
 #include "sim/sumo_version.hpp"
@@ -114,15 +116,6 @@ bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const Vehicl
   return true;
 }
 
-double percentile(std::vector<double> v, double q) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  std::sort(v.begin(), v.end());
-  const double pos = q * static_cast<double>(v.size() - 1);
-  const size_t lo = static_cast<size_t>(std::floor(pos));
-  const size_t hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
-}
-
 nlohmann::json numberOrNull(double v) {
   return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
 }
@@ -159,10 +152,8 @@ class Episode {
   VehicleInfo ego_;
   bool ego_in_ = false;
   EgoPlan plan_;
-  std::optional<planner::SolveResult> last_result_;
-  std::string last_key_;
-  std::unique_ptr<planner::GameSolver> solver_;
-  std::string solver_key_;
+  std::optional<RecedingHorizonSolver> rhs_;
+  std::unique_ptr<std::ofstream> scenes_;  ///< scenes.jsonl with episode.record_scenes
   std::string last_status_ = "none", hyp_text_, last_message_;
   planner::SolveStats last_stats_;
   SumoPose last_cmd_{};
@@ -230,6 +221,10 @@ void Episode::start() {
   steps_.open(out_ + "/steps.csv");
   snaps_.open(out_ + "/snapshots.csv");
   replans_csv_.open(out_ + "/replans.csv");
+  if (cfg_.episode.record_scenes) {
+    scenes_ = std::make_unique<std::ofstream>(out_ + "/scenes.jsonl");
+    if (!*scenes_) throw SimError(SimError::Kind::kInput, "cannot write into " + out_);
+  }
   if (!steps_ || !snaps_ || !replans_csv_)
     throw SimError(SimError::Kind::kInput, "cannot write into " + out_);
   replans_csv_ << std::setprecision(9);
@@ -317,32 +312,22 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   for (const auto& h : ps.agents) hyp << h.car << ':' << h.kind << ':' << h.p << ' ';
   hyp_text_ = hyp.str();
 
-  const planner::SolverOptions opt = toSolverOptions(cfg_.planner.solver);
-  planner::WarmStart warm;
-  if (last_result_ && last_key_ == ps.key) {
-    warm.previous = &*last_result_;
-    warm.shift = std::max<Index>(
-        1, static_cast<Index>(std::lround(cfg_.planner.replan_period_s / cfg_.planner.knot_dt)));
-    ++warm_starts_;
+  if (!rhs_)
+    rhs_.emplace(
+        toSolverOptions(cfg_.planner.solver),
+        static_cast<Index>(std::lround(cfg_.planner.replan_period_s / cfg_.planner.knot_dt)));
+  // A problem the builder or solver rejects is a failed solve: the fallback keeps the ego
+  // safe, and the message is logged.
+  RecedingHorizonSolver::Attempt attempt = rhs_->solve(ps.scene, ps.key);
+  if (attempt.warm) ++warm_starts_;
+  if (attempt.threw) spdlog::warn("t={:.1f} s: replan failed: {}", t, attempt.result.message);
+  if (scenes_) {
+    nlohmann::json line{{"t", t}, {"key", ps.key}, {"scene", sceneToJson(ps.scene)}};
+    *scenes_ << line.dump() << '\n';
   }
-  planner::SolveResult res;
-  bool solved = false;
-  try {
-    // A problem the builder or solver rejects is a failed solve: the fallback keeps the ego
-    // safe, and the message is logged.
-    const auto game = planner::buildGame(ps.scene);
-    if (!solver_ || solver_key_ != ps.key) {
-      solver_ = std::make_unique<planner::GameSolver>(game.problem, opt);
-      solver_key_ = ps.key;
-    }
-    res = solver_->solve(game.problem, warm);
-    solved = true;
-  } catch (const std::exception& ex) {
-    res.status = planner::SolveStatus::NumericalFailure;
-    res.message = ex.what();
-    spdlog::warn("t={:.1f} s: replan failed: {}", t, ex.what());
-    solver_.reset();
-  }
+  planner::SolveResult& res = attempt.result;
+  const bool solved = !attempt.threw;
+  const bool warm_used = attempt.warm;
   last_status_ = planner::to_string(res.status);
   last_stats_ = res.stats;
   last_message_ = res.message;
@@ -350,7 +335,7 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
     spdlog::debug("t={:.1f} s: {} ({}): outer {} lq {} kkt {:.2e} feas {:.2e} dual {:.2e} warm {}",
                   t, last_status_, res.message, res.stats.outer_iterations, res.stats.lq_solves,
                   res.stats.kkt_residual, res.stats.feasibility, res.stats.dual_violation,
-                  warm.previous != nullptr);
+                  warm_used);
   ++status_counts_[last_status_];
   const bool ok = solved && res.status == planner::SolveStatus::Converged;
   if (ok) {
@@ -361,8 +346,6 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
     for (const auto& x : res.xs) p.x.push_back({x(0), x(1) + s_origin_, x(2), x(3)});
     for (const auto& u : res.us) p.u.push_back({u(0), u(1)});
     plan_ = std::move(p);
-    last_result_ = std::move(res);
-    last_key_ = ps.key;
   } else {
     ++fallbacks_;
     std::vector<VehicleInfo> near;
@@ -388,7 +371,6 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
           cfg_.planner.knot_dt,
           static_cast<int>(std::lround(cfg_.planner.horizon_s / cfg_.planner.knot_dt)), decel);
     }
-    last_result_.reset();
   }
   latency_ms_.push_back(
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall0).count());
@@ -397,8 +379,8 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   for (char& ch : message)
     if (ch == ',' || ch == '\n' || ch == '"') ch = ';';
   replans_csv_ << t << ',' << last_status_ << ',' << plan_.source << ',' << ps.agents.size() + 1
-               << ',' << (warm.previous != nullptr ? 1 : 0) << ',' << last_stats_.outer_iterations
-               << ',' << last_stats_.lq_solves << ',' << last_stats_.active_constraints << ','
+               << ',' << (warm_used ? 1 : 0) << ',' << last_stats_.outer_iterations << ','
+               << last_stats_.lq_solves << ',' << last_stats_.active_constraints << ','
                << last_stats_.kkt_residual << ',' << latency_ms_.back() << ',' << message << '\n';
   next_replan_ += cfg_.planner.replan_period_s;
 }
@@ -542,6 +524,7 @@ void Episode::finish(EpisodeResult& r) {
   steps_.flush();
   snaps_.flush();
   replans_csv_.flush();
+  if (scenes_) scenes_->flush();
   if (session_) session_->close();
   MetricsConfig mc;
   mc.headwayThreshold = cfg_.metrics.headway_threshold_s;

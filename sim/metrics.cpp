@@ -25,6 +25,15 @@ nlohmann::json num(double v) {
 
 }  // namespace
 
+double percentile(std::vector<double> v, double q) {
+  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
+  std::sort(v.begin(), v.end());
+  const double pos = q * static_cast<double>(v.size() - 1);
+  const size_t lo = static_cast<size_t>(std::floor(pos));
+  const size_t hi = std::min(lo + 1, v.size() - 1);
+  return v[lo] + (pos - static_cast<double>(lo)) * (v[hi] - v[lo]);
+}
+
 double timeToCollision(double gap, double closing) {
   if (gap <= 0.0) return 0.0;
   if (closing <= 0.0) return std::numeric_limits<double>::infinity();

@@ -58,6 +58,8 @@ struct EpisodeMetrics {
   int laneChanges = 0;
 };
 
+/// Linearly interpolated q-quantile (0..1) of v; NaN when empty.
+double percentile(std::vector<double> v, double q);
 double timeToCollision(double gap, double closingSpeed);
 double drac(double gap, double closingSpeed);
 

@@ -60,6 +60,8 @@ struct EpisodeSection {
   double duration_s = 60;  ///< ego driving time after its insertion
   bool stop_on_collision = true;
   double insert_timeout_s = 20;  ///< the ego must be inserted within this time
+  /// Write every replan's planner scene to scenes.jsonl (for `mhgame bench scenes`).
+  bool record_scenes = false;
   std::vector<ScriptedVehicle> vehicles;
   std::vector<ScriptedEvent> events;
 };

@@ -202,6 +202,47 @@ TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
   EXPECT_EQ(statuses, expected);
 }
 
+// The scenes a run records, re-solved by `mhgame bench scenes` with the same config, give
+// every replan's status and LQ-solve count of the run's replans.csv (same replan protocol).
+TEST(ClosedLoop, RecordedScenesResolveToTheRunsSolverResults) {
+  const EpisodeRun r = runScenario("cut-in", "--set episode.record_scenes=true");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string csv_out = r.dir + "/bench-scenes.csv";
+  const auto b = runMhgame("bench scenes " + r.dir + "/scenes.jsonl --config " +
+                           scenario("cut-in") + " --out " + csv_out);
+  ASSERT_EQ(b.code, 0) << b.err << b.out;
+  EXPECT_NE(b.out.find("| scenes |"), std::string::npos) << b.out;
+  auto rows = [](const std::string& text, size_t status_col, size_t lq_col) {
+    std::vector<std::pair<std::string, std::string>> v;
+    std::stringstream ss(text);
+    std::string line;
+    std::getline(ss, line);  // header
+    while (std::getline(ss, line)) {
+      std::vector<std::string> c;
+      std::stringstream ls(line);
+      std::string cell;
+      while (std::getline(ls, cell, ',')) c.push_back(cell);
+      v.push_back({c.at(status_col), c.at(lq_col)});
+    }
+    return v;
+  };
+  const auto run = rows(readFile(r.dir + "/replans.csv"), 1, 6);
+  const auto bench = rows(readFile(csv_out), 1, 4);
+  ASSERT_EQ(run.size(), static_cast<size_t>(metric(r, "replans")));
+  EXPECT_EQ(bench, run);
+  // A solver setting changes the results: the comparison can fail.
+  const auto c = runMhgame("bench scenes " + r.dir + "/scenes.jsonl --config " +
+                           scenario("cut-in") + " --set planner.max_lq_solves=3 --out " + csv_out);
+  ASSERT_EQ(c.code, 0) << c.err;
+  EXPECT_NE(rows(readFile(csv_out), 1, 4), run);
+  // A scene file that is not one: exit code 2 naming the line.
+  const std::string bad = r.dir + "/bad.jsonl";
+  std::ofstream(bad) << "{\"t\": 1}\n";
+  const auto d = runMhgame("bench scenes " + bad);
+  EXPECT_EQ(d.code, 2);
+  EXPECT_NE((d.err + d.out).find("line 1"), std::string::npos) << d.err << d.out;
+}
+
 TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {
   const EpisodeRun r = runScenario("onramp");
   ASSERT_EQ(r.code, 0) << r.err;
