@@ -252,7 +252,7 @@ void GameSolver::evaluate_derivatives(const GameProblem& p) {
       Gx_[cs].col(t) = gx_;
       Gu_[cs].col(t) = gu_;
       const double m = mu_[cs](t);
-      if (m != 0.0 && !con.function->is_linear()) {
+      if (m != 0.0 && opt_.constraint_curvature && !con.function->is_linear()) {
         if (t < T_) {
           Matrix& H = lq_.H[s][ts];
           con.function->add_weighted_hessian(x, u, -m, H.topLeftCorner(nx, nx),

@@ -61,6 +61,11 @@ struct SolverOptions {
   // until an iteration cap; each costs an LQ solve (after a halving, the next batch is twice
   // the part taken, and one row after an exclusion). 0: no cap.
   Index max_phase1_exclusions = 0;
+  // Quadraticise each player's Lagrangian with the multiplier-weighted curvature of its
+  // non-linear constraints (the default, solver-notes section 4). Off: cost curvature only (a
+  // Gauss-Newton model of the constraints). The KKT conditions checked for convergence are the
+  // same, but the feedback gains, and so the feedback equilibrium found, depend on the model.
+  bool constraint_curvature = true;
   // Stop with DualInfeasible after this many consecutive outer iterations whose active set
   // found no working set with non-negative multipliers.
   Index max_dual_infeasible_iterations = 10;

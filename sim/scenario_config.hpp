@@ -76,6 +76,9 @@ inline SolverSection closedLoopSolverDefaults() {
   s.tolerance = 1e-4;
   s.bisect_singular_batches = true;
   s.max_phase1_exclusions = 24;
+  // Gauss-Newton model of the collision constraints: on the scenes of 17 recorded runs
+  // (`mhgame bench scenes`) 286 instead of 378 of 3660 solves fail, with 21 % fewer LQ solves.
+  s.constraint_curvature = false;
   return s;
 }
 

@@ -19,6 +19,8 @@ struct SolverSection {
   int max_active_set_iterations = 200;   ///< LQ solves of one active-set solve (per outer step)
   bool bisect_singular_batches = false;  ///< halve a phase-1 batch that makes the system singular
   int max_phase1_exclusions = 0;  ///< phase 1: Infeasible after this many excluded rows; 0: no cap
+  bool constraint_curvature = true;  ///< Lagrangian Hessians with constraint curvature
+  double singular_tol = 1e-13;       ///< LQ stage system: pivot ratio below this counts as singular
 };
 
 /// The keys of a SolverSection, described into whatever section `v` reads or writes.
@@ -41,6 +43,8 @@ void describeSolverFields(V& v, SolverSection& c) {
   v("max_active_set_iterations", c.max_active_set_iterations, Range<int>{1, 10000000});
   v("bisect_singular_batches", c.bisect_singular_batches);
   v("max_phase1_exclusions", c.max_phase1_exclusions, Range<int>{0, 10000000});
+  v("constraint_curvature", c.constraint_curvature);
+  v("singular_tol", c.singular_tol, Range<double>{1e-16, 1e-3});
 }
 
 /// As a section of its own (`solver:` in scene configs).
@@ -65,6 +69,8 @@ inline planner::SolverOptions toSolverOptions(const SolverSection& c) {
   o.max_active_set_iterations = c.max_active_set_iterations;
   o.bisect_singular_batches = c.bisect_singular_batches;
   o.max_phase1_exclusions = c.max_phase1_exclusions;
+  o.constraint_curvature = c.constraint_curvature;
+  o.lq.singular_tol = c.singular_tol;
   return o;
 }
 

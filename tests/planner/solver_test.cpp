@@ -326,6 +326,73 @@ TEST(Solver, ConvergedNonlinearGamePassesBestResponseCheck) {
   }
 }
 
+// SolverOptions::constraint_curvature = false (the closed loop's model): Example A at p = 0.01
+// still converges honestly with every collision constraint holding and passes the best-response
+// check of its own LQ game; at one and the same point the two models' LQ costs differ exactly by
+// -mu times the curvature of the active collision constraints (second differences of their
+// values, the oracle).
+TEST(Solver, WithoutConstraintCurvatureTheLqCostsDifferByTheWeightedCurvature) {
+  GameProblem g = testing::example_a(0.01);
+  SolverOptions off;
+  off.constraint_curvature = false;
+  GameSolver solver(g, off);
+  const SolveResult r = solver.solve(g);
+  ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
+  expect_honest_status(g, r, off);
+  for (size_t c = 0; c < 3; ++c)
+    for (Index t = 0; t <= g.horizon; ++t)
+      EXPECT_GE(g.constraints[c].function->value(r.xs[static_cast<size_t>(t)], Vector::Zero(8)),
+                -1e-6);
+  for (Index i = 0; i < 4; ++i) {
+    testing::BestResponse br;
+    ASSERT_TRUE(testing::best_response(solver.last_lq_game(), solver.last_lq_solution(), i, br));
+    double dev = 0;
+    for (const auto& x : br.x) dev = std::max(dev, x.cwiseAbs().maxCoeff());
+    EXPECT_LT(dev, 1e-6) << "player " << i;
+  }
+  // One outer iteration from r: the LQ game is the model at r's point and multipliers.
+  SolverOptions on1, off1 = off;
+  on1.max_outer_iterations = off1.max_outer_iterations = 1;
+  GameSolver a(g, on1), b(g, off1);
+  a.solve(g, WarmStart{&r, 0});
+  b.solve(g, WarmStart{&r, 0});
+  const Index nx = 16;
+  const double h = 1e-4;
+  Index compared = 0;
+  for (Index t = 1; t <= g.horizon; ++t) {
+    const auto ts = static_cast<size_t>(t);
+    for (Index o = 0; o < 4; ++o) {
+      Matrix expected = Matrix::Zero(nx, nx);
+      for (size_t c = 0; c < g.constraints.size(); ++c) {
+        const Constraint& con = g.constraints[c];
+        const double mu = r.multipliers[c](t);
+        if (con.owner != o || mu == 0.0 || con.function->is_linear()) continue;
+        auto val = [&](const Vector& x) { return con.function->value(x, Vector::Zero(8)); };
+        for (Index k = 0; k < nx; ++k)
+          for (Index l = 0; l < nx; ++l) {
+            Vector pp = r.xs[ts], pm = pp, mp = pp, mm = pp;
+            pp(k) += h, pp(l) += h;
+            pm(k) += h, pm(l) -= h;
+            mp(k) -= h, mp(l) += h;
+            mm(k) -= h, mm(l) -= h;
+            expected(k, l) -= mu * (val(pp) - val(pm) - val(mp) + val(mm)) / (4 * h * h);
+          }
+        ++compared;
+      }
+      const auto os = static_cast<size_t>(o);
+      const LqGame &la = a.last_lq_game(), &lb = b.last_lq_game();
+      const Matrix diff =
+          t < g.horizon
+              ? Matrix(la.H[os][ts].topLeftCorner(nx, nx) - lb.H[os][ts].topLeftCorner(nx, nx))
+              : Matrix(la.HT[os] - lb.HT[os]);
+      EXPECT_LT((diff - expected).cwiseAbs().maxCoeff(),
+                1e-4 * (1 + expected.cwiseAbs().maxCoeff()))
+          << "player " << o << " t " << t;
+    }
+  }
+  EXPECT_GT(compared, 0) << "no active collision constraint: the comparison is empty";
+}
+
 // The solver's workspace depends on the shape only through how many constraints each player
 // owns: a problem whose constraints change owners with the same counts (here Example A's first
 // constraint swapped with one of another owner, which keeps every player's count) is solved by

@@ -139,15 +139,15 @@ TEST(ClosedLoop, SlowLeaderIsPassedInTheFreeLane) {
   EXPECT_GT(r.col(last, "s"), 160.0 + 15.0 * t + 10.0);
 }
 
-// DISABLED: does not hold yet. After the cut-in the high prior spends most replans in
-// fallbacks (p = 0.01: 13 of 80, p = 0.9: 57 of 80). The earlier slowdown holds, narrowly
-// (4.3 s against 4.4 s); the larger minimum gap does not (7.5 m against 8.3 m). The failing
-// solves start from an infeasible point: phase 1 (and the primal-dual start) puts the violated
-// collision rows at consecutive knots into the working set as equalities, which pins the
-// distance at every knot; the LQ steps then ask for lateral accelerations of about 1e3 m/s^2
-// (stage pivot ratios near 1e-12) and the acceleration bounds cannot be taken. The check stays
-// here, unchanged, for when the solver handles these problems; run it with
-// --gtest_also_run_disabled_tests.
+// DISABLED: does not hold yet; both runs are shaped by fallbacks more than by the game. With
+// the closed loop's Gauss-Newton constraint model (planner.constraint_curvature false) the
+// larger minimum gap holds (p = 0.9: 7.5 m, p = 0.01: 4.0 m) but the earlier slowdown does not:
+// at p = 0.01 the first replans are DualInfeasible (the lane-change replica's collision rows at
+// the end of the horizon cycle with negative multipliers), there is no previous plan yet, and
+// the braking fallback slows the ego by 1 m/s at t = 1.7 s, before the high prior's yield at
+// 4.3 s. Fallbacks: p = 0.01 10 of 80, p = 0.9 33 of 80 (57 with the exact Lagrangian
+// Hessian). The check stays here, unchanged, for when the solver handles these problems; run it
+// with --gtest_also_run_disabled_tests.
 TEST(ClosedLoop, DISABLED_HighLaneChangePriorYieldsEarlierToACutIn) {
   const EpisodeRun low = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.01");
   const EpisodeRun high = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.9");
