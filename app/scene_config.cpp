@@ -17,12 +17,11 @@ using config::Range;
 namespace {
 
 const OneOf<planner::Component>& componentNames() {
-  static const OneOf<planner::Component> names{{{"p_lat", planner::Component::kPLat},
-                                                {"p_long", planner::Component::kPLong},
-                                                {"v_lat", planner::Component::kVLat},
-                                                {"v_long", planner::Component::kVLong},
-                                                {"a_lat", planner::Component::kALat},
-                                                {"a_long", planner::Component::kALong}}};
+  static const OneOf<planner::Component> names = [] {
+    OneOf<planner::Component> n;
+    for (planner::Component c : planner::kAllComponents) n.names.push_back({to_string(c), c});
+    return n;
+  }();
   return names;
 }
 

@@ -503,10 +503,15 @@ LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
       const auto Hux = Hs.block(nx, 0, nu, nx);
       const auto Huu = Hs.block(nx, nx, nu, nu);
       const Vector& qv = g.q[s][ts];
+      // Cross terms are skipped when H_ux = 0 (costs separable in x and u, the usual case).
+      const bool cross = !(Hux.array() == 0.0).all();
+      auto qu = grad_.head(nu);
+      qu = qv.tail(nu);
+      qu.noalias() += Huu * k;
+      pnew_ = qv.head(nx);
       if (blk) {
         // P_t = Hxx + A'P A + K'Y + Y'K with Y = B'P A + Hux + 1/2 (B'P B + Huu) K, and
         // p_t = qx + Hux'k + K'(qu + Huu k) + Acl'(P c + p + P B k) (P, p of stage t+1).
-        const bool cross = !(Hux.array() == 0.0).all();
         Matrix &PA = PA_[s], &PB = PB_[s], &E = Eb_[s];
         E += Huu;
         W1_ = Gb_[s];
@@ -518,10 +523,6 @@ LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
         Pnew_ += tmpnn_.transpose();
         Vector& w = vb_[s];
         w.noalias() += PB * k;
-        auto qu = grad_.head(nu);
-        qu = qv.tail(nu);
-        qu.noalias() += Huu * k;
-        pnew_ = qv.head(nx);
         if (cross) pnew_.noalias() += Hux.transpose() * k;
         if (uniform42_)
           block_value_terms<4, 2>(dims_.agents, A, B, PA, w, Pnew_, pnew_, qu);
@@ -529,30 +530,22 @@ LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
           block_value_terms<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, A, B, PA, w, Pnew_, pnew_,
                                                             qu);
         pnew_.noalias() += K.transpose() * qu;
-        P_[s] = Pnew_.selfadjointView<Eigen::Lower>();
-        p_[s] = pnew_;
-        continue;
+      } else {
+        tmpnn_.noalias() = P_[s] * Acl;
+        tmpn_ = p_[s];
+        tmpn_.noalias() += P_[s] * ccl;
+        // P_t = Hxx + Hux'K + K'(Hux + Huu K) + Acl' P_{t+1} Acl is symmetric: accumulate its
+        // lower triangle only (triangular products), then mirror.
+        W1_.noalias() = Huu * K;
+        if (cross) W1_ += Hux;
+        Pnew_ = Hxx;
+        if (cross) Pnew_.noalias() += Hux.transpose() * K;
+        Pnew_.triangularView<Eigen::Lower>() += K.transpose() * W1_;
+        Pnew_.triangularView<Eigen::Lower>() += Acl.transpose() * tmpnn_;
+        pnew_.noalias() += K.transpose() * qu;
+        if (cross) pnew_.noalias() += Hux.transpose() * k;
+        pnew_.noalias() += Acl.transpose() * tmpn_;
       }
-      tmpnn_.noalias() = P_[s] * Acl;
-      tmpn_ = p_[s];
-      tmpn_.noalias() += P_[s] * ccl;
-      // Cross terms are skipped when H_ux = 0 (costs separable in x and u, the usual case).
-      const bool cross = !(Hux.array() == 0.0).all();
-      // P_t = Hxx + Hux'K + K'(Hux + Huu K) + Acl' P_{t+1} Acl is symmetric: accumulate its
-      // lower triangle only (triangular products), then mirror.
-      W1_.noalias() = Huu * K;
-      if (cross) W1_ += Hux;
-      Pnew_ = Hxx;
-      if (cross) Pnew_.noalias() += Hux.transpose() * K;
-      Pnew_.triangularView<Eigen::Lower>() += K.transpose() * W1_;
-      Pnew_.triangularView<Eigen::Lower>() += Acl.transpose() * tmpnn_;
-      auto qu = grad_.head(nu);
-      qu = qv.tail(nu);
-      qu.noalias() += Huu * k;
-      pnew_ = qv.head(nx);
-      pnew_.noalias() += K.transpose() * qu;
-      if (cross) pnew_.noalias() += Hux.transpose() * k;
-      pnew_.noalias() += Acl.transpose() * tmpn_;
       P_[s] = Pnew_.selfadjointView<Eigen::Lower>();
       p_[s] = pnew_;
     }

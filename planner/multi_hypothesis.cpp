@@ -9,6 +9,24 @@
 
 namespace mhgame::planner {
 
+const char* to_string(Component c) {
+  switch (c) {
+    case Component::kPLat:
+      return "p_lat";
+    case Component::kPLong:
+      return "p_long";
+    case Component::kVLat:
+      return "v_lat";
+    case Component::kVLong:
+      return "v_long";
+    case Component::kALat:
+      return "a_lat";
+    case Component::kALong:
+      return "a_long";
+  }
+  return "?";
+}
+
 std::pair<Index, bool> componentIndex(Component c) {
   switch (c) {
     case Component::kPLat:

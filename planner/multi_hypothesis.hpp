@@ -20,6 +20,11 @@ namespace mhgame::planner {
 
 /// Components of an agent's state [p_lat, p_long, v_lat, v_long] and control [a_lat, a_long].
 enum class Component { kPLat, kPLong, kVLat, kVLong, kALat, kALong };
+inline constexpr std::array<Component, 6> kAllComponents{Component::kPLat, Component::kPLong,
+                                                         Component::kVLat, Component::kVLong,
+                                                         Component::kALat, Component::kALong};
+/// The component's name in configs and scene files: p_lat, p_long, v_lat, v_long, a_lat, a_long.
+const char* to_string(Component c);
 
 /// A linear bound lo <= component <= hi on an agent's state or control, at every stage
 /// (lo == hi makes it an equality, e.g. a zero control for a constant-velocity prediction).

@@ -23,24 +23,6 @@ json bound(double v) {
   return std::isfinite(v) ? json(v) : json(nullptr);
 }
 
-const char* componentName(Component c) {
-  switch (c) {
-    case Component::kPLat:
-      return "p_lat";
-    case Component::kPLong:
-      return "p_long";
-    case Component::kVLat:
-      return "v_lat";
-    case Component::kVLong:
-      return "v_long";
-    case Component::kALat:
-      return "a_lat";
-    case Component::kALong:
-      return "a_long";
-  }
-  return "?";
-}
-
 // Reads j[key] as T, naming the path on failure.
 template <class T>
 T get(const json& j, const char* key, const std::string& path) {
@@ -67,7 +49,7 @@ json agentToJson(const AgentSpec& a) {
   j["bounds"] = json::array();
   for (const auto& b : a.bounds)
     j["bounds"].push_back(
-        {{"component", componentName(b.component)}, {"lo", bound(b.lo)}, {"hi", bound(b.hi)}});
+        {{"component", planner::to_string(b.component)}, {"lo", bound(b.lo)}, {"hi", bound(b.hi)}});
   j["avoid"] = a.avoid;
   j["circle_offsets"] = a.circle_offsets;
   j["circle_radius"] = a.circle_radius;
@@ -101,9 +83,8 @@ AgentSpec agentFromJson(const json& j, const std::string& path) {
     ComponentBound cb;
     const auto name = get<std::string>(b, "component", bp);
     bool found = false;
-    for (Component c : {Component::kPLat, Component::kPLong, Component::kVLat, Component::kVLong,
-                        Component::kALat, Component::kALong})
-      if (name == componentName(c)) {
+    for (Component c : planner::kAllComponents)
+      if (name == planner::to_string(c)) {
         cb.component = c;
         found = true;
       }
