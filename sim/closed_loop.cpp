@@ -154,8 +154,7 @@ class Episode {
   EgoPlan plan_;
   std::optional<RecedingHorizonSolver> rhs_;
   std::unique_ptr<std::ofstream> scenes_;  ///< scenes.jsonl with episode.record_scenes
-  std::string last_status_ = "none", hyp_text_, last_message_;
-  planner::SolveStats last_stats_;
+  std::string last_status_ = "none", hyp_text_;
   SumoPose last_cmd_{};
   std::array<double, 2> last_accel_{0, 0};
   // Counters.
@@ -321,24 +320,16 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   RecedingHorizonSolver::Attempt attempt = rhs_->solve(ps.scene, ps.key);
   if (attempt.warm) ++warm_starts_;
   if (attempt.threw) spdlog::warn("t={:.1f} s: replan failed: {}", t, attempt.result.message);
-  if (scenes_) {
-    nlohmann::json line{{"t", t}, {"key", ps.key}, {"scene", sceneToJson(ps.scene)}};
-    *scenes_ << line.dump() << '\n';
-  }
-  planner::SolveResult& res = attempt.result;
-  const bool solved = !attempt.threw;
-  const bool warm_used = attempt.warm;
+  const planner::SolveResult& res = attempt.result;
   last_status_ = planner::to_string(res.status);
-  last_stats_ = res.stats;
-  last_message_ = res.message;
   if (res.status != planner::SolveStatus::Converged)
     spdlog::debug("t={:.1f} s: {} ({}): outer {} lq {} kkt {:.2e} feas {:.2e} dual {:.2e} warm {}",
                   t, last_status_, res.message, res.stats.outer_iterations, res.stats.lq_solves,
                   res.stats.kkt_residual, res.stats.feasibility, res.stats.dual_violation,
-                  warm_used);
+                  attempt.warm);
   ++status_counts_[last_status_];
-  const bool ok = solved && res.status == planner::SolveStatus::Converged;
-  if (ok) {
+  // (A problem the builder or solver rejected comes back as NumericalFailure.)
+  if (res.status == planner::SolveStatus::Converged) {
     EgoPlan p;
     p.t0 = t;
     p.dt = cfg_.planner.knot_dt;
@@ -374,14 +365,19 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   }
   latency_ms_.push_back(
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall0).count());
-  // One row per replan: what the solver did and what the ego follows.
-  std::string message = last_message_;
+  // One row per replan: what the solver did and what the ego follows. The scene is recorded
+  // after the latency is taken: writing it is not part of the replan.
+  std::string message = res.message;
   for (char& ch : message)
     if (ch == ',' || ch == '\n' || ch == '"') ch = ';';
   replans_csv_ << t << ',' << last_status_ << ',' << plan_.source << ',' << ps.agents.size() + 1
-               << ',' << (warm_used ? 1 : 0) << ',' << last_stats_.outer_iterations << ','
-               << last_stats_.lq_solves << ',' << last_stats_.active_constraints << ','
-               << last_stats_.kkt_residual << ',' << latency_ms_.back() << ',' << message << '\n';
+               << ',' << (attempt.warm ? 1 : 0) << ',' << res.stats.outer_iterations << ','
+               << res.stats.lq_solves << ',' << res.stats.active_constraints << ','
+               << res.stats.kkt_residual << ',' << latency_ms_.back() << ',' << message << '\n';
+  if (scenes_) {
+    nlohmann::json line{{"t", t}, {"key", ps.key}, {"scene", sceneToJson(ps.scene)}};
+    *scenes_ << line.dump() << '\n';
+  }
   next_replan_ += cfg_.planner.replan_period_s;
 }
 
