@@ -87,15 +87,51 @@ EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, d
   return p;
 }
 
-double fallbackDeceleration(double v_ego, double gap, double v_leader, double min_gap,
-                            double comfortable, double max_decel) {
-  const double hi = std::max(comfortable, max_decel);
-  if (!std::isfinite(gap)) return comfortable;
+double fallbackDeceleration(double v_ego, double gap, double v_leader, double min_gap, double least,
+                            double max_decel) {
+  const double hi = std::max(least, max_decel);
+  if (!std::isfinite(gap)) return least;
   const double v_l = std::max(0.0, v_leader);
   const double room = gap - min_gap + v_l * v_l / (2.0 * hi);
   if (gap <= min_gap || room <= 0.0) return hi;
   const double v = std::max(0.0, v_ego);
-  return std::clamp(v * v / (2.0 * room), comfortable, hi);
+  return std::clamp(v * v / (2.0 * room), least, hi);
+}
+
+BrakingFallback brakingFallback(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                                const RoadFrame& frame, const PlannerSection& pc, double window) {
+  const RoadSection& sec = frame.sectionAt(ego.road.s);
+  const RoadLane* lane = &sec.nearestLane(ego.road.d);
+  LaneGaps gaps = corridorGaps(ego, all, lane->dCenter, lane->width, window);
+  auto rear_room = [&](const LaneGaps& g) {
+    return g.gapBehind - (g.followerSpeed - ego.road.vs) * window;  // +inf without a follower
+  };
+  for (const RoadLane& l : sec.lanes) {
+    if (rear_room(gaps) >= pc.follow_min_gap_m) break;  // the nearest lane is clear behind
+    if (&l == lane || ego.road.d + 0.5 * ego.width <= l.dRight() ||
+        ego.road.d - 0.5 * ego.width >= l.dLeft())
+      continue;
+    const LaneGaps g = corridorGaps(ego, all, l.dCenter, l.width, window);
+    if (rear_room(g) > rear_room(gaps)) {
+      lane = &l;
+      gaps = g;
+    }
+  }
+  // A fixed 3 m/s^2 ran into a leader braking for a lane drop (lanedrop seed 4); braking at
+  // least 3 m/s^2 with nothing ahead slowed the ego for no reason after failed cold starts.
+  const double a_max = -pc.a_long_min;
+  BrakingFallback out;
+  out.lane_d = lane->dCenter;
+  out.decel = fallbackDeceleration(ego.road.vs, gaps.gapAhead, gaps.leaderSpeed,
+                                   pc.follow_min_gap_m, pc.fallback_min_decel, a_max);
+  // Lane ends are looked for as far as braking at the least deceleration reaches (and 50 m).
+  const double v = std::max(0.0, ego.road.vs);
+  const double reach = v * v / (2.0 * std::max(pc.fallback_min_decel, 0.5)) + 50.0;
+  if (const auto end = laneEndAhead(frame, ego.road.s, lane->dCenter, reach))
+    out.decel = std::max(
+        out.decel, fallbackDeceleration(ego.road.vs, end->s_end - ego.road.s - 0.5 * ego.length,
+                                        0.0, pc.follow_min_gap_m, pc.fallback_min_decel, a_max));
+  return out;
 }
 
 namespace {
@@ -339,8 +375,11 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
     plan_ = std::move(p);
   } else {
     ++fallbacks_;
+    // Checked against every car within 300 m, not only the scene's K: a car closing in from
+    // behind the scene's range once met a kept plan's lane change (lanedrop seed 4).
     std::vector<VehicleInfo> near;
-    for (const auto& c : cars) near.push_back(c.info);
+    for (const auto& c : all)
+      if (c.id != ego_.id && std::abs(c.road.s - ego_.road.s) < 300.0) near.push_back(c);
     // The previous plan is kept only while it still covers the checked window (half the
     // horizon) and is clear over it: an old plan is not followed past its end.
     const double window = cfg_.planner.horizon_s * 0.5;
@@ -350,17 +389,11 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
       plan_.source = "previous";
     } else {
       ++braking_;
-      const RoadLane& l = frame_->sectionAt(ego_.road.s).nearestLane(ego_.road.d);
-      // As hard as a leader braking at the ego's own limit requires, at least 3 m/s^2: a fixed
-      // 3 m/s^2 ran into a leader braking for a lane drop (lanedrop seed 4).
-      const LaneGaps lg = laneGaps(ego_, all, l.dCenter, l.width);
-      const double decel =
-          fallbackDeceleration(ego_.road.vs, lg.gapAhead, lg.leaderSpeed,
-                               cfg_.planner.follow_min_gap_m, 3.0, -cfg_.planner.a_long_min);
+      const BrakingFallback fb = brakingFallback(ego_, all, *frame_, cfg_.planner, window);
       plan_ = brakingPlan(
-          t, {ego_.road.d, ego_.road.s, ego_.road.vd, ego_.road.vs}, l.dCenter,
+          t, {ego_.road.d, ego_.road.s, ego_.road.vd, ego_.road.vs}, fb.lane_d,
           cfg_.planner.knot_dt,
-          static_cast<int>(std::lround(cfg_.planner.horizon_s / cfg_.planner.knot_dt)), decel);
+          static_cast<int>(std::lround(cfg_.planner.horizon_s / cfg_.planner.knot_dt)), fb.decel);
     }
   }
   latency_ms_.push_back(

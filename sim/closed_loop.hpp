@@ -3,8 +3,9 @@
 // extracted, hypotheses generated, the game solved in receding horizon (warm-started from the
 // previous solution shifted in time, with its working set), and between replans the ego follows
 // its plan at the SUMO step rate through moveToXY. A failed or non-converged solve keeps the
-// previous plan while it is collision-free against the current scene (constant-velocity check),
-// else falls back to braking in lane; every fallback is counted.
+// previous plan while it is collision-free against the cars around the ego (constant-velocity
+// check, every car within 300 m), else falls back to braking in lane (brakingFallback); every
+// fallback is counted.
 //
 // Outputs in the run folder: steps.csv (every step), summary.json (metrics, end reason, seed,
 // effective config, versions), snapshots.csv (cars around the ego at key moments, for the plot),
@@ -19,6 +20,7 @@
 
 #include "sim/metrics.hpp"
 #include "sim/scenario_config.hpp"
+#include "sim/scene.hpp"
 
 namespace mhgame::sim {
 
@@ -45,12 +47,30 @@ struct EgoPlan {
 EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, double dt, int knots,
                     double decel);
 
-/// Deceleration (> 0) of the braking fallback: `comfortable`, or more if the ego would not stop
-/// `min_gap` behind a leader `gap` ahead at `v_leader` that itself brakes at `max_decel` from
-/// now on: v^2 / (2 (gap - min_gap + v_leader^2 / (2 max_decel))), at most `max_decel` (also
-/// when the gap is already below min_gap). No leader: an infinite gap.
-double fallbackDeceleration(double v_ego, double gap, double v_leader, double min_gap,
-                            double comfortable, double max_decel);
+/// Deceleration of the braking fallback: `least` (planner.fallback_min_decel), or more if the ego
+/// would not stop `min_gap` behind a leader `gap` ahead at `v_leader` that itself brakes at
+/// `max_decel` from now on: v^2 / (2 (gap - min_gap + v_leader^2 / (2 max_decel))), at most
+/// `max_decel` (also when the gap is already below min_gap). No leader: an infinite gap.
+double fallbackDeceleration(double v_ego, double gap, double v_leader, double min_gap, double least,
+                            double max_decel);
+
+/// The braking fallback: the lane it keeps (its centre's lateral offset) and its deceleration.
+struct BrakingFallback {
+  double lane_d = 0;
+  double decel = 0;
+};
+
+/// Lane: the lane nearest the ego's centre, unless its follower (corridorGaps over `window`
+/// seconds) would be closer than `pc.follow_min_gap_m` behind after `window` seconds at present
+/// speeds; then, of the lanes the ego's body overlaps (two while it straddles a line), the one
+/// where that follower is farthest behind. Steering
+/// into the nearest lane alone once finished a lane change in front of a car closing at 8 m/s
+/// (lanedrop seed 4). Deceleration: the most that stopping behind that lane's leader (a car
+/// cutting in counts) or before the end of an ending lane (a standing leader) requires, from
+/// fallbackDeceleration with `pc.follow_min_gap_m` and the limit -`pc.a_long_min`; at least
+/// `pc.fallback_min_decel`.
+BrakingFallback brakingFallback(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                                const RoadFrame& frame, const PlannerSection& pc, double window);
 
 struct EpisodeResult {
   std::string end_reason;  ///< completed, collision, ego_left, route_end, interrupted, ...

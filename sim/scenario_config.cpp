@@ -105,6 +105,7 @@ void describe(V& v, PlannerSection& c) {
   v("follow_headway_s", c.follow_headway_s, Range<double>{0.0, 10.0});
   v("follow_min_gap_m", c.follow_min_gap_m, Range<double>{0.0, 100.0});
   v("follow_recovery_mps", c.follow_recovery_mps, Range<double>{0.0, 100.0});
+  v("fallback_min_decel", c.fallback_min_decel, Range<double>{0.0, 20.0});
   v("road_edge_margin", c.road_edge_margin, Range<double>{0.0, 5.0});
   v("lane_end_margin", c.lane_end_margin, Range<double>{0.0, 5.0});
   v("lane_end_funnel_s", c.lane_end_funnel_s, Above<double>{0.0, 100.0});

@@ -107,6 +107,9 @@ struct PlannerSection {
   /// When the ego is closer than the headway gap (a cut-in, a merge), the gap it must keep is
   /// relaxed to the present one and must grow back at this rate (m per s of the horizon).
   double follow_recovery_mps = 2.0;
+  /// Least deceleration of the braking fallback (m/s^2); it brakes harder when stopping behind
+  /// the leader in its lane (or the end of an ending lane) requires it.
+  double fallback_min_decel = 0.5;
   double road_edge_margin = 0.2;  ///< m kept between the ego's side and the road edge
   /// An ending lane (lane drop, acceleration lane): the ego's centre must be this far past the
   /// line to the continuing lane when it reaches the lane's end, and the bound opens before the

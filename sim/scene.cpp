@@ -60,6 +60,32 @@ LaneGaps laneGaps(const VehicleInfo& ego, const std::vector<VehicleInfo>& others
   return g;
 }
 
+LaneGaps corridorGaps(const VehicleInfo& ego, const std::vector<VehicleInfo>& others,
+                      double laneCenterD, double laneWidth, double horizon_s) {
+  LaneGaps g;
+  const double lo = laneCenterD - 0.5 * laneWidth, hi = laneCenterD + 0.5 * laneWidth;
+  for (const VehicleInfo& v : others) {
+    if (v.id == ego.id) continue;
+    // The lateral interval the body sweeps over the horizon at constant lateral speed.
+    const double d_end = v.road.d + v.road.vd * std::max(0.0, horizon_s);
+    const double body_lo = std::min(v.road.d, d_end) - 0.5 * v.width;
+    const double body_hi = std::max(v.road.d, d_end) + 0.5 * v.width;
+    if (body_hi <= lo || body_lo >= hi) continue;
+    const double ds = v.road.s - ego.road.s;
+    const double gap = std::abs(ds) - 0.5 * (v.length + ego.length);
+    if (ds >= 0.0 && gap < g.gapAhead) {
+      g.gapAhead = gap;
+      g.leaderId = v.id;
+      g.leaderSpeed = v.road.vs;
+    } else if (ds < 0.0 && gap < g.gapBehind) {
+      g.gapBehind = gap;
+      g.followerId = v.id;
+      g.followerSpeed = v.road.vs;
+    }
+  }
+  return g;
+}
+
 std::vector<std::string> overlappingVehicles(const VehicleInfo& ego,
                                              const std::vector<VehicleInfo>& others) {
   std::vector<std::string> out;

@@ -89,6 +89,14 @@ struct LaneGaps {
 LaneGaps laneGaps(const VehicleInfo& ego, const std::vector<VehicleInfo>& others,
                   double egoLaneCenterD, double egoLaneWidth);
 
+/// The nearest vehicles ahead and behind (centre past or behind the ego's along s) whose body
+/// [d - width / 2, d + width / 2] overlaps the lane band [centre - width / 2, centre + width / 2]
+/// now or within `horizon_s` at its present lateral speed (a car cutting in, a car straddling the
+/// line): the cars the braking fallback must keep clear of in that lane. Bumper gaps along s
+/// (negative when the cars overlap along s).
+LaneGaps corridorGaps(const VehicleInfo& ego, const std::vector<VehicleInfo>& others,
+                      double laneCenterD, double laneWidth, double horizon_s);
+
 /// Vehicles whose rectangle overlaps the ego's (our own check, oriented boxes from SUMO's
 /// length and width). Ids in the order of `others`.
 std::vector<std::string> overlappingVehicles(const VehicleInfo& ego,

@@ -97,11 +97,53 @@ TEST(EgoPlan, BrakingPlanStopsItsLateralMotionWithTheCar) {
   EXPECT_EQ(p.x.back()[2], 0.0);
 }
 
+// The fallback's leader on a lane drop like networks/lanedrop (3 lanes until s = 1496, then the
+// right one ends): the end of the ego's ending lane is a standing leader; on a continuing lane
+// with nothing ahead the ego only eases off; a car moving into its lane within the window counts.
+TEST(EgoPlan, BrakingFallbackStopsBeforeALaneEndAndForACutInAndKeepsAClearLane) {
+  auto lane = [](const std::string& id, double y, double x0, double x1) {
+    return LaneGeometry{id, 3.5, {{x0, y}, {x1, y}}};
+  };
+  const RoadFrame frame = RoadFrame::fromEdges(
+      {{"ld3",
+        {lane("ld3_0", -8.75, 0, 1496), lane("ld3_1", -5.25, 0, 1496),
+         lane("ld3_2", -1.75, 0, 1496)}},
+       {"ld2", {lane("ld2_0", -5.25, 1504, 3000), lane("ld2_1", -1.75, 1504, 3000)}}});
+  PlannerSection pc;  // a_long_min -6, follow_min_gap_m 2, fallback_min_decel 0.5, horizon 6 s
+  VehicleInfo ego;
+  ego.id = "ego";
+  ego.road = {1300.0, -3.5, 25.0, 0.0};  // on the ending lane, 196 m before its end
+  const double a_end = brakingFallback(ego, {ego}, frame, pc, 3.0).decel;
+  // Kinematics: it stops min_gap before the lane's end.
+  EXPECT_NEAR(25.0 * 25.0 / (2.0 * a_end), 1496.0 - 1300.0 - 0.5 * ego.length - 2.0, 1e-9);
+  EXPECT_GT(a_end, pc.fallback_min_decel);
+  ego.road.d = 0.0;  // on a continuing lane, nothing ahead
+  EXPECT_EQ(brakingFallback(ego, {ego}, frame, pc, 3.0).decel, pc.fallback_min_decel);
+  VehicleInfo cutter;
+  cutter.id = "cutter";
+  cutter.road = {1340.0, 3.5, 20.0, -1.0};  // the lane to the left, moving right at 1 m/s
+  EXPECT_EQ(brakingFallback(ego, {ego, cutter}, frame, pc, 3.0).decel,
+            fallbackDeceleration(25.0, 40.0 - 4.5, 20.0, 2.0, 0.5, 6.0));
+  EXPECT_EQ(brakingFallback(ego, {ego, cutter}, frame, pc, 0.5).decel, 0.5);  // not yet
+  // Straddling the line at d = 1.75 (lanes at d = 0 and 3.5), slow, in a lane change to the
+  // left: it keeps to the nearest lane, unless a car there closes in from behind.
+  ego.road = {1400.0, 1.9, 5.0, 0.8};
+  EXPECT_EQ(brakingFallback(ego, {ego}, frame, pc, 3.0).lane_d, 3.5);
+  VehicleInfo follower;
+  follower.id = "follower";
+  follower.road = {1394.0, 3.5, 13.0, 0.0};  // 1.5 m behind, 8 m/s faster
+  const BrakingFallback back = brakingFallback(ego, {ego, follower}, frame, pc, 3.0);
+  EXPECT_EQ(back.lane_d, 0.0);
+  EXPECT_EQ(back.decel, pc.fallback_min_decel);
+  follower.road.vs = 4.0;  // slower than the ego: the lane change goes on
+  EXPECT_EQ(brakingFallback(ego, {ego, follower}, frame, pc, 3.0).lane_d, 3.5);
+}
+
 // Kinematic oracle: with the leader braking at b from v_l and the ego at a from v, the ego
 // stops min_gap behind the leader's stopping point when v^2 / (2 a) = gap - min_gap + v_l^2 /
 // (2 b).
 TEST(EgoPlan, FallbackBrakesAsHardAsABrakingLeaderRequires) {
-  const double b = 6.0, comfortable = 3.0, min_gap = 2.0;
+  const double b = 6.0, comfortable = 3.0, min_gap = 2.0;  // comfortable: the least
   EXPECT_EQ(fallbackDeceleration(25.0, std::numeric_limits<double>::infinity(), 0.0, min_gap,
                                  comfortable, b),
             comfortable);  // no leader
@@ -139,16 +181,12 @@ TEST(ClosedLoop, SlowLeaderIsPassedInTheFreeLane) {
   EXPECT_GT(r.col(last, "s"), 160.0 + 15.0 * t + 10.0);
 }
 
-// DISABLED: does not hold yet; both runs are shaped by fallbacks more than by the game. With
-// the closed loop's Gauss-Newton constraint model (planner.constraint_curvature false) the
-// larger minimum gap holds (p = 0.9: 7.5 m, p = 0.01: 4.0 m) but the earlier slowdown does not:
-// at p = 0.01 the first replans are DualInfeasible (the lane-change replica's collision rows at
-// the end of the horizon cycle with negative multipliers), there is no previous plan yet, and
-// the braking fallback slows the ego by 1 m/s at t = 1.7 s, before the high prior's yield at
-// 4.3 s. Fallbacks: p = 0.01 10 of 80, p = 0.9 33 of 80 (57 with the exact Lagrangian
-// Hessian). The check stays here, unchanged, for when the solver handles these problems; run it
-// with --gtest_also_run_disabled_tests.
-TEST(ClosedLoop, DISABLED_HighLaneChangePriorYieldsEarlierToACutIn) {
+// The cutter drives at 22 m/s in the right lane, 35 m ahead of the ego at 28 m/s, and is forced
+// into the ego's lane at t = 4 s. With a high lane-change prior the ego is polite to the
+// lane-change replica: it slows down earlier and keeps a larger gap. (Disabled until the braking
+// fallback stopped braking with nothing in the lane: the low prior's first cold-start replans
+// fail, and a fixed 3 m/s^2 fallback slowed the ego first, at t = 1.7 s.)
+TEST(ClosedLoop, HighLaneChangePriorYieldsEarlierToACutIn) {
   const EpisodeRun low = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.01");
   const EpisodeRun high = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.9");
   ASSERT_EQ(low.code, 0) << low.err;
@@ -176,7 +214,7 @@ TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
             "t,status,plan,players,warm,outer_iterations,lq_solves,active_constraints,"
             "kkt_residual,latency_ms,message");
   std::map<std::string, int> statuses;
-  int rows = 0, fallbacks = 0;
+  int rows = 0, fallbacks = 0, with_replicas = 0;
   double last_t = -1;
   while (std::getline(csv, line)) {
     std::vector<std::string> c;
@@ -191,10 +229,12 @@ TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
     EXPECT_EQ(c[2] == "solve", c[1] == "Converged") << line;
     EXPECT_TRUE(c[2] == "solve" || c[2] == "previous" || c[2] == "brake") << line;
     if (c[2] != "solve") ++fallbacks;
-    EXPECT_GE(std::stoi(c[3]), 2) << line;  // the ego and at least one replica
+    EXPECT_GE(std::stoi(c[3]), 1) << line;  // the ego (and a replica per hypothesis)
+    if (std::stoi(c[3]) >= 2) ++with_replicas;
     EXPECT_GE(std::stoi(c[6]), 1) << line;  // LQ solves
     EXPECT_GE(std::stod(c[9]), 0.0) << line;
   }
+  EXPECT_GT(with_replicas, rows / 2);  // the cutter is modelled until the ego leaves it behind
   EXPECT_EQ(rows, metric(r, "replans"));
   EXPECT_EQ(fallbacks, metric(r, "fallbacks"));
   std::map<std::string, int> expected;

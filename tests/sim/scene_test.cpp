@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+#include <vector>
+
 namespace mhgame::sim {
 namespace {
 
@@ -70,6 +73,38 @@ TEST(Scene, TiesAreOrderedById) {
   auto sel = selectCars(ego, {car("b", 10.0, 3.5), car("c", -10.0, 0.0), car("a", 10.0, -3.5)}, 0.0,
                         3.5, cfg);
   EXPECT_EQ(ids(sel), (std::vector<std::string>{"a", "b"}));
+}
+
+// The braking fallback's neighbours: bodies in the lane band now or within the window at their
+// lateral speed. Ego lane centre 0, width 3.5 (band -1.75..1.75), cars 1.8 m wide.
+TEST(Scene, CorridorGapsIncludeCarsMovingIntoTheLane) {
+  const VehicleInfo ego = car("ego", 100.0, 0.0);
+  VehicleInfo cutting = car("cutting", 120.0, -3.5);  // right lane, moving left at 0.8 m/s
+  cutting.road.vd = 0.8;
+  cutting.road.vs = 20.0;
+  // Its left side reaches -3.5 + 0.9 + 0.8 t > -1.75 after t = 1.06 s.
+  EXPECT_EQ(corridorGaps(ego, {cutting}, 0.0, 3.5, 1.0).leaderId, "");
+  const LaneGaps l = corridorGaps(ego, {cutting}, 0.0, 3.5, 1.2);
+  EXPECT_EQ(l.leaderId, "cutting");
+  EXPECT_DOUBLE_EQ(l.gapAhead, 20.0 - 4.5);
+  EXPECT_DOUBLE_EQ(l.leaderSpeed, 20.0);
+  cutting.road.vd = -0.8;  // moving away
+  EXPECT_EQ(corridorGaps(ego, {cutting}, 0.0, 3.5, 3.0).leaderId, "");
+  // A car straddling the line counts, one centred in the next lane does not, a nearer one in
+  // the lane wins; behind the ego's centre: the follower.
+  std::vector<VehicleInfo> cars = {car("straddling", 140.0, 2.5), car("left", 110.0, 3.5),
+                                   car("behind", 95.0, 0.0), car("left_behind", 90.0, -3.5)};
+  cars[2].road.vs = 31.0;
+  LaneGaps g = corridorGaps(ego, cars, 0.0, 3.5, 0.0);
+  EXPECT_EQ(g.leaderId, "straddling");
+  EXPECT_EQ(g.followerId, "behind");
+  EXPECT_DOUBLE_EQ(g.gapBehind, 5.0 - 4.5);
+  EXPECT_DOUBLE_EQ(g.followerSpeed, 31.0);
+  cars.push_back(car("in_lane", 130.0, 0.4));
+  EXPECT_EQ(corridorGaps(ego, cars, 0.0, 3.5, 0.0).leaderId, "in_lane");
+  g = corridorGaps(ego, {car("left", 110.0, 3.5)}, 0.0, 3.5, 0.0);
+  EXPECT_EQ(g.gapAhead, std::numeric_limits<double>::infinity());
+  EXPECT_EQ(g.gapBehind, std::numeric_limits<double>::infinity());
 }
 
 TEST(Scene, TruckLengthEntersTheGap) {
