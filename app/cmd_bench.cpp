@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "app/cli.hpp"
 #include "app/command.hpp"
@@ -183,6 +184,26 @@ int benchClosedLoop(const BenchArgs& a, const CommonOptions& opts) {
             << (wall > 0 ? episode_s / wall : 0.0) << " | " << m.value("replans", 0) << " | "
             << ms("replan_latency_p50_ms") << " | " << ms("replan_latency_p95_ms") << " | "
             << ms("replan_latency_max_ms") << " | " << m.value("fallbacks", 0) << " |\n";
+  // The replan latency by the game's size (players: the ego and one replica per hypothesis).
+  if (m.contains("replan_latency_by_players") && !m["replan_latency_by_players"].empty()) {
+    std::cout << "\n| players | replans | latency p50 (ms) | p95 (ms) | max (ms) |\n"
+              << "|---|---|---|---|---|\n";
+    std::vector<std::pair<int, nlohmann::json>> rows;
+    for (const auto& [k, v] : m["replan_latency_by_players"].items())
+      rows.push_back({std::stoi(k), v});
+    std::sort(rows.begin(), rows.end(),
+              [](const auto& x, const auto& y) { return x.first < y.first; });
+    for (const auto& [n, v] : rows) {
+      auto num = [&](const char* key) {
+        std::ostringstream o;
+        o << std::fixed << std::setprecision(1)
+          << (v[key].is_number() ? v[key].get<double>() : 0.0);
+        return o.str();
+      };
+      std::cout << "| " << n << " | " << v.value("replans", 0) << " | " << num("p50_ms") << " | "
+                << num("p95_ms") << " | " << num("max_ms") << " |\n";
+    }
+  }
   return r.exit_code;
 }
 

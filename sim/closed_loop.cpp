@@ -197,6 +197,7 @@ class Episode {
   int replans_ = 0, fallbacks_ = 0, kept_previous_ = 0, braking_ = 0, warm_starts_ = 0;
   std::map<std::string, int> status_counts_;
   std::vector<double> latency_ms_;
+  std::map<int, std::vector<double>> latency_by_players_;  // players (ego + replicas) -> ms
   std::vector<StepRecord> records_;
   std::set<std::pair<std::string, std::string>> ours_active_;
   int collisions_ours_ = 0, collisions_sumo_ = 0, collisions_ = 0;
@@ -398,6 +399,7 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   }
   latency_ms_.push_back(
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall0).count());
+  latency_by_players_[static_cast<int>(ps.agents.size()) + 1].push_back(latency_ms_.back());
   // One row per replan: what the solver did and what the ego follows. The scene is recorded
   // after the latency is taken: writing it is not part of the replan.
   std::string message = res.message;
@@ -573,6 +575,15 @@ void Episode::finish(EpisodeResult& r) {
   metrics["replan_latency_max_ms"] =
       numberOrNull(latency_ms_.empty() ? std::nan("")
                                        : *std::max_element(latency_ms_.begin(), latency_ms_.end()));
+  // The latency grows with the game's size: the same percentiles per number of players.
+  nlohmann::json by_players = nlohmann::json::object();
+  for (const auto& [n, v] : latency_by_players_)
+    by_players[std::to_string(n)] = {
+        {"replans", v.size()},
+        {"p50_ms", numberOrNull(percentile(v, 0.5))},
+        {"p95_ms", numberOrNull(percentile(v, 0.95))},
+        {"max_ms", numberOrNull(*std::max_element(v.begin(), v.end()))}};
+  metrics["replan_latency_by_players"] = by_players;
   nlohmann::json statuses = nlohmann::json::object();
   for (const auto& [k, v] : status_counts_) statuses[k] = v;
   nlohmann::json s;

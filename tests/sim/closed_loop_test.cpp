@@ -214,6 +214,7 @@ TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
             "t,status,plan,players,warm,outer_iterations,lq_solves,active_constraints,"
             "kkt_residual,latency_ms,message");
   std::map<std::string, int> statuses;
+  std::map<std::string, int> by_players;
   int rows = 0, fallbacks = 0, with_replicas = 0;
   double last_t = -1;
   while (std::getline(csv, line)) {
@@ -231,9 +232,20 @@ TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
     if (c[2] != "solve") ++fallbacks;
     EXPECT_GE(std::stoi(c[3]), 1) << line;  // the ego (and a replica per hypothesis)
     if (std::stoi(c[3]) >= 2) ++with_replicas;
+    ++by_players[c[3]];
     EXPECT_GE(std::stoi(c[6]), 1) << line;  // LQ solves
     EXPECT_GE(std::stod(c[9]), 0.0) << line;
   }
+  // The latency percentiles per game size count the same replans.
+  const auto& lat = r.summary["metrics"]["replan_latency_by_players"];
+  ASSERT_TRUE(lat.is_object());
+  std::map<std::string, int> lat_counts;
+  for (const auto& [k, v] : lat.items()) {
+    lat_counts[k] = v.at("replans").get<int>();
+    EXPECT_LE(v.at("p50_ms").get<double>(), v.at("p95_ms").get<double>()) << k;
+    EXPECT_LE(v.at("p95_ms").get<double>(), v.at("max_ms").get<double>()) << k;
+  }
+  EXPECT_EQ(lat_counts, by_players);
   EXPECT_GT(with_replicas, rows / 2);  // the cutter is modelled until the ego leaves it behind
   EXPECT_EQ(rows, metric(r, "replans"));
   EXPECT_EQ(fallbacks, metric(r, "fallbacks"));
