@@ -40,11 +40,15 @@ int roadLaneNumber(double d, double laneWidth) {
   return static_cast<int>(std::lround(d / laneWidth));
 }
 
-LaneGaps laneGaps(const VehicleInfo& ego, const std::vector<VehicleInfo>& others,
-                  double egoLaneCenterD, double egoLaneWidth) {
+namespace {
+
+// The nearest vehicles ahead of and behind the ego (by its centre along s) among those `in`.
+template <class In>
+LaneGaps nearestAheadAndBehind(const VehicleInfo& ego, const std::vector<VehicleInfo>& others,
+                               In&& in) {
   LaneGaps g;
   for (const VehicleInfo& v : others) {
-    if (v.id == ego.id || relativeLane(v.road.d, egoLaneCenterD, egoLaneWidth) != 0) continue;
+    if (v.id == ego.id || !in(v)) continue;
     const double ds = v.road.s - ego.road.s;
     const double gap = std::abs(ds) - 0.5 * (v.length + ego.length);
     if (ds >= 0.0 && gap < g.gapAhead) {
@@ -60,30 +64,25 @@ LaneGaps laneGaps(const VehicleInfo& ego, const std::vector<VehicleInfo>& others
   return g;
 }
 
+}  // namespace
+
+LaneGaps laneGaps(const VehicleInfo& ego, const std::vector<VehicleInfo>& others,
+                  double egoLaneCenterD, double egoLaneWidth) {
+  return nearestAheadAndBehind(ego, others, [&](const VehicleInfo& v) {
+    return relativeLane(v.road.d, egoLaneCenterD, egoLaneWidth) == 0;
+  });
+}
+
 LaneGaps corridorGaps(const VehicleInfo& ego, const std::vector<VehicleInfo>& others,
                       double laneCenterD, double laneWidth, double horizon_s) {
-  LaneGaps g;
   const double lo = laneCenterD - 0.5 * laneWidth, hi = laneCenterD + 0.5 * laneWidth;
-  for (const VehicleInfo& v : others) {
-    if (v.id == ego.id) continue;
+  return nearestAheadAndBehind(ego, others, [&](const VehicleInfo& v) {
     // The lateral interval the body sweeps over the horizon at constant lateral speed.
     const double d_end = v.road.d + v.road.vd * std::max(0.0, horizon_s);
     const double body_lo = std::min(v.road.d, d_end) - 0.5 * v.width;
     const double body_hi = std::max(v.road.d, d_end) + 0.5 * v.width;
-    if (body_hi <= lo || body_lo >= hi) continue;
-    const double ds = v.road.s - ego.road.s;
-    const double gap = std::abs(ds) - 0.5 * (v.length + ego.length);
-    if (ds >= 0.0 && gap < g.gapAhead) {
-      g.gapAhead = gap;
-      g.leaderId = v.id;
-      g.leaderSpeed = v.road.vs;
-    } else if (ds < 0.0 && gap < g.gapBehind) {
-      g.gapBehind = gap;
-      g.followerId = v.id;
-      g.followerSpeed = v.road.vs;
-    }
-  }
-  return g;
+    return body_hi > lo && body_lo < hi;
+  });
 }
 
 std::vector<std::string> overlappingVehicles(const VehicleInfo& ego,
