@@ -71,7 +71,11 @@ struct LqSolution {
 struct LqSolverOptions {
   double rank_tol = 1e-9;         // on normalised constraint rows
   double feasibility_tol = 1e-8;  // left-over rows with no gradient must vanish to this
-  double singular_tol = 1e-13;    // stage system pivot ratio below this = singular
+  // Stage system: a pivot ratio below this counts as singular. 1e-13 accepted near-singular
+  // working sets (duplicate collision rows of replicas that start from the same state) whose
+  // LQ steps were wild: on 3660 recorded closed-loop scenes 1e-11 fails 267 solves instead of
+  // 286; on the paper's cases it changes no converged result and saves LQ solves.
+  double singular_tol = 1e-11;
   double min_hessian_eig = 1e-9;  // player's own control Hessian: regularise below this
   // Use the agents' block-diagonal dynamics (LqGameDims::agents) in the value-function
   // products. Same equilibrium up to rounding; off: dense products (the reference in tests).

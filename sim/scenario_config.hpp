@@ -79,12 +79,6 @@ inline SolverSection closedLoopSolverDefaults() {
   // Gauss-Newton model of the collision constraints: on the scenes of 17 recorded runs
   // (`mhgame bench scenes`) 286 instead of 378 of 3660 solves fail, with 21 % fewer LQ solves.
   s.constraint_curvature = false;
-  // Stage systems with a pivot ratio below 1e-11 count as singular (library default 1e-13):
-  // near-singular working sets (duplicate collision rows of replicas that start from the same
-  // state) gave wild LQ steps. On the same scenes 267 instead of 286 solves fail (highway
-  // seed 2: 2 instead of 18), at 4 % more solver time; in closed loop, fallbacks over 15 runs
-  // 273 -> 243.
-  s.singular_tol = 1e-11;
   return s;
 }
 
