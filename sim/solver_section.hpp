@@ -20,7 +20,8 @@ struct SolverSection {
   bool bisect_singular_batches = false;  ///< halve a phase-1 batch that makes the system singular
   int max_phase1_exclusions = 0;  ///< phase 1: Infeasible after this many excluded rows; 0: no cap
   bool constraint_curvature = true;  ///< Lagrangian Hessians with constraint curvature
-  double singular_tol = 1e-13;       ///< LQ stage system: pivot ratio below this counts as singular
+  double singular_tol =
+      planner::LqSolverOptions{}.singular_tol;  ///< stage-system pivot ratio below: singular
 };
 
 /// The keys of a SolverSection, described into whatever section `v` reads or writes.
