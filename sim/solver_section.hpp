@@ -7,21 +7,36 @@
 
 namespace mhgame::sim {
 
+namespace detail {
+inline constexpr planner::SolverOptions kLibraryDefaults{};  // constant-initialised
+}  // namespace detail
+
+/// Defaults: the library's (planner::SolverOptions), read from it rather than copied.
 struct SolverSection {
-  planner::StageEquilibrium stage_equilibrium = planner::StageEquilibrium::Nash;
-  int max_outer_iterations = 100;
-  int max_lq_solves = 2000;
-  double tolerance = 1e-6;   ///< on the step, feasibility and complementarity
-  double time_budget_s = 0;  ///< 0: no wall-clock budget (results independent of machine speed)
-  double max_step = 5.0;     ///< cap on the inf-norm of an outer step; 0: no cap
-  int primal_dual_iterations = 20;  ///< primal-dual working-set updates before the primal method
-  bool batch_drops = false;         ///< primal method: drop every negative multiplier at once first
-  int max_active_set_iterations = 200;   ///< LQ solves of one active-set solve (per outer step)
-  bool bisect_singular_batches = false;  ///< halve a phase-1 batch that makes the system singular
-  int max_phase1_exclusions = 0;  ///< phase 1: Infeasible after this many excluded rows; 0: no cap
-  bool constraint_curvature = true;  ///< Lagrangian Hessians with constraint curvature
-  double singular_tol =
-      planner::LqSolverOptions{}.singular_tol;  ///< stage-system pivot ratio below: singular
+  planner::StageEquilibrium stage_equilibrium = detail::kLibraryDefaults.stage_equilibrium;
+  int max_outer_iterations = static_cast<int>(detail::kLibraryDefaults.max_outer_iterations);
+  int max_lq_solves = static_cast<int>(detail::kLibraryDefaults.max_lq_solves);
+  /// on the step, feasibility and complementarity
+  double tolerance = detail::kLibraryDefaults.tol_step;
+  /// 0: no wall-clock budget (results independent of machine speed)
+  double time_budget_s = detail::kLibraryDefaults.time_budget_seconds;
+  /// cap on the inf-norm of an outer step; 0: no cap
+  double max_step = detail::kLibraryDefaults.max_step;
+  /// primal-dual working-set updates before the primal method
+  int primal_dual_iterations = static_cast<int>(detail::kLibraryDefaults.primal_dual_iterations);
+  /// primal method: drop every negative multiplier at once first
+  bool batch_drops = detail::kLibraryDefaults.batch_drops;
+  /// LQ solves of one active-set solve (per outer step)
+  int max_active_set_iterations =
+      static_cast<int>(detail::kLibraryDefaults.max_active_set_iterations);
+  /// halve a phase-1 batch that makes the system singular
+  bool bisect_singular_batches = detail::kLibraryDefaults.bisect_singular_batches;
+  /// phase 1: Infeasible after this many excluded rows; 0: no cap
+  int max_phase1_exclusions = static_cast<int>(detail::kLibraryDefaults.max_phase1_exclusions);
+  /// Lagrangian Hessians with constraint curvature
+  bool constraint_curvature = detail::kLibraryDefaults.constraint_curvature;
+  /// stage-system pivot ratio below this: singular
+  double singular_tol = detail::kLibraryDefaults.lq.singular_tol;
 };
 
 /// The keys of a SolverSection, described into whatever section `v` reads or writes.
