@@ -13,7 +13,6 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
-#include <vector>
 
 #include "app/cli.hpp"
 #include "app/command.hpp"
@@ -188,11 +187,8 @@ int benchClosedLoop(const BenchArgs& a, const CommonOptions& opts) {
   if (m.contains("replan_latency_by_players") && !m["replan_latency_by_players"].empty()) {
     std::cout << "\n| players | replans | latency p50 (ms) | p95 (ms) | max (ms) |\n"
               << "|---|---|---|---|---|\n";
-    std::vector<std::pair<int, nlohmann::json>> rows;
-    for (const auto& [k, v] : m["replan_latency_by_players"].items())
-      rows.push_back({std::stoi(k), v});
-    std::sort(rows.begin(), rows.end(),
-              [](const auto& x, const auto& y) { return x.first < y.first; });
+    std::map<int, nlohmann::json> rows;  // by number of players (the JSON keys sort as text)
+    for (const auto& [k, v] : m["replan_latency_by_players"].items()) rows[std::stoi(k)] = v;
     for (const auto& [n, v] : rows) {
       auto num = [&](const char* key) {
         std::ostringstream o;

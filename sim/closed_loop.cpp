@@ -106,15 +106,16 @@ BrakingFallback brakingFallback(const VehicleInfo& ego, const std::vector<Vehicl
   auto rear_room = [&](const LaneGaps& g) {
     return g.gapBehind - (g.followerSpeed - ego.road.vs) * window;  // +inf without a follower
   };
-  for (const RoadLane& l : sec.lanes) {
-    if (rear_room(gaps) >= pc.follow_min_gap_m) break;  // the nearest lane is clear behind
-    if (&l == lane || ego.road.d + 0.5 * ego.width <= l.dRight() ||
-        ego.road.d - 0.5 * ego.width >= l.dLeft())
-      continue;
-    const LaneGaps g = corridorGaps(ego, all, l.dCenter, l.width, window);
-    if (rear_room(g) > rear_room(gaps)) {
-      lane = &l;
-      gaps = g;
+  if (rear_room(gaps) < pc.follow_min_gap_m) {  // not clear behind: the other lanes it overlaps
+    for (const RoadLane& l : sec.lanes) {
+      if (&l == lane || ego.road.d + 0.5 * ego.width <= l.dRight() ||
+          ego.road.d - 0.5 * ego.width >= l.dLeft())
+        continue;
+      const LaneGaps g = corridorGaps(ego, all, l.dCenter, l.width, window);
+      if (rear_room(g) > rear_room(gaps)) {
+        lane = &l;
+        gaps = g;
+      }
     }
   }
   // A fixed 3 m/s^2 ran into a leader braking for a lane drop (lanedrop seed 4); braking at

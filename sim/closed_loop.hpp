@@ -63,12 +63,11 @@ struct BrakingFallback {
 /// Lane: the lane nearest the ego's centre, unless its follower (corridorGaps over `window`
 /// seconds) would be closer than `pc.follow_min_gap_m` behind after `window` seconds at present
 /// speeds; then, of the lanes the ego's body overlaps (two while it straddles a line), the one
-/// where that follower is farthest behind. Steering
-/// into the nearest lane alone once finished a lane change in front of a car closing at 8 m/s
-/// (lanedrop seed 4). Deceleration: the most that stopping behind that lane's leader (a car
-/// cutting in counts) or before the end of an ending lane (a standing leader) requires, from
-/// fallbackDeceleration with `pc.follow_min_gap_m` and the limit -`pc.a_long_min`; at least
-/// `pc.fallback_min_decel`.
+/// where that follower is farthest behind. Steering into the nearest lane alone once finished a
+/// lane change in front of a car closing at 8 m/s (lanedrop seed 4). Deceleration: the most that
+/// stopping behind that lane's leader (a car cutting in counts) or before the end of an ending lane
+/// (a standing leader) requires, from fallbackDeceleration with `pc.follow_min_gap_m` and the limit
+/// -`pc.a_long_min`; at least `pc.fallback_min_decel`.
 BrakingFallback brakingFallback(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                                 const RoadFrame& frame, const PlannerSection& pc, double window);
 

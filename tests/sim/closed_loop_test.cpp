@@ -143,17 +143,17 @@ TEST(EgoPlan, BrakingFallbackStopsBeforeALaneEndAndForACutInAndKeepsAClearLane) 
 // stops min_gap behind the leader's stopping point when v^2 / (2 a) = gap - min_gap + v_l^2 /
 // (2 b).
 TEST(EgoPlan, FallbackBrakesAsHardAsABrakingLeaderRequires) {
-  const double b = 6.0, comfortable = 3.0, min_gap = 2.0;  // comfortable: the least
-  EXPECT_EQ(fallbackDeceleration(25.0, std::numeric_limits<double>::infinity(), 0.0, min_gap,
-                                 comfortable, b),
-            comfortable);  // no leader
-  EXPECT_EQ(fallbackDeceleration(20.0, 200.0, 20.0, min_gap, comfortable, b), comfortable);
+  const double b = 6.0, least = 3.0, min_gap = 2.0;
+  EXPECT_EQ(
+      fallbackDeceleration(25.0, std::numeric_limits<double>::infinity(), 0.0, min_gap, least, b),
+      least);  // no leader
+  EXPECT_EQ(fallbackDeceleration(20.0, 200.0, 20.0, min_gap, least, b), least);
   const double v = 21.3, gap = 40.0, v_l = 11.4;
-  const double a = fallbackDeceleration(v, gap, v_l, min_gap, comfortable, b);
+  const double a = fallbackDeceleration(v, gap, v_l, min_gap, least, b);
   EXPECT_NEAR(v * v / (2.0 * a), gap - min_gap + v_l * v_l / (2.0 * b), 1e-9);
-  EXPECT_GT(a, comfortable);
-  EXPECT_EQ(fallbackDeceleration(v, 22.0, v_l, min_gap, comfortable, b), b);  // capped
-  EXPECT_EQ(fallbackDeceleration(v, 1.0, v_l, min_gap, comfortable, b), b);   // inside min_gap
+  EXPECT_GT(a, least);
+  EXPECT_EQ(fallbackDeceleration(v, 22.0, v_l, min_gap, least, b), b);  // capped
+  EXPECT_EQ(fallbackDeceleration(v, 1.0, v_l, min_gap, least, b), b);   // inside min_gap
 }
 
 TEST(ClosedLoop, FreeRoadHoldsLaneAndDesiredSpeed) {
