@@ -1,5 +1,6 @@
 // `mhgame bench paper [--repeat R]`: the nine Table I cases of the paper, cold start, timed;
-// `mhgame bench closed-loop`: one default highway episode, real-time factor and replan latency;
+// `mhgame bench closed-loop [--seeds A-B]`: default highway episodes, real-time factor and replan
+// latency, per seed and pooled;
 // `mhgame bench scenes FILE`: re-solves the planner scenes a run recorded (scenes.jsonl).
 #include <spdlog/spdlog.h>
 
@@ -11,6 +12,7 @@
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -91,6 +93,7 @@ struct BenchArgs {
   std::string out;
   std::string config;
   int seed = 1;
+  std::string seeds;  // bench closed-loop: "N" or "FIRST-LAST"
   std::string scenes;
 };
 
@@ -155,52 +158,112 @@ int benchPaper(const BenchArgs& a, const CommonOptions& opts) {
   return kExitOk;
 }
 
+// "N" or "FIRST-LAST" (inclusive); empty optional on a malformed or empty range.
+std::optional<std::vector<int>> parseSeeds(const std::string& text) {
+  const auto dash = text.find('-');
+  auto num = [](const std::string& t) -> std::optional<int> {
+    if (t.empty() || t.size() > 9 || t.find_first_not_of("0123456789") != std::string::npos)
+      return std::nullopt;
+    return std::stoi(t);
+  };
+  const auto first = num(text.substr(0, dash));
+  const auto last = dash == std::string::npos ? first : num(text.substr(dash + 1));
+  if (!first || !last || *last < *first) return std::nullopt;
+  std::vector<int> seeds;
+  for (int s = *first; s <= *last; ++s) seeds.push_back(s);
+  return seeds;
+}
+
+// One episode per seed: a row each as it ends (real-time factor, latency, fallbacks); with
+// several seeds, a pooled row and how many seeds reach 10x real time. Then the replan latency
+// by the game's size (players: the ego and one replica per hypothesis), pooled over the seeds
+// from each run's replans.csv.
 int benchClosedLoop(const BenchArgs& a, const CommonOptions& opts) {
+  std::vector<int> seeds{a.seed};
+  if (!a.seeds.empty()) {
+    const auto parsed = parseSeeds(a.seeds);
+    if (!parsed) {
+      std::cerr << "error: --seeds '" << a.seeds
+                << "': expected a seed N or a range FIRST-LAST with FIRST <= LAST (e.g. 1-20)\n";
+      return kExitUsage;
+    }
+    seeds = *parsed;
+  }
   const std::string cfg_path =
       a.config.empty() ? std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml" : a.config;
   sim::ScenarioConfig cfg = sim::loadScenario(cfg_path, opts.overrides);
   cfg.sumo.fcd_output = false;
   const std::string dir = a.out.empty() ? "out/bench-closed-loop" : a.out;
-  const auto t0 = std::chrono::steady_clock::now();
-  const sim::EpisodeResult r = sim::runEpisode(cfg, a.seed, dir);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  const auto& m = r.summary["metrics"];
-  // The episode's simulated time (from the ego's insertion) over the whole wall time (SUMO's
-  // warm-up before the ego departs included): a conservative real-time factor.
-  const double episode_s = m.value("duration_s", 0.0);
-  const double warmup_s = r.summary.value("ego_start_time_s", 0.0);
-  auto ms = [&](const char* key) {
-    std::ostringstream o;
-    o << std::fixed << std::setprecision(1) << m.value(key, 0.0);
-    return o.str();
-  };
   std::cout << "Machine: " << machine() << "\n"
             << "| scenario | seed | end | episode (s) | warm-up (s) | wall (s) | x real time | "
                "replans | latency p50 (ms) | p95 (ms) | max (ms) | fallbacks |\n"
-            << "|---|---|---|---|---|---|---|---|---|---|---|---|\n"
-            << std::fixed << std::setprecision(1) << "| " << cfg.name << " | " << a.seed << " | "
-            << r.end_reason << " | " << episode_s << " | " << warmup_s << " | " << wall << " | "
-            << (wall > 0 ? episode_s / wall : 0.0) << " | " << m.value("replans", 0) << " | "
-            << ms("replan_latency_p50_ms") << " | " << ms("replan_latency_p95_ms") << " | "
-            << ms("replan_latency_max_ms") << " | " << m.value("fallbacks", 0) << " |\n";
-  // The replan latency by the game's size (players: the ego and one replica per hypothesis).
-  if (m.contains("replan_latency_by_players") && !m["replan_latency_by_players"].empty()) {
-    std::cout << "\n| players | replans | latency p50 (ms) | p95 (ms) | max (ms) |\n"
-              << "|---|---|---|---|---|\n";
-    std::map<int, nlohmann::json> rows;  // by number of players (the JSON keys sort as text)
-    for (const auto& [k, v] : m["replan_latency_by_players"].items()) rows[std::stoi(k)] = v;
-    for (const auto& [n, v] : rows) {
-      auto num = [&](const char* key) {
-        std::ostringstream o;
-        o << std::fixed << std::setprecision(1)
-          << (v[key].is_number() ? v[key].get<double>() : 0.0);
-        return o.str();
+            << "|---|---|---|---|---|---|---|---|---|---|---|---|" << std::endl;
+  std::vector<double> all_ms;
+  std::map<int, std::vector<double>> by_players;
+  double episode_sum = 0, wall_sum = 0;
+  long replans = 0, fallbacks = 0;
+  int fast = 0, exit_code = kExitOk;
+  for (int seed : seeds) {
+    const std::string run_dir = seeds.size() > 1 ? dir + "/seed-" + std::to_string(seed) : dir;
+    const auto t0 = std::chrono::steady_clock::now();
+    const sim::EpisodeResult r = sim::runEpisode(cfg, seed, run_dir);
+    const double wall =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (r.exit_code != 0) exit_code = r.exit_code;
+    const auto& m = r.summary["metrics"];
+    // The episode's simulated time (from the ego's insertion) over the whole wall time (SUMO's
+    // warm-up before the ego departs included): a conservative real-time factor.
+    const double episode_s = m.value("duration_s", 0.0);
+    const double warmup_s = r.summary.value("ego_start_time_s", 0.0);
+    episode_sum += episode_s;
+    wall_sum += wall;
+    replans += m.value("replans", 0L);
+    fallbacks += m.value("fallbacks", 0L);
+    fast += wall > 0 && episode_s >= 10.0 * wall ? 1 : 0;
+    std::cout << std::fixed << std::setprecision(1) << "| " << cfg.name << " | " << seed << " | "
+              << r.end_reason << " | " << episode_s << " | " << warmup_s << " | " << wall << " | "
+              << (wall > 0 ? episode_s / wall : 0.0) << " | " << m.value("replans", 0) << " | "
+              << m.value("replan_latency_p50_ms", 0.0) << " | "
+              << m.value("replan_latency_p95_ms", 0.0) << " | "
+              << m.value("replan_latency_max_ms", 0.0) << " | " << m.value("fallbacks", 0) << " |"
+              << std::endl;
+    std::ifstream in(run_dir + "/replans.csv");
+    std::string line;
+    std::vector<std::string> header;
+    for (bool first = true; std::getline(in, line); first = false) {
+      std::vector<std::string> f;
+      std::stringstream ss(line);
+      for (std::string cell; std::getline(ss, cell, ',');) f.push_back(cell);
+      if (first) {
+        header = f;
+        continue;
+      }
+      const auto col = [&](const char* name) {
+        const auto it = std::find(header.begin(), header.end(), name);
+        const auto i = static_cast<size_t>(it - header.begin());
+        return it == header.end() || i >= f.size() ? std::string() : f[i];
       };
-      std::cout << "| " << n << " | " << v.value("replans", 0) << " | " << num("p50_ms") << " | "
-                << num("p95_ms") << " | " << num("max_ms") << " |\n";
+      const std::string players = col("players"), latency = col("latency_ms");
+      if (players.empty() || latency.empty()) continue;
+      all_ms.push_back(std::stod(latency));
+      by_players[std::stoi(players)].push_back(all_ms.back());
     }
   }
-  return r.exit_code;
+  std::cout << std::fixed << std::setprecision(1);
+  if (seeds.size() > 1)
+    std::cout << "| " << cfg.name << " | all " << seeds.size() << " | " << fast << " of "
+              << seeds.size() << " at >= 10x | " << episode_sum << " | | " << wall_sum << " | "
+              << (wall_sum > 0 ? episode_sum / wall_sum : 0.0) << " | " << replans << " | "
+              << sim::percentile(all_ms, 0.5) << " | " << sim::percentile(all_ms, 0.95) << " | "
+              << sim::percentile(all_ms, 1.0) << " | " << fallbacks << " |\n";
+  if (!by_players.empty()) {
+    std::cout << "\n| players | replans | latency p50 (ms) | p95 (ms) | max (ms) |\n"
+              << "|---|---|---|---|---|\n";
+    for (const auto& [n, v] : by_players)
+      std::cout << "| " << n << " | " << v.size() << " | " << sim::percentile(v, 0.5) << " | "
+                << sim::percentile(v, 0.95) << " | " << sim::percentile(v, 1.0) << " |\n";
+  }
+  return exit_code;
 }
 
 // Re-solves recorded scenes in order with the replan protocol of the closed loop (warm start
@@ -294,6 +357,8 @@ void addBenchCommand(CLI::App& app, CommonOptions& opts, Action& action) {
       "closed-loop", "One closed-loop episode: real-time factor and replan latency");
   loop->add_option("--config", args->config, "Scenario (default configs/sumo/highway.yaml)");
   loop->add_option("--seed", args->seed, "Traffic seed")->check(CLI::Range(0, 2147483647));
+  loop->add_option("--seeds", args->seeds,
+                   "Seeds FIRST-LAST, one episode each (runs in OUT/seed-N), pooled statistics");
   loop->add_option("--out", args->out, "Run folder (default out/bench-closed-loop)");
   addOverrideOption(*loop, opts);
   loop->callback(

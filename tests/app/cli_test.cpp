@@ -47,6 +47,15 @@ TEST(Cli, BadLogLevelNamesAllowedValues) {
   EXPECT_NE(r.err.find("debug"), std::string::npos) << r.err;
 }
 
+TEST(Cli, BadBenchSeedRangeIsAUsageErrorBeforeAnyEpisodeRuns) {
+  for (const char* bad : {"5-3", "1-x", "-4", "1-2-3", "12345678901"}) {
+    auto r = runMhgame(std::string("bench closed-loop --seeds ") + bad + " --out /nonexistent/out");
+    EXPECT_EQ(r.code, 2) << bad << ": " << r.err;
+    EXPECT_NE(r.err.find("--seeds '" + std::string(bad) + "'"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("FIRST-LAST"), std::string::npos) << r.err;
+  }
+}
+
 TEST(Cli, MissingConfigFileIsAConfigError) {
   auto r = runMhgame("solve /nonexistent/scene.yaml");
   EXPECT_EQ(r.code, 2);
