@@ -25,6 +25,8 @@ planner:
   replan_period_s: 0.2
   max_outer_iterations: 20
   max_lq_solves: 400
+  # stage_equilibrium: constraint_preserving  # the authors' stage concept: 60 % fewer fallbacks
+  #   on highway seeds 1-20, but the cut-in check fails under it (README, closed-loop bench)
 scene:
   range_ahead_m: 100
   range_behind_m: 50

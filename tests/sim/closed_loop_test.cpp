@@ -295,6 +295,25 @@ TEST(ClosedLoop, RecordedScenesResolveToTheRunsSolverResults) {
   EXPECT_NE((d.err + d.out).find("line 1"), std::string::npos) << d.err << d.out;
 }
 
+// A recorded replan of highway seed 12 (t = 50.1 s), cut down to two players: the ego in the
+// middle lane, and the merge hypothesis (p = 0.1) of a car 6.4 m ahead in the left lane, which
+// must end in the ego's lane and avoid it. Under the `nash` stage concept the SQP iterates do
+// not settle (the LQ-solve cap); under `constraint_preserving`, where the ego's stage deviations
+// keep the replica's collision rows satisfied, the solve converges.
+TEST(ClosedLoop, CarBesideTheEgoWithAMergeHypothesisConvergesUnderConstraintPreserving) {
+  const std::string scenes =
+      std::string(MHGAME_SOURCE_DIR) + "/tests/sim/data/merge-beside-ego.jsonl";
+  const std::string out = makeTempDir("merge-beside-ego") + "/bench.csv";
+  const auto r = runMhgame("bench scenes " + scenes +
+                           " --set planner.stage_equilibrium=constraint_preserving --out " + out);
+  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  std::stringstream csv(readFile(out));
+  std::string header, row;
+  ASSERT_TRUE(std::getline(csv, header));
+  ASSERT_TRUE(std::getline(csv, row));
+  EXPECT_EQ(row.substr(0, row.find(',', row.find(',') + 1)), "50.1,Converged") << row;
+}
+
 TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {
   const EpisodeRun r = runScenario("onramp");
   ASSERT_EQ(r.code, 0) << r.err;
