@@ -196,6 +196,7 @@ class Episode {
   std::array<double, 2> last_accel_{0, 0};
   // Counters.
   int replans_ = 0, fallbacks_ = 0, kept_previous_ = 0, braking_ = 0, warm_starts_ = 0;
+  int retries_ = 0, retries_converged_ = 0;  // replans solved again under the retry concept
   std::map<std::string, int> status_counts_;
   std::vector<double> latency_ms_;
   std::map<int, std::vector<double>> latency_by_players_;  // players (ego + replicas) -> ms
@@ -352,11 +353,15 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   if (!rhs_)
     rhs_.emplace(
         toSolverOptions(cfg_.planner.solver),
-        static_cast<Index>(std::lround(cfg_.planner.replan_period_s / cfg_.planner.knot_dt)));
+        static_cast<Index>(std::lround(cfg_.planner.replan_period_s / cfg_.planner.knot_dt)),
+        retryConcept(cfg_.planner));
   // A problem the builder or solver rejects is a failed solve: the fallback keeps the ego
   // safe, and the message is logged.
   RecedingHorizonSolver::Attempt attempt = rhs_->solve(ps.scene, ps.key);
   if (attempt.warm) ++warm_starts_;
+  if (attempt.retried) ++retries_;
+  if (attempt.retried && attempt.result.status == planner::SolveStatus::Converged)
+    ++retries_converged_;
   if (attempt.threw) spdlog::warn("t={:.1f} s: replan failed: {}", t, attempt.result.message);
   const planner::SolveResult& res = attempt.result;
   last_status_ = planner::to_string(res.status);
@@ -569,6 +574,8 @@ void Episode::finish(EpisodeResult& r) {
   metrics["replans"] = replans_;
   metrics["fallbacks"] = fallbacks_;
   metrics["fallbacks_kept_previous"] = kept_previous_;
+  metrics["retries"] = retries_;
+  metrics["retries_converged"] = retries_converged_;
   metrics["fallbacks_braking"] = braking_;
   metrics["warm_starts"] = warm_starts_;
   metrics["replan_latency_p50_ms"] = numberOrNull(percentile(latency_ms_, 0.5));

@@ -5,8 +5,14 @@
 
 namespace mhgame::sim {
 
-RecedingHorizonSolver::RecedingHorizonSolver(planner::SolverOptions options, planner::Index shift)
-    : options_(std::move(options)), shift_(shift < 1 ? 1 : shift) {}
+RecedingHorizonSolver::RecedingHorizonSolver(planner::SolverOptions options, planner::Index shift,
+                                             std::optional<planner::StageEquilibrium> retry)
+    : options_(std::move(options)), shift_(shift < 1 ? 1 : shift) {
+  if (retry && *retry != options_.stage_equilibrium) {
+    retry_options_ = options_;
+    retry_options_->stage_equilibrium = *retry;
+  }
+}
 
 RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
     const planner::MultiHypothesisScene& scene, const std::string& key) {
@@ -24,6 +30,23 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
       solver_key_ = key;
     }
     a.result = solver_->solve(game.problem, warm);
+    if (a.result.status != planner::SolveStatus::Converged && retry_options_) {
+      const planner::SolveStats first = a.result.stats;
+      a.first_status = a.result.status;
+      a.retried = true;
+      solver_->set_options(*retry_options_);
+      a.result = solver_->solve(game.problem, warm);
+      solver_->set_options(options_);
+      a.result.stats.outer_iterations += first.outer_iterations;
+      a.result.stats.lq_solves += first.lq_solves;
+      a.result.stats.time_total += first.time_total;
+      a.result.stats.time_data += first.time_data;
+      a.result.stats.time_lq += first.time_lq;
+      a.result.message = "retried under " +
+                         std::string(planner::to_string(retry_options_->stage_equilibrium)) +
+                         " after " + planner::to_string(a.first_status) +
+                         (a.result.message.empty() ? "" : ": " + a.result.message);
+    }
   } catch (const std::exception& ex) {
     a.result = planner::SolveResult{};
     a.result.status = planner::SolveStatus::NumericalFailure;

@@ -3,7 +3,8 @@
 // scenes` (which re-solves recorded scenes) so that both follow the same protocol: the game
 // of the scene is built, the solver instance is kept while the problem shape (the scene's key)
 // stays the same, and a solve is warm-started from the last converged result of the same key
-// shifted by `shift` stages. A failed solve drops that result.
+// shifted by `shift` stages. A failed solve drops that result. Optionally, a solve that does not
+// converge is repeated from the same start under another stage-equilibrium concept.
 #include <memory>
 #include <optional>
 #include <string>
@@ -15,18 +16,23 @@ namespace mhgame::sim {
 
 class RecedingHorizonSolver {
  public:
-  RecedingHorizonSolver(planner::SolverOptions options, planner::Index shift);
+  RecedingHorizonSolver(planner::SolverOptions options, planner::Index shift,
+                        std::optional<planner::StageEquilibrium> retry = std::nullopt);
 
   struct Attempt {
     planner::SolveResult result;  ///< status NumericalFailure with the message when it threw
     bool warm = false;            ///< warm-started from the previous converged result
     bool threw = false;           ///< the builder or solver rejected the problem
+    /// The first solve did not converge and `result` is the retry's (its stats count both).
+    bool retried = false;
+    planner::SolveStatus first_status = planner::SolveStatus::Converged;
   };
   /// Solves the scene's game. On Converged the result is kept for the next warm start.
   Attempt solve(const planner::MultiHypothesisScene& scene, const std::string& key);
 
  private:
   planner::SolverOptions options_;
+  std::optional<planner::SolverOptions> retry_options_;
   planner::Index shift_;
   std::unique_ptr<planner::GameSolver> solver_;
   std::string solver_key_;

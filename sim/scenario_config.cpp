@@ -93,6 +93,10 @@ void describe(V& v, PlannerSection& c) {
   v("knot_dt", c.knot_dt, Above<double>{0.0, 5.0});
   v("replan_period_s", c.replan_period_s, Above<double>{0.0, 60.0});
   describeSolverFields(v, c.solver);
+  v("retry_stage_equilibrium", c.retry_stage_equilibrium,
+    OneOf<RetryConcept>{{{"none", RetryConcept::kNone},
+                         {"nash", RetryConcept::kNash},
+                         {"constraint_preserving", RetryConcept::kConstraintPreserving}}});
   v("accel_lat_weight", c.accel_lat_weight, Above<double>{0.0, 1e9});
   v("accel_long_weight", c.accel_long_weight, Above<double>{0.0, 1e9});
   v("speed_weight", c.speed_weight, kWeight);

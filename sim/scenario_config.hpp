@@ -67,6 +67,7 @@ struct EpisodeSection {
 };
 
 enum class Variant { kGame, kIgnore, kCautious, kPredictThenPlan, kSumo };
+enum class RetryConcept { kNone, kNash, kConstraintPreserving };
 enum class Responsibility { kTrafficRules, kReplicas };
 
 inline SolverSection closedLoopSolverDefaults() {
@@ -91,6 +92,9 @@ struct PlannerSection {
   /// tolerance, time_budget_s, ...), with caps suited to replanning at 5 Hz and singular
   /// phase-1 batches halved (planner.bisect_singular_batches).
   SolverSection solver = closedLoopSolverDefaults();
+  /// A replan whose solve does not converge is solved again under this stage concept (from
+  /// the same start) before a fallback; kNone: no second solve.
+  RetryConcept retry_stage_equilibrium = RetryConcept::kNone;
   /// Ego costs: u' diag(accel_lat_weight, accel_long_weight) u + speed_weight (v - v*)^2 +
   /// lane_weight (d - centre of the nearest or target lane)^2.
   double accel_lat_weight = 4;
@@ -128,6 +132,19 @@ struct PlannerSection {
   /// always own theirs) or replicas (every replica, as in the paper).
   Responsibility responsibility = Responsibility::kTrafficRules;
 };
+
+/// The stage concept of a retried solve, if any.
+inline std::optional<planner::StageEquilibrium> retryConcept(const PlannerSection& p) {
+  switch (p.retry_stage_equilibrium) {
+    case RetryConcept::kNash:
+      return planner::StageEquilibrium::Nash;
+    case RetryConcept::kConstraintPreserving:
+      return planner::StageEquilibrium::ConstraintPreserving;
+    case RetryConcept::kNone:
+      break;
+  }
+  return std::nullopt;
+}
 
 struct SceneSection {
   double range_ahead_m = 100;

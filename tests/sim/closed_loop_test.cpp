@@ -314,6 +314,40 @@ TEST(ClosedLoop, CarBesideTheEgoWithAMergeHypothesisConvergesUnderConstraintPres
   EXPECT_EQ(row.substr(0, row.find(',', row.find(',') + 1)), "50.1,Converged") << row;
 }
 
+// planner.retry_stage_equilibrium: the same scene under the default `nash`, retried under
+// `constraint_preserving` when the first solve does not converge. The retry's result is the
+// replan's, and its LQ solves count both solves (the first one stops at the cap of 400).
+TEST(ClosedLoop, AFailedSolveRetriedUnderTheOtherConceptConvergesAndCountsBothSolves) {
+  const std::string scenes =
+      std::string(MHGAME_SOURCE_DIR) + "/tests/sim/data/merge-beside-ego.jsonl";
+  const std::string dir = makeTempDir("merge-retry");
+  auto solve = [&](const std::string& set) {
+    const auto r = runMhgame("bench scenes " + scenes + set + " --out " + dir + "/bench.csv");
+    EXPECT_EQ(r.code, 0) << r.err << r.out;
+    std::stringstream csv(readFile(dir + "/bench.csv"));
+    std::string header, row;
+    std::getline(csv, header);
+    std::getline(csv, row);
+    std::vector<std::string> c;
+    std::stringstream ls(row);
+    for (std::string cell; std::getline(ls, cell, ',');) c.push_back(cell);
+    return c;  // t, status, warm, outer_iterations, lq_solves, solve_ms
+  };
+  const auto plain = solve("");
+  ASSERT_EQ(plain.size(), 6u);
+  EXPECT_EQ(plain[1], "MaxIterations");
+  EXPECT_EQ(plain[4], "400");
+  const auto retried = solve(" --set planner.retry_stage_equilibrium=constraint_preserving");
+  ASSERT_EQ(retried.size(), 6u);
+  EXPECT_EQ(retried[1], "Converged");
+  EXPECT_GT(std::stoi(retried[4]), 400);
+  // Retrying under the concept the solve already uses is no retry.
+  const auto same = solve(" --set planner.retry_stage_equilibrium=nash");
+  ASSERT_EQ(same.size(), 6u);
+  EXPECT_EQ(std::vector<std::string>(same.begin(), same.end() - 1),
+            std::vector<std::string>(plain.begin(), plain.end() - 1));  // all but the time
+}
+
 TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {
   const EpisodeRun r = runScenario("onramp");
   ASSERT_EQ(r.code, 0) << r.err;
