@@ -176,8 +176,7 @@ std::optional<std::vector<int>> parseSeeds(const std::string& text) {
 
 // One episode per seed: a row each as it ends (real-time factor, latency, fallbacks); with
 // several seeds, a pooled row and how many seeds reach 10x real time. Then the replan latency
-// by the game's size (players: the ego and one replica per hypothesis), pooled over the seeds
-// from each run's replans.csv.
+// by the game's size (players: the ego and one replica per hypothesis), pooled over the seeds.
 int benchClosedLoop(const BenchArgs& a, const CommonOptions& opts) {
   std::vector<int> seeds{a.seed};
   if (!a.seeds.empty()) {
@@ -227,26 +226,9 @@ int benchClosedLoop(const BenchArgs& a, const CommonOptions& opts) {
               << m.value("replan_latency_p95_ms", 0.0) << " | "
               << m.value("replan_latency_max_ms", 0.0) << " | " << m.value("fallbacks", 0) << " |"
               << std::endl;
-    std::ifstream in(run_dir + "/replans.csv");
-    std::string line;
-    std::vector<std::string> header;
-    for (bool first = true; std::getline(in, line); first = false) {
-      std::vector<std::string> f;
-      std::stringstream ss(line);
-      for (std::string cell; std::getline(ss, cell, ',');) f.push_back(cell);
-      if (first) {
-        header = f;
-        continue;
-      }
-      const auto col = [&](const char* name) {
-        const auto it = std::find(header.begin(), header.end(), name);
-        const auto i = static_cast<size_t>(it - header.begin());
-        return it == header.end() || i >= f.size() ? std::string() : f[i];
-      };
-      const std::string players = col("players"), latency = col("latency_ms");
-      if (players.empty() || latency.empty()) continue;
-      all_ms.push_back(std::stod(latency));
-      by_players[std::stoi(players)].push_back(all_ms.back());
+    for (const auto& [n, v] : r.latency_ms_by_players) {
+      by_players[n].insert(by_players[n].end(), v.begin(), v.end());
+      all_ms.insert(all_ms.end(), v.begin(), v.end());
     }
   }
   std::cout << std::fixed << std::setprecision(1);

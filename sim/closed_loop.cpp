@@ -592,6 +592,7 @@ void Episode::finish(EpisodeResult& r) {
         {"p95_ms", numberOrNull(percentile(v, 0.95))},
         {"max_ms", numberOrNull(*std::max_element(v.begin(), v.end()))}};
   metrics["replan_latency_by_players"] = by_players;
+  r.latency_ms_by_players = latency_by_players_;
   nlohmann::json statuses = nlohmann::json::object();
   for (const auto& [k, v] : status_counts_) statuses[k] = v;
   nlohmann::json s;

@@ -76,6 +76,8 @@ struct EpisodeResult {
   std::string message;     ///< detail for errors
   int exit_code = 0;       ///< 0 ok, 1 run-time fault
   nlohmann::json summary;  ///< what summary.json holds
+  /// Every replan's latency (ms), by the game's number of players (the ego and its replicas).
+  std::map<int, std::vector<double>> latency_ms_by_players;
 };
 
 /// Runs one episode and writes its outputs into `out_dir`. Never throws for run-time faults

@@ -32,7 +32,7 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
     a.result = solver_->solve(game.problem, warm);
     if (a.result.status != planner::SolveStatus::Converged && retry_options_) {
       const planner::SolveStats first = a.result.stats;
-      a.first_status = a.result.status;
+      const planner::SolveStatus first_status = a.result.status;
       a.retried = true;
       solver_->set_options(*retry_options_);
       a.result = solver_->solve(game.problem, warm);
@@ -44,7 +44,7 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
       a.result.stats.time_lq += first.time_lq;
       a.result.message = "retried under " +
                          std::string(planner::to_string(retry_options_->stage_equilibrium)) +
-                         " after " + planner::to_string(a.first_status) +
+                         " after " + planner::to_string(first_status) +
                          (a.result.message.empty() ? "" : ": " + a.result.message);
     }
   } catch (const std::exception& ex) {

@@ -25,7 +25,6 @@ class RecedingHorizonSolver {
     bool threw = false;           ///< the builder or solver rejected the problem
     /// The first solve did not converge and `result` is the retry's (its stats count both).
     bool retried = false;
-    planner::SolveStatus first_status = planner::SolveStatus::Converged;
   };
   /// Solves the scene's game. On Converged the result is kept for the next warm start.
   Attempt solve(const planner::MultiHypothesisScene& scene, const std::string& key);

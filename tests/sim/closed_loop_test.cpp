@@ -297,52 +297,48 @@ TEST(ClosedLoop, RecordedScenesResolveToTheRunsSolverResults) {
 
 // A recorded replan of highway seed 12 (t = 50.1 s), cut down to two players: the ego in the
 // middle lane, and the merge hypothesis (p = 0.1) of a car 6.4 m ahead in the left lane, which
-// must end in the ego's lane and avoid it. Under the `nash` stage concept the SQP iterates do
-// not settle (the LQ-solve cap); under `constraint_preserving`, where the ego's stage deviations
-// keep the replica's collision rows satisfied, the solve converges.
-TEST(ClosedLoop, CarBesideTheEgoWithAMergeHypothesisConvergesUnderConstraintPreserving) {
-  const std::string scenes =
-      std::string(MHGAME_SOURCE_DIR) + "/tests/sim/data/merge-beside-ego.jsonl";
+// must end in the ego's lane and avoid it. `mhgame bench scenes` on it with the overrides `set`:
+// the cells of its one CSV row (t, status, warm, outer_iterations, lq_solves, solve_ms).
+std::vector<std::string> solveMergeBesideEgo(const std::string& set) {
   const std::string out = makeTempDir("merge-beside-ego") + "/bench.csv";
-  const auto r = runMhgame("bench scenes " + scenes +
-                           " --set planner.stage_equilibrium=constraint_preserving --out " + out);
-  ASSERT_EQ(r.code, 0) << r.err << r.out;
+  const auto r = runMhgame("bench scenes " + std::string(MHGAME_SOURCE_DIR) +
+                           "/tests/sim/data/merge-beside-ego.jsonl" + set + " --out " + out);
+  EXPECT_EQ(r.code, 0) << r.err << r.out;
   std::stringstream csv(readFile(out));
   std::string header, row;
-  ASSERT_TRUE(std::getline(csv, header));
-  ASSERT_TRUE(std::getline(csv, row));
-  EXPECT_EQ(row.substr(0, row.find(',', row.find(',') + 1)), "50.1,Converged") << row;
+  std::getline(csv, header);
+  std::getline(csv, row);
+  std::vector<std::string> c;
+  std::stringstream ls(row);
+  for (std::string cell; std::getline(ls, cell, ',');) c.push_back(cell);
+  return c;
+}
+
+// Under the `nash` stage concept the SQP iterates do not settle (the LQ-solve cap); under
+// `constraint_preserving`, where the ego's stage deviations keep the replica's collision rows
+// satisfied, the solve converges.
+TEST(ClosedLoop, CarBesideTheEgoWithAMergeHypothesisConvergesUnderConstraintPreserving) {
+  const auto cp = solveMergeBesideEgo(" --set planner.stage_equilibrium=constraint_preserving");
+  ASSERT_EQ(cp.size(), 6u);
+  EXPECT_EQ(cp[0], "50.1");
+  EXPECT_EQ(cp[1], "Converged");
 }
 
 // planner.retry_stage_equilibrium: the same scene under the default `nash`, retried under
 // `constraint_preserving` when the first solve does not converge. The retry's result is the
 // replan's, and its LQ solves count both solves (the first one stops at the cap of 400).
 TEST(ClosedLoop, AFailedSolveRetriedUnderTheOtherConceptConvergesAndCountsBothSolves) {
-  const std::string scenes =
-      std::string(MHGAME_SOURCE_DIR) + "/tests/sim/data/merge-beside-ego.jsonl";
-  const std::string dir = makeTempDir("merge-retry");
-  auto solve = [&](const std::string& set) {
-    const auto r = runMhgame("bench scenes " + scenes + set + " --out " + dir + "/bench.csv");
-    EXPECT_EQ(r.code, 0) << r.err << r.out;
-    std::stringstream csv(readFile(dir + "/bench.csv"));
-    std::string header, row;
-    std::getline(csv, header);
-    std::getline(csv, row);
-    std::vector<std::string> c;
-    std::stringstream ls(row);
-    for (std::string cell; std::getline(ls, cell, ',');) c.push_back(cell);
-    return c;  // t, status, warm, outer_iterations, lq_solves, solve_ms
-  };
-  const auto plain = solve("");
+  const auto plain = solveMergeBesideEgo("");
   ASSERT_EQ(plain.size(), 6u);
   EXPECT_EQ(plain[1], "MaxIterations");
   EXPECT_EQ(plain[4], "400");
-  const auto retried = solve(" --set planner.retry_stage_equilibrium=constraint_preserving");
+  const auto retried =
+      solveMergeBesideEgo(" --set planner.retry_stage_equilibrium=constraint_preserving");
   ASSERT_EQ(retried.size(), 6u);
   EXPECT_EQ(retried[1], "Converged");
   EXPECT_GT(std::stoi(retried[4]), 400);
   // Retrying under the concept the solve already uses is no retry.
-  const auto same = solve(" --set planner.retry_stage_equilibrium=nash");
+  const auto same = solveMergeBesideEgo(" --set planner.retry_stage_equilibrium=nash");
   ASSERT_EQ(same.size(), 6u);
   EXPECT_EQ(std::vector<std::string>(same.begin(), same.end() - 1),
             std::vector<std::string>(plain.begin(), plain.end() - 1));  // all but the time
