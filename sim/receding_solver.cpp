@@ -6,13 +6,10 @@
 namespace mhgame::sim {
 
 RecedingHorizonSolver::RecedingHorizonSolver(planner::SolverOptions options, planner::Index shift,
-                                             std::optional<planner::StageEquilibrium> retry)
-    : options_(std::move(options)), shift_(shift < 1 ? 1 : shift) {
-  if (retry && *retry != options_.stage_equilibrium) {
-    retry_options_ = options_;
-    retry_options_->stage_equilibrium = *retry;
-  }
-}
+                                             std::optional<planner::SolverOptions> retry)
+    : options_(std::move(options)),
+      retry_options_(std::move(retry)),
+      shift_(shift < 1 ? 1 : shift) {}
 
 RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
     const planner::MultiHypothesisScene& scene, const std::string& key) {

@@ -4,7 +4,8 @@
 // of the scene is built, the solver instance is kept while the problem shape (the scene's key)
 // stays the same, and a solve is warm-started from the last converged result of the same key
 // shifted by `shift` stages. A failed solve drops that result. Optionally, a solve that does not
-// converge is repeated from the same start under another stage-equilibrium concept.
+// converge is repeated from the same start with other options (another stage-equilibrium
+// concept, its own caps).
 #include <memory>
 #include <optional>
 #include <string>
@@ -17,7 +18,7 @@ namespace mhgame::sim {
 class RecedingHorizonSolver {
  public:
   RecedingHorizonSolver(planner::SolverOptions options, planner::Index shift,
-                        std::optional<planner::StageEquilibrium> retry = std::nullopt);
+                        std::optional<planner::SolverOptions> retry = std::nullopt);
 
   struct Attempt {
     planner::SolveResult result;  ///< status NumericalFailure with the message when it threw

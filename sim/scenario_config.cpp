@@ -94,9 +94,11 @@ void describe(V& v, PlannerSection& c) {
   v("replan_period_s", c.replan_period_s, Above<double>{0.0, 60.0});
   describeSolverFields(v, c.solver);
   v("retry_stage_equilibrium", c.retry_stage_equilibrium,
-    OneOf<RetryConcept>{{{"none", RetryConcept::kNone},
+    OneOf<RetryConcept>{{{"other", RetryConcept::kOther},
+                         {"none", RetryConcept::kNone},
                          {"nash", RetryConcept::kNash},
                          {"constraint_preserving", RetryConcept::kConstraintPreserving}}});
+  v("retry_max_lq_solves", c.retry_max_lq_solves, Range<int>{0, 10000000});
   v("accel_lat_weight", c.accel_lat_weight, Above<double>{0.0, 1e9});
   v("accel_long_weight", c.accel_long_weight, Above<double>{0.0, 1e9});
   v("speed_weight", c.speed_weight, kWeight);

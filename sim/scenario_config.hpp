@@ -67,13 +67,17 @@ struct EpisodeSection {
 };
 
 enum class Variant { kGame, kIgnore, kCautious, kPredictThenPlan, kSumo };
-enum class RetryConcept { kNone, kNash, kConstraintPreserving };
+enum class RetryConcept { kNone, kOther, kNash, kConstraintPreserving };
 enum class Responsibility { kTrafficRules, kReplicas };
 
 inline SolverSection closedLoopSolverDefaults() {
   SolverSection s;
   s.max_outer_iterations = 20;
-  s.max_lq_solves = 400;
+  // A first solve that has not converged after 50 LQ solves is retried under the other stage
+  // concept (PlannerSection::retry_stage_equilibrium) with 150 more: on highway seeds 1-20,
+  // 251 fallbacks in 6000 replans at 4.4x real time, against 791 at 2.0x with one solve of at
+  // most 400 (README, closed-loop bench).
+  s.max_lq_solves = 50;
   s.tolerance = 1e-4;
   s.bisect_singular_batches = true;
   s.max_phase1_exclusions = 24;
@@ -93,8 +97,11 @@ struct PlannerSection {
   /// phase-1 batches halved (planner.bisect_singular_batches).
   SolverSection solver = closedLoopSolverDefaults();
   /// A replan whose solve does not converge is solved again under this stage concept (from
-  /// the same start) before a fallback; kNone: no second solve.
-  RetryConcept retry_stage_equilibrium = RetryConcept::kNone;
+  /// the same start) before a fallback; kOther: the concept the first solve did not use;
+  /// kNone: no second solve.
+  RetryConcept retry_stage_equilibrium = RetryConcept::kOther;
+  /// LQ-solve cap of the retried solve; 0: the same as planner.max_lq_solves.
+  int retry_max_lq_solves = 150;
   /// Ego costs: u' diag(accel_lat_weight, accel_long_weight) u + speed_weight (v - v*)^2 +
   /// lane_weight (d - centre of the nearest or target lane)^2.
   double accel_lat_weight = 4;
@@ -133,17 +140,29 @@ struct PlannerSection {
   Responsibility responsibility = Responsibility::kTrafficRules;
 };
 
-/// The stage concept of a retried solve, if any.
-inline std::optional<planner::StageEquilibrium> retryConcept(const PlannerSection& p) {
+/// The solver options of a retried solve (planner.retry_stage_equilibrium and
+/// planner.retry_max_lq_solves on top of the first solve's), if any: none when the retry's
+/// concept is the first solve's (it would repeat the same iterates from the same start).
+inline std::optional<planner::SolverOptions> retryOptions(const PlannerSection& p) {
+  planner::SolverOptions o = toSolverOptions(p.solver);
   switch (p.retry_stage_equilibrium) {
-    case RetryConcept::kNash:
-      return planner::StageEquilibrium::Nash;
-    case RetryConcept::kConstraintPreserving:
-      return planner::StageEquilibrium::ConstraintPreserving;
-    case RetryConcept::kNone:
+    case RetryConcept::kOther:
+      o.stage_equilibrium = p.solver.stage_equilibrium == planner::StageEquilibrium::Nash
+                                ? planner::StageEquilibrium::ConstraintPreserving
+                                : planner::StageEquilibrium::Nash;
       break;
+    case RetryConcept::kNash:
+      o.stage_equilibrium = planner::StageEquilibrium::Nash;
+      break;
+    case RetryConcept::kConstraintPreserving:
+      o.stage_equilibrium = planner::StageEquilibrium::ConstraintPreserving;
+      break;
+    case RetryConcept::kNone:
+      return std::nullopt;
   }
-  return std::nullopt;
+  if (o.stage_equilibrium == p.solver.stage_equilibrium) return std::nullopt;
+  if (p.retry_max_lq_solves > 0) o.max_lq_solves = p.retry_max_lq_solves;
+  return o;
 }
 
 struct SceneSection {

@@ -24,9 +24,13 @@ planner:
   knot_dt: 0.2
   replan_period_s: 0.2
   max_outer_iterations: 20
-  max_lq_solves: 400
-  # stage_equilibrium: constraint_preserving  # the authors' stage concept: 60 % fewer fallbacks
-  #   on highway seeds 1-20, but the cut-in check fails under it (README, closed-loop bench)
+  max_lq_solves: 50
+  # A solve that has not converged after 50 LQ solves is solved again under the other stage
+  # concept (here constraint_preserving, the authors') with at most 150 more: on highway
+  # seeds 1-20 a third of the fallbacks of one nash solve capped at 400, at twice its speed
+  # (README, closed-loop bench). none: no second solve.
+  retry_stage_equilibrium: other
+  retry_max_lq_solves: 150
 scene:
   range_ahead_m: 100
   range_behind_m: 50

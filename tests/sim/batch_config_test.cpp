@@ -224,3 +224,31 @@ TEST(SweepConfig, ShippedSweepsPassTheRunnersDryParse) {
 
 }  // namespace
 }  // namespace mhgame::sim
+
+// The retry protocol of a replan (planner.retry_stage_equilibrium, retry_max_lq_solves): which
+// concept and cap the second solve gets, and when there is none.
+TEST(PlannerConfig, RetryOptionsFollowTheFirstSolvesConcept) {
+  using mhgame::planner::StageEquilibrium;
+  using mhgame::sim::RetryConcept;
+  mhgame::sim::PlannerSection p;
+  p.solver.max_lq_solves = 50;
+  p.retry_max_lq_solves = 150;
+  p.retry_stage_equilibrium = RetryConcept::kOther;
+  p.solver.stage_equilibrium = StageEquilibrium::Nash;
+  auto o = mhgame::sim::retryOptions(p);
+  ASSERT_TRUE(o.has_value());
+  EXPECT_EQ(o->stage_equilibrium, StageEquilibrium::ConstraintPreserving);
+  EXPECT_EQ(o->max_lq_solves, 150);
+  p.solver.stage_equilibrium = StageEquilibrium::ConstraintPreserving;
+  o = mhgame::sim::retryOptions(p);
+  ASSERT_TRUE(o.has_value());
+  EXPECT_EQ(o->stage_equilibrium, StageEquilibrium::Nash);
+  // 0: the first solve's cap.
+  p.retry_max_lq_solves = 0;
+  EXPECT_EQ(mhgame::sim::retryOptions(p)->max_lq_solves, 50);
+  // The same concept as the first solve, or none: no retry.
+  p.retry_stage_equilibrium = RetryConcept::kConstraintPreserving;
+  EXPECT_FALSE(mhgame::sim::retryOptions(p).has_value());
+  p.retry_stage_equilibrium = RetryConcept::kNone;
+  EXPECT_FALSE(mhgame::sim::retryOptions(p).has_value());
+}

@@ -324,21 +324,38 @@ TEST(ClosedLoop, CarBesideTheEgoWithAMergeHypothesisConvergesUnderConstraintPres
   EXPECT_EQ(cp[1], "Converged");
 }
 
-// planner.retry_stage_equilibrium: the same scene under the default `nash`, retried under
+// planner.retry_stage_equilibrium: the same scene under `nash`, retried under
 // `constraint_preserving` when the first solve does not converge. The retry's result is the
-// replan's, and its LQ solves count both solves (the first one stops at the cap of 400).
+// replan's, and its LQ solves count both solves (the first one stops at its cap of 400); the
+// retry has a cap of its own (planner.retry_max_lq_solves).
 TEST(ClosedLoop, AFailedSolveRetriedUnderTheOtherConceptConvergesAndCountsBothSolves) {
-  const auto plain = solveMergeBesideEgo("");
+  const std::string first = " --set planner.max_lq_solves=400 --set planner.retry_max_lq_solves=0";
+  const auto plain = solveMergeBesideEgo(first + " --set planner.retry_stage_equilibrium=none");
   ASSERT_EQ(plain.size(), 6u);
   EXPECT_EQ(plain[1], "MaxIterations");
   EXPECT_EQ(plain[4], "400");
   const auto retried =
-      solveMergeBesideEgo(" --set planner.retry_stage_equilibrium=constraint_preserving");
+      solveMergeBesideEgo(first + " --set planner.retry_stage_equilibrium=constraint_preserving");
   ASSERT_EQ(retried.size(), 6u);
   EXPECT_EQ(retried[1], "Converged");
   EXPECT_GT(std::stoi(retried[4]), 400);
+  // planner.retry_max_lq_solves caps the retry on its own: the converged retry above needs more
+  // than 10 LQ solves, so with a cap of 10 it stops at 400 + 10.
+  const auto capped = solveMergeBesideEgo(
+      " --set planner.max_lq_solves=400 --set planner.retry_stage_equilibrium=other"
+      " --set planner.retry_max_lq_solves=10");
+  ASSERT_EQ(capped.size(), 6u);
+  EXPECT_EQ(capped[1], "MaxIterations");
+  EXPECT_EQ(capped[4], "410");
+  // The closed loop's default protocol (configs/sumo/highway.yaml): nash stops at its cap of 50
+  // and the retry under the other concept converges.
+  const auto dflt = solveMergeBesideEgo("");
+  ASSERT_EQ(dflt.size(), 6u);
+  EXPECT_EQ(dflt[1], "Converged");
+  EXPECT_GT(std::stoi(dflt[4]), 50);
+  EXPECT_LE(std::stoi(dflt[4]), 200);
   // Retrying under the concept the solve already uses is no retry.
-  const auto same = solveMergeBesideEgo(" --set planner.retry_stage_equilibrium=nash");
+  const auto same = solveMergeBesideEgo(first + " --set planner.retry_stage_equilibrium=nash");
   ASSERT_EQ(same.size(), 6u);
   EXPECT_EQ(std::vector<std::string>(same.begin(), same.end() - 1),
             std::vector<std::string>(plain.begin(), plain.end() - 1));  // all but the time
