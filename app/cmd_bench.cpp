@@ -103,8 +103,9 @@ int benchPaper(const BenchArgs& a, const CommonOptions& opts) {
   std::ostringstream md;
   md << "Machine: " << machine() << "; " << a.repeat << " repeats, cold start, median.\n\n";
   for (const char* concept_name : {"nash", "constraint_preserving"}) {
-    md << "| Ex | p | concept | status | total (ms) | data (ms) | LQ solves | paper total (s) | "
-          "paper LQ | speed-up |\n|---|---|---|---|---|---|---|---|---|---|\n";
+    md << "| Ex | p | concept | status | total (ms) | data (ms) | LQ solves | stages reused | "
+          "paper total (s) | paper LQ | speed-up "
+          "|\n|---|---|---|---|---|---|---|---|---|---|---|\n";
     double sum_ms = 0;
     for (const auto& c : paperCases()) {
       std::vector<std::string> ov = opts.overrides;
@@ -113,6 +114,7 @@ int benchPaper(const BenchArgs& a, const CommonOptions& opts) {
       std::vector<double> total, data;
       std::string status;
       long lq = 0;
+      double reused = 0.0;  // share of the LQ solves' backward-pass stages not recomputed
       for (int r = 0; r < a.repeat; ++r) {
         SolveJob job;
         try {
@@ -125,12 +127,15 @@ int benchPaper(const BenchArgs& a, const CommonOptions& opts) {
         data.push_back(job.result.stats.time_data);
         status = planner::to_string(job.result.status);
         lq = job.result.stats.lq_solves;
+        const double stages = static_cast<double>(lq) * job.game.problem.horizon;
+        reused = stages > 0 ? 1.0 - static_cast<double>(job.result.stats.lq_stages) / stages : 0.0;
       }
       const double t_ms = 1e3 * median(total), d_ms = 1e3 * median(data);
       sum_ms += t_ms;
       md << "| " << c.example << " | " << c.p_label << " | " << concept_name << " | " << status
          << " | " << std::fixed << std::setprecision(2) << t_ms << " | " << d_ms << " | " << lq
-         << " | " << c.paper_total_s << " | " << c.paper_lq << " | " << std::setprecision(0)
+         << " | " << std::setprecision(0) << 100.0 * reused << " % | " << std::setprecision(2)
+         << c.paper_total_s << " | " << c.paper_lq << " | " << std::setprecision(0)
          << (t_ms > 0 ? 1e3 * c.paper_total_s / t_ms : 0.0) << "x |\n";
       md.unsetf(std::ios::fixed);
       all.push_back({{"example", c.example},
@@ -140,6 +145,7 @@ int benchPaper(const BenchArgs& a, const CommonOptions& opts) {
                      {"median_total_s", median(total)},
                      {"median_data_s", median(data)},
                      {"lq_solves", lq},
+                     {"lq_stages_reused", reused},
                      {"paper_total_s", c.paper_total_s},
                      {"paper_data_s", c.paper_data_s},
                      {"paper_lq_iters", c.paper_lq}});
@@ -277,6 +283,7 @@ int benchScenes(const BenchArgs& a, const CommonOptions& opts) {
   std::map<std::string, int> statuses;
   std::vector<double> ms, lq_conv;
   long lq_total = 0;
+  double stages_all = 0, stages_done = 0;  // backward-pass stages: of all LQ solves, computed
   std::string line;
   for (int n = 1; std::getline(in, line); ++n) {
     if (line.empty()) continue;
@@ -300,6 +307,11 @@ int benchScenes(const BenchArgs& a, const CommonOptions& opts) {
     ++statuses[st];
     ms.push_back(dt_ms);
     lq_total += att.result.stats.lq_solves;
+    if (!att.result.xs.empty()) {
+      stages_all += static_cast<double>(att.result.stats.lq_solves) *
+                    static_cast<double>(att.result.xs.size() - 1);
+      stages_done += static_cast<double>(att.result.stats.lq_stages);
+    }
     if (att.result.status == planner::SolveStatus::Converged)
       lq_conv.push_back(static_cast<double>(att.result.stats.lq_solves));
     if (csv)
@@ -311,14 +323,16 @@ int benchScenes(const BenchArgs& a, const CommonOptions& opts) {
   std::ostringstream st;
   for (const auto& [k, v] : statuses) st << (st.tellp() > 0 ? ", " : "") << k << " " << v;
   std::cout << "Machine: " << machine() << "\n"
-            << "| scenes | statuses | LQ solves | converged: LQ p50 / p95 | solve p50 / p95 / max "
-               "(ms) | total (s) |\n"
-            << "|---|---|---|---|---|---|\n"
+            << "| scenes | statuses | LQ solves | stages reused | converged: LQ p50 / p95 | solve "
+               "p50 / p95 / max (ms) | total (s) |\n"
+            << "|---|---|---|---|---|---|---|\n"
             << std::fixed << std::setprecision(1) << "| " << ms.size() << " | " << st.str() << " | "
-            << lq_total << " | " << sim::percentile(lq_conv, 0.5) << " / "
-            << sim::percentile(lq_conv, 0.95) << " | " << sim::percentile(ms, 0.5) << " / "
-            << sim::percentile(ms, 0.95) << " / " << sim::percentile(ms, 1.0) << " | "
-            << std::setprecision(2) << total / 1000.0 << " |\n";
+            << lq_total << " | "
+            << (stages_all > 0 ? 100.0 * (1.0 - stages_done / stages_all) : 0.0) << " % | "
+            << sim::percentile(lq_conv, 0.5) << " / " << sim::percentile(lq_conv, 0.95) << " | "
+            << sim::percentile(ms, 0.5) << " / " << sim::percentile(ms, 0.95) << " / "
+            << sim::percentile(ms, 1.0) << " | " << std::setprecision(2) << total / 1000.0
+            << " |\n";
   return kExitOk;
 }
 

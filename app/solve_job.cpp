@@ -57,6 +57,9 @@ nlohmann::json solveStats(const SolveJob& job) {
   j["regularised_stages"] = s.regularised_stages;
   j["outer_iterations"] = s.outer_iterations;
   j["lq_solves"] = s.lq_solves;
+  // Backward-pass stages computed over those LQ solves (of lq_solves x knots: an active-set
+  // step recomputes only the stages up to the last knot whose working-set rows changed).
+  j["lq_stages"] = s.lq_stages;
   j["active_constraints"] = s.active_constraints;
   j["time_total_s"] = s.time_total;
   j["time_data_s"] = s.time_data;

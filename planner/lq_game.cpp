@@ -194,6 +194,24 @@ LqGameSolver::LqGameSolver(const LqGameDims& d) : dims_(d) {
   a2_ = Vector::Zero(nx);
   col_knot_.assign(static_cast<size_t>(nc_max + 1), 0);
   col_row_.assign(static_cast<size_t>(nc_max + 1), 0);
+  // resolve() cache. A compressed constraint-to-go has at most nx rows.
+  const auto T1 = static_cast<size_t>(T + 1);
+  Ps_.assign(static_cast<size_t>(N), std::vector<Matrix>(T1, Matrix::Zero(nx, nx)));
+  ps_.assign(static_cast<size_t>(N), std::vector<Vector>(T1, Vector::Zero(nx)));
+  Fs_.assign(static_cast<size_t>(N), std::vector<Matrix>(T1, Matrix::Zero(nx, nx + 1)));
+  nFs_.assign(static_cast<size_t>(N), std::vector<Index>(T1, 0));
+  Ks_.assign(static_cast<size_t>(T), Matrix::Zero(nu, nx));
+  ks_.assign(static_cast<size_t>(T), Vector::Zero(nu));
+  ratio_.assign(static_cast<size_t>(T), 1.0);
+  regs_.assign(static_cast<size_t>(N), std::vector<double>(static_cast<size_t>(T), 0.0));
+  rows_seen_.resize(static_cast<size_t>(N));
+  nrows_seen_.resize(static_cast<size_t>(N));
+  for (Index i = 0; i < N; ++i) {
+    rows_seen_[static_cast<size_t>(i)].assign(
+        T1, Matrix::Zero(d.row_cap[static_cast<size_t>(i)], nx + nu + 1));
+    nrows_seen_[static_cast<size_t>(i)].assign(T1, 0);
+  }
+  cached_low_ = T + 1;
 }
 
 namespace {
@@ -279,8 +297,66 @@ bool LqGameSolver::blocks_valid(const LqGame& g) const {
   return true;
 }
 
+namespace {
+bool same_options(const LqSolverOptions& a, const LqSolverOptions& b) {
+  return a.rank_tol == b.rank_tol && a.feasibility_tol == b.feasibility_tol &&
+         a.singular_tol == b.singular_tol && a.min_hessian_eig == b.min_hessian_eig &&
+         a.exploit_block_structure == b.exploit_block_structure;
+}
+}  // namespace
+
+void LqGameSolver::save_rows(const LqGame& g) {
+  for (size_t i = 0; i < rows_seen_.size(); ++i)
+    for (size_t t = 0; t < rows_seen_[i].size(); ++t) {
+      const Index n = g.nrows[i][t];
+      nrows_seen_[i][t] = n;
+      if (n > 0) rows_seen_[i][t].topRows(n) = g.rows[i][t].topRows(n);
+    }
+}
+
 LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
                              const LqSolverOptions& opt, LqSolution& sol) {
+  const LqStatus st = solve_from(g, concept_kind, opt, sol, dims_.horizon);
+  save_rows(g);
+  have_cache_ = true;
+  cached_concept_ = concept_kind;
+  cached_opt_ = opt;
+  return st;
+}
+
+LqStatus LqGameSolver::resolve(const LqGame& g, StageEquilibrium concept_kind,
+                               const LqSolverOptions& opt, LqSolution& sol) {
+  const Index T = dims_.horizon;
+  Index start = T;
+  if (have_cache_ && concept_kind == cached_concept_ && same_options(opt, cached_opt_)) {
+    // The last knot whose rows differ from the previous solve's (-1: none).
+    Index changed = -1;
+    for (Index t = T; t >= 0 && changed < 0; --t) {
+      const auto ts = static_cast<size_t>(t);
+      for (size_t i = 0; i < rows_seen_.size(); ++i) {
+        const Index n = g.nrows[i][ts];
+        if (n != nrows_seen_[i][ts] ||
+            (n > 0 && g.rows[i][ts].topRows(n) != rows_seen_[i][ts].topRows(n))) {
+          changed = t;
+          break;
+        }
+      }
+    }
+    // Restart at that stage, from V_{changed+1} if the previous solve computed it.
+    start = std::max(changed, cached_low_ - 1);
+  }
+  const LqStatus st = solve_from(g, concept_kind, opt, sol, std::min(start, T));
+  save_rows(g);
+  have_cache_ = true;
+  cached_concept_ = concept_kind;
+  cached_opt_ = opt;
+  return st;
+}
+
+// Backward pass from stage `start` (T: the terminal stage, a full solve; below T the value
+// functions after stage start + 1 come from the cache), forward rollout, multipliers.
+LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind,
+                                  const LqSolverOptions& opt, LqSolution& sol, Index start) {
   const bool cp = concept_kind == StageEquilibrium::ConstraintPreserving;
   const Index T = dims_.horizon, nx = dims_.nx, nu = dims_.nu, N = dims_.num_players();
   sol.status = LqStatus::Ok;
@@ -297,7 +373,21 @@ LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
   };
   double* work = work_.data();
   Index* iwork = iwork_.data();
-  const bool blk = opt.exploit_block_structure && blocks_valid(g);
+  if (start >= T) blk_ = opt.exploit_block_structure && blocks_valid(g);
+  const bool blk = blk_;
+  last_stages_computed_ = 0;
+  // Keeps V_t (every player's value function and constraint-to-go after stage t).
+  auto save_stage = [&](Index t) {
+    const auto ts = static_cast<size_t>(t);
+    for (Index i = 0; i < N; ++i) {
+      const auto s = static_cast<size_t>(i);
+      Ps_[s][ts] = P_[s];
+      ps_[s][ts] = p_[s];
+      nFs_[s][ts] = nF_[s];
+      if (nF_[s] > 0) Fs_[s][ts].topRows(nF_[s]) = F_[s].topRows(nF_[s]);
+    }
+    cached_low_ = t;
+  };
 
   // Compresses player i's constraint-to-go F (nF x (nx+1)); false if inconsistent.
   auto compress_ctg = [&](Index i) {
@@ -314,23 +404,55 @@ LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
     return true;
   };
 
-  // Terminal value functions and constraint-to-go.
-  for (Index i = 0; i < N; ++i) {
-    const auto s = static_cast<size_t>(i);
-    P_[s] = g.HT[s];
-    p_[s] = g.qT[s];
-    const Index nr = g.nrows[s][static_cast<size_t>(T)];
-    const Matrix& rows = g.rows[s][static_cast<size_t>(T)];
-    for (Index r = 0; r < nr; ++r) {
-      F_[s].row(r).head(nx) = rows.row(r).head(nx);
-      F_[s](r, nx) = rows(r, nx + nu);
+  if (start >= T) {
+    // Terminal value functions and constraint-to-go.
+    cached_low_ = T + 1;
+    for (Index i = 0; i < N; ++i) {
+      const auto s = static_cast<size_t>(i);
+      P_[s] = g.HT[s];
+      p_[s] = g.qT[s];
+      const Index nr = g.nrows[s][static_cast<size_t>(T)];
+      const Matrix& rows = g.rows[s][static_cast<size_t>(T)];
+      for (Index r = 0; r < nr; ++r) {
+        F_[s].row(r).head(nx) = rows.row(r).head(nx);
+        F_[s](r, nx) = rows(r, nx + nu);
+      }
+      nF_[s] = nr;
+      if (!compress_ctg(i)) return fail(LqStatus::Infeasible, T, i);
     }
-    nF_[s] = nr;
-    if (!compress_ctg(i)) return fail(LqStatus::Infeasible, T, i);
+    save_stage(T);
+    start = T - 1;
+  } else {
+    // Stages after `start` are the previous solve's: their value functions, policies and
+    // statistics (accumulated as the full backward pass would: counts, max and min).
+    const auto s1 = static_cast<size_t>(start + 1);
+    for (Index i = 0; i < N; ++i) {
+      const auto s = static_cast<size_t>(i);
+      P_[s] = Ps_[s][s1];
+      p_[s] = ps_[s][s1];
+      nF_[s] = nFs_[s][s1];
+      if (nF_[s] > 0) F_[s].topRows(nF_[s]) = Fs_[s][s1].topRows(nF_[s]);
+    }
+    for (Index t = start + 1; t < T; ++t) {
+      const auto ts = static_cast<size_t>(t);
+      sol.K[ts] = Ks_[ts];
+      sol.k[ts] = ks_[ts];
+      sol.min_pivot_ratio = std::min(sol.min_pivot_ratio, ratio_[ts]);
+      for (Index i = 0; i < N; ++i) {
+        const double reg = regs_[static_cast<size_t>(i)][ts];
+        sol.regularisation[static_cast<size_t>(i)][ts] = reg;
+        if (reg > 0.0) {
+          ++sol.regularised_stages;
+          sol.max_regularisation = std::max(sol.max_regularisation, reg);
+        }
+      }
+    }
+    cached_low_ = start + 1;
   }
 
-  for (Index t = T - 1; t >= 0; --t) {
+  for (Index t = start; t >= 0; --t) {
     const auto ts = static_cast<size_t>(t);
+    ++last_stages_computed_;
     const Matrix& A = g.A[ts];
     const Matrix& B = g.B[ts];
     const Vector& c = g.c[ts];
@@ -427,6 +549,7 @@ LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
         }
       }
       sol.regularisation[s][ts] = reg;
+      regs_[s][ts] = reg;
       if (cp) {
         if (reg > 0.0) Qu_[s].block(o, nx + o, mi, mi).diagonal().array() += reg;
         nfree_[s] = own_nullspace(M.topRows(std::max<Index>(rank, 1)), rank, nx + o, mi, piv,
@@ -457,10 +580,13 @@ LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
       return fail(LqStatus::Singular, t, -1);
     }
     sol.min_pivot_ratio = std::min(sol.min_pivot_ratio, ratio);
+    ratio_[ts] = ratio;
     Matrix& K = sol.K[ts];
     Vector& k = sol.k[ts];
     K = R_.topLeftCorner(nu, nx);
     k = R_.col(nx).head(nu);
+    Ks_[ts] = K;
+    ks_[ts] = k;
     Matrix& Acl = Acl_[ts];
     Vector& ccl = ccl_[ts];
     Acl = A;
@@ -549,6 +675,7 @@ LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
       P_[s] = Pnew_.selfadjointView<Eigen::Lower>();
       p_[s] = pnew_;
     }
+    save_stage(t);
   }
 
   // Stage-0 left-over rows must hold at x0.

@@ -91,9 +91,22 @@ class LqGameSolver {
   // whole-horizon KKT conditions (others' policies fixed); the fit's residual is reported.
   LqStatus solve(const LqGame& game, StageEquilibrium concept_kind, const LqSolverOptions& opt,
                  LqSolution& sol);
+  // The same solve, for a game that differs from the one of this solver's previous solve (or
+  // resolve) only in its constraint rows (rows, nrows), as in an active-set method's working
+  // set changes; A, B, c, H, q, HT, qT and x0 must be unchanged (the caller's promise: they
+  // are not compared). The backward pass restarts at the last knot whose rows changed, from
+  // the value functions kept from the previous solve; the result is bit-identical to solve().
+  // Without a usable previous solve (none, another concept or other options) it is solve().
+  LqStatus resolve(const LqGame& game, StageEquilibrium concept_kind, const LqSolverOptions& opt,
+                   LqSolution& sol);
+  // Backward-pass stages the last solve or resolve computed (the rest were reused).
+  Index last_stages_computed() const { return last_stages_computed_; }
   const LqGameDims& dims() const { return dims_; }
 
  private:
+  LqStatus solve_from(const LqGame& game, StageEquilibrium concept_kind, const LqSolverOptions& opt,
+                      LqSolution& sol, Index start);
+  void save_rows(const LqGame& game);
   void recover_multipliers(const LqGame& game, Index player, LqSolution& sol);
   bool constraint_preserving_stage(const LqSolverOptions& opt, double* ratio);
 
@@ -125,6 +138,24 @@ class LqGameSolver {
   Matrix BP_, Wcp_, Ycp_, WYcp_, Gcp_, Pcp_, Dcp_;
   Vector a_, a2_;
   std::vector<Index> col_knot_, col_row_;
+  // Kept from the previous solve for resolve(): per knot t, every player's value function and
+  // constraint-to-go after stage t (V_t; t = T: terminal), the policy, regularisation and
+  // pivot ratio of stage t, and the constraint rows the solve saw. Stages >= cached_low_ hold
+  // results (T + 1: none).
+  std::vector<std::vector<Matrix>> Ps_, Fs_;  // [i][t]
+  std::vector<std::vector<Vector>> ps_;
+  std::vector<std::vector<Index>> nFs_;
+  std::vector<Matrix> Ks_;
+  std::vector<Vector> ks_;
+  std::vector<double> ratio_;
+  std::vector<std::vector<double>> regs_;       // [i][t]
+  std::vector<std::vector<Matrix>> rows_seen_;  // [i][t]
+  std::vector<std::vector<Index>> nrows_seen_;
+  Index cached_low_ = 0;
+  bool have_cache_ = false, blk_ = false;
+  StageEquilibrium cached_concept_ = StageEquilibrium::Nash;
+  LqSolverOptions cached_opt_;
+  Index last_stages_computed_ = 0;
 };
 
 }  // namespace mhgame::planner

@@ -375,6 +375,16 @@ double GameSolver::dual_violation(const GameProblem& p, const LqSolution& s, Ind
 }
 
 SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
+  // Within one active-set run the LQ game changes only in its working-set rows: after the
+  // first LQ solve, the backward pass restarts at the last knot whose rows changed.
+  bool lq_fresh = true;
+  auto solve_lq = [&]() {
+    const LqStatus st = lq_fresh ? lqs_.solve(lq_, opt_.stage_equilibrium, opt_.lq, sol_)
+                                 : lqs_.resolve(lq_, opt_.stage_equilibrium, opt_.lq, sol_);
+    lq_fresh = false;
+    stats_.lq_stages += lqs_.last_stages_computed();
+    return st;
+  };
   for (auto& b : blocked_) std::fill(b.begin(), b.end(), 0);
   hashes_.clear();
   added_.clear();
@@ -417,7 +427,7 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
       }
       build_rows(p);
       const double t0 = now_seconds();
-      const LqStatus st = lqs_.solve(lq_, opt_.stage_equilibrium, opt_.lq, sol_);
+      const LqStatus st = solve_lq();
       stats_.time_lq += now_seconds() - t0;
       ++stats_.lq_solves;
       stats_.regularised_stages += sol_.regularised_stages;
@@ -470,7 +480,7 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
     }
     build_rows(p);
     const double t0 = now_seconds();
-    LqStatus st = lqs_.solve(lq_, opt_.stage_equilibrium, opt_.lq, sol_);
+    LqStatus st = solve_lq();
     // While a batch is being halved because it made the stage system singular, a part that
     // is barely regular (pivot ratio below kBisectPivot) counts as singular too: accepting it
     // would accept a near-singular working set with huge multipliers.

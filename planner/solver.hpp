@@ -76,6 +76,9 @@ struct SolverOptions {
 struct SolveStats {
   Index outer_iterations = 0;
   Index lq_solves = 0;
+  // Backward-pass stages computed over those LQ solves: an active-set step reuses the stages
+  // after the last knot whose working-set rows changed (LqGameSolver::resolve).
+  Index lq_stages = 0;
   Index active_constraints = 0;  // inequality (constraint, knot) pairs in the final working set
   double kkt_residual = 0.0;     // max of the four below and (Nash only) the lq_residual
   double stationarity = 0.0;     // inf-norm of the last LQ step

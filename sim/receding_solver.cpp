@@ -36,6 +36,7 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
       solver_->set_options(options_);
       a.result.stats.outer_iterations += first.outer_iterations;
       a.result.stats.lq_solves += first.lq_solves;
+      a.result.stats.lq_stages += first.lq_stages;
       a.result.stats.time_total += first.time_total;
       a.result.stats.time_data += first.time_data;
       a.result.stats.time_lq += first.time_lq;

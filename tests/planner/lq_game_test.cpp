@@ -561,3 +561,110 @@ TEST(LqGame, AgentBlocksThatDoNotPartitionTheStateAreRejected) {
 }
 
 }  // namespace mhgame::planner
+
+namespace mhgame::planner {
+namespace {
+
+// Everything a solve returns, compared bit for bit.
+void expect_identical(const LqSolution& a, const LqSolution& b, const std::string& where) {
+  ASSERT_EQ(a.status, b.status) << where;
+  EXPECT_EQ(a.failed_stage, b.failed_stage) << where;
+  EXPECT_EQ(a.failed_player, b.failed_player) << where;
+  if (a.status != LqStatus::Ok) return;
+  for (size_t t = 0; t < a.K.size(); ++t) {
+    EXPECT_TRUE(a.K[t] == b.K[t]) << where << " K t " << t;
+    EXPECT_TRUE(a.k[t] == b.k[t]) << where << " k t " << t;
+    EXPECT_TRUE(a.u[t] == b.u[t]) << where << " u t " << t;
+  }
+  for (size_t t = 0; t < a.x.size(); ++t) EXPECT_TRUE(a.x[t] == b.x[t]) << where << " x t " << t;
+  for (size_t i = 0; i < a.mu.size(); ++i) {
+    EXPECT_TRUE(a.mu[i] == b.mu[i]) << where << " mu player " << i;
+    for (size_t t = 0; t < a.lambda[i].size(); ++t)
+      EXPECT_TRUE(a.lambda[i][t] == b.lambda[i][t]) << where << " lambda player " << i;
+    EXPECT_EQ(a.regularisation[i], b.regularisation[i]) << where;
+  }
+  EXPECT_EQ(a.regularised_stages, b.regularised_stages) << where;
+  EXPECT_EQ(a.max_regularisation, b.max_regularisation) << where;
+  EXPECT_EQ(a.min_pivot_ratio, b.min_pivot_ratio) << where;
+  EXPECT_EQ(a.stationarity_residual, b.stationarity_residual) << where;
+}
+
+// resolve() after working-set changes (rows added and dropped at one knot, the terminal knot,
+// no change, a failed solve and the step after it, another concept) against a full solve of
+// the same game by a second solver instance: bit-identical results, and only the stages up to
+// the last changed knot recomputed.
+TEST(LqGame, ResolveAfterRowChangesIsBitIdenticalToAFullSolve) {
+  for (bool block : {true, false}) {
+    for (StageEquilibrium concept_kind :
+         {StageEquilibrium::Nash, StageEquilibrium::ConstraintPreserving}) {
+      for (unsigned seed = 400; seed < 404; ++seed) {
+        std::mt19937 rng(seed);
+        RandomGameSpec sp;
+        sp.nx = 12;
+        sp.m = {2, 2, 2};
+        sp.horizon = 10;
+        const Index T = sp.horizon;
+        LqGameDims d = make_dims(sp, {3, 3, 3});
+        for (Index a = 0; a < 3; ++a) d.agents.push_back({4 * a, 4, 2 * a, 2});
+        LqGame g(d);
+        testing::fill_random_game(rng, sp, g);
+        make_block_diagonal(g, d.agents);
+        testing::add_random_row(rng, g, 0, 3);
+        testing::add_random_row(rng, g, 2, 6);
+        LqSolverOptions opt;
+        opt.exploit_block_structure = block;
+        LqGameSolver inc(d), full(d);
+        LqSolution si(d), sf(d);
+        const std::string tag = std::string(block ? "block " : "dense ") + to_string(concept_kind) +
+                                " seed " + std::to_string(seed);
+        // A first resolve has nothing to reuse: a full solve.
+        inc.resolve(g, concept_kind, opt, si);
+        full.solve(g, concept_kind, opt, sf);
+        expect_identical(si, sf, tag + " first");
+        EXPECT_EQ(inc.last_stages_computed(), T);
+
+        auto step = [&](const std::string& what, Index expect_stages) {
+          inc.resolve(g, concept_kind, opt, si);
+          full.solve(g, concept_kind, opt, sf);
+          expect_identical(si, sf, tag + " " + what);
+          EXPECT_EQ(inc.last_stages_computed(), expect_stages) << tag << " " << what;
+        };
+        testing::add_random_row(rng, g, 1, 5);  // a row added at knot 5: stages 5..0
+        step("add at 5", 6);
+        testing::add_random_row(rng, g, 0, 8);
+        testing::add_random_row(rng, g, 2, 2);  // the last change is at knot 8
+        step("add at 8 and 2", 9);
+        --g.nrows[1][5];  // dropped again
+        step("drop at 5", 6);
+        step("no change", 0);
+        testing::add_random_row(rng, g, 1, T);  // terminal row: the whole pass
+        step("add at T", T);
+        // An inconsistent pair at knot 4 (same gradient, other constant): the solve fails there
+        // and the stages above it stay usable.
+        {
+          Index& n = g.nrows[0][4];
+          testing::add_random_row(rng, g, 0, 4);
+          g.rows[0][4].row(n) = g.rows[0][4].row(n - 1);
+          g.rows[0][4](n, d.nx + d.nu) += 1.0;
+          ++n;
+        }
+        step("inconsistent at 4", 1);
+        EXPECT_EQ(si.status, LqStatus::Infeasible) << tag;
+        g.nrows[0][4] -= 2;
+        step("after the failure", 5);
+        EXPECT_EQ(si.status, LqStatus::Ok) << tag;
+        // Another concept or other options: nothing is reused.
+        const StageEquilibrium other = concept_kind == StageEquilibrium::Nash
+                                           ? StageEquilibrium::ConstraintPreserving
+                                           : StageEquilibrium::Nash;
+        inc.resolve(g, other, opt, si);
+        full.solve(g, other, opt, sf);
+        expect_identical(si, sf, tag + " other concept");
+        EXPECT_EQ(inc.last_stages_computed(), T);
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace mhgame::planner
