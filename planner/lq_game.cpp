@@ -314,14 +314,19 @@ void LqGameSolver::save_rows(const LqGame& g) {
     }
 }
 
-LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
-                             const LqSolverOptions& opt, LqSolution& sol) {
-  const LqStatus st = solve_from(g, concept_kind, opt, sol, dims_.horizon);
+LqStatus LqGameSolver::run(const LqGame& g, StageEquilibrium concept_kind,
+                           const LqSolverOptions& opt, LqSolution& sol, Index start) {
+  const LqStatus st = solve_from(g, concept_kind, opt, sol, start);
   save_rows(g);
   have_cache_ = true;
   cached_concept_ = concept_kind;
   cached_opt_ = opt;
   return st;
+}
+
+LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
+                             const LqSolverOptions& opt, LqSolution& sol) {
+  return run(g, concept_kind, opt, sol, dims_.horizon);
 }
 
 LqStatus LqGameSolver::resolve(const LqGame& g, StageEquilibrium concept_kind,
@@ -345,12 +350,7 @@ LqStatus LqGameSolver::resolve(const LqGame& g, StageEquilibrium concept_kind,
     // Restart at that stage, from V_{changed+1} if the previous solve computed it.
     start = std::max(changed, cached_low_ - 1);
   }
-  const LqStatus st = solve_from(g, concept_kind, opt, sol, std::min(start, T));
-  save_rows(g);
-  have_cache_ = true;
-  cached_concept_ = concept_kind;
-  cached_opt_ = opt;
-  return st;
+  return run(g, concept_kind, opt, sol, std::min(start, T));
 }
 
 // Backward pass from stage `start` (T: the terminal stage, a full solve; below T the value

@@ -104,6 +104,9 @@ class LqGameSolver {
   const LqGameDims& dims() const { return dims_; }
 
  private:
+  // solve_from, then keeps the rows, concept and options for the next resolve().
+  LqStatus run(const LqGame& game, StageEquilibrium concept_kind, const LqSolverOptions& opt,
+               LqSolution& sol, Index start);
   LqStatus solve_from(const LqGame& game, StageEquilibrium concept_kind, const LqSolverOptions& opt,
                       LqSolution& sol, Index start);
   void save_rows(const LqGame& game);
