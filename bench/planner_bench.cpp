@@ -118,19 +118,33 @@ void BM_LqGameSolve(benchmark::State& state) {
   Index active = 0;
   for (const auto& pl : lq.nrows)
     for (Index n : pl) active += n;
-  // Arg 1: block products on the agents' block-diagonal dynamics (the default); 0: dense.
+  // Arg 1: block products on the agents' block-diagonal dynamics (the default); 0: dense;
+  // 2: an active-set step, resolve() after the collision row at knot 26 is dropped or taken
+  // back (the backward pass restarts at knot 26 of 50).
   LqSolverOptions lqo;
   lqo.exploit_block_structure = state.range(0) != 0;
+  const bool resolve = state.range(0) == 2;
+  lqs.solve(lq, StageEquilibrium::Nash, lqo, sol);
+  Index stages = 0;
+  const Index n_with = lq.nrows[3][26];  // the collision row is the last one
   for (auto _ : state) {
-    lqs.solve(lq, StageEquilibrium::Nash, lqo, sol);
+    if (resolve) {
+      Index& n = lq.nrows[3][26];
+      n = n == n_with ? n_with - 1 : n_with;  // the row stays in the buffer
+      lqs.resolve(lq, StageEquilibrium::Nash, lqo, sol);
+    } else {
+      lqs.solve(lq, StageEquilibrium::Nash, lqo, sol);
+    }
+    stages = lqs.last_stages_computed();
     benchmark::DoNotOptimize(sol.x.back().data());
   }
+  state.counters["stages_computed"] = static_cast<double>(stages);
   state.counters["active_rows"] = static_cast<double>(active);
   state.counters["collision_rows"] = static_cast<double>(collision_rows);
   state.counters["lq_residual"] = sol.stationarity_residual;
   state.counters["status_ok"] = sol.status == LqStatus::Ok ? 1 : 0;
 }
-BENCHMARK(BM_LqGameSolve)->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_LqGameSolve)->Arg(1)->Arg(0)->Arg(2)->Unit(benchmark::kMicrosecond);
 
 void BM_SolveExampleA(benchmark::State& state) {
   const double p = static_cast<double>(state.range(0)) / 100.0;

@@ -128,8 +128,6 @@ LqGameSolver::LqGameSolver(const LqGameDims& d) : dims_(d) {
     cap_max = std::max(cap_max, d.row_cap[s]);
     mi_max = std::max(mi_max, d.u_dim[s]);
     nc_max = std::max(nc_max, d.row_cap[s] * (T + 1));
-    P_.push_back(Matrix::Zero(nx, nx));
-    p_.push_back(Vector::Zero(nx));
     F_.push_back(Matrix::Zero(d.row_cap[s] + nx, nx + 1));
     M_.push_back(Matrix::Zero(d.row_cap[s] + nx, nx + nu + 1));
     BiP_.push_back(Matrix::Zero(d.u_dim[s], nx));
@@ -381,8 +379,6 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
     const auto ts = static_cast<size_t>(t);
     for (Index i = 0; i < N; ++i) {
       const auto s = static_cast<size_t>(i);
-      Ps_[s][ts] = P_[s];
-      ps_[s][ts] = p_[s];
       nFs_[s][ts] = nF_[s];
       if (nF_[s] > 0) Fs_[s][ts].topRows(nF_[s]) = F_[s].topRows(nF_[s]);
     }
@@ -409,8 +405,8 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
     cached_low_ = T + 1;
     for (Index i = 0; i < N; ++i) {
       const auto s = static_cast<size_t>(i);
-      P_[s] = g.HT[s];
-      p_[s] = g.qT[s];
+      Ps_[s][static_cast<size_t>(T)] = g.HT[s];
+      ps_[s][static_cast<size_t>(T)] = g.qT[s];
       const Index nr = g.nrows[s][static_cast<size_t>(T)];
       const Matrix& rows = g.rows[s][static_cast<size_t>(T)];
       for (Index r = 0; r < nr; ++r) {
@@ -428,8 +424,6 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
     const auto s1 = static_cast<size_t>(start + 1);
     for (Index i = 0; i < N; ++i) {
       const auto s = static_cast<size_t>(i);
-      P_[s] = Ps_[s][s1];
-      p_[s] = ps_[s][s1];
       nF_[s] = nFs_[s][s1];
       if (nF_[s] > 0) F_[s].topRows(nF_[s]) = Fs_[s][s1].topRows(nF_[s]);
     }
@@ -492,12 +486,12 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
         // row at once (the value update below reuses them), agent block by agent block.
         Matrix &PA = PA_[s], &PB = PB_[s], &G = Gb_[s], &E = Eb_[s];
         Vector& v = vb_[s];
-        const Matrix& P = P_[s];
+        const Matrix& P = Ps_[s][ts + 1];
         if (uniform42_)
-          block_products<4, 2>(dims_.agents, A, B, P, c, p_[s], PA, PB, G, E, v, Btv_);
+          block_products<4, 2>(dims_.agents, A, B, P, c, ps_[s][ts + 1], PA, PB, G, E, v, Btv_);
         else
-          block_products<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, A, B, P, c, p_[s], PA, PB, G,
-                                                         E, v, Btv_);
+          block_products<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, A, B, P, c, ps_[s][ts + 1],
+                                                         PA, PB, G, E, v, Btv_);
         S_.block(o, 0, mi, nu) = H.block(nx + o, nx, mi, nu) + E.middleRows(o, mi);
         R_.block(o, 0, mi, nx) = -H.block(nx + o, 0, mi, nx) - G.middleRows(o, mi);
         R_.col(nx).segment(o, mi) = -g.q[s][ts].segment(nx + o, mi) - Btv_.segment(o, mi);
@@ -509,27 +503,27 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
         }
       } else {
         Matrix& BiP = BiP_[s];
-        BiP.noalias() = B.middleCols(o, mi).transpose() * P_[s];
+        BiP.noalias() = B.middleCols(o, mi).transpose() * Ps_[s][ts + 1];
         S_.block(o, 0, mi, nu) = H.block(nx + o, nx, mi, nu);
         S_.block(o, 0, mi, nu).noalias() += BiP * B;
         R_.block(o, 0, mi, nx) = -H.block(nx + o, 0, mi, nx);
         R_.block(o, 0, mi, nx).noalias() -= BiP * A;
         R_.col(nx).segment(o, mi) = -g.q[s][ts].segment(nx + o, mi);
         R_.col(nx).segment(o, mi).noalias() -= BiP * c;
-        R_.col(nx).segment(o, mi).noalias() -= B.middleCols(o, mi).transpose() * p_[s];
+        R_.col(nx).segment(o, mi).noalias() -= B.middleCols(o, mi).transpose() * ps_[s][ts + 1];
       }
 
       if (cp && !blk) {
         // Constraint-preserving: every player's full control rows of its Q-function.
         Matrix& Qu = Qu_[s];
-        BP_.noalias() = B.transpose() * P_[s];
+        BP_.noalias() = B.transpose() * Ps_[s][ts + 1];
         Qu.leftCols(nx) = H.block(nx, 0, nu, nx);
         Qu.leftCols(nx).noalias() += BP_ * A;
         Qu.middleCols(nx, nu) = H.block(nx, nx, nu, nu);
         Qu.middleCols(nx, nu).noalias() += BP_ * B;
         Qu.col(nx + nu) = g.q[s][ts].tail(nu);
         Qu.col(nx + nu).noalias() += BP_ * c;
-        Qu.col(nx + nu).noalias() += B.transpose() * p_[s];
+        Qu.col(nx + nu).noalias() += B.transpose() * ps_[s][ts + 1];
       }
       // Regularise the player's own control Hessian only if its reduced Hessian is not PD.
       double reg = 0.0;
@@ -657,9 +651,9 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
                                                             qu);
         pnew_.noalias() += K.transpose() * qu;
       } else {
-        tmpnn_.noalias() = P_[s] * Acl;
-        tmpn_ = p_[s];
-        tmpn_.noalias() += P_[s] * ccl;
+        tmpnn_.noalias() = Ps_[s][ts + 1] * Acl;
+        tmpn_ = ps_[s][ts + 1];
+        tmpn_.noalias() += Ps_[s][ts + 1] * ccl;
         // P_t = Hxx + Hux'K + K'(Hux + Huu K) + Acl' P_{t+1} Acl is symmetric: accumulate its
         // lower triangle only (triangular products), then mirror.
         W1_.noalias() = Huu * K;
@@ -672,8 +666,8 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
         if (cross) pnew_.noalias() += Hux.transpose() * k;
         pnew_.noalias() += Acl.transpose() * tmpn_;
       }
-      P_[s] = Pnew_.selfadjointView<Eigen::Lower>();
-      p_[s] = pnew_;
+      Ps_[s][ts] = Pnew_.selfadjointView<Eigen::Lower>();
+      ps_[s][ts] = pnew_;
     }
     save_stage(t);
   }

@@ -114,9 +114,9 @@ class LqGameSolver {
   bool constraint_preserving_stage(const LqSolverOptions& opt, double* ratio);
 
   LqGameDims dims_;
-  // Per player: value function and constraint-to-go (up to nx + cap rows before compression).
-  std::vector<Matrix> P_, F_;
-  std::vector<Vector> p_;
+  // Per player: constraint-to-go (up to nx + cap rows before compression); the value
+  // functions of every stage are Ps_, ps_ below.
+  std::vector<Matrix> F_;
   std::vector<Index> nF_;
   std::vector<Matrix> M_;  // per player, (cap + nx) x (nx + nu + 1)
   std::vector<Index> nM_, rank_;
@@ -141,10 +141,10 @@ class LqGameSolver {
   Matrix BP_, Wcp_, Ycp_, WYcp_, Gcp_, Pcp_, Dcp_;
   Vector a_, a2_;
   std::vector<Index> col_knot_, col_row_;
-  // Kept from the previous solve for resolve(): per knot t, every player's value function and
-  // constraint-to-go after stage t (V_t; t = T: terminal), the policy, regularisation and
-  // pivot ratio of stage t, and the constraint rows the solve saw. Stages >= cached_low_ hold
-  // results (T + 1: none).
+  // Every player's value function and constraint-to-go after stage t (V_t; t = T: terminal),
+  // the policy, regularisation and pivot ratio of stage t, and the constraint rows the solve
+  // saw: the backward pass works in them, and resolve() reuses them. Stages >= cached_low_
+  // hold results of the previous solve (T + 1: none).
   std::vector<std::vector<Matrix>> Ps_, Fs_;  // [i][t]
   std::vector<std::vector<Vector>> ps_;
   std::vector<std::vector<Index>> nFs_;
