@@ -295,14 +295,6 @@ bool LqGameSolver::blocks_valid(const LqGame& g) const {
   return true;
 }
 
-namespace {
-bool same_options(const LqSolverOptions& a, const LqSolverOptions& b) {
-  return a.rank_tol == b.rank_tol && a.feasibility_tol == b.feasibility_tol &&
-         a.singular_tol == b.singular_tol && a.min_hessian_eig == b.min_hessian_eig &&
-         a.exploit_block_structure == b.exploit_block_structure;
-}
-}  // namespace
-
 void LqGameSolver::save_rows(const LqGame& g) {
   for (size_t i = 0; i < rows_seen_.size(); ++i)
     for (size_t t = 0; t < rows_seen_[i].size(); ++t) {
@@ -331,7 +323,7 @@ LqStatus LqGameSolver::resolve(const LqGame& g, StageEquilibrium concept_kind,
                                const LqSolverOptions& opt, LqSolution& sol) {
   const Index T = dims_.horizon;
   Index start = T;
-  if (have_cache_ && concept_kind == cached_concept_ && same_options(opt, cached_opt_)) {
+  if (have_cache_ && concept_kind == cached_concept_ && opt == cached_opt_) {
     // The last knot whose rows differ from the previous solve's (-1: none).
     Index changed = -1;
     for (Index t = T; t >= 0 && changed < 0; --t) {

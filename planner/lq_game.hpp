@@ -82,6 +82,13 @@ struct LqSolverOptions {
   bool exploit_block_structure = true;
 };
 
+// Every field (resolve() reuses a previous solve only under equal options): keep in step.
+inline bool operator==(const LqSolverOptions& a, const LqSolverOptions& b) {
+  return a.rank_tol == b.rank_tol && a.feasibility_tol == b.feasibility_tol &&
+         a.singular_tol == b.singular_tol && a.min_hessian_eig == b.min_hessian_eig &&
+         a.exploit_block_structure == b.exploit_block_structure;
+}
+
 class LqGameSolver {
  public:
   LqGameSolver() = default;

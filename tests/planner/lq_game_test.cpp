@@ -661,6 +661,12 @@ TEST(LqGame, ResolveAfterRowChangesIsBitIdenticalToAFullSolve) {
         full.solve(g, other, opt, sf);
         expect_identical(si, sf, tag + " other concept");
         EXPECT_EQ(inc.last_stages_computed(), T);
+        LqSolverOptions tighter = opt;
+        tighter.feasibility_tol *= 0.5;
+        inc.resolve(g, other, tighter, si);
+        full.solve(g, other, tighter, sf);
+        expect_identical(si, sf, tag + " other options");
+        EXPECT_EQ(inc.last_stages_computed(), T);
       }
     }
   }
