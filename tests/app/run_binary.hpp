@@ -1,8 +1,11 @@
 #pragma once
 // Runs the built `mhgame` binary as a user would and captures its exit code and output.
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 #include <unistd.h>
+
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -27,6 +30,25 @@ inline std::string makeTempDir(const std::string& tag) {
   char* p = mkdtemp(tmpl.data());
   return p ? std::string(p) : std::string();
 }
+
+/// A temporary directory removed when it goes out of scope, unless the running test has
+/// failed or MHGAME_KEEP_TEST_DIRS is set: a failed run's outputs stay under /tmp to inspect.
+class ScopedTempDir {
+ public:
+  explicit ScopedTempDir(const std::string& tag) : path_(makeTempDir(tag)) {}
+  ScopedTempDir(const ScopedTempDir&) = delete;
+  ScopedTempDir& operator=(const ScopedTempDir&) = delete;
+  ~ScopedTempDir() {
+    if (path_.empty() || ::testing::Test::HasFailure() || std::getenv("MHGAME_KEEP_TEST_DIRS"))
+      return;
+    std::error_code ec;
+    std::filesystem::remove_all(path_, ec);
+  }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
 
 /// `args` is appended to the binary path as shell words (quote them yourself where needed).
 inline RunResult runMhgame(const std::string& args) {

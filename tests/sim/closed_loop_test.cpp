@@ -9,6 +9,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
@@ -19,9 +20,9 @@
 namespace mhgame::sim {
 namespace {
 
-using mhgame::testing::makeTempDir;
 using mhgame::testing::readFile;
 using mhgame::testing::runMhgame;
+using mhgame::testing::ScopedTempDir;
 
 std::string scenario(const std::string& name) {
   return std::string(MHGAME_TEST_DATA_DIR) + "/sim/scenarios/" + name + ".yaml";
@@ -30,6 +31,7 @@ std::string scenario(const std::string& name) {
 struct EpisodeRun {
   int code;
   std::string err;
+  std::shared_ptr<ScopedTempDir> tmp;  // removed with the last copy unless the test failed
   std::string dir;
   nlohmann::json summary;
   std::vector<std::vector<std::string>> steps;  // rows of steps.csv, header first
@@ -46,7 +48,8 @@ struct EpisodeRun {
 EpisodeRun runConfig(const std::string& config, const std::string& tag,
                      const std::string& extra = "") {
   EpisodeRun r;
-  r.dir = makeTempDir(tag);
+  r.tmp = std::make_shared<ScopedTempDir>(tag);
+  r.dir = r.tmp->path();
   auto res = runMhgame("run " + config + " --no-plot --out " + r.dir + " " + extra);
   r.code = res.code;
   r.err = res.err + res.out;
@@ -300,7 +303,8 @@ TEST(ClosedLoop, RecordedScenesResolveToTheRunsSolverResults) {
 // must end in the ego's lane and avoid it. `mhgame bench scenes` on it with the overrides `set`:
 // the cells of its one CSV row (t, status, warm, outer_iterations, lq_solves, solve_ms).
 std::vector<std::string> solveMergeBesideEgo(const std::string& set) {
-  const std::string out = makeTempDir("merge-beside-ego") + "/bench.csv";
+  const ScopedTempDir tmp("merge-beside-ego");
+  const std::string out = tmp.path() + "/bench.csv";
   const auto r = runMhgame("bench scenes " + std::string(MHGAME_SOURCE_DIR) +
                            "/tests/sim/data/merge-beside-ego.jsonl" + set + " --out " + out);
   EXPECT_EQ(r.code, 0) << r.err << r.out;
@@ -428,7 +432,8 @@ TEST(ClosedLoop, ForcedOverlapIsDetectedByOurCheck) {
 
 TEST(ClosedLoop, SameSeedSameStepsDifferentSeedDifferentTraffic) {
   const std::string args = "--set episode.duration_s=6 --set ego.depart_time=20";
-  const std::string da = makeTempDir("da"), db = makeTempDir("db"), dc = makeTempDir("dc");
+  const ScopedTempDir ta("da"), tb("db"), tc("dc");
+  const std::string &da = ta.path(), &db = tb.path(), &dc = tc.path();
   const std::string base =
       "run " + std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml --no-plot ";
   ASSERT_EQ(runMhgame(base + "--seed 5 --out " + da + " " + args).code, 0);
@@ -442,14 +447,16 @@ TEST(ClosedLoop, SameSeedSameStepsDifferentSeedDifferentTraffic) {
 }
 
 TEST(ClosedLoop, MissingNetworkIsAnInputError) {
-  auto r = runMhgame("run " + scenario("free-road") + " --no-plot --out " + makeTempDir("x") +
+  const ScopedTempDir tmp("x");
+  auto r = runMhgame("run " + scenario("free-road") + " --no-plot --out " + tmp.path() +
                      " --set sumo.network=/nonexistent/net.xml");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("/nonexistent/net.xml"), std::string::npos) << r.err;
 }
 
 TEST(ClosedLoop, EgoRouteNotOnTheNetworkIsAnInputError) {
-  auto r = runMhgame("run " + scenario("free-road") + " --no-plot --out " + makeTempDir("x") +
+  const ScopedTempDir tmp("x");
+  auto r = runMhgame("run " + scenario("free-road") + " --no-plot --out " + tmp.path() +
                      " --set ego.route=[nowhere]");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("nowhere"), std::string::npos) << r.err;
@@ -474,7 +481,8 @@ TEST(ClosedLoop, EgoNeverInsertedEndsWithARecordedReason) {
 }
 
 TEST(ClosedLoop, SigintFlushesOutputsWithEndReason) {
-  const std::string dir = makeTempDir("sigint");
+  const ScopedTempDir tmp("sigint");
+  const std::string& dir = tmp.path();
   const pid_t pid = fork();
   ASSERT_GE(pid, 0);
   if (pid == 0) {
