@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -75,6 +76,113 @@ PlayerCost ownCost(const AgentSpec& a, Index x_off, Index u_off) {
     c.add_running(a.lane_weight, make_lane_tracking(x_off + DoubleIntegrator::kLat, a.lane_center),
                   a.lane_from_stage);
   return c;
+}
+
+// The cold-start guess when some agent follows a leader: every agent coasts (zero controls),
+// except that an agent with following constraints brakes, stage by stage, as little as it can
+// while (1) each following row holds at the next knot and (2) braking from there at half its
+// strongest deceleration (kGuessBrakeShare of its a_long lower bound; kGuessBrake without one)
+// until it matches the leader's speed keeps the row at the knot where the speeds match (leaders
+// first: an agent's leader moves before it). It brakes no harder than its a_long lower bound
+// and not below its v_long lower bound. A coasting guess runs the follower into its leader:
+// the unconstrained step from it violates the following rows at most knots, and the active set
+// starts in phase 1 with all of them.
+constexpr double kGuessBrakeShare = 0.5;
+constexpr double kGuessBrake = 3.0;  // m/s^2
+
+void followingGuess(const std::vector<const AgentSpec*>& specs,
+                    const std::map<std::string, Index>& index_of, const MultiHypothesisScene& scene,
+                    GameProblem& prob) {
+  const Index n = static_cast<Index>(specs.size());
+  bool any = false;
+  for (const AgentSpec* s : specs) any = any || !s->follow.empty();
+  if (!any) return;
+  // Followers after the agents they follow (a chain is ordered; a cycle keeps index order).
+  std::vector<Index> order;
+  std::vector<int> mark(static_cast<size_t>(n), 0);  // 0 new, 1 visiting, 2 placed
+  auto place = [&](Index a, auto&& self) -> void {
+    if (mark[static_cast<size_t>(a)] != 0) return;
+    mark[static_cast<size_t>(a)] = 1;
+    for (const auto& f : specs[static_cast<size_t>(a)]->follow) {
+      auto it = index_of.find(f.leader);
+      if (it != index_of.end()) self(it->second, self);
+    }
+    mark[static_cast<size_t>(a)] = 2;
+    order.push_back(a);
+  };
+  for (Index a = 0; a < n; ++a) place(a, place);
+
+  const DoubleIntegrator di(scene.integrator);
+  const Index T = scene.knots;
+  const double dt = scene.dt;
+  InitialGuess& guess = prob.guess;
+  guess.kind = InitialGuess::Kind::Trajectory;
+  guess.xs.assign(static_cast<size_t>(T + 1), prob.x0);
+  guess.us.assign(static_cast<size_t>(T), Vector::Zero(prob.dynamics.control_dim()));
+  Vector xa(4), xn(4), u(2);
+  for (Index t = 0; t < T; ++t) {
+    const auto ts = static_cast<size_t>(t);
+    const Vector& x = guess.xs[ts];
+    Vector& next = guess.xs[ts + 1];
+    for (Index a : order) {
+      const AgentSpec& s = *specs[static_cast<size_t>(a)];
+      const Index xo = prob.dynamics.state_offset(a), uo = prob.dynamics.control_offset(a);
+      xa = x.segment(xo, 4);
+      u.setZero();
+      if (!s.follow.empty()) {
+        double a_lo = -std::numeric_limits<double>::infinity();
+        double v_lo = -std::numeric_limits<double>::infinity();
+        for (const auto& b : s.bounds) {
+          if (b.component == Component::kALong) a_lo = std::max(a_lo, b.lo);
+          if (b.component == Component::kVLong) v_lo = std::max(v_lo, b.lo);
+        }
+        const double brake =
+            std::isfinite(a_lo) && a_lo < 0 ? -kGuessBrakeShare * a_lo : kGuessBrake;
+        auto keeps = [&](double ul) {  // conditions (1) and (2) with u_long = ul
+          u(1) = ul;
+          di.step(xa, u, dt, xn);
+          const double p = xn(DoubleIntegrator::kLong), v = xn(DoubleIntegrator::kVLong);
+          for (const auto& f : s.follow) {
+            const Index lo = prob.dynamics.state_offset(index_of.at(f.leader));
+            const double pl = next(lo + DoubleIntegrator::kLong);
+            const double vl = next(lo + DoubleIntegrator::kVLong);
+            auto req = [&](Index k) {
+              k = std::min(k, T);
+              return f.relaxed.empty() ? f.gap : std::min(f.gap, f.relaxed[static_cast<size_t>(k)]);
+            };
+            if (pl - p - f.headway * v < req(t + 1)) return false;
+            if (v > vl) {
+              const double tau = (v - vl) / brake;
+              const double closing = (v - vl) * (v - vl) / (2.0 * brake);
+              const auto k_end = t + 1 + static_cast<Index>(std::ceil(tau / dt));
+              if (pl - p - closing - f.headway * vl < req(k_end)) return false;
+            }
+          }
+          return true;
+        };
+        double u_lo = std::isfinite(a_lo) ? std::min(a_lo, 0.0) : -10.0 * brake;
+        if (std::isfinite(v_lo) && xa(DoubleIntegrator::kVLong) + dt * u_lo < v_lo)
+          u_lo = std::min(0.0, (v_lo - xa(DoubleIntegrator::kVLong)) / dt);
+        double ul = 0.0;
+        if (!keeps(0.0)) {
+          if (!keeps(u_lo)) {
+            ul = u_lo;
+          } else {  // the largest u_long in [u_lo, 0] that keeps them (monotone in u_long)
+            double lo = u_lo, hi = 0.0;
+            for (int it = 0; it < 40; ++it) {
+              const double mid = 0.5 * (lo + hi);
+              (keeps(mid) ? lo : hi) = mid;
+            }
+            ul = lo;
+          }
+        }
+        u(1) = ul;
+      }
+      di.step(xa, u, dt, xn);
+      next.segment(xo, 4) = xn;
+      guess.us[ts].segment(uo, 2) = u;
+    }
+  }
 }
 
 }  // namespace
@@ -312,6 +420,8 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
       }
     }
   }
+  if (prob.guess.kind == InitialGuess::Kind::None && scene.follow_guess)
+    followingGuess(specs, index_of, scene, prob);
   prob.validate();
   return g;
 }

@@ -110,6 +110,10 @@ struct MultiHypothesisScene {
   /// zero-order hold the controls add dt^2/2 times the relative acceleration). 0: off (the
   /// paper's scenes).
   double collision_recovery_s = 0.0;
+  /// With no guess_state anywhere, an agent with following constraints starts (cold) from a
+  /// rollout that brakes as little as keeps them, the others coasting; false: every agent
+  /// coasts (zero controls).
+  bool follow_guess = true;
   AgentSpec ego;                       ///< agent "ego", always agent 0
   std::vector<OtherAgentSpec> others;  ///< agents 1..N-1 in this order
 };

@@ -206,6 +206,7 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   sc.dt = pc.knot_dt;
   sc.integrator = planner::Integrator::ZeroOrderHold;
   sc.collision_recovery_s = pc.collision_recovery_s;
+  sc.follow_guess = pc.follow_guess;
 
   // The ego.
   const RoadSection& sec = frame.sectionAt(ego.road.s);

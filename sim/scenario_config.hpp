@@ -118,6 +118,9 @@ struct PlannerSection {
   /// When the ego is closer than the headway gap (a cut-in, a merge), the gap it must keep is
   /// relaxed to the present one and must grow back at this rate (m per s of the horizon).
   double follow_recovery_mps = 2.0;
+  /// A replan that cannot be warm-started starts from a rollout in which the ego brakes as
+  /// little as keeps its following gap (the cars coasting); false: everyone coasts.
+  bool follow_guess = true;
   /// Least deceleration of the braking fallback (m/s^2); it brakes harder when stopping behind
   /// the leader in its lane (or the end of an ending lane) requires it.
   double fallback_min_decel = 0.5;

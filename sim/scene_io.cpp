@@ -128,6 +128,7 @@ json sceneToJson(const MultiHypothesisScene& s) {
   j["integrator"] = s.integrator == Integrator::ExplicitEuler ? "explicit_euler" : "zoh";
   j["collision_distance"] = s.collision_distance;
   j["collision_recovery_s"] = s.collision_recovery_s;
+  j["follow_guess"] = s.follow_guess;
   j["ego"] = agentToJson(s.ego);
   j["others"] = json::array();
   for (const auto& o : s.others) {
@@ -157,6 +158,8 @@ MultiHypothesisScene sceneFromJson(const json& j) {
                              integ + "'");
   s.collision_distance = get<double>(j, "collision_distance", "scene");
   s.collision_recovery_s = get<double>(j, "collision_recovery_s", "scene");
+  if (j.contains("follow_guess"))  // scenes recorded before it existed: the default
+    s.follow_guess = get<bool>(j, "follow_guess", "scene");
   s.ego = agentFromJson(j.at("ego"), "scene.ego");
   const json& others = j.at("others");
   for (size_t k = 0; k < others.size(); ++k) {

@@ -266,6 +266,75 @@ TEST(MultiHypothesisGame, RelaxedFollowingGapRecoversAtItsRate) {
   EXPECT_THROW(buildGame(s), InvalidProblem);
 }
 
+// The cold-start guess of an ego closing at 10 m/s on a leader 40 m ahead (1 s headway, 7 m
+// gap: 20 m of the row's 27 m now, 7 m needed): the ego must brake before the gap is gone, as a
+// coasting guess does not. Oracles, on the guess itself: the following row p_long(L) - p_long(E)
+// - h v(E) >= 7 at every knot, the dynamics of the problem (each knot the step of the last), the
+// leader coasting, the ego braking only longitudinally and within its a_long bound.
+TEST(MultiHypothesisGame, ColdGuessBrakesToKeepTheFollowingGap) {
+  MultiHypothesisScene s = egoAt20();
+  OtherAgentSpec leader = carAt20("leader", 0.0, 40.0);
+  leader.spec.state[3] = 10.0;
+  leader.spec.speed_target = 10.0;
+  s.others = {leader};
+  const double gap = 7.0, headway = 1.0;
+  s.ego.follow.push_back({"leader", gap, headway, {}});
+  s.ego.bounds = {{Component::kVLong, 0.0, 40.0}, {Component::kALong, -6.0, 3.0}};
+  const auto g = buildGame(s);
+  const InitialGuess& guess = g.problem.guess;
+  ASSERT_EQ(guess.kind, InitialGuess::Kind::Trajectory);
+  ASSERT_EQ(guess.xs.size(), static_cast<size_t>(s.knots + 1));
+  ASSERT_EQ(guess.us.size(), static_cast<size_t>(s.knots));
+  EXPECT_TRUE(guess.xs[0].isApprox(g.problem.x0));
+  Vector next(8);
+  double hardest = 0.0;
+  for (Index t = 0; t < s.knots; ++t) {
+    const auto ts = static_cast<size_t>(t);
+    g.problem.dynamics.step(guess.xs[ts], guess.us[ts], s.dt, next);
+    EXPECT_LE((next - guess.xs[ts + 1]).cwiseAbs().maxCoeff(), 1e-12) << "knot " << t + 1;
+    const Vector& u = guess.us[ts];
+    EXPECT_EQ(u(0), 0.0);              // ego: no lateral control
+    EXPECT_EQ(u.tail(2).norm(), 0.0);  // the leader coasts
+    EXPECT_LE(u(1), 0.0);              // never faster than coasting
+    EXPECT_GE(u(1), -6.0);             // within the a_long bound
+    hardest = std::min(hardest, u(1));
+    const Vector& x = guess.xs[ts + 1];
+    EXPECT_GE(x(5) - x(1) - headway * x(3), gap - 1e-9) << "knot " << t + 1;
+  }
+  EXPECT_LT(hardest, -1.0);  // it did brake
+  // The solve from it keeps the rows too.
+  GameSolver solver(g.problem);
+  const SolveResult r = solver.solve(g.problem);
+  ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
+  for (Index t = 1; t <= s.knots; ++t) {
+    const Vector& x = r.xs[static_cast<size_t>(t)];
+    EXPECT_GE(x(5) - x(1) - headway * x(3), gap - 1e-6) << "knot " << t;
+  }
+  // Switched off, or with no following constraint, the solver's own cold start (coasting).
+  s.follow_guess = false;
+  EXPECT_EQ(buildGame(s).problem.guess.kind, InitialGuess::Kind::None);
+  s.follow_guess = true;
+  s.ego.follow.clear();
+  EXPECT_EQ(buildGame(s).problem.guess.kind, InitialGuess::Kind::None);
+}
+
+// Closer than its brake allows (the row at 8 m of 7 m needed, closing at 10 m/s): the guess
+// brakes at the a_long bound, the hardest it may, and the v_long bound keeps it from reversing.
+TEST(MultiHypothesisGame, ColdGuessBrakesNoHarderThanItsBounds) {
+  MultiHypothesisScene s = egoAt20();
+  OtherAgentSpec leader = carAt20("leader", 0.0, 28.0);
+  leader.spec.state[3] = 0.0;  // stopped
+  leader.spec.speed_target = 0.0;
+  s.others = {leader};
+  s.ego.follow.push_back({"leader", 7.0, 1.0, {}});
+  s.ego.bounds = {{Component::kVLong, 0.0, 40.0}, {Component::kALong, -6.0, 3.0}};
+  const InitialGuess guess = buildGame(s).problem.guess;
+  ASSERT_EQ(guess.kind, InitialGuess::Kind::Trajectory);
+  EXPECT_NEAR(guess.us[0](1), -6.0, 1e-9);
+  for (const Vector& x : guess.xs) EXPECT_GE(x(3), -1e-12);
+  EXPECT_NEAR(guess.xs.back()(3), 0.0, 1e-12);  // stopped, not reversing
+}
+
 // An ending lane: the ego alone, in a lane at p_lat = 0 that ends at p_long = 100, with lane
 // cost keeping it there. The bound p_lat >= 1.75 + 0.5 - slope * max(0, 100 - s_t), where s_t is
 // the present speed's prediction, must hold at every knot (the oracle: the bound evaluated
