@@ -279,7 +279,7 @@ int benchScenes(const BenchArgs& a, const CommonOptions& opts) {
   sim::RecedingHorizonSolver rhs(
       sim::toSolverOptions(cfg.planner.solver),
       static_cast<planner::Index>(std::lround(cfg.planner.replan_period_s / cfg.planner.knot_dt)),
-      sim::retryOptions(cfg.planner));
+      sim::retryOptions(cfg.planner), cfg.planner.retry_sticky);
   std::map<std::string, int> statuses;
   std::vector<double> ms, lq_conv;
   long lq_total = 0;

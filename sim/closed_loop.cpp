@@ -354,7 +354,7 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
     rhs_.emplace(
         toSolverOptions(cfg_.planner.solver),
         static_cast<Index>(std::lround(cfg_.planner.replan_period_s / cfg_.planner.knot_dt)),
-        retryOptions(cfg_.planner));
+        retryOptions(cfg_.planner), cfg_.planner.retry_sticky);
   // A problem the builder or solver rejects is a failed solve: the fallback keeps the ego
   // safe, and the message is logged.
   RecedingHorizonSolver::Attempt attempt = rhs_->solve(ps.scene, ps.key);

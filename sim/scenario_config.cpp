@@ -99,6 +99,7 @@ void describe(V& v, PlannerSection& c) {
                          {"nash", RetryConcept::kNash},
                          {"constraint_preserving", RetryConcept::kConstraintPreserving}}});
   v("retry_max_lq_solves", c.retry_max_lq_solves, Range<int>{0, 10000000});
+  v("retry_sticky", c.retry_sticky);
   v("accel_lat_weight", c.accel_lat_weight, Above<double>{0.0, 1e9});
   v("accel_long_weight", c.accel_long_weight, Above<double>{0.0, 1e9});
   v("speed_weight", c.speed_weight, kWeight);

@@ -102,6 +102,10 @@ struct PlannerSection {
   RetryConcept retry_stage_equilibrium = RetryConcept::kOther;
   /// LQ-solve cap of the retried solve; 0: the same as planner.max_lq_solves.
   int retry_max_lq_solves = 150;
+  /// After a replan that converged only under the retry's concept, the next replan warm-started
+  /// from it is solved under that concept first (then under the first one if it fails). Off by
+  /// default: on highway seeds 1-20 it is 15 % faster but has a fifth more fallbacks (README).
+  bool retry_sticky = false;
   /// Ego costs: u' diag(accel_lat_weight, accel_long_weight) u + speed_weight (v - v*)^2 +
   /// lane_weight (d - centre of the nearest or target lane)^2.
   double accel_lat_weight = 4;
