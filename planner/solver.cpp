@@ -880,6 +880,10 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
       rollout(p, alpha);
     }
     stats_.min_step_length = std::min(stats_.min_step_length, alpha);
+#ifdef MHGAME_SOLVER_TRACE
+    std::fprintf(stderr, "  line search: phi0 %.3e alpha %.3e accepted %d\n", phi0, alpha,
+                 accepted ? 1 : 0);
+#endif
     std::swap(xbar_, xtrial_);
     std::swap(ubar_, utrial_);
   }

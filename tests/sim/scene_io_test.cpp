@@ -19,6 +19,7 @@ MultiHypothesisScene everyField() {
   s.integrator = planner::Integrator::ZeroOrderHold;
   s.collision_distance = 2.7;
   s.collision_recovery_s = 2.0;
+  s.follow_guess = false;  // not the default: must round-trip
   s.ego.state = {0.1, 3.0, 0.0, 27.3};
   s.ego.guess_state = {0.1, 3.0, 0.0, 25.0};
   s.ego.control_weights = {4.0, 1.0};
@@ -68,6 +69,11 @@ TEST(SceneIo, EveryFieldRoundTripsExactly) {
   EXPECT_FALSE(r.others[1].p.has_value());
   EXPECT_EQ(*r.others[0].politeness, 1.5);
   EXPECT_FALSE(r.others[0].avoids_ego);
+  EXPECT_FALSE(r.follow_guess);
+  // A scene recorded before follow_guess existed reads with the default (true).
+  nlohmann::json old = j;
+  old.erase("follow_guess");
+  EXPECT_TRUE(sceneFromJson(old).follow_guess);
   // The same game: same constraints, same initial state.
   const auto ga = planner::buildGame(s), gb = planner::buildGame(r);
   EXPECT_EQ(ga.problem.constraints.size(), gb.problem.constraints.size());
