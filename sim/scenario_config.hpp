@@ -75,8 +75,8 @@ inline SolverSection closedLoopSolverDefaults() {
   s.max_outer_iterations = 20;
   // A first solve that has not converged after 50 LQ solves is retried under the other stage
   // concept (PlannerSection::retry_stage_equilibrium) with 150 more: on highway seeds 1-20,
-  // 251 fallbacks in 6000 replans at 4.3x real time, against 791 at 2.0x with one solve of at
-  // most 400 (README, closed-loop bench).
+  // 251 fallbacks in 6000 replans at 4.3x real time (170 at 6.2x with planner.follow_guess),
+  // against 791 at 2.0x with one solve of at most 400 (README, closed-loop bench).
   s.max_lq_solves = 50;
   s.tolerance = 1e-4;
   s.bisect_singular_batches = true;
