@@ -112,6 +112,26 @@ void followingGuess(const std::vector<const AgentSpec*>& specs,
   };
   for (Index a = 0; a < n; ++a) place(a, place);
 
+  // Per follower, once: its bounds, its brake and its leaders' state offsets.
+  struct Follower {
+    double a_lo = -std::numeric_limits<double>::infinity();
+    double v_lo = -std::numeric_limits<double>::infinity();
+    double brake = kGuessBrake;
+    std::vector<Index> leader_offset;  // per following constraint
+  };
+  std::vector<Follower> followers(static_cast<size_t>(n));
+  for (Index a = 0; a < n; ++a) {
+    const AgentSpec& s = *specs[static_cast<size_t>(a)];
+    Follower& fo = followers[static_cast<size_t>(a)];
+    for (const auto& b : s.bounds) {
+      if (b.component == Component::kALong) fo.a_lo = std::max(fo.a_lo, b.lo);
+      if (b.component == Component::kVLong) fo.v_lo = std::max(fo.v_lo, b.lo);
+    }
+    if (std::isfinite(fo.a_lo) && fo.a_lo < 0) fo.brake = -kGuessBrakeShare * fo.a_lo;
+    for (const auto& f : s.follow)
+      fo.leader_offset.push_back(prob.dynamics.state_offset(index_of.at(f.leader)));
+  }
+
   const DoubleIntegrator di(scene.integrator);
   const Index T = scene.knots;
   const double dt = scene.dt;
@@ -130,20 +150,15 @@ void followingGuess(const std::vector<const AgentSpec*>& specs,
       xa = x.segment(xo, 4);
       u.setZero();
       if (!s.follow.empty()) {
-        double a_lo = -std::numeric_limits<double>::infinity();
-        double v_lo = -std::numeric_limits<double>::infinity();
-        for (const auto& b : s.bounds) {
-          if (b.component == Component::kALong) a_lo = std::max(a_lo, b.lo);
-          if (b.component == Component::kVLong) v_lo = std::max(v_lo, b.lo);
-        }
-        const double brake =
-            std::isfinite(a_lo) && a_lo < 0 ? -kGuessBrakeShare * a_lo : kGuessBrake;
+        const Follower& fo = followers[static_cast<size_t>(a)];
+        const double a_lo = fo.a_lo, v_lo = fo.v_lo, brake = fo.brake;
         auto keeps = [&](double ul) {  // conditions (1) and (2) with u_long = ul
           u(1) = ul;
           di.step(xa, u, dt, xn);
           const double p = xn(DoubleIntegrator::kLong), v = xn(DoubleIntegrator::kVLong);
-          for (const auto& f : s.follow) {
-            const Index lo = prob.dynamics.state_offset(index_of.at(f.leader));
+          for (size_t j = 0; j < s.follow.size(); ++j) {
+            const auto& f = s.follow[j];
+            const Index lo = fo.leader_offset[j];
             const double pl = next(lo + DoubleIntegrator::kLong);
             const double vl = next(lo + DoubleIntegrator::kVLong);
             auto req = [&](Index k) {
