@@ -427,7 +427,14 @@ void Episode::command() {
   const auto x = plan_.at(t_next);
   last_accel_ = plan_.controlAt(session_->time());
   const RoadState rs{x[1], x[0], x[3], x[2]};
-  const WorldState w = frame_->toWorld(rs);
+  WorldState w = frame_->toWorld(rs);
+  // A car turns only as it moves: the heading turns by at most the distance its centre moves
+  // over kMinTurnRadius. Without this, a lateral command at a standstill (the planned
+  // velocity's direction is then that of a few cm/s) turned the car by 13 degrees in one step,
+  // and SUMO read the front bumper's sideways jump as 5 m/s.
+  constexpr double kMinTurnRadius = 5.0;  // m, a passenger car's
+  const double moved = std::hypot(w.x - ego_.world.x, w.y - ego_.world.y);
+  w.heading = turnToward(ego_.world.heading, w.heading, moved / kMinTurnRadius);
   last_cmd_ = toSumoPose({w.x, w.y, w.heading}, cfg_.ego.length);
   session_->moveTo(kEgoId, {w.x, w.y, w.heading}, cfg_.ego.length);
 }

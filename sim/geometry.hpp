@@ -61,6 +61,14 @@ inline double wrapAngle(double a) {
   return a - kPi;
 }
 
+/// Turns the heading `from` toward `to` by at most `max_turn` (rad, >= 0) the short way round:
+/// `to` itself when it is within reach, else `from` turned by `max_turn`, wrapped to (-pi, pi].
+inline double turnToward(double from, double to, double max_turn) {
+  const double delta = wrapAngle(to - from);
+  if (std::abs(delta) <= max_turn) return to;
+  return wrapAngle(from + std::copysign(max_turn, delta));
+}
+
 /// Mathematical heading (rad, CCW from +x) to SUMO's navigation angle (deg, 0 = north, CW), [0,
 /// 360).
 inline double navigationDegFromHeading(double heading) {

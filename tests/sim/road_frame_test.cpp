@@ -234,5 +234,16 @@ TEST(SumoPose, NavigationAnglesAndFrontBumper) {
   }
 }
 
+TEST(SumoPose, TurnTowardIsRateLimitedTheShortWayRound) {
+  EXPECT_NEAR(turnToward(0.0, 0.3, 0.5), 0.3, 1e-15);    // within the limit: the target
+  EXPECT_NEAR(turnToward(0.0, 0.3, 0.1), 0.1, 1e-15);    // clipped, counter-clockwise
+  EXPECT_NEAR(turnToward(0.0, -0.3, 0.1), -0.1, 1e-15);  // clipped, clockwise
+  EXPECT_NEAR(turnToward(0.2, 1.0, 0.0), 0.2, 1e-15);    // no motion, no turn
+  // Across +-pi: from 3.0 to -3.0 is +0.283 rad counter-clockwise, not -6 rad.
+  EXPECT_NEAR(turnToward(3.0, -3.0, 0.1), 3.1, 1e-12);
+  EXPECT_NEAR(turnToward(3.0, -3.0, 1.0), -3.0, 1e-12);
+  EXPECT_NEAR(turnToward(-3.0, 3.0, 0.1), -3.1, 1e-12);
+}
+
 }  // namespace
 }  // namespace mhgame::sim
