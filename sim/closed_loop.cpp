@@ -170,6 +170,8 @@ class Episode {
   void stepOnce();
   void replan(const std::vector<VehicleInfo>& all);
   void command();
+  /// Reads the ego from SUMO: pose as SUMO has it, velocity as commanded (once commanded).
+  void readEgo();
   void applyEvents();
   std::vector<VehicleInfo> readAll();
   void detectCollisions(const std::vector<VehicleInfo>& all);
@@ -193,6 +195,9 @@ class Episode {
   std::unique_ptr<std::ofstream> scenes_;  ///< scenes.jsonl with episode.record_scenes
   std::string last_status_ = "none", hyp_text_;
   SumoPose last_cmd_{};
+  /// Road-frame state the ego was last commanded to (moveToXY places it there at the next step).
+  std::optional<RoadState> commanded_;
+  double sumo_speed_ = 0.0;  ///< SUMO's getSpeed of the ego, for steps.csv
   std::array<double, 2> last_accel_{0, 0};
   // Counters.
   int replans_ = 0, fallbacks_ = 0, kept_previous_ = 0, braking_ = 0, warm_starts_ = 0;
@@ -270,7 +275,8 @@ void Episode::start() {
                   "kkt_residual,latency_ms,message\n";
   steps_ << std::setprecision(9);
   snaps_ << std::setprecision(9);
-  steps_ << "t,s,d,v_s,v_d,x,y,heading_deg,speed,lane,cmd_x,cmd_y,cmd_angle,cmd_a_s,cmd_a_d,"
+  steps_ << "t,s,d,v_s,v_d,x,y,heading_deg,speed,sumo_speed,lane,cmd_x,cmd_y,cmd_angle,cmd_a_s,cmd_"
+            "a_d,"
             "gap_ahead,leader_speed,gap_behind,follower_speed,plan,solver_status,hypotheses\n";
   snaps_ << "t,why,id,s,d,length,width,is_ego\n";
 }
@@ -321,7 +327,7 @@ void Episode::insertEgo() {
   t_ego_start_ = session_->time();
   next_replan_ = t_ego_start_;
   next_snapshot_ = t_ego_start_;
-  ego_ = readVehicle(kEgoId, *frame_);
+  readEgo();
   s_origin_ = ego_.road.s;
 }
 
@@ -437,6 +443,21 @@ void Episode::command() {
   w.heading = turnToward(ego_.world.heading, w.heading, moved / kMinTurnRadius);
   last_cmd_ = toSumoPose({w.x, w.y, w.heading}, cfg_.ego.length);
   session_->moveTo(kEgoId, {w.x, w.y, w.heading}, cfg_.ego.length);
+  commanded_ = rs;
+}
+
+void Episode::readEgo() {
+  ego_ = readVehicle(kEgoId, *frame_);
+  sumo_speed_ = ego_.world.speed;
+  if (!commanded_) return;
+  // A car moved by moveToXY is where it was put, but SUMO's getSpeed is not its motion: it is
+  // capped at the lane's speed limit (22.22 m/s on the on-ramp while the ego drove faster) and
+  // at a junction it reads the displacement along the internal lane (20.5 m/s for a step of
+  // 22.4 m/s). The ego moves as commanded, so its velocity is the commanded one; SUMO's
+  // reading stays in steps.csv (sumo_speed).
+  ego_.road.vs = commanded_->vs;
+  ego_.road.vd = commanded_->vd;
+  ego_.world.speed = frame_->toWorld(ego_.road).speed;
 }
 
 void Episode::detectCollisions(const std::vector<VehicleInfo>& all) {
@@ -480,11 +501,12 @@ void Episode::record(const std::vector<VehicleInfo>& all) {
   auto num = [](double v) { return std::isfinite(v) ? std::to_string(v) : std::string(); };
   steps_ << r.t << ',' << r.s << ',' << r.d << ',' << r.vs << ',' << r.vd << ',' << ego_.world.x
          << ',' << ego_.world.y << ',' << navigationDegFromHeading(ego_.world.heading) << ','
-         << ego_.world.speed << ',' << r.laneIndex << ',' << last_cmd_.x << ',' << last_cmd_.y
-         << ',' << last_cmd_.angleDeg << ',' << last_accel_[1] << ',' << last_accel_[0] << ','
-         << num(lt.gapAhead) << ',' << (lt.leaderId.empty() ? "" : num(lt.leaderSpeed)) << ','
-         << num(lt.gapBehind) << ',' << lt.followerSpeed << ',' << plan_.source << ','
-         << last_status_ << ',' << hyp_text_ << '\n';
+         << ego_.world.speed << ',' << sumo_speed_ << ',' << r.laneIndex << ',' << last_cmd_.x
+         << ',' << last_cmd_.y << ',' << last_cmd_.angleDeg << ',' << last_accel_[1] << ','
+         << last_accel_[0] << ',' << num(lt.gapAhead) << ','
+         << (lt.leaderId.empty() ? "" : num(lt.leaderSpeed)) << ',' << num(lt.gapBehind) << ','
+         << lt.followerSpeed << ',' << plan_.source << ',' << last_status_ << ',' << hyp_text_
+         << '\n';
 }
 
 void Episode::snapshot(const std::vector<VehicleInfo>& all, const std::string& why) {
@@ -525,7 +547,7 @@ EpisodeResult Episode::run() {
         r.message = "the ego left the simulation at t = " + std::to_string(session_->time()) + " s";
         break;
       }
-      ego_ = readVehicle(kEgoId, *frame_);
+      readEgo();
       all = readAll();
       detectCollisions(all);
       record(all);

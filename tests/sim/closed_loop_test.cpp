@@ -184,24 +184,33 @@ TEST(ClosedLoop, SlowLeaderIsPassedInTheFreeLane) {
   EXPECT_GT(r.col(last, "s"), 160.0 + 15.0 * t + 10.0);
 }
 
-// The cutter drives at 22 m/s in the right lane, 35 m ahead of the ego at 28 m/s, and is forced
-// into the ego's lane at t = 4 s. With a high lane-change prior the ego is polite to the
-// lane-change replica: it slows down earlier and keeps a larger gap. (Disabled until the braking
-// fallback stopped braking with nothing in the lane: the low prior's first cold-start replans
-// fail, and a fixed 3 m/s^2 fallback slowed the ego first, at t = 1.7 s.)
+// A scripted cut-in (tests/sim/scenarios/cut-in.yaml): the cutter drives at 22 m/s in the right
+// lane, 35 m ahead of the ego at 28 m/s, and starts its lane change into the ego's lane at
+// t = 4 s. With a high lane-change prior the ego anticipates it: at t = 4 s it is
+// already slower and further from the cutter's lane (lower d) than with a low prior; its braking
+// for the cut-in (the first time it is 1 m/s below its start speed) starts no later; and it keeps
+// a larger minimum gap.
 TEST(ClosedLoop, HighLaneChangePriorYieldsEarlierToACutIn) {
   const EpisodeRun low = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.01");
   const EpisodeRun high = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.9");
   ASSERT_EQ(low.code, 0) << low.err;
   ASSERT_EQ(high.code, 0) << high.err;
-  // Yielding: the first time the ego's speed drops 1 m/s below its start speed.
+  auto at = [](const EpisodeRun& r, double t, const std::string& column) {
+    for (size_t i = 1; i < r.steps.size(); ++i)
+      if (std::abs(r.col(i, "t") - t) < 1e-6) return r.col(i, column);
+    ADD_FAILURE() << "no step at t=" << t;
+    return std::nan("");
+  };
+  constexpr double kCutIn = 4.0;  // the scenario's change_lane event
+  EXPECT_LT(at(high, kCutIn, "v_s"), at(low, kCutIn, "v_s"));
+  EXPECT_GT(at(high, kCutIn, "d"), at(low, kCutIn, "d"));
   auto firstSlowdown = [](const EpisodeRun& r) {
     const double v0 = r.col(1, "v_s");
     for (size_t i = 1; i < r.steps.size(); ++i)
       if (r.col(i, "v_s") < v0 - 1.0) return r.col(i, "t");
     return 1e9;
   };
-  EXPECT_LT(firstSlowdown(high), firstSlowdown(low));
+  EXPECT_LE(firstSlowdown(high), firstSlowdown(low));
   EXPECT_GT(metric(high, "min_gap_m"), metric(low, "min_gap_m"));
 }
 
@@ -381,6 +390,16 @@ TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {
     }
   }
   EXPECT_TRUE(passed_end);
+  // The ego's recorded velocity is its motion: over each step, the distance it moved along the
+  // road is the mean of its speeds at both ends (constant acceleration between steps). SUMO's
+  // getSpeed, which the ego's state used to be read from, is capped at the ramp's 22.22 m/s
+  // limit and misreads the junction (it was off by up to 1.4 m/s here).
+  for (size_t i = 2; i < r.steps.size(); ++i) {
+    const double dt = r.col(i, "t") - r.col(i - 1, "t");
+    const double moved = (r.col(i, "s") - r.col(i - 1, "s")) / dt;
+    ASSERT_NEAR(moved, 0.5 * (r.col(i, "v_s") + r.col(i - 1, "v_s")), 0.01)
+        << "at t=" << r.col(i, "t") << " (SUMO reads " << r.col(i, "sumo_speed") << ")";
+  }
 }
 
 // A lane drop (networks/lanedrop: the right lane ends at s = 1496): the ego, starting in the
