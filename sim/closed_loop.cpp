@@ -195,8 +195,12 @@ class Episode {
   std::unique_ptr<std::ofstream> scenes_;  ///< scenes.jsonl with episode.record_scenes
   std::string last_status_ = "none", hyp_text_;
   SumoPose last_cmd_{};
-  /// Road-frame state the ego was last commanded to (moveToXY places it there at the next step).
-  std::optional<RoadState> commanded_;
+  /// The state the ego was last commanded to (moveToXY places it there at the next step): its
+  /// road-frame velocity and its speed.
+  struct Commanded {
+    double vs = 0.0, vd = 0.0, speed = 0.0;
+  };
+  std::optional<Commanded> commanded_;
   double sumo_speed_ = 0.0;  ///< SUMO's getSpeed of the ego, for steps.csv
   std::array<double, 2> last_accel_{0, 0};
   // Counters.
@@ -275,8 +279,8 @@ void Episode::start() {
                   "kkt_residual,latency_ms,message\n";
   steps_ << std::setprecision(9);
   snaps_ << std::setprecision(9);
-  steps_ << "t,s,d,v_s,v_d,x,y,heading_deg,speed,sumo_speed,lane,cmd_x,cmd_y,cmd_angle,cmd_a_s,cmd_"
-            "a_d,"
+  steps_ << "t,s,d,v_s,v_d,x,y,heading_deg,speed,sumo_speed,lane,"
+            "cmd_x,cmd_y,cmd_angle,cmd_a_s,cmd_a_d,"
             "gap_ahead,leader_speed,gap_behind,follower_speed,plan,solver_status,hypotheses\n";
   snaps_ << "t,why,id,s,d,length,width,is_ego\n";
 }
@@ -443,7 +447,7 @@ void Episode::command() {
   w.heading = turnToward(ego_.world.heading, w.heading, moved / kMinTurnRadius);
   last_cmd_ = toSumoPose({w.x, w.y, w.heading}, cfg_.ego.length);
   session_->moveTo(kEgoId, {w.x, w.y, w.heading}, cfg_.ego.length);
-  commanded_ = rs;
+  commanded_ = Commanded{rs.vs, rs.vd, w.speed};
 }
 
 void Episode::readEgo() {
@@ -457,7 +461,7 @@ void Episode::readEgo() {
   // reading stays in steps.csv (sumo_speed).
   ego_.road.vs = commanded_->vs;
   ego_.road.vd = commanded_->vd;
-  ego_.world.speed = frame_->toWorld(ego_.road).speed;
+  ego_.world.speed = commanded_->speed;
 }
 
 void Episode::detectCollisions(const std::vector<VehicleInfo>& all) {
