@@ -78,6 +78,107 @@ void block_value_terms(const std::vector<AgentBlock>& agents, const Matrix& A, c
   }
 }
 
+// Double-integrator agent blocks (sparse_blocks_valid): per agent, A_jj is zero outside its
+// diagonal and (0, 2), (1, 3); B_jj outside (0, 0), (1, 1), (2, 0), (3, 1). Then every entry
+// of the products above is a sum of at most two non-zero terms, which rounds the same in any
+// order: these kernels give the results of the <4, 2> ones bit for bit, with a third of the
+// flops and no zero terms.
+struct DiBlock {
+  double d0, d1, d2, d3, e0, e1;  // A_jj: diagonal, (0, 2), (1, 3)
+  double b0, b1, g0, g1;          // B_jj: (0, 0), (1, 1), (2, 0), (3, 1)
+  DiBlock(const Matrix& A, const Matrix& B, const AgentBlock& a) {
+    const Index x = a.x_off, u = a.u_off;
+    d0 = A(x, x);
+    d1 = A(x + 1, x + 1);
+    d2 = A(x + 2, x + 2);
+    d3 = A(x + 3, x + 3);
+    e0 = A(x, x + 2);
+    e1 = A(x + 1, x + 3);
+    b0 = B(x, u);
+    b1 = B(x + 1, u + 1);
+    g0 = B(x + 2, u);
+    g1 = B(x + 3, u + 1);
+  }
+};
+
+void di_products(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
+                 const Matrix& P, const Vector& c, const Vector& p, Matrix& PA, Matrix& PB,
+                 Matrix& G, Matrix& E, Vector& v, Vector& Btv) {
+  for (const auto& a : agents) {
+    const DiBlock m(A, B, a);
+    const Index x = a.x_off, u = a.u_off;
+    PA.col(x) = m.d0 * P.col(x);
+    PA.col(x + 1) = m.d1 * P.col(x + 1);
+    PA.col(x + 2) = m.e0 * P.col(x) + m.d2 * P.col(x + 2);
+    PA.col(x + 3) = m.e1 * P.col(x + 1) + m.d3 * P.col(x + 3);
+    PB.col(u) = m.b0 * P.col(x) + m.g0 * P.col(x + 2);
+    PB.col(u + 1) = m.b1 * P.col(x + 1) + m.g1 * P.col(x + 3);
+  }
+  v = p;
+  if ((c.array() != 0.0).any()) v.noalias() += P * c;
+  for (const auto& a : agents) {
+    const DiBlock m(A, B, a);
+    const Index x = a.x_off, u = a.u_off;
+    G.row(u) = m.b0 * PA.row(x) + m.g0 * PA.row(x + 2);
+    G.row(u + 1) = m.b1 * PA.row(x + 1) + m.g1 * PA.row(x + 3);
+    E.row(u) = m.b0 * PB.row(x) + m.g0 * PB.row(x + 2);
+    E.row(u + 1) = m.b1 * PB.row(x + 1) + m.g1 * PB.row(x + 3);
+    Btv(u) = m.b0 * v(x) + m.g0 * v(x + 2);
+    Btv(u + 1) = m.b1 * v(x + 1) + m.g1 * v(x + 3);
+  }
+}
+
+void di_closed_loop(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
+                    const Matrix& K, const Vector& k, Matrix& Acl, Vector& ccl) {
+  for (const auto& a : agents) {
+    const DiBlock m(A, B, a);
+    const Index x = a.x_off, u = a.u_off;
+    Acl.row(x) += m.b0 * K.row(u);
+    Acl.row(x + 1) += m.b1 * K.row(u + 1);
+    Acl.row(x + 2) += m.g0 * K.row(u);
+    Acl.row(x + 3) += m.g1 * K.row(u + 1);
+    ccl(x) += m.b0 * k(u);
+    ccl(x + 1) += m.b1 * k(u + 1);
+    ccl(x + 2) += m.g0 * k(u);
+    ccl(x + 3) += m.g1 * k(u + 1);
+  }
+}
+
+void di_value_terms(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
+                    const Matrix& PA, const Vector& w, Matrix& Pnew, Vector& pnew,
+                    Eigen::Ref<Vector> qu) {
+  for (const auto& a : agents) {
+    const DiBlock m(A, B, a);
+    const Index x = a.x_off, u = a.u_off;
+    Pnew.row(x) += m.d0 * PA.row(x);
+    Pnew.row(x + 1) += m.d1 * PA.row(x + 1);
+    Pnew.row(x + 2) += m.e0 * PA.row(x) + m.d2 * PA.row(x + 2);
+    Pnew.row(x + 3) += m.e1 * PA.row(x + 1) + m.d3 * PA.row(x + 3);
+    pnew(x) += m.d0 * w(x);
+    pnew(x + 1) += m.d1 * w(x + 1);
+    pnew(x + 2) += m.e0 * w(x) + m.d2 * w(x + 2);
+    pnew(x + 3) += m.e1 * w(x + 1) + m.d3 * w(x + 3);
+    qu(u) += m.b0 * w(x) + m.g0 * w(x + 2);
+    qu(u + 1) += m.b1 * w(x + 1) + m.g1 * w(x + 3);
+  }
+}
+
+// F A and F B for rows F (nf x nx) of a constraint-to-go: columns of M.
+void di_rows_times_dynamics(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
+                            const Eigen::Ref<const Matrix>& F, Eigen::Ref<Matrix> FA,
+                            Eigen::Ref<Matrix> FB) {
+  for (const auto& a : agents) {
+    const DiBlock m(A, B, a);
+    const Index x = a.x_off, u = a.u_off;
+    FA.col(x) = m.d0 * F.col(x);
+    FA.col(x + 1) = m.d1 * F.col(x + 1);
+    FA.col(x + 2) = m.e0 * F.col(x) + m.d2 * F.col(x + 2);
+    FA.col(x + 3) = m.e1 * F.col(x + 1) + m.d3 * F.col(x + 3);
+    FB.col(u) = m.b0 * F.col(x) + m.g0 * F.col(x + 2);
+    FB.col(u + 1) = m.b1 * F.col(x + 1) + m.g1 * F.col(x + 3);
+  }
+}
+
 }  // namespace
 
 LqGame::LqGame(const LqGameDims& d) : dims(d) {
@@ -295,6 +396,22 @@ bool LqGameSolver::blocks_valid(const LqGame& g) const {
   return true;
 }
 
+bool LqGameSolver::double_integrator_blocks(const LqGame& g) const {
+  if (!uniform42_) return false;
+  // Non-zeros allowed in a 4 x 4 A_jj (row-major bit r * 4 + c) and a 4 x 2 B_jj (r * 2 + c).
+  constexpr unsigned kA = (1u << 0) | (1u << 5) | (1u << 10) | (1u << 15) | (1u << 2) | (1u << 7);
+  constexpr unsigned kB = (1u << 0) | (1u << 3) | (1u << 4) | (1u << 7);
+  for (size_t t = 0; t < g.A.size(); ++t)
+    for (const auto& a : dims_.agents)
+      for (Index r = 0; r < 4; ++r) {
+        for (Index c = 0; c < 4; ++c)
+          if (!(kA & (1u << (r * 4 + c))) && g.A[t](a.x_off + r, a.x_off + c) != 0.0) return false;
+        for (Index c = 0; c < 2; ++c)
+          if (!(kB & (1u << (r * 2 + c))) && g.B[t](a.x_off + r, a.u_off + c) != 0.0) return false;
+      }
+  return true;
+}
+
 void LqGameSolver::save_rows(const LqGame& g) {
   for (size_t i = 0; i < rows_seen_.size(); ++i)
     for (size_t t = 0; t < rows_seen_[i].size(); ++t) {
@@ -363,8 +480,11 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
   };
   double* work = work_.data();
   Index* iwork = iwork_.data();
-  if (start >= T) blk_ = opt.exploit_block_structure && blocks_valid(g);
-  const bool blk = blk_;
+  if (start >= T) {
+    blk_ = opt.exploit_block_structure && blocks_valid(g);
+    di_ = blk_ && opt.exploit_block_sparsity && double_integrator_blocks(g);
+  }
+  const bool blk = blk_, di = di_;
   last_stages_computed_ = 0;
   // Keeps V_t (every player's value function and constraint-to-go after stage t).
   auto save_stage = [&](Index t) {
@@ -456,8 +576,13 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
       nr = ns;
       const Index nf = nF_[s];
       if (nf > 0) {
-        M.block(nr, 0, nf, nx).noalias() = F.topLeftCorner(nf, nx) * A;
-        M.block(nr, nx, nf, nu).noalias() = F.topLeftCorner(nf, nx) * B;
+        if (di) {
+          di_rows_times_dynamics(dims_.agents, A, B, F.topLeftCorner(nf, nx),
+                                 M.block(nr, 0, nf, nx), M.block(nr, nx, nf, nu));
+        } else {
+          M.block(nr, 0, nf, nx).noalias() = F.topLeftCorner(nf, nx) * A;
+          M.block(nr, nx, nf, nu).noalias() = F.topLeftCorner(nf, nx) * B;
+        }
         M.col(nx + nu).segment(nr, nf) = F.col(nx).head(nf);
         M.col(nx + nu).segment(nr, nf).noalias() += F.topLeftCorner(nf, nx) * c;
         nr += nf;
@@ -479,7 +604,9 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
         Matrix &PA = PA_[s], &PB = PB_[s], &G = Gb_[s], &E = Eb_[s];
         Vector& v = vb_[s];
         const Matrix& P = Ps_[s][ts + 1];
-        if (uniform42_)
+        if (di)
+          di_products(dims_.agents, A, B, P, c, ps_[s][ts + 1], PA, PB, G, E, v, Btv_);
+        else if (uniform42_)
           block_products<4, 2>(dims_.agents, A, B, P, c, ps_[s][ts + 1], PA, PB, G, E, v, Btv_);
         else
           block_products<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, A, B, P, c, ps_[s][ts + 1],
@@ -578,7 +705,9 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
     Acl = A;
     ccl = c;
     if (blk) {
-      if (uniform42_)
+      if (di)
+        di_closed_loop(dims_.agents, A, B, K, k, Acl, ccl);
+      else if (uniform42_)
         block_closed_loop<4, 2>(dims_.agents, B, K, k, Acl, ccl);
       else
         block_closed_loop<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, B, K, k, Acl, ccl);
@@ -636,7 +765,9 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
         Vector& w = vb_[s];
         w.noalias() += PB * k;
         if (cross) pnew_.noalias() += Hux.transpose() * k;
-        if (uniform42_)
+        if (di)
+          di_value_terms(dims_.agents, A, B, PA, w, Pnew_, pnew_, qu);
+        else if (uniform42_)
           block_value_terms<4, 2>(dims_.agents, A, B, PA, w, Pnew_, pnew_, qu);
         else
           block_value_terms<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, A, B, PA, w, Pnew_, pnew_,

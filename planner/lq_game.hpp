@@ -80,13 +80,19 @@ struct LqSolverOptions {
   // Use the agents' block-diagonal dynamics (LqGameDims::agents) in the value-function
   // products. Same equilibrium up to rounding; off: dense products (the reference in tests).
   bool exploit_block_structure = true;
+  // With block structure, also use the zeros inside double-integrator agent blocks (4 states,
+  // 2 controls; A_jj zero outside its diagonal and (0, 2), (1, 3), B_jj outside (0, 0),
+  // (1, 1), (2, 0), (3, 1), at every stage). Bit-identical results; off: the dense 4 x 2
+  // block kernels (the reference in tests).
+  bool exploit_block_sparsity = true;
 };
 
 // Every field (resolve() reuses a previous solve only under equal options): keep in step.
 inline bool operator==(const LqSolverOptions& a, const LqSolverOptions& b) {
   return a.rank_tol == b.rank_tol && a.feasibility_tol == b.feasibility_tol &&
          a.singular_tol == b.singular_tol && a.min_hessian_eig == b.min_hessian_eig &&
-         a.exploit_block_structure == b.exploit_block_structure;
+         a.exploit_block_structure == b.exploit_block_structure &&
+         a.exploit_block_sparsity == b.exploit_block_sparsity;
 }
 
 class LqGameSolver {
@@ -134,7 +140,8 @@ class LqGameSolver {
   Vector Btv_;
   bool uniform42_ = false;  // every agent block 4 states x 2 controls (fixed-size kernels)
   bool blocks_valid(const LqGame& g) const;
-  std::vector<Matrix> Acl_;  // per stage, closed-loop A + B K
+  bool double_integrator_blocks(const LqGame& g) const;  // every agent block, every stage
+  std::vector<Matrix> Acl_;                              // per stage, closed-loop A + B K
   std::vector<Vector> ccl_;
   Matrix S_, R_, Hreg_, W1_, tmpnn_, Pnew_;
   Vector pnew_, tmpn_, tmpn2_, grad_;
@@ -162,7 +169,7 @@ class LqGameSolver {
   std::vector<std::vector<Matrix>> rows_seen_;  // [i][t]
   std::vector<std::vector<Index>> nrows_seen_;
   Index cached_low_ = 0;
-  bool have_cache_ = false, blk_ = false;
+  bool have_cache_ = false, blk_ = false, di_ = false;
   StageEquilibrium cached_concept_ = StageEquilibrium::Nash;
   LqSolverOptions cached_opt_;
   Index last_stages_computed_ = 0;

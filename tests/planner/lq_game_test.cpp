@@ -672,5 +672,81 @@ TEST(LqGame, ResolveAfterRowChangesIsBitIdenticalToAFullSolve) {
   }
 }
 
+// Double-integrator agent blocks (exploit_block_sparsity): random values in the pattern's
+// positions, zero-order hold and explicit Euler (B_jj(0, 0) = B_jj(1, 1) = 0). The sparse
+// kernels must give the dense 4 x 2 block kernels' results bit for bit (they add the same
+// non-zero terms), agree with the dense products and pass the best-response check. A block
+// that leaves the pattern at one stage sends the whole solve to the block kernels.
+TEST(LqGame, DoubleIntegratorBlocksAreBitIdenticalToTheBlockKernels) {
+  for (unsigned seed = 500; seed < 506; ++seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> unif(-0.2, 0.2);
+    RandomGameSpec sp;
+    sp.nx = 12;
+    sp.m = {2, 2, 2};
+    sp.horizon = 10;
+    LqGameDims d = make_dims(sp, {3, 3, 3});
+    for (Index a = 0; a < 3; ++a) d.agents.push_back({4 * a, 4, 2 * a, 2});
+    LqGame g(d);
+    testing::fill_random_game(rng, sp, g);
+    const bool euler = seed % 2 == 1;
+    for (size_t t = 0; t < g.A.size(); ++t) {
+      g.A[t].setZero();
+      g.B[t].setZero();
+      for (const auto& a : d.agents) {
+        const Index x = a.x_off, u = a.u_off;
+        const double dt = 0.3 + unif(rng);
+        for (Index r = 0; r < 4; ++r) g.A[t](x + r, x + r) = 1.0 + 0.1 * unif(rng);
+        g.A[t](x, x + 2) = dt;
+        g.A[t](x + 1, x + 3) = dt + 0.1 * unif(rng);
+        g.B[t](x, u) = euler ? 0.0 : 0.5 * dt * dt;
+        g.B[t](x + 1, u + 1) = euler ? 0.0 : 0.5 * dt * dt + 0.01 * unif(rng);
+        g.B[t](x + 2, u) = dt;
+        g.B[t](x + 3, u + 1) = dt + 0.1 * unif(rng);
+      }
+    }
+    testing::add_random_row(rng, g, 0, 3);
+    testing::add_random_row(rng, g, 0, 8);
+    testing::add_random_row(rng, g, 1, 5);
+    testing::add_random_row(rng, g, 2, 2);
+    testing::add_random_row(rng, g, 2, sp.horizon);
+    LqSolverOptions blocks, dense;
+    blocks.exploit_block_sparsity = false;
+    dense.exploit_block_structure = false;
+    for (StageEquilibrium concept_kind :
+         {StageEquilibrium::Nash, StageEquilibrium::ConstraintPreserving}) {
+      const std::string tag =
+          std::string(to_string(concept_kind)) + " seed " + std::to_string(seed);
+      LqGameSolver solver(d), inc(d);
+      LqSolution sparse(d), blk(d), ref(d), si(d);
+      ASSERT_EQ(solver.solve(g, concept_kind, {}, sparse), LqStatus::Ok) << tag;
+      ASSERT_EQ(solver.solve(g, concept_kind, blocks, blk), LqStatus::Ok) << tag;
+      ASSERT_EQ(solver.solve(g, concept_kind, dense, ref), LqStatus::Ok) << tag;
+      expect_identical(sparse, blk, tag + " sparse vs block kernels");
+      for (Index t = 0; t <= sp.horizon; ++t)
+        EXPECT_LT(rel(sparse.x[static_cast<size_t>(t)], ref.x[static_cast<size_t>(t)]), 1e-10)
+            << tag;
+      for (size_t i = 0; i < 3; ++i) EXPECT_LT(rel(sparse.mu[i], ref.mu[i]), 1e-8) << tag;
+      if (concept_kind == StageEquilibrium::Nash) expect_best_responses(g, sparse, 1e-6);
+      // resolve() on the sparse path after a row change: still the block kernels' result.
+      inc.solve(g, concept_kind, {}, si);
+      testing::add_random_row(rng, g, 1, 6);
+      inc.resolve(g, concept_kind, {}, si);
+      ASSERT_EQ(solver.solve(g, concept_kind, blocks, blk), LqStatus::Ok) << tag;
+      expect_identical(si, blk, tag + " resolve");
+      --g.nrows[1][6];
+    }
+    // One entry outside the pattern (agent 1's A_jj(2, 0) at stage 4): block kernels throughout.
+    LqGame h = g;
+    h.A[4](6, 4) = 0.05;
+    LqGameSolver solver(d);
+    LqSolution a(d), b(d);
+    ASSERT_EQ(solver.solve(h, StageEquilibrium::Nash, {}, a), LqStatus::Ok);
+    ASSERT_EQ(solver.solve(h, StageEquilibrium::Nash, blocks, b), LqStatus::Ok);
+    expect_identical(a, b, "outside the pattern, seed " + std::to_string(seed));
+    expect_best_responses(h, a, 1e-6);
+  }
+}
+
 }  // namespace
 }  // namespace mhgame::planner
