@@ -84,82 +84,92 @@ void block_value_terms(const std::vector<AgentBlock>& agents, const Matrix& A, c
 // order: these kernels give the results of the <4, 2> ones bit for bit, with a third of the
 // flops and no zero terms.
 struct DiBlock {
-  double d0, d1, d2, d3, e0, e1;  // A_jj: diagonal, (0, 2), (1, 3)
-  double b0, b1, g0, g1;          // B_jj: (0, 0), (1, 1), (2, 0), (3, 1)
+  // Pairs for rows (0, 1) and (2, 3) of a block: A_jj's diagonal (dA, dB) and (0, 2), (1, 3)
+  // (e); B_jj's (0, 0), (1, 1) (b) and (2, 0), (3, 1) (g).
+  Eigen::Vector2d dA, dB, e, b, g;
   DiBlock(const Matrix& A, const Matrix& B, const AgentBlock& a) {
     const Index x = a.x_off, u = a.u_off;
-    d0 = A(x, x);
-    d1 = A(x + 1, x + 1);
-    d2 = A(x + 2, x + 2);
-    d3 = A(x + 3, x + 3);
-    e0 = A(x, x + 2);
-    e1 = A(x + 1, x + 3);
-    b0 = B(x, u);
-    b1 = B(x + 1, u + 1);
-    g0 = B(x + 2, u);
-    g1 = B(x + 3, u + 1);
+    dA << A(x, x), A(x + 1, x + 1);
+    dB << A(x + 2, x + 2), A(x + 3, x + 3);
+    e << A(x, x + 2), A(x + 1, x + 3);
+    b << B(x, u), B(x + 1, u + 1);
+    g << B(x + 2, u), B(x + 3, u + 1);
   }
 };
+// Two consecutive entries of a column (column-major storage).
+using Pair = Eigen::Map<Eigen::Vector2d, Eigen::Unaligned>;
+using CPair = Eigen::Map<const Eigen::Vector2d, Eigen::Unaligned>;
 
 void di_products(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
                  const Matrix& P, const Vector& c, const Vector& p, Matrix& PA, Matrix& PB,
                  Matrix& G, Matrix& E, Vector& v, Vector& Btv) {
+  const Index nx = P.rows(), nu = G.rows();
   for (const auto& a : agents) {
     const DiBlock m(A, B, a);
     const Index x = a.x_off, u = a.u_off;
-    PA.col(x) = m.d0 * P.col(x);
-    PA.col(x + 1) = m.d1 * P.col(x + 1);
-    PA.col(x + 2) = m.e0 * P.col(x) + m.d2 * P.col(x + 2);
-    PA.col(x + 3) = m.e1 * P.col(x + 1) + m.d3 * P.col(x + 3);
-    PB.col(u) = m.b0 * P.col(x) + m.g0 * P.col(x + 2);
-    PB.col(u + 1) = m.b1 * P.col(x + 1) + m.g1 * P.col(x + 3);
+    PA.col(x) = m.dA(0) * P.col(x);
+    PA.col(x + 1) = m.dA(1) * P.col(x + 1);
+    PA.col(x + 2) = m.e(0) * P.col(x) + m.dB(0) * P.col(x + 2);
+    PA.col(x + 3) = m.e(1) * P.col(x + 1) + m.dB(1) * P.col(x + 3);
+    PB.col(u) = m.b(0) * P.col(x) + m.g(0) * P.col(x + 2);
+    PB.col(u + 1) = m.b(1) * P.col(x + 1) + m.g(1) * P.col(x + 3);
   }
   v = p;
   if ((c.array() != 0.0).any()) v.noalias() += P * c;
+  // G = B'(P A), E = B'(P B), Btv = B'v: rows (u, u + 1) from rows (x, x + 1), (x + 2, x + 3).
   for (const auto& a : agents) {
     const DiBlock m(A, B, a);
     const Index x = a.x_off, u = a.u_off;
-    G.row(u) = m.b0 * PA.row(x) + m.g0 * PA.row(x + 2);
-    G.row(u + 1) = m.b1 * PA.row(x + 1) + m.g1 * PA.row(x + 3);
-    E.row(u) = m.b0 * PB.row(x) + m.g0 * PB.row(x + 2);
-    E.row(u + 1) = m.b1 * PB.row(x + 1) + m.g1 * PB.row(x + 3);
-    Btv(u) = m.b0 * v(x) + m.g0 * v(x + 2);
-    Btv(u + 1) = m.b1 * v(x + 1) + m.g1 * v(x + 3);
+    for (Index col = 0; col < nx; ++col) {
+      const double* pa = PA.data() + col * nx;
+      Pair(G.data() + col * nu + u) =
+          m.b.cwiseProduct(CPair(pa + x)) + m.g.cwiseProduct(CPair(pa + x + 2));
+    }
+    for (Index col = 0; col < nu; ++col) {
+      const double* pb = PB.data() + col * nx;
+      Pair(E.data() + col * nu + u) =
+          m.b.cwiseProduct(CPair(pb + x)) + m.g.cwiseProduct(CPair(pb + x + 2));
+    }
+    Pair(Btv.data() + u) =
+        m.b.cwiseProduct(CPair(v.data() + x)) + m.g.cwiseProduct(CPair(v.data() + x + 2));
   }
 }
 
 void di_closed_loop(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
                     const Matrix& K, const Vector& k, Matrix& Acl, Vector& ccl) {
+  const Index nx = Acl.rows(), nu = K.rows();
   for (const auto& a : agents) {
     const DiBlock m(A, B, a);
     const Index x = a.x_off, u = a.u_off;
-    Acl.row(x) += m.b0 * K.row(u);
-    Acl.row(x + 1) += m.b1 * K.row(u + 1);
-    Acl.row(x + 2) += m.g0 * K.row(u);
-    Acl.row(x + 3) += m.g1 * K.row(u + 1);
-    ccl(x) += m.b0 * k(u);
-    ccl(x + 1) += m.b1 * k(u + 1);
-    ccl(x + 2) += m.g0 * k(u);
-    ccl(x + 3) += m.g1 * k(u + 1);
+    for (Index col = 0; col < nx; ++col) {
+      const CPair kc(K.data() + col * nu + u);
+      double* acl = Acl.data() + col * nx;
+      Pair(acl + x) += m.b.cwiseProduct(kc);
+      Pair(acl + x + 2) += m.g.cwiseProduct(kc);
+    }
+    const CPair kv(k.data() + u);
+    Pair(ccl.data() + x) += m.b.cwiseProduct(kv);
+    Pair(ccl.data() + x + 2) += m.g.cwiseProduct(kv);
   }
 }
 
 void di_value_terms(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
                     const Matrix& PA, const Vector& w, Matrix& Pnew, Vector& pnew,
                     Eigen::Ref<Vector> qu) {
+  const Index nx = Pnew.rows();
   for (const auto& a : agents) {
     const DiBlock m(A, B, a);
     const Index x = a.x_off, u = a.u_off;
-    Pnew.row(x) += m.d0 * PA.row(x);
-    Pnew.row(x + 1) += m.d1 * PA.row(x + 1);
-    Pnew.row(x + 2) += m.e0 * PA.row(x) + m.d2 * PA.row(x + 2);
-    Pnew.row(x + 3) += m.e1 * PA.row(x + 1) + m.d3 * PA.row(x + 3);
-    pnew(x) += m.d0 * w(x);
-    pnew(x + 1) += m.d1 * w(x + 1);
-    pnew(x + 2) += m.e0 * w(x) + m.d2 * w(x + 2);
-    pnew(x + 3) += m.e1 * w(x + 1) + m.d3 * w(x + 3);
-    qu(u) += m.b0 * w(x) + m.g0 * w(x + 2);
-    qu(u + 1) += m.b1 * w(x + 1) + m.g1 * w(x + 3);
+    for (Index col = 0; col < nx; ++col) {
+      const double* pa = PA.data() + col * nx;
+      double* pn = Pnew.data() + col * nx;
+      Pair(pn + x) += m.dA.cwiseProduct(CPair(pa + x));
+      Pair(pn + x + 2) += m.e.cwiseProduct(CPair(pa + x)) + m.dB.cwiseProduct(CPair(pa + x + 2));
+    }
+    const CPair w0(w.data() + x), w2(w.data() + x + 2);
+    Pair(pnew.data() + x) += m.dA.cwiseProduct(w0);
+    Pair(pnew.data() + x + 2) += m.e.cwiseProduct(w0) + m.dB.cwiseProduct(w2);
+    Pair(qu.data() + u) += m.b.cwiseProduct(w0) + m.g.cwiseProduct(w2);
   }
 }
 
@@ -170,12 +180,12 @@ void di_rows_times_dynamics(const std::vector<AgentBlock>& agents, const Matrix&
   for (const auto& a : agents) {
     const DiBlock m(A, B, a);
     const Index x = a.x_off, u = a.u_off;
-    FA.col(x) = m.d0 * F.col(x);
-    FA.col(x + 1) = m.d1 * F.col(x + 1);
-    FA.col(x + 2) = m.e0 * F.col(x) + m.d2 * F.col(x + 2);
-    FA.col(x + 3) = m.e1 * F.col(x + 1) + m.d3 * F.col(x + 3);
-    FB.col(u) = m.b0 * F.col(x) + m.g0 * F.col(x + 2);
-    FB.col(u + 1) = m.b1 * F.col(x + 1) + m.g1 * F.col(x + 3);
+    FA.col(x) = m.dA(0) * F.col(x);
+    FA.col(x + 1) = m.dA(1) * F.col(x + 1);
+    FA.col(x + 2) = m.e(0) * F.col(x) + m.dB(0) * F.col(x + 2);
+    FA.col(x + 3) = m.e(1) * F.col(x + 1) + m.dB(1) * F.col(x + 3);
+    FB.col(u) = m.b(0) * F.col(x) + m.g(0) * F.col(x + 2);
+    FB.col(u + 1) = m.b(1) * F.col(x + 1) + m.g(1) * F.col(x + 3);
   }
 }
 
@@ -365,6 +375,8 @@ Index own_nullspace(const Eigen::Ref<const Matrix>& W, Index rank, Index c0, Ind
 bool reduced_hessian_pd(const Eigen::Ref<const Matrix>& Q, const Eigen::Ref<const Matrix>& W,
                         Index rank, Index c0, const Index* piv, double min_eig, double* work) {
   const Index mi = Q.rows();
+  // No satisfiable row: the nullspace basis is the identity, and Z'QZ is Q itself.
+  if (rank == 0) return dense::is_positive_definite(Q, min_eig, work);
   const Index nfree = own_nullspace(W, rank, c0, mi, piv, work);
   if (nfree <= 0) return true;
   Eigen::Map<Matrix> Z(work, mi, nfree);
