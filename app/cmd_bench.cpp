@@ -103,15 +103,15 @@ int benchPaper(const BenchArgs& a, const CommonOptions& opts) {
   std::ostringstream md;
   md << "Machine: " << machine() << "; " << a.repeat << " repeats, cold start, median.\n\n";
   for (const char* concept_name : {"nash", "constraint_preserving"}) {
-    md << "| Ex | p | concept | status | total (ms) | data (ms) | LQ solves | stages reused | "
-          "paper total (s) | paper LQ | speed-up "
-          "|\n|---|---|---|---|---|---|---|---|---|---|---|\n";
+    md << "| Ex | p | concept | status | total (ms) | data (ms) | LQ (ms) | multipliers (ms) | "
+          "LQ solves | stages reused | paper total (s) | paper LQ | speed-up "
+          "|\n|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
     double sum_ms = 0;
     for (const auto& c : paperCases()) {
       std::vector<std::string> ov = opts.overrides;
       ov.insert(ov.end(), c.overrides.begin(), c.overrides.end());
       ov.push_back(std::string("solver.stage_equilibrium=") + concept_name);
-      std::vector<double> total, data;
+      std::vector<double> total, data, lqt, mult;
       std::string status;
       long lq = 0;
       double reused = 0.0;  // share of the LQ solves' backward-pass stages not recomputed
@@ -125,18 +125,21 @@ int benchPaper(const BenchArgs& a, const CommonOptions& opts) {
         }
         total.push_back(job.result.stats.time_total);
         data.push_back(job.result.stats.time_data);
+        lqt.push_back(job.result.stats.time_lq);
+        mult.push_back(job.result.stats.time_lq_multipliers);
         status = planner::to_string(job.result.status);
         lq = job.result.stats.lq_solves;
         const double stages = static_cast<double>(lq) * job.game.problem.horizon;
         reused = stages > 0 ? 1.0 - static_cast<double>(job.result.stats.lq_stages) / stages : 0.0;
       }
       const double t_ms = 1e3 * median(total), d_ms = 1e3 * median(data);
+      const double lq_ms = 1e3 * median(lqt), mult_ms = 1e3 * median(mult);
       sum_ms += t_ms;
       md << "| " << c.example << " | " << c.p_label << " | " << concept_name << " | " << status
-         << " | " << std::fixed << std::setprecision(2) << t_ms << " | " << d_ms << " | " << lq
-         << " | " << std::setprecision(0) << 100.0 * reused << " % | " << std::setprecision(2)
-         << c.paper_total_s << " | " << c.paper_lq << " | " << std::setprecision(0)
-         << (t_ms > 0 ? 1e3 * c.paper_total_s / t_ms : 0.0) << "x |\n";
+         << " | " << std::fixed << std::setprecision(2) << t_ms << " | " << d_ms << " | " << lq_ms
+         << " | " << mult_ms << " | " << lq << " | " << std::setprecision(0) << 100.0 * reused
+         << " % | " << std::setprecision(2) << c.paper_total_s << " | " << c.paper_lq << " | "
+         << std::setprecision(0) << (t_ms > 0 ? 1e3 * c.paper_total_s / t_ms : 0.0) << "x |\n";
       md.unsetf(std::ios::fixed);
       all.push_back({{"example", c.example},
                      {"p", c.p_label},
@@ -144,6 +147,8 @@ int benchPaper(const BenchArgs& a, const CommonOptions& opts) {
                      {"status", status},
                      {"median_total_s", median(total)},
                      {"median_data_s", median(data)},
+                     {"median_lq_s", median(lqt)},
+                     {"median_lq_multipliers_s", median(mult)},
                      {"lq_solves", lq},
                      {"lq_stages_reused", reused},
                      {"paper_total_s", c.paper_total_s},

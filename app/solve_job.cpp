@@ -64,6 +64,7 @@ nlohmann::json solveStats(const SolveJob& job) {
   j["time_total_s"] = s.time_total;
   j["time_data_s"] = s.time_data;
   j["time_lq_s"] = s.time_lq;
+  j["time_lq_multipliers_s"] = s.time_lq_multipliers;
   j["knots"] = p.horizon;
   j["dt"] = p.dt;
   nlohmann::json agents = nlohmann::json::object();

@@ -126,7 +126,8 @@ void BM_LqGameSolve(benchmark::State& state) {
   const bool resolve = state.range(0) == 2;
   lqs.solve(lq, StageEquilibrium::Nash, lqo, sol);
   Index stages = 0;
-  const Index n_with = lq.nrows[3][26];  // the collision row is the last one
+  double backward = 0.0, rollout = 0.0, multipliers = 0.0;  // phase seconds, summed
+  const Index n_with = lq.nrows[3][26];                     // the collision row is the last one
   for (auto _ : state) {
     if (resolve) {
       Index& n = lq.nrows[3][26];
@@ -136,8 +137,16 @@ void BM_LqGameSolve(benchmark::State& state) {
       lqs.solve(lq, StageEquilibrium::Nash, lqo, sol);
     }
     stages = lqs.last_stages_computed();
+    backward += lqs.last_phase_times().backward;
+    rollout += lqs.last_phase_times().rollout;
+    multipliers += lqs.last_phase_times().multipliers;
     benchmark::DoNotOptimize(sol.x.back().data());
   }
+  // Mean time per solve of each phase (us): backward pass, rollout, multiplier recovery.
+  const double iters = static_cast<double>(state.iterations());
+  state.counters["backward_us"] = 1e6 * backward / iters;
+  state.counters["rollout_us"] = 1e6 * rollout / iters;
+  state.counters["multipliers_us"] = 1e6 * multipliers / iters;
   state.counters["stages_computed"] = static_cast<double>(stages);
   state.counters["active_rows"] = static_cast<double>(active);
   state.counters["collision_rows"] = static_cast<double>(collision_rows);

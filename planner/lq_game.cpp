@@ -13,6 +13,7 @@
 #include "planner/lq_game.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <stdexcept>
 #include <utility>
@@ -23,6 +24,9 @@ namespace mhgame::planner {
 
 namespace {
 constexpr double kZeroRow = 1e-10;
+double seconds_now() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
 using AgentBlock = LqGameDims::AgentBlock;
 
 // Block-diagonal A, B (agents' blocks of XD states and UD controls, Eigen::Dynamic for any):
@@ -484,7 +488,7 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
   sol.regularised_stages = 0;
   sol.stationarity_residual = 0.0;
   sol.min_pivot_ratio = 1.0;
-  auto fail = [&](LqStatus s, Index t, Index i) {
+  auto fail_at = [&](LqStatus s, Index t, Index i) {
     sol.status = s;
     sol.failed_stage = t;
     sol.failed_player = i;
@@ -492,6 +496,13 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
   };
   double* work = work_.data();
   Index* iwork = iwork_.data();
+  const double t_begin = seconds_now();
+  phase_times_ = PhaseTimes{};
+  // A failed solve ends in the backward pass: its time is all backward.
+  auto fail = [&](LqStatus st, Index t, Index i) {
+    phase_times_.backward = seconds_now() - t_begin;
+    return fail_at(st, t, i);
+  };
   if (start >= T) {
     blk_ = opt.exploit_block_structure && blocks_valid(g);
     di_ = blk_ && opt.exploit_block_sparsity && double_integrator_blocks(g);
@@ -818,6 +829,8 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
   }
 
   // Forward rollout.
+  const double t_backward = seconds_now();
+  phase_times_.backward = t_backward - t_begin;
   sol.x[0] = g.x0;
   for (Index t = 0; t < T; ++t) {
     const auto ts = static_cast<size_t>(t);
@@ -827,7 +840,10 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
     sol.x[ts + 1].noalias() += g.A[ts] * sol.x[ts];
     sol.x[ts + 1].noalias() += g.B[ts] * sol.u[ts];
   }
+  const double t_rollout = seconds_now();
+  phase_times_.rollout = t_rollout - t_backward;
   for (Index i = 0; i < N; ++i) recover_multipliers(g, i, sol);
+  phase_times_.multipliers = seconds_now() - t_rollout;
   return sol.status;
 }
 

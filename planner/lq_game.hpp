@@ -114,6 +114,13 @@ class LqGameSolver {
                    LqSolution& sol);
   // Backward-pass stages the last solve or resolve computed (the rest were reused).
   Index last_stages_computed() const { return last_stages_computed_; }
+  // Wall-clock seconds of the last solve or resolve by phase (reported, never used).
+  struct PhaseTimes {
+    double backward = 0.0;     // value functions, constraint-to-go, policies
+    double rollout = 0.0;      // forward pass
+    double multipliers = 0.0;  // costates and multipliers (least squares per player)
+  };
+  const PhaseTimes& last_phase_times() const { return phase_times_; }
   const LqGameDims& dims() const { return dims_; }
 
  private:
@@ -173,6 +180,7 @@ class LqGameSolver {
   StageEquilibrium cached_concept_ = StageEquilibrium::Nash;
   LqSolverOptions cached_opt_;
   Index last_stages_computed_ = 0;
+  PhaseTimes phase_times_;
 };
 
 }  // namespace mhgame::planner

@@ -383,6 +383,7 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
                                  : lqs_.resolve(lq_, opt_.stage_equilibrium, opt_.lq, sol_);
     lq_fresh = false;
     stats_.lq_stages += lqs_.last_stages_computed();
+    stats_.time_lq_multipliers += lqs_.last_phase_times().multipliers;
     return st;
   };
   for (auto& b : blocked_) std::fill(b.begin(), b.end(), 0);

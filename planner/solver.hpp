@@ -90,6 +90,7 @@ struct SolveStats {
   Index regularised_stages = 0;     // (player, stage) pairs regularised, summed over LQ solves
   double min_step_length = 1.0;     // smallest accepted line-search step
   double time_total = 0.0, time_data = 0.0, time_lq = 0.0;  // seconds
+  double time_lq_multipliers = 0.0;  // part of time_lq: the LQ solves' multiplier recovery
 };
 
 struct SolveResult {

@@ -44,6 +44,7 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
       a.result.stats.time_total += first_stats.time_total;
       a.result.stats.time_data += first_stats.time_data;
       a.result.stats.time_lq += first_stats.time_lq;
+      a.result.stats.time_lq_multipliers += first_stats.time_lq_multipliers;
       a.result.message = "retried under " +
                          std::string(planner::to_string(second.stage_equilibrium)) + " after " +
                          planner::to_string(first_status) +

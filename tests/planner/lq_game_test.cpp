@@ -748,5 +748,36 @@ TEST(LqGame, DoubleIntegratorBlocksAreBitIdenticalToTheBlockKernels) {
   }
 }
 
+// Phase times are bookkeeping (never asserted against a speed): each phase of a successful
+// solve is counted, and a solve that fails in the backward pass has no rollout or multipliers.
+TEST(LqGame, PhaseTimesCoverTheSolveAndAFailureEndsInTheBackwardPass) {
+  std::mt19937 rng(77);
+  RandomGameSpec sp;
+  sp.nx = 8;
+  sp.m = {2, 2};
+  sp.horizon = 6;
+  LqGameDims d = make_dims(sp, {2, 2});
+  LqGame g(d);
+  testing::fill_random_game(rng, sp, g);
+  testing::add_random_row(rng, g, 0, 3);
+  LqGameSolver solver(d);
+  LqSolution sol(d);
+  ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok);
+  const auto ok = solver.last_phase_times();
+  EXPECT_GT(ok.backward, 0.0);
+  EXPECT_GE(ok.rollout, 0.0);
+  EXPECT_GT(ok.multipliers, 0.0);
+  // The same row twice with another constant: inconsistent at knot 3.
+  Index& n = g.nrows[0][3];
+  g.rows[0][3].row(n) = g.rows[0][3].row(n - 1);
+  g.rows[0][3](n, d.nx + d.nu) += 1.0;
+  ++n;
+  ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Infeasible);
+  const auto failed = solver.last_phase_times();
+  EXPECT_GT(failed.backward, 0.0);
+  EXPECT_EQ(failed.rollout, 0.0);
+  EXPECT_EQ(failed.multipliers, 0.0);
+}
+
 }  // namespace
 }  // namespace mhgame::planner
