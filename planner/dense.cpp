@@ -8,27 +8,57 @@ namespace mhgame::planner::dense {
 
 Index householder_reduce(Eigen::Ref<Matrix> M, Index rows, Index c0, Index nc, double tol,
                          Index* piv, double* work) {
-  const Index ncols = M.cols();
+  // Sums over rows run in row order for every column, as a plain loop would; four columns at
+  // a time keep four independent sums in flight (same results, bit for bit).
+  const Index ncols = M.cols(), ld = M.outerStride();
+  double* const base = M.data();
+  auto col = [&](Index j) { return base + j * ld; };
   Index rank = 0;
   const Index max_rank = rows < nc ? rows : nc;
+  // work[rows, rows + nc): squared norms of the candidate columns below row k; piv[nc, 2 nc):
+  // the candidates not yet pivots, in column order.
+  double* const norms = work + rows;
+  Index* const cand = piv + nc;
+  Index ncand = nc;
+  for (Index q = 0; q < nc; ++q) cand[q] = c0 + q;
   for (Index k = 0; k < max_rank; ++k) {
-    // Choose the candidate column with the largest norm in rows k..rows-1 (not yet a pivot).
-    Index best = -1;
-    double best_norm = tol;
-    for (Index j = c0; j < c0 + nc; ++j) {
-      bool used = false;
-      for (Index q = 0; q < rank; ++q)
-        if (piv[q] == j) used = true;
-      if (used) continue;
+    // Squared norms of the candidates (in column order), four at a time.
+    Index q = 0;
+    for (; q + 4 <= ncand; q += 4) {
+      const double *p0 = col(cand[q]), *p1 = col(cand[q + 1]), *p2 = col(cand[q + 2]),
+                   *p3 = col(cand[q + 3]);
+      double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+      for (Index i = k; i < rows; ++i) {
+        s0 += p0[i] * p0[i];
+        s1 += p1[i] * p1[i];
+        s2 += p2[i] * p2[i];
+        s3 += p3[i] * p3[i];
+      }
+      norms[q] = s0;
+      norms[q + 1] = s1;
+      norms[q + 2] = s2;
+      norms[q + 3] = s3;
+    }
+    for (; q < ncand; ++q) {
+      const double* p = col(cand[q]);
       double s = 0.0;
-      for (Index i = k; i < rows; ++i) s += M(i, j) * M(i, j);
-      s = std::sqrt(s);
+      for (Index i = k; i < rows; ++i) s += p[i] * p[i];
+      norms[q] = s;
+    }
+    // The candidate column with the largest norm in rows k..rows-1 (first of equals).
+    Index best = -1, best_q = -1;
+    double best_norm = tol;
+    for (q = 0; q < ncand; ++q) {
+      const double s = std::sqrt(norms[q]);
       if (s > best_norm) {
         best_norm = s;
-        best = j;
+        best = cand[q];
+        best_q = q;
       }
     }
     if (best < 0) break;
+    for (q = best_q; q + 1 < ncand; ++q) cand[q] = cand[q + 1];  // no longer a candidate
+    --ncand;
     // Householder vector v (in work[k..rows)) mapping column `best` onto -sign * norm * e_k.
     const double x0 = M(k, best);
     const double alpha = x0 >= 0 ? -best_norm : best_norm;
@@ -39,14 +69,48 @@ Index householder_reduce(Eigen::Ref<Matrix> M, Index rows, Index c0, Index nc, d
       vnorm2 += work[i] * work[i];
     }
     if (vnorm2 > 0.0) {
+      // Reflect every column but the pivot ones (zero from row k down: their product with v
+      // is exactly zero and the plain loop leaves them as they are) and `best` (overwritten
+      // below).
       const double beta = 2.0 / vnorm2;
-      for (Index j = 0; j < ncols; ++j) {
+      const double* v = work;
+      auto reflect4 = [&](double* p0, double* p1, double* p2, double* p3) {
+        double s0 = 0.0, s1 = 0.0, s2 = 0.0, s3 = 0.0;
+        for (Index i = k; i < rows; ++i) {
+          s0 += v[i] * p0[i];
+          s1 += v[i] * p1[i];
+          s2 += v[i] * p2[i];
+          s3 += v[i] * p3[i];
+        }
+        s0 *= beta;
+        s1 *= beta;
+        s2 *= beta;
+        s3 *= beta;
+        if (s0 != 0.0)
+          for (Index i = k; i < rows; ++i) p0[i] -= s0 * v[i];
+        if (s1 != 0.0)
+          for (Index i = k; i < rows; ++i) p1[i] -= s1 * v[i];
+        if (s2 != 0.0)
+          for (Index i = k; i < rows; ++i) p2[i] -= s2 * v[i];
+        if (s3 != 0.0)
+          for (Index i = k; i < rows; ++i) p3[i] -= s3 * v[i];
+      };
+      auto reflect1 = [&](double* p) {
         double s = 0.0;
-        for (Index i = k; i < rows; ++i) s += work[i] * M(i, j);
+        for (Index i = k; i < rows; ++i) s += v[i] * p[i];
         s *= beta;
-        if (s == 0.0) continue;
-        for (Index i = k; i < rows; ++i) M(i, j) -= s * work[i];
+        if (s == 0.0) return;
+        for (Index i = k; i < rows; ++i) p[i] -= s * v[i];
+      };
+      // Columns outside the candidate range, then the other candidates.
+      for (const auto& [lo, hi] : {std::pair<Index, Index>{0, c0}, {c0 + nc, ncols}}) {
+        Index c = lo;
+        for (; c + 4 <= hi; c += 4) reflect4(col(c), col(c + 1), col(c + 2), col(c + 3));
+        for (; c < hi; ++c) reflect1(col(c));
       }
+      for (q = 0; q + 4 <= ncand; q += 4)
+        reflect4(col(cand[q]), col(cand[q + 1]), col(cand[q + 2]), col(cand[q + 3]));
+      for (; q < ncand; ++q) reflect1(col(cand[q]));
     }
     M(k, best) = alpha;
     for (Index i = k + 1; i < rows; ++i) M(i, best) = 0.0;

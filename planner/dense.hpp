@@ -11,7 +11,8 @@ namespace mhgame::planner::dense {
 // Pivot columns are chosen greedily among [c0, c0 + nc) by the largest remaining norm (rows
 // k..rows-1) until that norm is <= tol. Returns the rank r; piv[0..r) are the pivot columns.
 // Afterwards rows r..rows-1 have (numerically) zero entries in the candidate columns; those
-// entries are set exactly to zero. `work` must hold at least `rows` doubles.
+// entries are set exactly to zero. `work` must hold at least rows + nc doubles, `piv` 2 nc
+// Index values (the second half is scratch).
 Index householder_reduce(Eigen::Ref<Matrix> M, Index rows, Index c0, Index nc, double tol,
                          Index* piv, double* work);
 

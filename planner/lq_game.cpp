@@ -264,8 +264,11 @@ LqGameSolver::LqGameSolver(const LqGameDims& d) : dims_(d) {
   grad_ = Vector::Zero(nx + nu);
   const Index work = std::max(
       {cap_max + nx, T * mi_max + 1, (nx + nu) * (nx + nu), nc_max + 1, mi_max * mi_max * 4});
+  // householder_reduce needs rows + candidates doubles and twice the candidates as indices.
   work_.assign(static_cast<size_t>(2 * work + 16), 0.0);
-  iwork_.assign(static_cast<size_t>(std::max({4 * nu, nc_max + 1, nx + nu + 1}) + 16), 0);
+  iwork_.assign(
+      static_cast<size_t>(std::max({4 * nu + 2 * nx, 2 * (nc_max + 1), 2 * (nx + nu + 1)}) + 16),
+      0);
   E_ = Matrix::Zero(nx, std::max<Index>(nc_max, 1));
   E2_ = E_;
   Wls_ = Matrix::Zero(std::max<Index>(T * mi_max, 1), nc_max + 1);
