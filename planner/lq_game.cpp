@@ -54,15 +54,14 @@ void block_products(const std::vector<AgentBlock>& agents, const Matrix& A, cons
   }
 }
 
-// Acl = A + B K, ccl = c + B k with block-diagonal B.
+// Acl = A + B K with block-diagonal B.
 template <int XD, int UD>
 void block_closed_loop(const std::vector<AgentBlock>& agents, const Matrix& B, const Matrix& K,
-                       const Vector& k, Matrix& Acl, Vector& ccl) {
+                       Matrix& Acl) {
   for (const auto& a : agents) {
     const auto Bjj = B.block<XD, UD>(a.x_off, a.u_off, a.x_dim, a.u_dim);
     Acl.middleRows<XD>(a.x_off, a.x_dim).noalias() +=
         Bjj.lazyProduct(K.middleRows<UD>(a.u_off, a.u_dim));
-    ccl.segment<XD>(a.x_off, a.x_dim).noalias() += Bjj * k.segment<UD>(a.u_off, a.u_dim);
   }
 }
 
@@ -139,24 +138,6 @@ void di_products(const std::vector<AgentBlock>& agents, const Matrix& A, const M
   }
 }
 
-void di_closed_loop(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
-                    const Matrix& K, const Vector& k, Matrix& Acl, Vector& ccl) {
-  const Index nx = Acl.rows(), nu = K.rows();
-  for (const auto& a : agents) {
-    const DiBlock m(A, B, a);
-    const Index x = a.x_off, u = a.u_off;
-    for (Index col = 0; col < nx; ++col) {
-      const CPair kc(K.data() + col * nu + u);
-      double* acl = Acl.data() + col * nx;
-      Pair(acl + x) += m.b.cwiseProduct(kc);
-      Pair(acl + x + 2) += m.g.cwiseProduct(kc);
-    }
-    const CPair kv(k.data() + u);
-    Pair(ccl.data() + x) += m.b.cwiseProduct(kv);
-    Pair(ccl.data() + x + 2) += m.g.cwiseProduct(kv);
-  }
-}
-
 void di_value_terms(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
                     const Matrix& PA, const Vector& w, Matrix& Pnew, Vector& pnew,
                     Eigen::Ref<Vector> qu) {
@@ -174,6 +155,37 @@ void di_value_terms(const std::vector<AgentBlock>& agents, const Matrix& A, cons
     Pair(pnew.data() + x) += m.dA.cwiseProduct(w0);
     Pair(pnew.data() + x + 2) += m.e.cwiseProduct(w0) + m.dB.cwiseProduct(w2);
     Pair(qu.data() + u) += m.b.cwiseProduct(w0) + m.g.cwiseProduct(w2);
+  }
+}
+
+// out = A'V and out = B'V for the n columns of V (nx x n, column-major with leading
+// dimension nx; out has leading dimension nx, resp. nu): the costate recursion's products.
+void di_At(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B, const double* V,
+           Index n, double* out) {
+  const Index nx = A.rows();
+  for (const auto& a : agents) {
+    const DiBlock m(A, B, a);
+    const Index x = a.x_off;
+    for (Index col = 0; col < n; ++col) {
+      const double* v = V + col * nx;
+      double* o = out + col * nx;
+      Pair(o + x) = m.dA.cwiseProduct(CPair(v + x));
+      Pair(o + x + 2) = m.e.cwiseProduct(CPair(v + x)) + m.dB.cwiseProduct(CPair(v + x + 2));
+    }
+  }
+}
+
+void di_Bt(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B, const double* V,
+           Index n, double* out) {
+  const Index nx = A.rows(), nu = B.cols();
+  for (const auto& a : agents) {
+    const DiBlock m(A, B, a);
+    const Index x = a.x_off, u = a.u_off;
+    for (Index col = 0; col < n; ++col) {
+      const double* v = V + col * nx;
+      Pair(out + col * nu + u) =
+          m.b.cwiseProduct(CPair(v + x)) + m.g.cwiseProduct(CPair(v + x + 2));
+    }
   }
 }
 
@@ -252,6 +264,8 @@ LqGameSolver::LqGameSolver(const LqGameDims& d) : dims_(d) {
   rank_.assign(static_cast<size_t>(N), 0);
   Acl_.assign(static_cast<size_t>(T), Matrix::Zero(nx, nx));
   ccl_.assign(static_cast<size_t>(T), Vector::Zero(nx));
+  BtE_ = Matrix::Zero(nu, std::max<Index>(nc_max, 1));
+  btv_ = Vector::Zero(nu);
   S_ = Matrix::Zero(2 * nu, 2 * nu);
   R_ = Matrix::Zero(2 * nu, nx + 1);
   Hreg_ = Matrix::Zero(nx + nu, nx + nu);
@@ -726,20 +740,19 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
     k = R_.col(nx).head(nu);
     Ks_[ts] = K;
     ks_[ts] = k;
-    Matrix& Acl = Acl_[ts];
-    Vector& ccl = ccl_[ts];
-    Acl = A;
-    ccl = c;
-    if (blk) {
-      if (di)
-        di_closed_loop(dims_.agents, A, B, K, k, Acl, ccl);
-      else if (uniform42_)
-        block_closed_loop<4, 2>(dims_.agents, B, K, k, Acl, ccl);
+    // The closed-loop matrix for the multiplier recovery (which, with double-integrator
+    // blocks, applies A and B K through their structure instead).
+    if (!di) {
+      Matrix& Acl = Acl_[ts];
+      Acl = A;
+      if (!blk) {
+        Acl.noalias() += B * K;
+        ccl_[ts] = c;
+        ccl_[ts].noalias() += B * k;  // c + B k, for the dense value update
+      } else if (uniform42_)
+        block_closed_loop<4, 2>(dims_.agents, B, K, Acl);
       else
-        block_closed_loop<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, B, K, k, Acl, ccl);
-    } else {
-      Acl.noalias() += B * K;
-      ccl.noalias() += B * k;
+        block_closed_loop<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, B, K, Acl);
     }
 
     for (Index i = 0; i < N; ++i) {
@@ -800,6 +813,8 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
                                                             qu);
         pnew_.noalias() += K.transpose() * qu;
       } else {
+        const Matrix& Acl = Acl_[ts];
+        const Vector& ccl = ccl_[ts];
         tmpnn_.noalias() = Ps_[s][ts + 1] * Acl;
         tmpn_ = ps_[s][ts + 1];
         tmpn_.noalias() += Ps_[s][ts + 1] * ccl;
@@ -927,10 +942,23 @@ void LqGameSolver::recover_multipliers(const LqGame& g, Index i, LqSolution& sol
     const double reg = sol.regularisation[s][ts];
     if (reg > 0.0) grad_.segment(nx + o, mi) += reg * sol.u[ts].segment(o, mi);
   };
-  // Abar = A + B_{-i} K_{-i} = Acl - B_i K_i is applied as Abar' v = Acl' v - K_i' (B_i' v).
+  // Abar = A + B_{-i} K_{-i} = Acl - B_i K_i is applied as Abar' v = Acl' v - K_i' (B_i' v),
+  // or, with double-integrator blocks (di_), as A'v + K_{-i}' (B'v)_{-i}: A' and B' by their
+  // structure, and only the other players' rows of K.
+  const bool di = di_;
+  const Index nb = nu - o - mi;  // control rows after player i's
+  // out += K_{-i}' X_{-i} for X with nu rows.
+  auto add_others_t = [&](const Matrix& K, const auto& X, auto&& out) {
+    if (o > 0) out.noalias() += K.topRows(o).transpose() * X.topRows(o);
+    if (nb > 0) out.noalias() += K.bottomRows(nb).transpose() * X.bottomRows(nb);
+  };
   auto x_gradient_others = [&](Index t) {  // gx = grad_x + K_{-i}' grad_{u^-i} -> tmpn2_
     const auto ts = static_cast<size_t>(t);
     tmpn2_ = grad_.head(nx);
+    if (di) {
+      add_others_t(sol.K[ts], grad_.tail(nu), tmpn2_);
+      return;
+    }
     tmpn2_.noalias() += sol.K[ts].transpose() * grad_.tail(nu);
     tmpn2_.noalias() -= sol.K[ts].middleRows(o, mi).transpose() * grad_.segment(nx + o, mi);
   };
@@ -954,8 +982,18 @@ void LqGameSolver::recover_multipliers(const LqGame& g, Index i, LqSolution& sol
     const auto Bi = g.B[ts].middleCols(o, mi);
     stage_gradient(t);
     W.block(rb, 0, mi, 1) = grad_.segment(nx + o, mi);
-    W.block(rb, 0, mi, 1).noalias() += Bi.transpose() * a_;
-    if (nc > 0) W.block(rb, 1, mi, nc).noalias() = Bi.transpose() * E_.leftCols(nc);
+    if (di) {
+      // B'a and B'E (every player's rows; player i's go into W, the others' into Abar').
+      di_Bt(dims_.agents, g.A[ts], g.B[ts], a_.data(), 1, btv_.data());
+      W.block(rb, 0, mi, 1) += btv_.segment(o, mi);
+      if (nc > 0) {
+        di_Bt(dims_.agents, g.A[ts], g.B[ts], E_.data(), nc, BtE_.data());
+        W.block(rb, 1, mi, nc) = BtE_.block(o, 0, mi, nc);
+      }
+    } else {
+      W.block(rb, 0, mi, 1).noalias() += Bi.transpose() * a_;
+      if (nc > 0) W.block(rb, 1, mi, nc).noalias() = Bi.transpose() * E_.leftCols(nc);
+    }
     const Matrix& rows = g.rows[s][ts];
     const Index ns = g.nrows[s][ts];
     for (Index r = 0; r < ns; ++r)
@@ -963,16 +1001,27 @@ void LqGameSolver::recover_multipliers(const LqGame& g, Index i, LqSolution& sol
     if (t >= 1) {
       x_gradient_others(t);
       G_.col(t) = tmpn2_;
-      const Matrix& Acl = Acl_[ts];
-      const auto Ki = sol.K[ts].middleRows(o, mi);
-      a2_ = tmpn2_;
-      a2_.noalias() += Acl.transpose() * a_;
-      auto Bia = tmpn_.head(mi);  // scratch: B_i' a
-      Bia = W.block(rb, 0, mi, 1) - grad_.segment(nx + o, mi);
-      a2_.noalias() -= Ki.transpose() * Bia;
-      if (nc > 0) {
-        E2_.leftCols(nc).noalias() = Acl.transpose() * E_.leftCols(nc);
-        E2_.leftCols(nc).noalias() -= Ki.transpose() * W.block(rb, 1, mi, nc);
+      if (di) {
+        // a_{t-1} = gx + A'a + K_{-i}' (B'a)_{-i}; E_{t-1} = A'E + K_{-i}' (B'E)_{-i}.
+        di_At(dims_.agents, g.A[ts], g.B[ts], a_.data(), 1, a2_.data());
+        a2_ += tmpn2_;
+        add_others_t(sol.K[ts], btv_, a2_);
+        if (nc > 0) {
+          di_At(dims_.agents, g.A[ts], g.B[ts], E_.data(), nc, E2_.data());
+          add_others_t(sol.K[ts], BtE_.leftCols(nc), E2_.leftCols(nc));
+        }
+      } else {
+        const Matrix& Acl = Acl_[ts];
+        const auto Ki = sol.K[ts].middleRows(o, mi);
+        a2_ = tmpn2_;
+        a2_.noalias() += Acl.transpose() * a_;
+        auto Bia = tmpn_.head(mi);  // scratch: B_i' a
+        Bia = W.block(rb, 0, mi, 1) - grad_.segment(nx + o, mi);
+        a2_.noalias() -= Ki.transpose() * Bia;
+        if (nc > 0) {
+          E2_.leftCols(nc).noalias() = Acl.transpose() * E_.leftCols(nc);
+          E2_.leftCols(nc).noalias() -= Ki.transpose() * W.block(rb, 1, mi, nc);
+        }
       }
       std::swap(a_, a2_);
       std::swap(E_, E2_);
@@ -1021,11 +1070,18 @@ void LqGameSolver::recover_multipliers(const LqGame& g, Index i, LqSolution& sol
     const auto ts = static_cast<size_t>(t);
     Vector& lam = sol.lambda[s][ts - 1];
     const Vector& lam_next = sol.lambda[s][ts];
-    lam = G_.col(t);
-    lam.noalias() += Acl_[ts].transpose() * lam_next;
-    auto Bil = grad_.head(mi);  // scratch: B_i' lambda_t
-    Bil.noalias() = g.B[ts].middleCols(o, mi).transpose() * lam_next;
-    lam.noalias() -= sol.K[ts].middleRows(o, mi).transpose() * Bil;
+    if (di) {
+      di_At(dims_.agents, g.A[ts], g.B[ts], lam_next.data(), 1, lam.data());
+      lam += G_.col(t);
+      di_Bt(dims_.agents, g.A[ts], g.B[ts], lam_next.data(), 1, btv_.data());
+      add_others_t(sol.K[ts], btv_, lam);
+    } else {
+      lam = G_.col(t);
+      lam.noalias() += Acl_[ts].transpose() * lam_next;
+      auto Bil = grad_.head(mi);  // scratch: B_i' lambda_t
+      Bil.noalias() = g.B[ts].middleCols(o, mi).transpose() * lam_next;
+      lam.noalias() -= sol.K[ts].middleRows(o, mi).transpose() * Bil;
+    }
     const Matrix& rows = g.rows[s][ts];
     for (Index r = 0; r < g.nrows[s][ts]; ++r) lam -= mu(r, t) * rows.row(r).head(nx).transpose();
   }

@@ -148,8 +148,12 @@ class LqGameSolver {
   bool uniform42_ = false;  // every agent block 4 states x 2 controls (fixed-size kernels)
   bool blocks_valid(const LqGame& g) const;
   bool double_integrator_blocks(const LqGame& g) const;  // every agent block, every stage
-  std::vector<Matrix> Acl_;                              // per stage, closed-loop A + B K
-  std::vector<Vector> ccl_;
+  // Per stage, the closed loop A + B K (not with double-integrator blocks, whose multiplier
+  // recovery uses B'E and B'v instead: BtE_, btv_).
+  std::vector<Matrix> Acl_;
+  std::vector<Vector> ccl_;  // c + B k (dense products only)
+  Matrix BtE_;
+  Vector btv_;
   Matrix S_, R_, Hreg_, W1_, tmpnn_, Pnew_;
   Vector pnew_, tmpn_, tmpn2_, grad_;
   std::vector<double> work_;

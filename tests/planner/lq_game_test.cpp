@@ -672,12 +672,32 @@ TEST(LqGame, ResolveAfterRowChangesIsBitIdenticalToAFullSolve) {
   }
 }
 
+// The backward pass and rollout bit for bit; costates and multipliers to rounding (the
+// recovery applies Abar' = A' + K_{-i}' B_{-i}' instead of (A + B K)' - K_i' B_i').
+void expect_same_policy(const LqSolution& a, const LqSolution& b, const std::string& where) {
+  ASSERT_EQ(a.status, b.status) << where;
+  if (a.status != LqStatus::Ok) return;
+  for (size_t t = 0; t < a.K.size(); ++t) {
+    EXPECT_TRUE(a.K[t] == b.K[t]) << where << " K t " << t;
+    EXPECT_TRUE(a.k[t] == b.k[t]) << where << " k t " << t;
+    EXPECT_TRUE(a.u[t] == b.u[t]) << where << " u t " << t;
+  }
+  for (size_t t = 0; t < a.x.size(); ++t) EXPECT_TRUE(a.x[t] == b.x[t]) << where << " x t " << t;
+  for (size_t i = 0; i < a.mu.size(); ++i) {
+    EXPECT_LT(rel(a.mu[i], b.mu[i]), 1e-10) << where << " mu player " << i;
+    for (size_t t = 0; t < a.lambda[i].size(); ++t)
+      EXPECT_LT(rel(a.lambda[i][t], b.lambda[i][t]), 1e-10) << where << " lambda player " << i;
+  }
+  EXPECT_NEAR(a.stationarity_residual, b.stationarity_residual, 1e-10) << where;
+}
+
 // Double-integrator agent blocks (exploit_block_sparsity): random values in the pattern's
 // positions, zero-order hold and explicit Euler (B_jj(0, 0) = B_jj(1, 1) = 0). The sparse
-// kernels must give the dense 4 x 2 block kernels' results bit for bit (they add the same
-// non-zero terms), agree with the dense products and pass the best-response check. A block
-// that leaves the pattern at one stage sends the whole solve to the block kernels.
-TEST(LqGame, DoubleIntegratorBlocksAreBitIdenticalToTheBlockKernels) {
+// kernels must give the dense 4 x 2 block kernels' policies and trajectory bit for bit (they
+// add the same non-zero terms) and their multipliers to rounding, agree with the dense
+// products and pass the best-response check. A block that leaves the pattern at one stage
+// sends the whole solve to the block kernels (bit for bit, multipliers included).
+TEST(LqGame, DoubleIntegratorBlocksMatchTheBlockKernels) {
   for (unsigned seed = 500; seed < 506; ++seed) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> unif(-0.2, 0.2);
@@ -722,7 +742,7 @@ TEST(LqGame, DoubleIntegratorBlocksAreBitIdenticalToTheBlockKernels) {
       ASSERT_EQ(solver.solve(g, concept_kind, {}, sparse), LqStatus::Ok) << tag;
       ASSERT_EQ(solver.solve(g, concept_kind, blocks, blk), LqStatus::Ok) << tag;
       ASSERT_EQ(solver.solve(g, concept_kind, dense, ref), LqStatus::Ok) << tag;
-      expect_identical(sparse, blk, tag + " sparse vs block kernels");
+      expect_same_policy(sparse, blk, tag + " sparse vs block kernels");
       for (Index t = 0; t <= sp.horizon; ++t)
         EXPECT_LT(rel(sparse.x[static_cast<size_t>(t)], ref.x[static_cast<size_t>(t)]), 1e-10)
             << tag;
@@ -733,7 +753,7 @@ TEST(LqGame, DoubleIntegratorBlocksAreBitIdenticalToTheBlockKernels) {
       testing::add_random_row(rng, g, 1, 6);
       inc.resolve(g, concept_kind, {}, si);
       ASSERT_EQ(solver.solve(g, concept_kind, blocks, blk), LqStatus::Ok) << tag;
-      expect_identical(si, blk, tag + " resolve");
+      expect_same_policy(si, blk, tag + " resolve");
       --g.nrows[1][6];
     }
     // One entry outside the pattern (agent 1's A_jj(2, 0) at stage 4): block kernels throughout.
