@@ -797,21 +797,26 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
         W1_ = Gb_[s];
         if (cross) W1_ += Hux;
         W1_.noalias() += 0.5 * E * K;
-        Pnew_ = Hxx;
         tmpnn_.noalias() = K.transpose() * W1_;
-        Pnew_ += tmpnn_;
-        Pnew_ += tmpnn_.transpose();
+        // Straight into V_t's storage: the lower triangle of Hxx + K'Y + Y'K (one pass), then
+        // A'PA on whole rows (the upper triangle is overwritten by the mirror below).
+        Matrix& Pt = Ps_[s][ts];
+        for (Index col = 0; col < nx; ++col)
+          for (Index r = col; r < nx; ++r)
+            Pt(r, col) = (Hxx(r, col) + tmpnn_(r, col)) + tmpnn_(col, r);
         Vector& w = vb_[s];
         w.noalias() += PB * k;
         if (cross) pnew_.noalias() += Hux.transpose() * k;
         if (di)
-          di_value_terms(dims_.agents, A, B, PA, w, Pnew_, pnew_, qu);
+          di_value_terms(dims_.agents, A, B, PA, w, Pt, pnew_, qu);
         else if (uniform42_)
-          block_value_terms<4, 2>(dims_.agents, A, B, PA, w, Pnew_, pnew_, qu);
+          block_value_terms<4, 2>(dims_.agents, A, B, PA, w, Pt, pnew_, qu);
         else
-          block_value_terms<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, A, B, PA, w, Pnew_, pnew_,
+          block_value_terms<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, A, B, PA, w, Pt, pnew_,
                                                             qu);
         pnew_.noalias() += K.transpose() * qu;
+        for (Index col = 1; col < nx; ++col)
+          for (Index r = 0; r < col; ++r) Pt(r, col) = Pt(col, r);
       } else {
         const Matrix& Acl = Acl_[ts];
         const Vector& ccl = ccl_[ts];
@@ -829,8 +834,8 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
         pnew_.noalias() += K.transpose() * qu;
         if (cross) pnew_.noalias() += Hux.transpose() * k;
         pnew_.noalias() += Acl.transpose() * tmpn_;
+        Ps_[s][ts] = Pnew_.selfadjointView<Eigen::Lower>();
       }
-      Ps_[s][ts] = Pnew_.selfadjointView<Eigen::Lower>();
       ps_[s][ts] = pnew_;
     }
     save_stage(t);
