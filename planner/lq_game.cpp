@@ -103,6 +103,22 @@ struct DiBlock {
 using Pair = Eigen::Map<Eigen::Vector2d, Eigen::Unaligned>;
 using CPair = Eigen::Map<const Eigen::Vector2d, Eigen::Unaligned>;
 
+// out = B'V for the n columns of V (nx x n, column-major with leading dimension nx; out has
+// leading dimension nu): rows (u, u + 1) of each agent from its rows (x, x + 1), (x + 2, x + 3).
+void di_Bt(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B, const double* V,
+           Index n, double* out) {
+  const Index nx = A.rows(), nu = B.cols();
+  for (const auto& a : agents) {
+    const DiBlock m(A, B, a);
+    const Index x = a.x_off, u = a.u_off;
+    for (Index col = 0; col < n; ++col) {
+      const double* v = V + col * nx;
+      Pair(out + col * nu + u) =
+          m.b.cwiseProduct(CPair(v + x)) + m.g.cwiseProduct(CPair(v + x + 2));
+    }
+  }
+}
+
 void di_products(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
                  const Matrix& P, const Vector& c, const Vector& p, Matrix& PA, Matrix& PB,
                  Matrix& G, Matrix& E, Vector& v, Vector& Btv) {
@@ -119,23 +135,10 @@ void di_products(const std::vector<AgentBlock>& agents, const Matrix& A, const M
   }
   v = p;
   if ((c.array() != 0.0).any()) v.noalias() += P * c;
-  // G = B'(P A), E = B'(P B), Btv = B'v: rows (u, u + 1) from rows (x, x + 1), (x + 2, x + 3).
-  for (const auto& a : agents) {
-    const DiBlock m(A, B, a);
-    const Index x = a.x_off, u = a.u_off;
-    for (Index col = 0; col < nx; ++col) {
-      const double* pa = PA.data() + col * nx;
-      Pair(G.data() + col * nu + u) =
-          m.b.cwiseProduct(CPair(pa + x)) + m.g.cwiseProduct(CPair(pa + x + 2));
-    }
-    for (Index col = 0; col < nu; ++col) {
-      const double* pb = PB.data() + col * nx;
-      Pair(E.data() + col * nu + u) =
-          m.b.cwiseProduct(CPair(pb + x)) + m.g.cwiseProduct(CPair(pb + x + 2));
-    }
-    Pair(Btv.data() + u) =
-        m.b.cwiseProduct(CPair(v.data() + x)) + m.g.cwiseProduct(CPair(v.data() + x + 2));
-  }
+  // G = B'(P A), E = B'(P B), Btv = B'v.
+  di_Bt(agents, A, B, PA.data(), nx, G.data());
+  di_Bt(agents, A, B, PB.data(), nu, E.data());
+  di_Bt(agents, A, B, v.data(), 1, Btv.data());
 }
 
 void di_value_terms(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
@@ -158,8 +161,8 @@ void di_value_terms(const std::vector<AgentBlock>& agents, const Matrix& A, cons
   }
 }
 
-// out = A'V and out = B'V for the n columns of V (nx x n, column-major with leading
-// dimension nx; out has leading dimension nx, resp. nu): the costate recursion's products.
+// out = A'V for the n columns of V (nx x n, column-major with leading dimension nx, as out):
+// the costate recursion's product.
 void di_At(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B, const double* V,
            Index n, double* out) {
   const Index nx = A.rows();
@@ -171,20 +174,6 @@ void di_At(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix&
       double* o = out + col * nx;
       Pair(o + x) = m.dA.cwiseProduct(CPair(v + x));
       Pair(o + x + 2) = m.e.cwiseProduct(CPair(v + x)) + m.dB.cwiseProduct(CPair(v + x + 2));
-    }
-  }
-}
-
-void di_Bt(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B, const double* V,
-           Index n, double* out) {
-  const Index nx = A.rows(), nu = B.cols();
-  for (const auto& a : agents) {
-    const DiBlock m(A, B, a);
-    const Index x = a.x_off, u = a.u_off;
-    for (Index col = 0; col < n; ++col) {
-      const double* v = V + col * nx;
-      Pair(out + col * nu + u) =
-          m.b.cwiseProduct(CPair(v + x)) + m.g.cwiseProduct(CPair(v + x + 2));
     }
   }
 }

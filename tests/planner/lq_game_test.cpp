@@ -565,18 +565,23 @@ TEST(LqGame, AgentBlocksThatDoNotPartitionTheStateAreRejected) {
 namespace mhgame::planner {
 namespace {
 
-// Everything a solve returns, compared bit for bit.
-void expect_identical(const LqSolution& a, const LqSolution& b, const std::string& where) {
-  ASSERT_EQ(a.status, b.status) << where;
-  EXPECT_EQ(a.failed_stage, b.failed_stage) << where;
-  EXPECT_EQ(a.failed_player, b.failed_player) << where;
-  if (a.status != LqStatus::Ok) return;
+// Policies, controls and states, bit for bit.
+void expect_same_policy_bits(const LqSolution& a, const LqSolution& b, const std::string& where) {
   for (size_t t = 0; t < a.K.size(); ++t) {
     EXPECT_TRUE(a.K[t] == b.K[t]) << where << " K t " << t;
     EXPECT_TRUE(a.k[t] == b.k[t]) << where << " k t " << t;
     EXPECT_TRUE(a.u[t] == b.u[t]) << where << " u t " << t;
   }
   for (size_t t = 0; t < a.x.size(); ++t) EXPECT_TRUE(a.x[t] == b.x[t]) << where << " x t " << t;
+}
+
+// Everything a solve returns, compared bit for bit.
+void expect_identical(const LqSolution& a, const LqSolution& b, const std::string& where) {
+  ASSERT_EQ(a.status, b.status) << where;
+  EXPECT_EQ(a.failed_stage, b.failed_stage) << where;
+  EXPECT_EQ(a.failed_player, b.failed_player) << where;
+  if (a.status != LqStatus::Ok) return;
+  expect_same_policy_bits(a, b, where);
   for (size_t i = 0; i < a.mu.size(); ++i) {
     EXPECT_TRUE(a.mu[i] == b.mu[i]) << where << " mu player " << i;
     for (size_t t = 0; t < a.lambda[i].size(); ++t)
@@ -677,12 +682,7 @@ TEST(LqGame, ResolveAfterRowChangesIsBitIdenticalToAFullSolve) {
 void expect_same_policy(const LqSolution& a, const LqSolution& b, const std::string& where) {
   ASSERT_EQ(a.status, b.status) << where;
   if (a.status != LqStatus::Ok) return;
-  for (size_t t = 0; t < a.K.size(); ++t) {
-    EXPECT_TRUE(a.K[t] == b.K[t]) << where << " K t " << t;
-    EXPECT_TRUE(a.k[t] == b.k[t]) << where << " k t " << t;
-    EXPECT_TRUE(a.u[t] == b.u[t]) << where << " u t " << t;
-  }
-  for (size_t t = 0; t < a.x.size(); ++t) EXPECT_TRUE(a.x[t] == b.x[t]) << where << " x t " << t;
+  expect_same_policy_bits(a, b, where);
   for (size_t i = 0; i < a.mu.size(); ++i) {
     EXPECT_LT(rel(a.mu[i], b.mu[i]), 1e-10) << where << " mu player " << i;
     for (size_t t = 0; t < a.lambda[i].size(); ++t)
