@@ -119,20 +119,28 @@ void di_Bt(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix&
   }
 }
 
+// F A and F B for rows F (nf x nx): a constraint-to-go composed with the dynamics, or P A
+// and P B.
+void di_rows_times_dynamics(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
+                            const Eigen::Ref<const Matrix>& F, Eigen::Ref<Matrix> FA,
+                            Eigen::Ref<Matrix> FB) {
+  for (const auto& a : agents) {
+    const DiBlock m(A, B, a);
+    const Index x = a.x_off, u = a.u_off;
+    FA.col(x) = m.dA(0) * F.col(x);
+    FA.col(x + 1) = m.dA(1) * F.col(x + 1);
+    FA.col(x + 2) = m.e(0) * F.col(x) + m.dB(0) * F.col(x + 2);
+    FA.col(x + 3) = m.e(1) * F.col(x + 1) + m.dB(1) * F.col(x + 3);
+    FB.col(u) = m.b(0) * F.col(x) + m.g(0) * F.col(x + 2);
+    FB.col(u + 1) = m.b(1) * F.col(x + 1) + m.g(1) * F.col(x + 3);
+  }
+}
+
 void di_products(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
                  const Matrix& P, const Vector& c, const Vector& p, Matrix& PA, Matrix& PB,
                  Matrix& G, Matrix& E, Vector& v, Vector& Btv) {
   const Index nx = P.rows(), nu = G.rows();
-  for (const auto& a : agents) {
-    const DiBlock m(A, B, a);
-    const Index x = a.x_off, u = a.u_off;
-    PA.col(x) = m.dA(0) * P.col(x);
-    PA.col(x + 1) = m.dA(1) * P.col(x + 1);
-    PA.col(x + 2) = m.e(0) * P.col(x) + m.dB(0) * P.col(x + 2);
-    PA.col(x + 3) = m.e(1) * P.col(x + 1) + m.dB(1) * P.col(x + 3);
-    PB.col(u) = m.b(0) * P.col(x) + m.g(0) * P.col(x + 2);
-    PB.col(u + 1) = m.b(1) * P.col(x + 1) + m.g(1) * P.col(x + 3);
-  }
+  di_rows_times_dynamics(agents, A, B, P, PA, PB);
   v = p;
   if ((c.array() != 0.0).any()) v.noalias() += P * c;
   // G = B'(P A), E = B'(P B), Btv = B'v.
@@ -175,22 +183,6 @@ void di_At(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix&
       Pair(o + x) = m.dA.cwiseProduct(CPair(v + x));
       Pair(o + x + 2) = m.e.cwiseProduct(CPair(v + x)) + m.dB.cwiseProduct(CPair(v + x + 2));
     }
-  }
-}
-
-// F A and F B for rows F (nf x nx) of a constraint-to-go: columns of M.
-void di_rows_times_dynamics(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B,
-                            const Eigen::Ref<const Matrix>& F, Eigen::Ref<Matrix> FA,
-                            Eigen::Ref<Matrix> FB) {
-  for (const auto& a : agents) {
-    const DiBlock m(A, B, a);
-    const Index x = a.x_off, u = a.u_off;
-    FA.col(x) = m.dA(0) * F.col(x);
-    FA.col(x + 1) = m.dA(1) * F.col(x + 1);
-    FA.col(x + 2) = m.e(0) * F.col(x) + m.dB(0) * F.col(x + 2);
-    FA.col(x + 3) = m.e(1) * F.col(x + 1) + m.dB(1) * F.col(x + 3);
-    FB.col(u) = m.b(0) * F.col(x) + m.g(0) * F.col(x + 2);
-    FB.col(u + 1) = m.b(1) * F.col(x + 1) + m.g(1) * F.col(x + 3);
   }
 }
 
