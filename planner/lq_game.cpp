@@ -81,11 +81,12 @@ void block_value_terms(const std::vector<AgentBlock>& agents, const Matrix& A, c
   }
 }
 
-// Double-integrator agent blocks (sparse_blocks_valid): per agent, A_jj is zero outside its
-// diagonal and (0, 2), (1, 3); B_jj outside (0, 0), (1, 1), (2, 0), (3, 1). Then every entry
-// of the products above is a sum of at most two non-zero terms, which rounds the same in any
-// order: these kernels give the results of the <4, 2> ones bit for bit, with a third of the
-// flops and no zero terms.
+// Double-integrator agent blocks (LqGameSolver::double_integrator_blocks): per agent, A_jj is
+// zero outside its diagonal and (0, 2), (1, 3); B_jj outside (0, 0), (1, 1), (2, 0), (3, 1).
+// Then every entry of the products above is a sum of at most two non-zero terms, which rounds
+// the same in any order: these kernels give the results of the <4, 2> ones bit for bit, with a
+// third of the flops and no zero terms. (The multiplier recovery's use of them, Abar' =
+// A' + K_{-i}' B_{-i}', is another formula and agrees to rounding only.)
 struct DiBlock {
   // Pairs for rows (0, 1) and (2, 3) of a block: A_jj's diagonal (dA, dB) and (0, 2), (1, 3)
   // (e); B_jj's (0, 0), (1, 1) (b) and (2, 0), (3, 1) (g).
@@ -486,7 +487,11 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
   sol.regularised_stages = 0;
   sol.stationarity_residual = 0.0;
   sol.min_pivot_ratio = 1.0;
-  auto fail_at = [&](LqStatus s, Index t, Index i) {
+  const double t_begin = seconds_now();
+  phase_times_ = PhaseTimes{};
+  // A failed solve ends in the backward pass: its time is all backward.
+  auto fail = [&](LqStatus s, Index t, Index i) {
+    phase_times_.backward = seconds_now() - t_begin;
     sol.status = s;
     sol.failed_stage = t;
     sol.failed_player = i;
@@ -494,13 +499,6 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
   };
   double* work = work_.data();
   Index* iwork = iwork_.data();
-  const double t_begin = seconds_now();
-  phase_times_ = PhaseTimes{};
-  // A failed solve ends in the backward pass: its time is all backward.
-  auto fail = [&](LqStatus st, Index t, Index i) {
-    phase_times_.backward = seconds_now() - t_begin;
-    return fail_at(st, t, i);
-  };
   if (start >= T) {
     blk_ = opt.exploit_block_structure && blocks_valid(g);
     di_ = blk_ && opt.exploit_block_sparsity && double_integrator_blocks(g);
@@ -965,7 +963,6 @@ void LqGameSolver::recover_multipliers(const LqGame& g, Index i, LqSolution& sol
   for (Index t = T - 1; t >= 0; --t) {
     const auto ts = static_cast<size_t>(t);
     const Index rb = t * mi;
-    const auto Bi = g.B[ts].middleCols(o, mi);
     stage_gradient(t);
     W.block(rb, 0, mi, 1) = grad_.segment(nx + o, mi);
     if (di) {
@@ -977,6 +974,7 @@ void LqGameSolver::recover_multipliers(const LqGame& g, Index i, LqSolution& sol
         W.block(rb, 1, mi, nc) = BtE_.block(o, 0, mi, nc);
       }
     } else {
+      const auto Bi = g.B[ts].middleCols(o, mi);
       W.block(rb, 0, mi, 1).noalias() += Bi.transpose() * a_;
       if (nc > 0) W.block(rb, 1, mi, nc).noalias() = Bi.transpose() * E_.leftCols(nc);
     }

@@ -82,7 +82,8 @@ struct LqSolverOptions {
   bool exploit_block_structure = true;
   // With block structure, also use the zeros inside double-integrator agent blocks (4 states,
   // 2 controls; A_jj zero outside its diagonal and (0, 2), (1, 3), B_jj outside (0, 0),
-  // (1, 1), (2, 0), (3, 1), at every stage). Bit-identical results; off: the dense 4 x 2
+  // (1, 1), (2, 0), (3, 1), at every stage). Policies and trajectory bit-identical, costates
+  // and multipliers to rounding (another formula for the recovery); off: the dense 4 x 2
   // block kernels (the reference in tests).
   bool exploit_block_sparsity = true;
 };
