@@ -374,6 +374,42 @@ double GameSolver::dual_violation(const GameProblem& p, const LqSolution& s, Ind
   return worst;
 }
 
+template <class F>
+void GameSolver::for_each_violated_row(const GameProblem& p, PrimalDualAdds rule, F&& f) const {
+  const double tol = opt_.lq.feasibility_tol;
+  if (rule == PrimalDualAdds::AllViolated) {
+    for_each_free_inequality(p, [&](Index c, Index t) {
+      if (lin_value(c, t, sol_.x, sol_.u) < -tol) f(c, t);
+    });
+    return;
+  }
+  for (Index c = 0; c < C_; ++c) {
+    const auto cs = static_cast<size_t>(c);
+    const Constraint& con = p.constraints[cs];
+    if (con.kind != ConstraintKind::Inequality) continue;
+    Index worst_t = -1;  // the most violated knot of the current run
+    double worst_v = 0.0;
+    auto end_run = [&]() {
+      if (worst_t >= 0) f(c, worst_t);
+      worst_t = -1;
+    };
+    for (Index t = con.first_knot; t <= con.last(T_); ++t) {
+      const auto ts = static_cast<size_t>(t);
+      const double v = W_[cs][ts] || blocked_[cs][ts] ? 0.0 : lin_value(c, t, sol_.x, sol_.u);
+      if (v >= -tol) {
+        end_run();
+      } else if (Gx_[cs].col(t).cwiseAbs().maxCoeff() == 0.0) {
+        end_run();
+        f(c, t);  // no state part: its knots are not coupled
+      } else if (worst_t < 0 || v < worst_v) {
+        worst_t = t;
+        worst_v = v;
+      }
+    }
+    end_run();
+  }
+}
+
 SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
   // Within one active-set run the LQ game changes only in its working-set rows: after the
   // first LQ solve, the backward pass restarts at the last knot whose rows changed.
@@ -450,12 +486,9 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
           ++changes;
         }
       });
-      // (Nothing is blocked yet in this phase.)
-      for_each_free_inequality(p, [&](Index c, Index t) {
-        if (lin_value(c, t, sol_.x, sol_.u) < -opt_.lq.feasibility_tol) {
-          W_[static_cast<size_t>(c)][static_cast<size_t>(t)] = 1;
-          ++changes;
-        }
+      for_each_violated_row(p, opt_.primal_dual_adds, [&](Index c, Index t) {
+        W_[static_cast<size_t>(c)][static_cast<size_t>(t)] = 1;
+        ++changes;
       });
       if (changes == 0) {
         for (Index t = 0; t <= T_; ++t) {
@@ -625,12 +658,11 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
         dx_[ts] = sol_.x[ts];
         if (t < T_) du_[ts] = sol_.u[ts];
       }
-      // Phase 1: add every violated inequality at once.
-      for_each_free_inequality(p, [&](Index c, Index t) {
-        if (lin_value(c, t, dx_, du_) < -opt_.lq.feasibility_tol) {
-          W_[static_cast<size_t>(c)][static_cast<size_t>(t)] = 1;
-          added_.push_back({c, t});
-        }
+      // Phase 1: add every violated inequality at once (the worst knot per run instead: 159
+      // failed solves against 132 on highway seeds 1-20's recorded scenes).
+      for_each_violated_row(p, PrimalDualAdds::AllViolated, [&](Index c, Index t) {
+        W_[static_cast<size_t>(c)][static_cast<size_t>(t)] = 1;
+        added_.push_back({c, t});
       });
       if (!added_.empty()) {
         std::sort(added_.begin(), added_.end(), [&](const auto& a, const auto& b) {

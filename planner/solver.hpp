@@ -25,6 +25,20 @@
 
 namespace mhgame::planner {
 
+// The violated inequality rows that a primal-dual working-set update adds.
+enum class PrimalDualAdds {
+  // Every violated (constraint, knot).
+  AllViolated,
+  // Per constraint, the most violated knot of each run of consecutive violated knots (a
+  // working-set knot ends a run); rows without a state part (control bounds) all. A row that
+  // depends on the state moves with every earlier control, so the rows of one constraint at
+  // neighbouring knots are nearly parallel: holding the worst knot of a run usually lifts the
+  // others, and holding the whole run over-constrains the step (negative multipliers on all
+  // but a few of its knots, which the next update drops again; the paper's Example A at
+  // p = 0.01 went 0, 31, 49, 51, 53, 35, ... rows without settling in 20 updates).
+  MostViolatedPerRun,
+};
+
 struct SolverOptions {
   StageEquilibrium stage_equilibrium = StageEquilibrium::Nash;
   Index max_outer_iterations = 100;
@@ -47,6 +61,7 @@ struct SolverOptions {
   // Start each active-set solve with primal-dual working-set updates (all violated rows in,
   // all negative multipliers out, per LQ solve), then the primal method if that cycles.
   Index primal_dual_iterations = 20;  // 0: primal method only
+  PrimalDualAdds primal_dual_adds = PrimalDualAdds::MostViolatedPerRun;
   // Phase 1 adds every violated row at once; a batch that makes the linearised rows
   // inconsistent is halved (most violated first) until it is not. With this on, a batch that
   // makes the stage system singular is halved too, and while halving, a part whose pivot
@@ -152,6 +167,10 @@ class GameSolver {
   // f(c, t, mu) for every inequality row of the working set in the last LQ game's rows.
   template <class F>
   void for_each_working_inequality(const GameProblem& p, const LqSolution& s, F&& f) const;
+  // f(c, t) for the inequality rows outside the working set that the last LQ solution
+  // violates, all of them or the worst knot of each run (PrimalDualAdds).
+  template <class F>
+  void for_each_violated_row(const GameProblem& p, PrimalDualAdds rule, F&& f) const;
   SolveStatus active_set(const GameProblem& p, std::string& msg);
   void rollout(const GameProblem& p, double alpha);
   void take_multipliers(const GameProblem& p);

@@ -24,6 +24,8 @@ struct SolverSection {
   double max_step = detail::kLibraryDefaults.max_step;
   /// primal-dual working-set updates before the primal method
   int primal_dual_iterations = static_cast<int>(detail::kLibraryDefaults.primal_dual_iterations);
+  /// violated rows a primal-dual update adds: the worst knot of each run, or all
+  planner::PrimalDualAdds primal_dual_adds = detail::kLibraryDefaults.primal_dual_adds;
   /// primal method: drop every negative multiplier at once first
   bool batch_drops = detail::kLibraryDefaults.batch_drops;
   /// LQ solves of one active-set solve (per outer step)
@@ -55,6 +57,9 @@ void describeSolverFields(V& v, SolverSection& c) {
   v("time_budget_s", c.time_budget_s, Range<double>{0.0, 1e6});
   v("max_step", c.max_step, Range<double>{0.0, 1e9});
   v("primal_dual_iterations", c.primal_dual_iterations, Range<int>{0, 100000});
+  v("primal_dual_adds", c.primal_dual_adds,
+    OneOf<planner::PrimalDualAdds>{{{"per_run", planner::PrimalDualAdds::MostViolatedPerRun},
+                                    {"all", planner::PrimalDualAdds::AllViolated}}});
   v("batch_drops", c.batch_drops);
   v("max_active_set_iterations", c.max_active_set_iterations, Range<int>{1, 10000000});
   v("bisect_singular_batches", c.bisect_singular_batches);
@@ -81,6 +86,7 @@ inline planner::SolverOptions toSolverOptions(const SolverSection& c) {
   o.time_budget_seconds = c.time_budget_s;
   o.max_step = c.max_step;
   o.primal_dual_iterations = c.primal_dual_iterations;
+  o.primal_dual_adds = c.primal_dual_adds;
   o.batch_drops = c.batch_drops;
   o.max_active_set_iterations = c.max_active_set_iterations;
   o.bisect_singular_batches = c.bisect_singular_batches;

@@ -149,6 +149,96 @@ GameProblem one_player_bounds(double lo, double hi) {
   return g;
 }
 
+// The primal-dual working-set update (SolverOptions::primal_dual_adds), seen after the first LQ
+// solve (max_lq_solves = 1 returns its working set): one integrator accelerating from rest
+// toward 2 m/s under v_long <= 0.5 (a state row) and u_long <= 0.3 (a control row). The oracle is
+// the unconstrained optimum, solved on its own: v_long rises along the horizon, so the state row
+// is violated on one run of knots and the per-run rule takes only its worst knot; the control
+// row has no state part, and every knot it is violated at goes in under both rules.
+TEST(Solver, PrimalDualUpdateAddsTheWorstKnotOfEachViolatedRunAndEveryViolatedControlRow) {
+  const GameProblem free = one_integrator(8, 0.5, 2.0, 1.0);
+  GameSolver free_solver(free);
+  const SolveResult opt = free_solver.solve(free);
+  ASSERT_EQ(opt.status, SolveStatus::Converged) << opt.message;
+  GameProblem g = free;
+  Constraint speed;
+  speed.function = make_state_upper_bound(3, 0.5);
+  speed.owner = 0;
+  speed.first_knot = 1;
+  Constraint accel = speed;
+  accel.function = make_control_upper_bound(1, 0.3);
+  accel.first_knot = 0;
+  accel.last_knot = g.horizon - 1;
+  g.constraints = {speed, accel};
+  std::vector<char> speed_violated, accel_violated;
+  Index worst = -1;
+  for (Index t = 0; t <= g.horizon; ++t) {
+    const auto ts = static_cast<size_t>(t);
+    const double v = opt.xs[ts](3);
+    speed_violated.push_back(t >= 1 && v > 0.5 + 1e-9);
+    if (speed_violated.back() && (worst < 0 || v > opt.xs[static_cast<size_t>(worst)](3)))
+      worst = t;
+    accel_violated.push_back(t < g.horizon && opt.us[ts](1) > 0.3 + 1e-9);
+  }
+  Index runs = 0, n_speed = 0, n_accel = 0;
+  for (size_t t = 0; t < speed_violated.size(); ++t) {
+    runs += speed_violated[t] && (t == 0 || !speed_violated[t - 1]) ? 1 : 0;
+    n_speed += speed_violated[t];
+    n_accel += accel_violated[t];
+  }
+  ASSERT_EQ(runs, 1);  // the problem is what the test needs: one run of several knots
+  ASSERT_GE(n_speed, 3);
+  ASSERT_GE(n_accel, 2);
+  for (PrimalDualAdds rule : {PrimalDualAdds::MostViolatedPerRun, PrimalDualAdds::AllViolated}) {
+    SolverOptions o;
+    o.primal_dual_adds = rule;
+    o.max_lq_solves = 1;
+    GameSolver solver(g, o);
+    const SolveResult r = solver.solve(g);
+    EXPECT_EQ(r.status, SolveStatus::MaxIterations);
+    for (Index t = 0; t <= g.horizon; ++t) {
+      const auto ts = static_cast<size_t>(t);
+      const bool speed_in = rule == PrimalDualAdds::AllViolated ? speed_violated[ts] : t == worst;
+      EXPECT_EQ(r.working_set[0][ts] != 0, speed_in) << "v_long row, knot " << t;
+      EXPECT_EQ(r.working_set[1][ts] != 0, accel_violated[ts] != 0) << "u_long row, knot " << t;
+    }
+    // Solved in full, both rules find the same optimum.
+    o.max_lq_solves = 2000;
+    GameSolver full(g, o);
+    const SolveResult f = full.solve(g);
+    ASSERT_EQ(f.status, SolveStatus::Converged) << f.message;
+    for (Index t = 0; t <= g.horizon; ++t) {
+      EXPECT_LE(f.xs[static_cast<size_t>(t)](3), 0.5 + 1e-8);
+      if (t < g.horizon) {
+        EXPECT_LE(f.us[static_cast<size_t>(t)](1), 0.3 + 1e-8);
+      }
+    }
+  }
+}
+
+// Example A at p = 0.01: from the replicas at rest the first LQ step violates the collision rows
+// along runs of knots. Both working-set rules reach the same equilibrium; adding every violated
+// row over-constrains the step and the primal-dual updates do not settle (the primal method then
+// drops rows one by one), so the per-run rule takes fewer LQ solves (9 against 68 when written).
+TEST(Solver, PerRunPrimalDualAddsReachTheSameEquilibriumInFewerLqSolves) {
+  const GameProblem g = testing::example_a(0.01);
+  SolverOptions all;
+  all.primal_dual_adds = PrimalDualAdds::AllViolated;
+  SolverOptions per_run;
+  per_run.primal_dual_adds = PrimalDualAdds::MostViolatedPerRun;
+  GameSolver sa(g, all), sr(g, per_run);
+  const SolveResult ra = sa.solve(g), rr = sr.solve(g);
+  ASSERT_EQ(ra.status, SolveStatus::Converged) << ra.message;
+  ASSERT_EQ(rr.status, SolveStatus::Converged) << rr.message;
+  for (size_t t = 0; t < ra.xs.size(); ++t)
+    EXPECT_LE((ra.xs[t] - rr.xs[t]).cwiseAbs().maxCoeff(), 1e-6) << "knot " << t;
+  for (size_t c = 0; c < ra.multipliers.size(); ++c)
+    EXPECT_LE((ra.multipliers[c] - rr.multipliers[c]).cwiseAbs().maxCoeff(), 1e-6) << "c " << c;
+  EXPECT_LT(rr.stats.lq_solves, ra.stats.lq_solves);
+  std::printf("Example A p=0.01 LQ solves: per run %ld, all violated %ld\n",
+              static_cast<long>(rr.stats.lq_solves), static_cast<long>(ra.stats.lq_solves));
+}
+
 TEST(Solver, ContradictoryEqualitiesReportInfeasible) {
   GameProblem g = one_player_bounds(-10, 10);
   for (double v : {1.0, 2.0}) {

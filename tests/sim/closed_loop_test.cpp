@@ -340,9 +340,13 @@ TEST(ClosedLoop, CarBesideTheEgoWithAMergeHypothesisConvergesUnderConstraintPres
 // planner.retry_stage_equilibrium: the same scene under `nash`, retried under
 // `constraint_preserving` when the first solve does not converge. The retry's result is the
 // replan's, and its LQ solves count both solves (the first one stops at its cap of 400); the
-// retry has a cap of its own (planner.retry_max_lq_solves).
+// retry has a cap of its own (planner.retry_max_lq_solves). The first solve adds every violated
+// row in its primal-dual updates (planner.primal_dual_adds=all), the rule under which it runs
+// into the cap; with the default rule it ends DualInfeasible after 352 LQ solves.
 TEST(ClosedLoop, AFailedSolveRetriedUnderTheOtherConceptConvergesAndCountsBothSolves) {
-  const std::string first = " --set planner.max_lq_solves=400 --set planner.retry_max_lq_solves=0";
+  const std::string rule = " --set planner.primal_dual_adds=all";
+  const std::string first =
+      rule + " --set planner.max_lq_solves=400 --set planner.retry_max_lq_solves=0";
   const auto plain = solveMergeBesideEgo(first + " --set planner.retry_stage_equilibrium=none");
   ASSERT_EQ(plain.size(), 6u);
   EXPECT_EQ(plain[1], "MaxIterations");
@@ -355,6 +359,7 @@ TEST(ClosedLoop, AFailedSolveRetriedUnderTheOtherConceptConvergesAndCountsBothSo
   // planner.retry_max_lq_solves caps the retry on its own: the converged retry above needs more
   // than 10 LQ solves, so with a cap of 10 it stops at 400 + 10.
   const auto capped = solveMergeBesideEgo(
+      rule +
       " --set planner.max_lq_solves=400 --set planner.retry_stage_equilibrium=other"
       " --set planner.retry_max_lq_solves=10");
   ASSERT_EQ(capped.size(), 6u);
