@@ -58,8 +58,9 @@ struct SolverOptions {
   // Active set: first drop every negative multiplier at once after a full step; on a repeated
   // working set fall back to dropping the most negative one (classic primal active set).
   bool batch_drops = false;
-  // Start each active-set solve with primal-dual working-set updates (all violated rows in,
-  // all negative multipliers out, per LQ solve), then the primal method if that cycles.
+  // Start each active-set solve with primal-dual working-set updates (violated rows in, chosen
+  // by primal_dual_adds; all negative multipliers out; one per LQ solve), then the primal
+  // method if that cycles.
   Index primal_dual_iterations = 20;  // 0: primal method only
   PrimalDualAdds primal_dual_adds = PrimalDualAdds::MostViolatedPerRun;
   // Phase 1 adds every violated row at once; a batch that makes the linearised rows

@@ -157,9 +157,8 @@ TEST(PaperA, StayReplicaIsTheSameForEveryP) {
 
 // Example B under the authors' concept: the ego's final longitudinal position rises with p, and
 // the interpolation is not linear in p (p = 2/3 near the midpoint, p = 0.5 below it). Our
-// finding: this holds on the returned points, but only p = 0.99 converges under
-// constraint_preserving (0.01 and 2/3 NumericalFailure, 0.5 DualInfeasible); the README
-// reports it.
+// finding: this holds on the returned points, but only p = 0.01 and 0.99 converge under
+// constraint_preserving (0.5 NumericalFailure, 2/3 DualInfeasible); the README reports it.
 TEST(PaperB, FinalPositionInterpolatesNonLinearlyUnderConstraintPreserving) {
   std::map<std::string, double> final_long;
   for (const char* p : {"0.01", "0.5", "0.6667", "0.99"}) {
