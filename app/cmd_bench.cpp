@@ -1,7 +1,8 @@
 // `mhgame bench paper [--repeat R]`: the nine Table I cases of the paper, cold start, timed;
 // `mhgame bench closed-loop [--seeds A-B]`: default highway episodes, real-time factor and replan
 // latency, per seed and pooled;
-// `mhgame bench scenes FILE`: re-solves the planner scenes a run recorded (scenes.jsonl).
+// `mhgame bench scenes FILE`: re-solves the planner scenes a run recorded (scenes.jsonl) with
+// the config's solver settings and collision geometry (planner.collision_hull).
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -300,6 +301,7 @@ int benchScenes(const BenchArgs& a, const CommonOptions& opts) {
       t = j.at("t").get<double>();
       key = j.at("key").get<std::string>();
       scene = sim::sceneFromJson(j.at("scene"));
+      scene.collision_hull = cfg.planner.collision_hull;  // the geometry is a setting under study
     } catch (const std::exception& e) {
       std::cerr << "error: " << a.scenes << " line " << n << ": " << e.what() << "\n";
       return kExitUsage;

@@ -1,6 +1,7 @@
 // Constraint functions: centre-distance collision avoidance and single-component affine rows.
 #include "planner/constraints.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
@@ -18,19 +19,36 @@ CollisionAvoidance::CollisionAvoidance(Index a0, Index a1, Index b0, Index b1, d
     : CollisionAvoidance(a0, a1, b0, b1, min_distance, std::vector<Offset>{{offset0, offset1}}) {}
 
 CollisionAvoidance::CollisionAvoidance(Index a0, Index a1, Index b0, Index b1, double min_distance,
-                                       std::vector<Offset> offsets)
-    : idx_{a0, a1, b0, b1}, d_(min_distance), off_(std::move(offsets)) {
+                                       std::vector<Offset> offsets, bool hull)
+    : idx_{a0, a1, b0, b1}, d_(min_distance), off_(std::move(offsets)), hull_(hull) {
   if (!std::isfinite(min_distance) || min_distance < 0)
     throw InvalidProblem("CollisionAvoidance: distance must be finite and non-negative");
   if (off_.empty()) throw InvalidProblem("CollisionAvoidance: needs at least one circle offset");
   for (const Offset& o : off_)
     if (!std::isfinite(o[0]) || !std::isfinite(o[1]))
       throw InvalidProblem("CollisionAvoidance: circle offsets must be finite");
+  if (hull_) {
+    lo_ = hi_ = off_[0][1];
+    for (const Offset& o : off_) {
+      if (o[0] != off_[0][0])
+        throw InvalidProblem(
+            "CollisionAvoidance: a hull needs offsets on one line (the same first coordinate)");
+      lo_ = std::min(lo_, o[1]);
+      hi_ = std::max(hi_, o[1]);
+    }
+  }
 }
 
 void CollisionAvoidance::closest(const Eigen::Ref<const Vector>& x, double* dx, double* dy,
                                  double* r) const {
   const double bx = x(idx_[0]) - x(idx_[2]), by = x(idx_[1]) - x(idx_[3]);
+  if (hull_) {
+    // The closest point of the offsets' segment: by + o nearest to zero, o in [lo, hi].
+    *dx = bx + off_[0][0];
+    *dy = by + std::clamp(-by, lo_, hi_);
+    *r = std::sqrt(*dx * *dx + *dy * *dy);
+    return;
+  }
   double best = std::numeric_limits<double>::infinity();
   for (const Offset& o : off_) {
     const double ex = bx + o[0], ey = by + o[1];
@@ -76,6 +94,11 @@ void CollisionAvoidance::add_weighted_hessian(const Eigen::Ref<const Vector>& x,
   double dx = 0, dy = 0, r = 0;
   closest(x, &dx, &dy, &r);
   if (r <= kMinDistance) return;
+  if (hull_) {
+    // Beside the segment the distance is |dx|: no curvature.
+    const double by = x(idx_[1]) - x(idx_[3]);
+    if (-by > lo_ && -by < hi_) return;
+  }
   const double ex = dx / r, ey = dy / r;
   // d^2 r / dd^2 = (I - e e') / r for d = p_a - p_b.
   const double h[2][2] = {{(1 - ex * ex) / r, -ex * ey / r}, {-ex * ey / r, (1 - ey * ey) / r}};

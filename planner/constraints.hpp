@@ -40,14 +40,20 @@ class ConstraintFunction {
 // circles would put up to n_a * n_b nearly parallel rows at a knot, some exact duplicates when
 // the cars have the same length: a degenerate working set whose multipliers are not unique.)
 // The derivatives are those of the closest pair (the first on a tie): the function is smooth
-// wherever that pair is unique.
+// wherever that pair is unique. It is not convex: as the cars move past each other the closest
+// pair switches, and a step that keeps one pair's linearised row can bring another pair closer.
+//
+// With `hull` (offsets on one line, the same first coordinate) the value is the least over the
+// whole segment between the extreme offsets instead: the distance between the two cars' hulls
+// of circles (capsules). It is convex in the relative position (the distance to a segment), so
+// its linearisation never over-states it, and C1 (its curvature is zero beside the segment).
 class CollisionAvoidance final : public ConstraintFunction {
  public:
   using Offset = std::array<double, 2>;
   CollisionAvoidance(Index a0, Index a1, Index b0, Index b1, double min_distance,
                      double offset0 = 0.0, double offset1 = 0.0);
   CollisionAvoidance(Index a0, Index a1, Index b0, Index b1, double min_distance,
-                     std::vector<Offset> offsets);
+                     std::vector<Offset> offsets, bool hull = false);
   double value(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u) const override;
   void gradient(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u,
                 Eigen::Ref<Vector> gx, Eigen::Ref<Vector> gu) const override;
@@ -65,6 +71,8 @@ class CollisionAvoidance final : public ConstraintFunction {
   Index idx_[4];
   double d_;
   std::vector<Offset> off_;
+  bool hull_ = false;
+  double lo_ = 0.0, hi_ = 0.0;  // hull: the offsets' range along the second coordinate
 };
 
 // Affine in one component: sign * (z[index] - bound) >= 0 (or = 0), z = state or control.

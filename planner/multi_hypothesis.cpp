@@ -298,7 +298,7 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
     c.function = std::make_shared<CollisionAvoidance>(
         prob.dynamics.position_index(owner, 0), prob.dynamics.position_index(owner, 1),
         prob.dynamics.position_index(other, 0), prob.dynamics.position_index(other, 1), dist,
-        std::move(offsets));
+        std::move(offsets), circles && scene.collision_hull);
     c.owner = owner;
     c.kind = ConstraintKind::Inequality;
     c.first_knot = 1;  // knot 0 is the given initial state

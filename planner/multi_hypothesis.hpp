@@ -114,6 +114,13 @@ struct MultiHypothesisScene {
   /// rollout that brakes as little as keeps them, the others coasting; false: every agent
   /// coasts (zero controls).
   bool follow_guess = true;
+  /// Two agents covered by circles avoid the hull of each other's circles (a capsule: the
+  /// distance of the segments between their end circles' centres, CollisionAvoidance with
+  /// hull) instead of their closest pair of circles. The hull is convex in the relative
+  /// position, so a linearised row never over-states it; the closest pair is not (it switches
+  /// pairs as the cars move past each other). It covers the circles and the gaps between
+  /// them: about 0.1 m more clearance for cars side by side in adjacent lanes.
+  bool collision_hull = false;
   AgentSpec ego;                       ///< agent "ego", always agent 0
   std::vector<OtherAgentSpec> others;  ///< agents 1..N-1 in this order
 };

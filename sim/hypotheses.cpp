@@ -207,6 +207,7 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   sc.integrator = planner::Integrator::ZeroOrderHold;
   sc.collision_recovery_s = pc.collision_recovery_s;
   sc.follow_guess = pc.follow_guess;
+  sc.collision_hull = pc.collision_hull;
 
   // The ego.
   const RoadSection& sec = frame.sectionAt(ego.road.s);

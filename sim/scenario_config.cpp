@@ -119,6 +119,7 @@ void describe(V& v, PlannerSection& c) {
   v("safety_margin", c.safety_margin, Range<double>{0.0, 10.0});
   v("collision_recovery_s", c.collision_recovery_s, Range<double>{0.0, 100.0});
   v("follow_guess", c.follow_guess);
+  v("collision_hull", c.collision_hull);
   v("circles_per_car", c.circles_per_car, Range<int>{1, 8});
   v("circle_slack", c.circle_slack, Above<double>{0.0, 10.0});
   v("keep_right", c.keep_right);

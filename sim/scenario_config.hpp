@@ -125,6 +125,11 @@ struct PlannerSection {
   /// A replan that cannot be warm-started starts from a rollout in which the ego brakes as
   /// little as keeps its following gap (the cars coasting); false: everyone coasts.
   bool follow_guess = true;
+  /// Cars avoid the hull of each other's circles (a capsule) rather than the closest pair of
+  /// circles (planner::MultiHypothesisScene::collision_hull). Highway seeds 1-20: 85 fallbacks
+  /// against 195 with the closest pair (2026-12-15); the closest pair's row switches circle
+  /// pairs as cars pass each other, and steps that keep it were cut by the line search.
+  bool collision_hull = true;
   /// Least deceleration of the braking fallback (m/s^2); it brakes harder when stopping behind
   /// the leader in its lane (or the end of an ending lane) requires it.
   double fallback_min_decel = 0.5;

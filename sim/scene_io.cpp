@@ -129,6 +129,7 @@ json sceneToJson(const MultiHypothesisScene& s) {
   j["collision_distance"] = s.collision_distance;
   j["collision_recovery_s"] = s.collision_recovery_s;
   j["follow_guess"] = s.follow_guess;
+  j["collision_hull"] = s.collision_hull;
   j["ego"] = agentToJson(s.ego);
   j["others"] = json::array();
   for (const auto& o : s.others) {
@@ -160,6 +161,8 @@ MultiHypothesisScene sceneFromJson(const json& j) {
   s.collision_recovery_s = get<double>(j, "collision_recovery_s", "scene");
   if (j.contains("follow_guess"))  // scenes recorded before it existed: the default
     s.follow_guess = get<bool>(j, "follow_guess", "scene");
+  if (j.contains("collision_hull"))  // likewise
+    s.collision_hull = get<bool>(j, "collision_hull", "scene");
   s.ego = agentFromJson(j.at("ego"), "scene.ego");
   const json& others = j.at("others");
   for (size_t k = 0; k < others.size(); ++k) {

@@ -226,6 +226,35 @@ TEST(Models, CircleSetCollisionIsItsClosestPair) {
   }
 }
 
+// A hull of circles along one line (a capsule): the distance to the closest point of the segment
+// between the extreme offsets. Oracles: the least over 20001 circles spread along that segment
+// (at most half their spacing, 1.25e-4, more, and never less);
+// never more than the circles' own distance (a cover of them); convex in the relative position,
+// so its linearisation never over-states it (the property the solver's linearised rows rely on).
+TEST(Models, CircleHullCollisionIsTheDistanceToTheSegmentAndConvex) {
+  std::mt19937 rng(13);
+  const Index nx = 8, nu = 4;
+  const std::vector<CollisionAvoidance::Offset> offs{{0.0, -3.0}, {0.0, 0.5}, {0.0, 2.0}};
+  const CollisionAvoidance hull(0, 1, 4, 5, 2.0, offs, true), set(0, 1, 4, 5, 2.0, offs);
+  std::vector<CollisionAvoidance::Offset> dense;
+  for (int k = 0; k <= 20000; ++k) dense.push_back({0.0, -3.0 + 5.0 * k / 20000.0});
+  const CollisionAvoidance fine(0, 1, 4, 5, 2.0, dense);
+  for (int trial = 0; trial < 200; ++trial) {
+    const Vector x = random_vec(rng, nx, 4.0), y = random_vec(rng, nx, 4.0);
+    const Vector u = Vector::Zero(nu);
+    EXPECT_LE(hull.value(x, u), fine.value(x, u) + 1e-14);
+    EXPECT_GE(hull.value(x, u), fine.value(x, u) - 1.3e-4);
+    EXPECT_LE(hull.value(x, u), set.value(x, u) + 1e-14);
+    const Vector mid = 0.5 * (x + y);
+    EXPECT_LE(hull.value(mid, u), 0.5 * (hull.value(x, u) + hull.value(y, u)) + 1e-12);
+    Vector gx(nx), gu(nu);
+    hull.gradient(x, u, gx, gu);
+    EXPECT_GE(hull.value(y, u), hull.value(x, u) + gx.dot(y - x) - 1e-12);
+  }
+  EXPECT_THROW(CollisionAvoidance(0, 1, 4, 5, 1.0, {{0.0, -1.0}, {0.5, 1.0}}, true),
+               InvalidProblem);
+}
+
 TEST(Models, PlayerCostStageRanges) {
   PlayerCost pc;
   pc.add_running(2.0, make_lane_tracking(0, 1.0), 3);
@@ -279,6 +308,11 @@ TEST(Models, ConstraintDerivatives) {
   // points are away from ties between pairs, where the function is not differentiable.
   check_constraint(CollisionAvoidance(0, 1, 4, 5, 1.5, {{0.0, -2.0}, {0.0, 0.0}, {0.3, 2.5}}), nx,
                    nu, rng);
+  // A hull (capsule): beside the segment and beyond its ends.
+  for (int k = 0; k < 4; ++k)
+    check_constraint(
+        CollisionAvoidance(0, 1, 4, 5, 1.5, {{0.0, -2.0}, {0.0, 0.0}, {0.0, 2.5}}, true), nx, nu,
+        rng);
   check_constraint(*make_state_lower_bound(2, -2.1), nx, nu, rng);
   check_constraint(*make_state_upper_bound(6, 1.0), nx, nu, rng);
   check_constraint(*make_control_lower_bound(1, -3.0), nx, nu, rng);

@@ -111,6 +111,17 @@ TEST(MultiHypothesisGame, CircleCoveredCarsGetOneCollisionConstraintPerPair) {
   x(8 + DoubleIntegrator::kLat) = 2.0;
   x(8 + DoubleIntegrator::kLong) = 5.0;
   EXPECT_NEAR(c.function->value(x, u), std::hypot(2.0, 2.0) - 2.4, 1e-12);
+  // With collision_hull, the segments between the end circles' centres (ego -1.5..1.5, replica
+  // 3.5..6.5) have the same closest points: hypot(2, 2) - 2.4. Beside each other (the replica
+  // 0.75 m ahead, half-way between two circle pairs) the hull's gap is the lateral one, 2 - 2.4,
+  // and the circles' is larger.
+  scene.collision_hull = true;
+  const auto gh = buildGame(scene);
+  const Constraint& ch = gh.problem.constraints[static_cast<size_t>(gh.collisions[0].constraint)];
+  EXPECT_NEAR(ch.function->value(x, u), std::hypot(2.0, 2.0) - 2.4, 1e-12);
+  x(8 + DoubleIntegrator::kLong) = 0.75;
+  EXPECT_NEAR(ch.function->value(x, u), 2.0 - 2.4, 1e-12);
+  EXPECT_NEAR(c.function->value(x, u), std::hypot(2.0, 0.75) - 2.4, 1e-12);
 }
 
 TEST(MultiHypothesisGame, ExplicitPolitenessReplacesTheOdds) {

@@ -310,12 +310,16 @@ TEST(ClosedLoop, RecordedScenesResolveToTheRunsSolverResults) {
 // A recorded replan of highway seed 12 (t = 50.1 s), cut down to two players: the ego in the
 // middle lane, and the merge hypothesis (p = 0.1) of a car 6.4 m ahead in the left lane, which
 // must end in the ego's lane and avoid it. `mhgame bench scenes` on it with the overrides `set`:
-// the cells of its one CSV row (t, status, warm, outer_iterations, lq_solves, solve_ms).
+// the cells of its one CSV row (t, status, warm, outer_iterations, lq_solves, solve_ms). With
+// the closest-pair collision rows it was recorded with (planner.collision_hull=false): the
+// tests below are about the stage concepts and the retry on this scene.
 std::vector<std::string> solveMergeBesideEgo(const std::string& set) {
   const ScopedTempDir tmp("merge-beside-ego");
   const std::string out = tmp.path() + "/bench.csv";
-  const auto r = runMhgame("bench scenes " + std::string(MHGAME_SOURCE_DIR) +
-                           "/tests/sim/data/merge-beside-ego.jsonl" + set + " --out " + out);
+  const auto r =
+      runMhgame("bench scenes " + std::string(MHGAME_SOURCE_DIR) +
+                "/tests/sim/data/merge-beside-ego.jsonl --set planner.collision_hull=false" + set +
+                " --out " + out);
   EXPECT_EQ(r.code, 0) << r.err << r.out;
   std::stringstream csv(readFile(out));
   std::string header, row;

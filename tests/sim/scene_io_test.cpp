@@ -19,7 +19,8 @@ MultiHypothesisScene everyField() {
   s.integrator = planner::Integrator::ZeroOrderHold;
   s.collision_distance = 2.7;
   s.collision_recovery_s = 2.0;
-  s.follow_guess = false;  // not the default: must round-trip
+  s.follow_guess = false;   // not the default: must round-trip
+  s.collision_hull = true;  // likewise
   s.ego.state = {0.1, 3.0, 0.0, 27.3};
   s.ego.guess_state = {0.1, 3.0, 0.0, 25.0};
   s.ego.control_weights = {4.0, 1.0};
@@ -74,6 +75,9 @@ TEST(SceneIo, EveryFieldRoundTripsExactly) {
   nlohmann::json old = j;
   old.erase("follow_guess");
   EXPECT_TRUE(sceneFromJson(old).follow_guess);
+  EXPECT_TRUE(r.collision_hull);
+  old.erase("collision_hull");
+  EXPECT_FALSE(sceneFromJson(old).collision_hull);
   // The same game: same constraints, same initial state.
   const auto ga = planner::buildGame(s), gb = planner::buildGame(r);
   EXPECT_EQ(ga.problem.constraints.size(), gb.problem.constraints.size());
