@@ -476,6 +476,15 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
           for (char b : w) nw += b ? 1 : 0;
         std::fprintf(stderr, "  pdas it %ld: |W| %ld status %d pivot %.1e\n", static_cast<long>(it),
                      static_cast<long>(nw), static_cast<int>(st), sol_.min_pivot_ratio);
+        if (std::getenv("MHGAME_TRACE_W")) {
+          for (Index c = 0; c < C_; ++c) {
+            std::fprintf(stderr, "    W c%ld:", static_cast<long>(c));
+            for (Index t = 0; t <= T_; ++t)
+              if (W_[static_cast<size_t>(c)][static_cast<size_t>(t)])
+                std::fprintf(stderr, " %ld", static_cast<long>(t));
+            std::fprintf(stderr, "\n");
+          }
+        }
       }
 #endif
       if (st != LqStatus::Ok) break;

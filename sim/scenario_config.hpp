@@ -104,7 +104,8 @@ struct PlannerSection {
   int retry_max_lq_solves = 150;
   /// After a replan that converged only under the retry's concept, the next replan warm-started
   /// from it is solved under that concept first (then under the first one if it fails). Off by
-  /// default: on highway seeds 1-20 it is 15 % faster but has a fifth more fallbacks (README).
+  /// default: over highway seeds 1-20 and lanedrop and onramp seeds 1-5 it needs 30 % fewer LQ
+  /// solves but has 14 % more fallbacks (README, the retry protocol re-measured).
   bool retry_sticky = false;
   /// Ego costs: u' diag(accel_lat_weight, accel_long_weight) u + speed_weight (v - v*)^2 +
   /// lane_weight (d - centre of the nearest or target lane)^2.
