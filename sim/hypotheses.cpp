@@ -216,6 +216,8 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   e.control_weights = {pc.accel_lat_weight, pc.accel_long_weight};
   e.speed_weight = pc.speed_weight;
   e.speed_target = cfg.ego.desired_speed;
+  if (cfg.ego.respect_speed_limit)
+    e.speed_target = std::min(e.speed_target, sec.nearestLane(ego.road.d).speedLimit);
   e.lane_weight = pc.lane_weight;
   e.lane_center = ego_target_d;
   const CircleCover ego_cover = coverRectangle(cfg.ego.length, cfg.ego.width,

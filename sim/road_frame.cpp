@@ -267,7 +267,9 @@ RoadFrame RoadFrame::fromEdges(const std::vector<EdgeGeometry>& route) {
       const std::vector<Vec2> sh = dropDuplicates(lg.shape);
       const Vec2 mid = pointAtArcLength(sh, 0.5 * polylineLength(sh));
       const double factor = lg.length > 0.0 ? polylineLength(sh) / lg.length : 1.0;
-      sec.lanes.push_back({static_cast<int>(l), lg.id, ref.toRoad(mid).d, lg.width, factor});
+      const double limit =
+          lg.max_speed > 0.0 ? lg.max_speed * factor : std::numeric_limits<double>::infinity();
+      sec.lanes.push_back({static_cast<int>(l), lg.id, ref.toRoad(mid).d, lg.width, factor, limit});
     }
     sections.push_back(std::move(sec));
   }

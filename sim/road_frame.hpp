@@ -25,6 +25,7 @@
 // - Vehicle states are those of the vehicle's centre. Velocities are converted with the exact
 //   Jacobian of the map, so on a curve v_s is the rate of s (not the speed along the tangent).
 #include <cstddef>
+#include <limits>
 #include <string>
 #include <utility>
 #include <vector>
@@ -83,6 +84,7 @@ struct LaneGeometry {
   double width = 3.2;
   std::vector<Vec2> shape;  // centreline, in the direction of travel
   double length = 0.0;      // SUMO's lane length (Lane::getLength); 0 = the shape's length
+  double max_speed = 0.0;   // SUMO's speed limit (Lane::getMaxSpeed), m/s; 0 = none
 };
 
 /// One edge of the route, its lanes ordered by index (0 = rightmost).
@@ -100,6 +102,9 @@ struct RoadLane {
   // Shape length / SUMO lane length. SUMO gives all lanes of an edge the edge's length, so on a
   // curve its lane positions and speeds are scaled: metres = SUMO value x lengthFactor.
   double lengthFactor = 1.0;
+  // Speed limit in road-frame metres per second (SUMO's limit x lengthFactor); infinity when
+  // the network gives none.
+  double speedLimit = std::numeric_limits<double>::infinity();
   double dRight() const { return dCenter - 0.5 * width; }
   double dLeft() const { return dCenter + 0.5 * width; }
 };

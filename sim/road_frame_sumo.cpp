@@ -20,6 +20,7 @@ EdgeGeometry readEdgeGeometry(const std::string& edgeId) {
       lg.id = laneId;
       lg.width = libsumo::Lane::getWidth(laneId);
       lg.length = libsumo::Lane::getLength(laneId);
+      lg.max_speed = libsumo::Lane::getMaxSpeed(laneId);
       for (const libsumo::TraCIPosition& p : libsumo::Lane::getShape(laneId).value) {
         lg.shape.push_back({p.x, p.y});
       }

@@ -41,6 +41,7 @@ void describe(V& v, EgoSection& c) {
   v("length", c.length, Above<double>{0.0, 30.0});
   v("width", c.width, Above<double>{0.0, 5.0});
   v("target_lane", c.target_lane, Range<int>{0, 10});
+  v("respect_speed_limit", c.respect_speed_limit);
   if constexpr (std::is_same_v<V, config::Reader>) {
     if (c.route.empty()) v.failHere("route", "the ego's route needs at least one edge");
   }

@@ -32,6 +32,9 @@ struct EgoSection {
   double length = 4.5;             ///< m
   double width = 1.8;              ///< m
   std::optional<int> target_lane;  ///< lane index the route needs at its end (e.g. merge, exit)
+  /// The planner's speed target is min(desired_speed, the speed limit of the lane the ego is
+  /// on); false: desired_speed everywhere.
+  bool respect_speed_limit = true;
 };
 
 /// A background car the scenario inserts itself (for scripted situations).

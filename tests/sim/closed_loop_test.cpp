@@ -399,6 +399,13 @@ TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {
     }
   }
   EXPECT_TRUE(passed_end);
+  // On the ramp (edge ramp, 504 m, the ego departs at 250 m) the ego keeps the ramp's
+  // 22.22 m/s limit (ego.respect_speed_limit); it used to reach its desired 28 m/s there.
+  double v_ramp = 0.0;
+  for (size_t i = 1; i < r.steps.size(); ++i)
+    if (r.col(i, "s") < 500.0) v_ramp = std::max(v_ramp, r.col(i, "v_s"));
+  EXPECT_LE(v_ramp, 22.22 + 0.05);
+  EXPECT_GT(v_ramp, 21.0);  // it does drive at the limit, not below it
   // The ego's recorded velocity is its motion: over each step, the distance it moved along the
   // road is the mean of its speeds at both ends (constant acceleration between steps). SUMO's
   // getSpeed, which the ego's state used to be read from, is capped at the ramp's 22.22 m/s

@@ -180,6 +180,21 @@ TEST(RoadFrame, LaneDropKeepsReferenceOnTheContinuingLanes) {
   EXPECT_EQ(endm->side, -1.0);
 }
 
+// A lane's speed limit is SUMO's, scaled like its positions to road-frame metres (SUMO gives
+// every lane of an edge the edge's length); a lane without one has none.
+TEST(RoadFrame, LaneSpeedLimitIsInRoadMetresAndInfiniteWithoutOne) {
+  // Two straight lanes 3.5 m apart, 400 m of shape; SUMO says 380 m long for both.
+  EdgeGeometry e{"e",
+                 {{"e_0", 3.5, {{0, 0}, {400, 0}}, 380.0, 25.0},
+                  {"e_1", 3.5, {{0, 3.5}, {400, 3.5}}, 380.0, 0.0}}};
+  const RoadFrame f = RoadFrame::fromEdges({e});
+  const auto& lanes = f.sections()[0].lanes;
+  ASSERT_EQ(lanes.size(), 2u);
+  EXPECT_NEAR(lanes[0].lengthFactor, 400.0 / 380.0, 1e-12);
+  EXPECT_NEAR(lanes[0].speedLimit, 25.0 * 400.0 / 380.0, 1e-9);
+  EXPECT_TRUE(std::isinf(lanes[1].speedLimit));
+}
+
 TEST(RoadFrame, RampIsOffsetSoThatTheReferenceIsContinuous) {
   // Like networks/onramp: a ramp lane ends at the start of the acceleration lane merge_0, which has
   // no successor; the route continues on down_0, the continuation of merge_1.
