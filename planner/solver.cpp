@@ -19,6 +19,17 @@ double now_seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
 constexpr double kInf = std::numeric_limits<double>::infinity();
+#ifdef MHGAME_SOLVER_TRACE
+// With MHGAME_TRACE_W set: the knots of each constraint in the working set, one line each.
+void trace_working_set(const std::vector<std::vector<char>>& W) {
+  for (size_t c = 0; c < W.size(); ++c) {
+    std::fprintf(stderr, "    W c%zu:", c);
+    for (size_t t = 0; t < W[c].size(); ++t)
+      if (W[c][t]) std::fprintf(stderr, " %zu", t);
+    std::fprintf(stderr, "\n");
+  }
+}
+#endif
 }  // namespace
 
 void SolverOptions::validate() const {
@@ -476,15 +487,7 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
           for (char b : w) nw += b ? 1 : 0;
         std::fprintf(stderr, "  pdas it %ld: |W| %ld status %d pivot %.1e\n", static_cast<long>(it),
                      static_cast<long>(nw), static_cast<int>(st), sol_.min_pivot_ratio);
-        if (std::getenv("MHGAME_TRACE_W")) {
-          for (Index c = 0; c < C_; ++c) {
-            std::fprintf(stderr, "    W c%ld:", static_cast<long>(c));
-            for (Index t = 0; t <= T_; ++t)
-              if (W_[static_cast<size_t>(c)][static_cast<size_t>(t)])
-                std::fprintf(stderr, " %ld", static_cast<long>(t));
-            std::fprintf(stderr, "\n");
-          }
-        }
+        if (std::getenv("MHGAME_TRACE_W")) trace_working_set(W_);
       }
 #endif
       if (st != LqStatus::Ok) break;
@@ -540,15 +543,7 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
                    static_cast<long>(it), static_cast<long>(nw), static_cast<int>(st),
                    static_cast<long>(sol_.failed_stage), static_cast<long>(sol_.failed_player),
                    sol_.min_pivot_ratio, cur_feasible ? 1 : 0);
-      if (st != LqStatus::Ok && std::getenv("MHGAME_TRACE_W")) {
-        for (Index c = 0; c < C_; ++c) {
-          std::fprintf(stderr, "    W c%ld:", static_cast<long>(c));
-          for (Index t = 0; t <= T_; ++t)
-            if (W_[static_cast<size_t>(c)][static_cast<size_t>(t)])
-              std::fprintf(stderr, " %ld", static_cast<long>(t));
-          std::fprintf(stderr, "\n");
-        }
-      }
+      if (st != LqStatus::Ok && std::getenv("MHGAME_TRACE_W")) trace_working_set(W_);
     }
 #endif
     stats_.time_lq += now_seconds() - t0;
