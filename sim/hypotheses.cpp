@@ -40,6 +40,13 @@ std::vector<const RoadLane*> continuingLanes(const RoadFrame& frame, double s, d
   return out;
 }
 
+// The speed the ego wants on `lane`: ego.desired_speed, capped at the lane's limit with
+// ego.respect_speed_limit. The lane choice and the planner's speed target both use it.
+double egoSpeedTarget(const ScenarioConfig& cfg, const RoadLane& lane) {
+  return cfg.ego.respect_speed_limit ? std::min(cfg.ego.desired_speed, lane.speedLimit)
+                                     : cfg.ego.desired_speed;
+}
+
 }  // namespace
 
 std::optional<LaneEndAhead> laneEndAhead(const RoadFrame& frame, double s, double d, double ahead) {
@@ -94,7 +101,7 @@ double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all
   }
   // 4. Blocked by a slower leader: pass on the left when the left lane has room and speed.
   //    Otherwise, with planner.keep_right, return to a free right lane that is not slower.
-  const double v_des = cfg.ego.desired_speed;
+  const double v_des = egoSpeedTarget(cfg, here);
   const LaneGaps mine = laneGaps(ego, all, here.dCenter, here.width);
   auto freeSpeed = [&](const LaneGaps& t) {
     return t.gapAhead > 80.0 ? v_des : std::min(v_des, t.leaderSpeed);
@@ -215,9 +222,7 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   e.state = {ego.road.d, ego.road.s - s_origin, ego.road.vd, ego.road.vs};
   e.control_weights = {pc.accel_lat_weight, pc.accel_long_weight};
   e.speed_weight = pc.speed_weight;
-  e.speed_target = cfg.ego.desired_speed;
-  if (cfg.ego.respect_speed_limit)
-    e.speed_target = std::min(e.speed_target, sec.nearestLane(ego.road.d).speedLimit);
+  e.speed_target = egoSpeedTarget(cfg, sec.nearestLane(ego.road.d));
   e.lane_weight = pc.lane_weight;
   e.lane_center = ego_target_d;
   const CircleCover ego_cover = coverRectangle(cfg.ego.length, cfg.ego.width,

@@ -195,6 +195,33 @@ TEST(RoadFrame, LaneSpeedLimitIsInRoadMetresAndInfiniteWithoutOne) {
   EXPECT_TRUE(std::isinf(lanes[1].speedLimit));
 }
 
+// The lane choice wants the same speed as the planner: a leader driving at the lane's limit,
+// below ego.desired_speed, does not block the ego when it respects the limit, and does when it
+// does not (then the free left lane is faster by the desired speed's margin).
+TEST(RoadFrame, LeaderAtTheSpeedLimitIsNotPassedWhenTheEgoKeepsTheLimit) {
+  EdgeGeometry e{"e",
+                 {{"e_0", 3.5, {{0, 0}, {1000, 0}}, 1000.0, 25.0},
+                  {"e_1", 3.5, {{0, 3.5}, {1000, 3.5}}, 1000.0, 25.0}}};
+  const RoadFrame f = RoadFrame::fromEdges({e});
+  const double d0 = f.sections()[0].lanes[0].dCenter, d1 = f.sections()[0].lanes[1].dCenter;
+  auto at = [](const std::string& id, double s, double d, double vs) {
+    VehicleInfo v;
+    v.id = id;
+    v.road.s = s;
+    v.road.d = d;
+    v.road.vs = vs;
+    return v;
+  };
+  const VehicleInfo ego = at("ego", 100.0, d0, 25.0);
+  const std::vector<VehicleInfo> all = {at("leader", 140.0, d0, 25.0)};
+  ScenarioConfig cfg;
+  cfg.ego.desired_speed = 30.0;
+  cfg.ego.respect_speed_limit = true;
+  EXPECT_NEAR(chooseEgoLane(ego, all, f, cfg, std::nan("")), d0, 1e-9);
+  cfg.ego.respect_speed_limit = false;
+  EXPECT_NEAR(chooseEgoLane(ego, all, f, cfg, std::nan("")), d1, 1e-9);
+}
+
 TEST(RoadFrame, RampIsOffsetSoThatTheReferenceIsContinuous) {
   // Like networks/onramp: a ramp lane ends at the start of the acceleration lane merge_0, which has
   // no successor; the route continues on down_0, the continuation of merge_1.
