@@ -501,6 +501,7 @@ void Episode::record(const std::vector<VehicleInfo>& all) {
   r.leaderSpeed = lt.leaderSpeed;
   r.gapBehind = lt.gapBehind;
   r.followerSpeed = lt.followerSpeed;
+  r.freeFlowSpeed = egoSpeedTarget(cfg_, lane);
   records_.push_back(r);
   auto num = [](double v) { return std::isfinite(v) ? std::to_string(v) : std::string(); };
   steps_ << r.t << ',' << r.s << ',' << r.d << ',' << r.vs << ',' << r.vd << ',' << ego_.world.x
@@ -598,7 +599,7 @@ void Episode::finish(EpisodeResult& r) {
   if (session_) session_->close();
   MetricsConfig mc;
   mc.headwayThreshold = cfg_.metrics.headway_threshold_s;
-  mc.freeFlowSpeed = cfg_.ego.desired_speed;
+  mc.freeFlowSpeed = cfg_.ego.desired_speed;  // each record has its own (record())
   const EpisodeMetrics m = computeMetrics(records_, mc);
   nlohmann::json metrics = toJson(m);
   metrics["collisions"] = collisions_;

@@ -40,14 +40,12 @@ std::vector<const RoadLane*> continuingLanes(const RoadFrame& frame, double s, d
   return out;
 }
 
-// The speed the ego wants on `lane`: ego.desired_speed, capped at the lane's limit with
-// ego.respect_speed_limit. The lane choice and the planner's speed target both use it.
+}  // namespace
+
 double egoSpeedTarget(const ScenarioConfig& cfg, const RoadLane& lane) {
   return cfg.ego.respect_speed_limit ? std::min(cfg.ego.desired_speed, lane.speedLimit)
                                      : cfg.ego.desired_speed;
 }
-
-}  // namespace
 
 std::optional<LaneEndAhead> laneEndAhead(const RoadFrame& frame, double s, double d, double ahead) {
   const auto& secs = frame.sections();

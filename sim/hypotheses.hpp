@@ -49,6 +49,11 @@ struct PlannerScene {
 double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                      const RoadFrame& frame, const ScenarioConfig& cfg, double current_target_d);
 
+/// The speed the ego wants on `lane`: ego.desired_speed, capped at the lane's limit with
+/// ego.respect_speed_limit. The lane choice, the planner's speed target and the time-loss
+/// metric (its free-flow speed) all use it.
+double egoSpeedTarget(const ScenarioConfig& cfg, const RoadLane& lane);
+
 /// The end of the lane at (s, d) within `ahead` m, if it ends there while a neighbouring lane
 /// continues: where it ends (road-frame s) and the line (d) between it and the nearest
 /// continuing lane, with the side of that line the continuing lane is on (+1 left, -1 right).

@@ -51,7 +51,7 @@ EpisodeMetrics computeMetrics(const std::vector<StepRecord>& rec, const MetricsC
   if (rec.empty()) return m;
   m.duration = rec.back().t - rec.front().t;
   m.progress = rec.back().s - rec.front().s;
-  if (cfg.freeFlowSpeed > 0.0) m.timeLoss = m.duration - m.progress / cfg.freeFlowSpeed;
+  m.timeLoss = 0.0;
   Stat aLong, aLat, jLong, jLat;
   double speedSum = 0.0;
   int lastLane = -1;
@@ -72,6 +72,11 @@ EpisodeMetrics computeMetrics(const std::vector<StepRecord>& rec, const MetricsC
     }
     if (k > 0) {
       const double dt = r.t - rec[k - 1].t;
+      // The free-flow speed where the interval starts (the lane the ego is leaving counts).
+      const double vFree =
+          rec[k - 1].freeFlowSpeed > 0.0 ? rec[k - 1].freeFlowSpeed : cfg.freeFlowSpeed;
+      m.timeLoss += vFree > 0.0 ? dt - (r.s - rec[k - 1].s) / vFree
+                                : std::numeric_limits<double>::quiet_NaN();
       if (r.speed > 0.1 && r.gapAhead / r.speed < cfg.headwayThreshold) m.timeBelowHeadway += dt;
       if (dt > 0.0) {
         const double al = (r.vs - rec[k - 1].vs) / dt;

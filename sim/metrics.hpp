@@ -10,8 +10,12 @@
 // - DRAC (deceleration rate to avoid a crash): closing^2 / (2 gap) when closing and gap > 0.
 // - accelerations: backward differences of v_s (longitudinal) and v_d (lateral); jerks: backward
 //   differences of those. RMS and max |.| over the samples that exist (n-1 and n-2).
-// - mean speed: mean of the ego speed over the records; progress: s_last - s_first; time loss:
-//   duration - progress / freeFlowSpeed; lane changes: changes of the lane index between
+// - mean speed: mean of the ego speed over the records; progress: s_last - s_first; time loss
+//   (as SUMO's tripinfo timeLoss, the time lost against driving at the free-flow speed): the
+//   sum over consecutive records of dt - ds / v_free, v_free the record's freeFlowSpeed (the
+//   speed the ego may drive there, e.g. its desired speed capped at the lane's limit) or, where
+//   that is not set, MetricsConfig::freeFlowSpeed; with one constant v_free this is
+//   duration - progress / v_free. Lane changes: changes of the lane index between
 //   consecutive records (records with lane index < 0 are skipped). Fill laneIndex with the
 //   road-frame lane number (sim/scene.hpp roadLaneNumber), not SUMO's lane index, which changes at
 //   edge boundaries on the on-ramp and the lane drop without a lane change.
@@ -34,11 +38,13 @@ struct StepRecord {
   double leaderSpeed = 0.0;
   double gapBehind = std::numeric_limits<double>::infinity();
   double followerSpeed = 0.0;
+  double freeFlowSpeed = 0.0;  // m/s at this record; <= 0: MetricsConfig::freeFlowSpeed
 };
 
 struct MetricsConfig {
   double headwayThreshold = 1.0;  // s
-  double freeFlowSpeed = 0.0;     // m/s; <= 0: time loss is not computed (NaN)
+  // m/s, for records without their own; <= 0 with a record that has none: time loss is NaN.
+  double freeFlowSpeed = 0.0;
 };
 
 struct EpisodeMetrics {

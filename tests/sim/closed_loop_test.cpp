@@ -406,6 +406,15 @@ TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {
     if (r.col(i, "s") < 500.0) v_ramp = std::max(v_ramp, r.col(i, "v_s"));
   EXPECT_LE(v_ramp, 22.22 + 0.05);
   EXPECT_GT(v_ramp, 21.0);  // it does drive at the limit, not below it
+  // Time loss is against the speed the ego may drive: 22.22 m/s on the ramp (s < 504, the
+  // ramp edge's length), its desired 28 m/s after it (33.33 m/s limits). Recomputed here from
+  // steps.csv and the network's limits; the 3 m junction at 27.78 m/s is within the tolerance.
+  double loss = 0.0;
+  for (size_t i = 2; i < r.steps.size(); ++i) {
+    const double v_free = r.col(i - 1, "s") < 504.0 ? 22.22 : 28.0;
+    loss += (r.col(i, "t") - r.col(i - 1, "t")) - (r.col(i, "s") - r.col(i - 1, "s")) / v_free;
+  }
+  EXPECT_NEAR(metric(r, "time_loss_s"), loss, 0.05);
   // The ego's recorded velocity is its motion: over each step, the distance it moved along the
   // road is the mean of its speeds at both ends (constant acceleration between steps). SUMO's
   // getSpeed, which the ego's state used to be read from, is capped at the ramp's 22.22 m/s

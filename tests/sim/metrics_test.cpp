@@ -59,7 +59,7 @@ TEST(Metrics, HandComputedFourSteps) {
   EXPECT_EQ(m.steps, 4);
   EXPECT_DOUBLE_EQ(m.duration, 1.5);
   EXPECT_DOUBLE_EQ(m.progress, 30.0);
-  EXPECT_DOUBLE_EQ(m.timeLoss, 1.5 - 30.0 / 25.0);
+  EXPECT_NEAR(m.timeLoss, 1.5 - 30.0 / 25.0, 1e-12);
   EXPECT_DOUBLE_EQ(m.minGap, 10.0);
   // TTC ahead: step 1: 25 / (21.006 - 16); step 2: 15 / (21.006 - 21) = huge. Behind: step 2:
   // 12 / (25 - 21.006) = 3.004..., step 3: 10 / (22 - 20) = 5.
@@ -82,6 +82,27 @@ TEST(Metrics, HandComputedFourSteps) {
   const nlohmann::json j = toJson(m);
   EXPECT_DOUBLE_EQ(j["min_gap_m"].get<double>(), 10.0);
   EXPECT_EQ(j["lane_changes"].get<int>(), 1);
+}
+
+TEST(Metrics, TimeLossUsesEachRecordsFreeFlowSpeed) {
+  // 20 m/s for 10 s where the ego may drive 20 m/s (a limit below its desired 25 m/s), then
+  // 20 m/s for 10 s where it may drive 25: only the second half loses time, 10 - 200 / 25 = 2 s.
+  // Against the configured 25 m/s throughout it would be 20 - 400 / 25 = 4 s.
+  std::vector<StepRecord> r(21);
+  for (int k = 0; k <= 20; ++k) {
+    r[k].t = k;
+    r[k].s = 20.0 * k;
+    r[k].vs = r[k].speed = 20.0;
+    r[k].freeFlowSpeed = k < 10 ? 20.0 : 25.0;
+  }
+  MetricsConfig cfg;
+  cfg.freeFlowSpeed = 25.0;
+  EXPECT_NEAR(computeMetrics(r, cfg).timeLoss, 2.0, 1e-12);
+  // Records without their own free-flow speed take the configured one.
+  for (auto& x : r) x.freeFlowSpeed = 0.0;
+  EXPECT_NEAR(computeMetrics(r, cfg).timeLoss, 4.0, 1e-12);
+  // Neither: no time loss can be computed.
+  EXPECT_TRUE(std::isnan(computeMetrics(r, MetricsConfig{}).timeLoss));
 }
 
 TEST(Metrics, OverlapGivesZeroTtcAndNegativeGap) {
