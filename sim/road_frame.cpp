@@ -25,6 +25,34 @@ std::vector<Vec2> dropDuplicates(const std::vector<Vec2>& in) {
   return out;
 }
 
+// Drops interior vertices where the polyline turns by so little that without them it moves by
+// less than kStraightTol (every dropped vertex stays that close to the segment that replaces
+// it). They are not kinks: at the on-ramp's junction a 0.01-degree vertex 3 m before a
+// 2.7-degree kink kept that kink's turn within 3 m (a 2.6 % speed error at d = 3.5 m).
+// Exactly collinear vertices are kept (a straight road's vertices do not move).
+std::vector<Vec2> dropNearStraightVertices(const std::vector<Vec2>& in) {
+  constexpr double kStraightTol = 1e-3;  // m
+  if (in.size() < 3) return in;
+  std::vector<Vec2> out{in[0]};
+  std::size_t firstDropped = 1;  // in[firstDropped .. i - 1] were dropped since out.back()
+  for (std::size_t i = 1; i + 1 < in.size(); ++i) {
+    const Vec2 a = out.back(), b = in[i + 1];
+    const Vec2 ab = b - a;
+    const double l = norm(ab);
+    bool drop = l > 0.0 && std::abs(cross(in[i] - in[i - 1], in[i + 1] - in[i])) > 0.0;
+    for (std::size_t j = firstDropped; drop && j <= i; ++j) {
+      const double along = dot(in[j] - a, ab) / l;
+      drop = along > 0.0 && along < l && std::abs(cross(ab, in[j] - a)) / l < kStraightTol;
+    }
+    if (!drop) {
+      out.push_back(in[i]);
+      firstDropped = i + 1;
+    }
+  }
+  out.push_back(in.back());
+  return out;
+}
+
 double polylineLength(const std::vector<Vec2>& pts) {
   double l = 0.0;
   for (std::size_t i = 1; i < pts.size(); ++i) l += norm(pts[i] - pts[i - 1]);
@@ -44,21 +72,39 @@ Vec2 pointAtArcLength(const std::vector<Vec2>& pts, double s) {
 }  // namespace
 
 ReferenceLine::ReferenceLine(std::vector<Vec2> points) {
-  const std::vector<Vec2> in = dropDuplicates(points);
+  const std::vector<Vec2> in = dropNearStraightVertices(dropDuplicates(points));
   if (in.size() < 2) throw std::invalid_argument("ReferenceLine: fewer than two distinct points");
-  // Long straight segments get extra vertices kLongSegment / 10 from their ends, so that the
-  // normal rotation at a kink is confined to the kink's neighbourhood instead of tilting the whole
-  // segment (a 1.5 km segment after a junction would otherwise shift s by centimetres).
+  // Long straight segments get extra vertices near their ends, so that the normal rotation at a
+  // kink is confined to the kink's neighbourhood instead of tilting the whole segment (a 1.5 km
+  // segment after a junction would otherwise shift s by centimetres). Between such a vertex at
+  // L from a kink of angle theta and the kink, the normal turns by theta / 2, and a point at
+  // offset d moves (1 -+ d theta / (2 L)) times as fast as its s: L = kTurnLength theta keeps
+  // that within 1 % at |d| = 3.5 m (a lane width). L was 2 m for every kink: at the on-ramp's
+  // 6-degree kinks the ego's world speed in the ramp lane (d = -3.4) dipped by 9 % for 0.2 s.
+  // Segments up to kLongSegment get no extra vertex: the turn spreads over the whole segment.
   constexpr double kLongSegment = 20.0;
-  constexpr double kNear = 2.0;
+  constexpr double kNear = 2.0;          // m, at least (also where the polyline does not turn)
+  constexpr double kTurnLength = 175.0;  // m per radian of the kink
+  auto kinkAngle = [&](std::size_t i) {  // at in[i]; 0 at the ends
+    if (i == 0 || i + 1 >= in.size()) return 0.0;
+    const Vec2 u = in[i] - in[i - 1], v = in[i + 1] - in[i];
+    return std::abs(std::atan2(cross(u, v), dot(u, v)));
+  };
   pts_.push_back(in[0]);
   for (std::size_t i = 1; i < in.size(); ++i) {
     const Vec2 a = in[i - 1];
     const Vec2 b = in[i];
     const double l = norm(b - a);
     if (l > kLongSegment) {
-      pts_.push_back(a + (kNear / l) * (b - a));
-      pts_.push_back(b - (kNear / l) * (b - a));
+      double la = std::max(kNear, kTurnLength * kinkAngle(i - 1));
+      double lb = std::max(kNear, kTurnLength * kinkAngle(i));
+      if (la + lb > 0.8 * l) {  // both turns share the segment
+        const double f = 0.8 * l / (la + lb);
+        la *= f;
+        lb *= f;
+      }
+      pts_.push_back(a + (la / l) * (b - a));
+      pts_.push_back(b - (lb / l) * (b - a));
     }
     pts_.push_back(b);
   }

@@ -287,5 +287,31 @@ TEST(RoadFrameSumo, LeaderGapAgreesWithTheRoadFrame) {
   }
 }
 
+// A road-frame speed is a world speed: along the on-ramp route (the ramp's polyline kinks by
+// about 6 degrees twice), a point moving along s at a lane centre moves as fast in the world
+// (finite differences of toWorld, within 2 %). The normals used to turn within 2 m of a kink: at
+// the ramp lane's d = -3.4 the ego's world speed then dipped by 9 % for 0.2 s at each kink, and
+// SUMO reported an emergency braking of 14 m/s^2 it did not make.
+TEST(RoadFrameSumo, RoadSpeedIsWorldSpeedAtLaneCentresThroughKinks) {
+  SumoSession sim(options("onramp", 1));
+  const RoadFrame f = roadFrameFromSumo(routeEdges("ego_route"));
+  const ReferenceLine& ref = f.reference();
+  const double ramp_d = f.sections()[0].lanes[0].dCenter;
+  ASSERT_LT(ramp_d, -3.0);
+  const double h = 0.05;
+  for (const double d : {ramp_d, -3.5, 0.0, 3.5}) {
+    double worst = 0.0, at = 0.0;
+    for (double s = 1.0; s + h < ref.length() - 1.0; s += 0.25) {
+      const double scale = norm(ref.toWorld(s + h, d) - ref.toWorld(s, d)) / h;
+      if (std::abs(scale - 1.0) > worst) {
+        worst = std::abs(scale - 1.0);
+        at = s;
+      }
+    }
+    EXPECT_LT(worst, 0.02) << "d = " << d << ": world / road speed off by " << worst
+                           << " at s = " << at;
+  }
+}
+
 }  // namespace
 }  // namespace mhgame::sim
