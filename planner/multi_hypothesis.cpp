@@ -52,7 +52,15 @@ namespace {
   throw InvalidProblem("scene: " + msg);
 }
 
-void checkFinite(const AgentSpec& a, const std::string& who) {
+void checkFinite(const AgentSpec& a, const std::string& who, int knots) {
+  int prev = 0;
+  for (const auto& st : a.speed_steps) {
+    if (!std::isfinite(st.target)) fail(who + ": non-finite speed_steps target");
+    if (st.from_stage <= prev || st.from_stage >= knots)
+      fail(who + ": speed_steps stages must increase strictly within 1 .. " +
+           std::to_string(knots - 1) + " (got " + std::to_string(st.from_stage) + ")");
+    prev = st.from_stage;
+  }
   for (double v : a.state)
     if (!std::isfinite(v)) fail(who + ": non-finite initial state");
   for (double w : a.control_weights)
@@ -69,9 +77,18 @@ PlayerCost ownCost(const AgentSpec& a, Index x_off, Index u_off) {
   R(0, 0) = a.control_weights[0];
   R(1, 1) = a.control_weights[1];
   c.add_running(1.0, make_control_cost(u_off, R));
-  if (a.speed_weight > 0)
-    c.add_running(a.speed_weight,
-                  make_speed_tracking(x_off + DoubleIntegrator::kVLong, a.speed_target));
+  if (a.speed_weight > 0) {
+    // One term per stage range of a constant target (the last range runs to the end).
+    const Index v = x_off + DoubleIntegrator::kVLong;
+    Index from = 0;
+    double target = a.speed_target;
+    for (const auto& st : a.speed_steps) {
+      c.add_running(a.speed_weight, make_speed_tracking(v, target), from, st.from_stage);
+      from = st.from_stage;
+      target = st.target;
+    }
+    c.add_running(a.speed_weight, make_speed_tracking(v, target), from);
+  }
   if (a.lane_weight > 0)
     c.add_running(a.lane_weight, make_lane_tracking(x_off + DoubleIntegrator::kLat, a.lane_center),
                   a.lane_from_stage);
@@ -232,7 +249,7 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
   for (size_t a = 0; a < g.agent_names.size(); ++a) {
     if (!index_of.emplace(g.agent_names[a], static_cast<Index>(a)).second)
       fail("duplicate agent name '" + g.agent_names[a] + "'");
-    checkFinite(*specs[a], "agent '" + g.agent_names[a] + "'");
+    checkFinite(*specs[a], "agent '" + g.agent_names[a] + "'", scene.knots);
   }
 
   const Index n = static_cast<Index>(specs.size());

@@ -42,6 +42,14 @@ struct AgentSpec {
   std::array<double, 2> control_weights{1, 1};       ///< u' diag(r_lat, r_long) u
   double speed_weight = 0;                           ///< w (v_long - v*)^2
   double speed_target = 0;
+  /// Optional steps of the speed target along the horizon (a speed limit ahead): from stage
+  /// `from_stage` on the target is `target`, until the next step. Stages strictly increasing,
+  /// in 1 .. knots - 1; speed_target holds before the first.
+  struct SpeedStep {
+    int from_stage = 0;
+    double target = 0;
+  };
+  std::vector<SpeedStep> speed_steps;
   double lane_weight = 0;  ///< w (p_lat - c)^2 from lane_from_stage on
   double lane_center = 0;
   int lane_from_stage = 0;

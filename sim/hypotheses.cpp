@@ -47,6 +47,39 @@ double egoSpeedTarget(const ScenarioConfig& cfg, const RoadLane& lane) {
                                      : cfg.ego.desired_speed;
 }
 
+double egoSpeedTargetNear(const ScenarioConfig& cfg, const RoadFrame& frame, double s_lo,
+                          double s_hi, double d) {
+  const auto& secs = frame.sections();
+  const auto index = [&](double s) { return &frame.sectionAt(s) - secs.data(); };
+  double v = std::numeric_limits<double>::infinity();
+  for (auto i = index(s_lo); i <= index(s_hi); ++i)
+    v = std::min(v, egoSpeedTarget(cfg, secs[static_cast<size_t>(i)].nearestLane(d)));
+  return v;
+}
+
+EgoSpeedPlan egoSpeedPlan(const ScenarioConfig& cfg, const RoadFrame& frame, double s, double d,
+                          double v, int knots, double dt) {
+  EgoSpeedPlan plan;
+  if (!cfg.ego.respect_speed_limit || !cfg.ego.anticipate_speed_limits) {
+    plan.target = egoSpeedTarget(cfg, frame.sectionAt(s).nearestLane(d));
+    return plan;
+  }
+  const double margin = v * cfg.ego.speed_limit_margin_s;
+  const auto at = [&](int t) {
+    const double st = s + v * t * dt;
+    return egoSpeedTargetNear(cfg, frame, st - margin, st + margin, d);
+  };
+  plan.target = at(0);
+  double last = plan.target;
+  for (int t = 1; t < knots; ++t) {
+    const double target = at(t);
+    if (std::abs(target - last) <= 1e-6) continue;  // the same limit (up to lengthFactor noise)
+    plan.steps.push_back({t, target});
+    last = target;
+  }
+  return plan;
+}
+
 std::optional<LaneEndAhead> laneEndAhead(const RoadFrame& frame, double s, double d, double ahead) {
   const auto& secs = frame.sections();
   const RoadSection& here = frame.sectionAt(s);
@@ -220,7 +253,13 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   e.state = {ego.road.d, ego.road.s - s_origin, ego.road.vd, ego.road.vs};
   e.control_weights = {pc.accel_lat_weight, pc.accel_long_weight};
   e.speed_weight = pc.speed_weight;
-  e.speed_target = egoSpeedTarget(cfg, sec.nearestLane(ego.road.d));
+  // Knot by knot, the limits near where the ego's present speed takes it (as for the lane end
+  // below).
+  const double v_now = std::max(ego.road.vs, 5.0);
+  EgoSpeedPlan ego_speeds =
+      egoSpeedPlan(cfg, frame, ego.road.s, ego.road.d, v_now, sc.knots, sc.dt);
+  e.speed_target = ego_speeds.target;
+  e.speed_steps = std::move(ego_speeds.steps);
   e.lane_weight = pc.lane_weight;
   e.lane_center = ego_target_d;
   const CircleCover ego_cover = coverRectangle(cfg.ego.length, cfg.ego.width,
@@ -236,7 +275,6 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   e.bounds.push_back({planner::Component::kALong, pc.a_long_min, pc.a_long_max});
   e.bounds.push_back({planner::Component::kALat, -pc.a_lat_max, pc.a_lat_max});
   // An ending lane: the ego's centre must be on the continuing lane by the lane's end.
-  const double v_now = std::max(ego.road.vs, 5.0);
   if (const auto end = laneEndAhead(frame, ego.road.s, ego.road.d, v_now * pc.horizon_s + 50.0);
       end && end->s_end > ego.road.s) {
     planner::AgentSpec::LaneEnd le;

@@ -54,6 +54,22 @@ double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all
 /// metric (its free-flow speed) all use it.
 double egoSpeedTarget(const ScenarioConfig& cfg, const RoadLane& lane);
 
+/// The lowest egoSpeedTarget of the lanes nearest to d on the route sections over [s_lo, s_hi].
+double egoSpeedTargetNear(const ScenarioConfig& cfg, const RoadFrame& frame, double s_lo,
+                          double s_hi, double d);
+
+/// The ego's speed target along the planning horizon: from knot 0 `target`, then `steps`.
+struct EgoSpeedPlan {
+  double target = 0;
+  std::vector<planner::AgentSpec::SpeedStep> steps;
+};
+/// With ego.respect_speed_limit and ego.anticipate_speed_limits, knot t gets the lowest limit
+/// (egoSpeedTargetNear) within v * ego.speed_limit_margin_s of s + v t dt, where the ego's
+/// present speed v takes it: it slows down before a lower limit and speeds up only once past a
+/// higher one. Otherwise the present lane's target over the whole horizon (no steps).
+EgoSpeedPlan egoSpeedPlan(const ScenarioConfig& cfg, const RoadFrame& frame, double s, double d,
+                          double v, int knots, double dt);
+
 /// The end of the lane at (s, d) within `ahead` m, if it ends there while a neighbouring lane
 /// continues: where it ends (road-frame s) and the line (d) between it and the nearest
 /// continuing lane, with the side of that line the continuing lane is on (+1 left, -1 right).

@@ -42,6 +42,8 @@ void describe(V& v, EgoSection& c) {
   v("width", c.width, Above<double>{0.0, 5.0});
   v("target_lane", c.target_lane, Range<int>{0, 10});
   v("respect_speed_limit", c.respect_speed_limit);
+  v("anticipate_speed_limits", c.anticipate_speed_limits);
+  v("speed_limit_margin_s", c.speed_limit_margin_s, Range<double>{0.0, 10.0});
   if constexpr (std::is_same_v<V, config::Reader>) {
     if (c.route.empty()) v.failHere("route", "the ego's route needs at least one edge");
   }

@@ -35,6 +35,15 @@ struct EgoSection {
   /// The planner's speed target is min(desired_speed, the speed limit of the lane the ego is
   /// on); false: desired_speed everywhere.
   bool respect_speed_limit = true;
+  /// With respect_speed_limit: the speed target of each planning knot is the lowest limit within
+  /// speed_limit_margin_s (at the present speed) of where the ego's present speed takes it by
+  /// then: it slows down before a lower limit, speeds up after a higher one. false: the
+  /// present lane's limit over the whole horizon.
+  bool anticipate_speed_limits = true;
+  /// The planner's speed cost eases the speed from one target to the next over about
+  /// sqrt(accel_long_weight / speed_weight) s on either side of a step (1 s by default): with
+  /// 2 s the ego is within 14 % of the step of the new limit when it reaches it (0: half).
+  double speed_limit_margin_s = 2.0;
 };
 
 /// A background car the scenario inserts itself (for scripted situations).

@@ -42,6 +42,11 @@ json agentToJson(const AgentSpec& a) {
   j["control_weights"] = a.control_weights;
   j["speed_weight"] = a.speed_weight;
   j["speed_target"] = a.speed_target;
+  if (!a.speed_steps.empty()) {
+    j["speed_steps"] = json::array();
+    for (const auto& st : a.speed_steps)
+      j["speed_steps"].push_back({{"from_stage", st.from_stage}, {"target", st.target}});
+  }
   j["lane_weight"] = a.lane_weight;
   j["lane_center"] = a.lane_center;
   j["lane_from_stage"] = a.lane_from_stage;
@@ -72,6 +77,14 @@ AgentSpec agentFromJson(const json& j, const std::string& path) {
   a.control_weights = get<std::array<double, 2>>(j, "control_weights", path);
   a.speed_weight = get<double>(j, "speed_weight", path);
   a.speed_target = get<double>(j, "speed_target", path);
+  if (j.contains("speed_steps")) {  // optional: scenes recorded before it have none
+    const json& steps = j.at("speed_steps");
+    for (size_t k = 0; k < steps.size(); ++k) {
+      const std::string sp = path + ".speed_steps[" + std::to_string(k) + "]";
+      a.speed_steps.push_back(
+          {get<int>(steps[k], "from_stage", sp), get<double>(steps[k], "target", sp)});
+    }
+  }
   a.lane_weight = get<double>(j, "lane_weight", path);
   a.lane_center = get<double>(j, "lane_center", path);
   a.lane_from_stage = get<int>(j, "lane_from_stage", path);

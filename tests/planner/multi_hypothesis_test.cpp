@@ -71,6 +71,27 @@ TEST(MultiHypothesisGame, EgoCostAddsOddsWeightedReplicaCosts) {
   }
 }
 
+// Speed steps (a limit ahead): the target is speed_target before the first step and each
+// step's from its stage on; the hand-written cost with that piecewise target is the oracle.
+TEST(MultiHypothesisGame, SpeedStepsSetTheSpeedTargetFromTheirStage) {
+  auto scene = twoHypotheses(0.5);
+  scene.others.clear();
+  scene.ego.speed_steps = {{4, 3.5}, {7, 1.0}};
+  const auto g = buildGame(scene);
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01;
+  for (Index t = 0; t < 10; ++t) {
+    Vector x(4), u(2);
+    for (Index i = 0; i < 4; ++i) x(i) = n01(rng);
+    for (Index i = 0; i < 2; ++i) u(i) = n01(rng);
+    AgentSpec a = scene.ego;
+    a.speed_target = t < 4 ? 2.0 : t < 7 ? 3.5 : 1.0;
+    const double expected = handCost(a, x, u, t);
+    EXPECT_NEAR(g.problem.players[0].cost.stage_value(t, 10, x, u), expected, 1e-12 * expected)
+        << "stage " << t;
+  }
+}
+
 TEST(MultiHypothesisGame, CollisionWithTheEgoBelongsToTheReplica) {
   const auto g = buildGame(twoHypotheses(0.3));
   ASSERT_EQ(g.collisions.size(), 1u);
@@ -151,6 +172,20 @@ TEST(MultiHypothesisGame, BadScenesAreRejected) {
   s = twoHypotheses(0.5);
   s.collision_recovery_s = -1.0;
   EXPECT_THROW(buildGame(s), InvalidProblem);
+  // Speed steps: stages strictly increasing within 1 .. knots - 1, finite targets.
+  for (const std::vector<AgentSpec::SpeedStep>& steps :
+       {std::vector<AgentSpec::SpeedStep>{{0, 1.0}},
+        {{10, 1.0}},
+        {{5, 1.0}, {5, 2.0}},
+        {{6, 1.0}, {3, 2.0}},
+        {{3, std::nan("")}}}) {
+    s = twoHypotheses(0.5);
+    s.ego.speed_steps = steps;
+    EXPECT_THROW(buildGame(s), InvalidProblem);
+  }
+  s = twoHypotheses(0.5);
+  s.ego.speed_steps = {{1, 1.0}, {9, 2.0}};
+  EXPECT_NO_THROW(buildGame(s));
 }
 
 // A 6 s scene at 0.2 s knots with the ego at p = (0, 0) driving 20 m/s, which it would keep.

@@ -401,11 +401,27 @@ TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {
   EXPECT_TRUE(passed_end);
   // On the ramp (edge ramp, 504 m, the ego departs at 250 m) the ego keeps the ramp's
   // 22.22 m/s limit (ego.respect_speed_limit); it used to reach its desired 28 m/s there.
+  // Its speed target steps up to 28 m/s at the knots it reaches 2 s (at its present speed)
+  // past the ramp's end (ego.anticipate_speed_limits, ego.speed_limit_margin_s); its speed
+  // cost (weights 1 and 1: a 1 s time constant) starts the speed-up early by e^-2 / 2 of the
+  // 5.78 m/s step (0.39 m/s).
   double v_ramp = 0.0;
   for (size_t i = 1; i < r.steps.size(); ++i)
     if (r.col(i, "s") < 500.0) v_ramp = std::max(v_ramp, r.col(i, "v_s"));
-  EXPECT_LE(v_ramp, 22.22 + 0.05);
+  EXPECT_LE(v_ramp, 22.22 + 0.5 * std::exp(-2.0) * (28.0 - 22.22) + 0.05);
   EXPECT_GT(v_ramp, 21.0);  // it does drive at the limit, not below it
+  // So it does not jump to its 3 m/s^2 acceleration bound where the ramp ends: the jerk
+  // across the ramp's end (from the recorded speeds) stays below 10 m/s^3. Reading only the
+  // present lane's limit, it jumped within one 0.1 s step (30 m/s^3).
+  double jerk = 0.0;
+  for (size_t i = 3; i < r.steps.size(); ++i) {
+    if (r.col(i, "s") < 450.0 || r.col(i, "s") > 650.0) continue;
+    auto accel = [&](size_t k) {
+      return (r.col(k, "v_s") - r.col(k - 1, "v_s")) / (r.col(k, "t") - r.col(k - 1, "t"));
+    };
+    jerk = std::max(jerk, std::abs(accel(i) - accel(i - 1)) / (r.col(i, "t") - r.col(i - 1, "t")));
+  }
+  EXPECT_LT(jerk, 10.0);
   // Time loss is against the speed the ego may drive: 22.22 m/s on the ramp (s < 504, the
   // ramp edge's length), its desired 28 m/s after it (33.33 m/s limits). Recomputed here from
   // steps.csv and the network's limits; the 3 m junction at 27.78 m/s is within the tolerance.

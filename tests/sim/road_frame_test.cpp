@@ -222,6 +222,53 @@ TEST(RoadFrame, LeaderAtTheSpeedLimitIsNotPassedWhenTheEgoKeepsTheLimit) {
   EXPECT_NEAR(chooseEgoLane(ego, all, f, cfg, std::nan("")), d1, 1e-9);
 }
 
+// The speed target ahead: a 20 m/s edge up to x = 500 m, then a 33 m/s one whose left lane
+// allows only 25 m/s; the ego wants 28 m/s. At s = 401 m, 20 m/s and 0.2 s knots, knot t is at
+// 401 + 4 t: past 500 m from knot 25 on. A margin of 2 s (40 m) moves a higher limit's step
+// later, to the first knot 40 m past it (t = 35), and a lower one's earlier (t = 15 when
+// driving the other way, 40 m before it).
+TEST(RoadFrame, SpeedTargetStepsToTheLimitsWhereThePresentSpeedTakesTheEgo) {
+  EdgeGeometry a{"a",
+                 {{"a_0", 3.5, {{0, 0}, {500, 0}}, 500.0, 20.0},
+                  {"a_1", 3.5, {{0, 3.5}, {500, 3.5}}, 500.0, 20.0}}};
+  EdgeGeometry b{"b",
+                 {{"b_0", 3.5, {{500, 0}, {1000, 0}}, 500.0, 33.0},
+                  {"b_1", 3.5, {{500, 3.5}, {1000, 3.5}}, 500.0, 25.0}}};
+  const RoadFrame f = RoadFrame::fromEdges({a, b});
+  ASSERT_NEAR(f.sections()[1].sBegin, 500.0, 1e-9);
+  const double d0 = f.sections()[0].lanes[0].dCenter, d1 = f.sections()[0].lanes[1].dCenter;
+  ScenarioConfig cfg;
+  cfg.ego.desired_speed = 28.0;
+  cfg.ego.speed_limit_margin_s = 0.0;
+  using Steps = std::vector<planner::AgentSpec::SpeedStep>;
+  auto expect = [](const EgoSpeedPlan& got, double target, const Steps& want) {
+    EXPECT_EQ(got.target, target);
+    ASSERT_EQ(got.steps.size(), want.size());
+    for (size_t k = 0; k < want.size(); ++k) {
+      EXPECT_EQ(got.steps[k].from_stage, want[k].from_stage);
+      EXPECT_EQ(got.steps[k].target, want[k].target);
+    }
+  };
+  expect(egoSpeedPlan(cfg, f, 401.0, d0, 20.0, 30, 0.2), 20.0, {{25, 28.0}});
+  expect(egoSpeedPlan(cfg, f, 401.0, d1, 20.0, 30, 0.2), 20.0, {{25, 25.0}});
+  expect(egoSpeedPlan(cfg, f, 401.0, d0, 20.0, 25, 0.2), 20.0, {});  // beyond the horizon
+  expect(egoSpeedPlan(cfg, f, 600.0, d0, 20.0, 30, 0.2), 28.0, {});  // one limit
+  cfg.ego.speed_limit_margin_s = 2.0;
+  expect(egoSpeedPlan(cfg, f, 401.0, d0, 20.0, 40, 0.2), 20.0, {{35, 28.0}});
+  expect(egoSpeedPlan(cfg, f, 530.0, d0, 20.0, 30, 0.2), 20.0, {{3, 28.0}});  // 30 m past
+  // The other way: 28 m/s on b (reversed) before the 20 m/s of a.
+  EdgeGeometry br{"br", {{"br_0", 3.5, {{1000, 0}, {500, 0}}, 500.0, 33.0}}};
+  EdgeGeometry ar{"ar", {{"ar_0", 3.5, {{500, 0}, {0, 0}}, 500.0, 20.0}}};
+  const RoadFrame fr = RoadFrame::fromEdges({br, ar});
+  expect(egoSpeedPlan(cfg, fr, 401.0, 0.0, 20.0, 30, 0.2), 28.0, {{15, 20.0}});
+  cfg.ego.anticipate_speed_limits = false;
+  expect(egoSpeedPlan(cfg, f, 401.0, d0, 20.0, 30, 0.2), 20.0, {});
+  expect(egoSpeedPlan(cfg, f, 530.0, d0, 20.0, 30, 0.2), 28.0, {});  // its lane's
+  cfg.ego.anticipate_speed_limits = true;
+  cfg.ego.respect_speed_limit = false;
+  expect(egoSpeedPlan(cfg, f, 401.0, d0, 20.0, 30, 0.2), 28.0, {});
+}
+
 TEST(RoadFrame, RampIsOffsetSoThatTheReferenceIsContinuous) {
   // Like networks/onramp: a ramp lane ends at the start of the acceleration lane merge_0, which has
   // no successor; the route continues on down_0, the continuation of merge_1.

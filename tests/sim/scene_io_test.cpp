@@ -26,6 +26,7 @@ MultiHypothesisScene everyField() {
   s.ego.control_weights = {4.0, 1.0};
   s.ego.speed_weight = 1.0;
   s.ego.speed_target = 30.0 + 1.0 / 3.0;  // not a short decimal: must round-trip exactly
+  s.ego.speed_steps = {{4, 22.0 + 2.0 / 9.0}, {7, 28.0}};
   s.ego.lane_weight = 0.5;
   s.ego.lane_center = 3.5;
   s.ego.lane_from_stage = 2;
@@ -65,6 +66,9 @@ TEST(SceneIo, EveryFieldRoundTripsExactly) {
   EXPECT_EQ(r.integrator, planner::Integrator::ZeroOrderHold);
   ASSERT_TRUE(r.ego.lane_end.has_value());
   EXPECT_EQ(r.ego.lane_end->s_end, 1496.0);
+  ASSERT_EQ(r.ego.speed_steps.size(), 2u);
+  EXPECT_EQ(r.ego.speed_steps[0].from_stage, 4);
+  EXPECT_EQ(r.ego.speed_steps[0].target, s.ego.speed_steps[0].target);
   ASSERT_EQ(r.ego.follow.size(), 1u);
   EXPECT_EQ(r.ego.follow[0].relaxed, s.ego.follow[0].relaxed);
   EXPECT_FALSE(r.others[1].p.has_value());
@@ -78,6 +82,8 @@ TEST(SceneIo, EveryFieldRoundTripsExactly) {
   EXPECT_TRUE(r.collision_hull);
   old.erase("collision_hull");
   EXPECT_FALSE(sceneFromJson(old).collision_hull);
+  old["ego"].erase("speed_steps");  // recorded before speed steps existed: none
+  EXPECT_TRUE(sceneFromJson(old).ego.speed_steps.empty());
   // The same game: same constraints, same initial state.
   const auto ga = planner::buildGame(s), gb = planner::buildGame(r);
   EXPECT_EQ(ga.problem.constraints.size(), gb.problem.constraints.size());
