@@ -294,8 +294,12 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   const double prior = cfg.hypotheses.lane_change_prior;
   const SceneCar* leader = nullptr;
   const double target_half_width = 0.5 * sec.nearestLane(ego_target_d).width;
+  // The leader is ahead of the ego's front bumper: a car alongside (bumper gap <= 0, e.g. in
+  // the lane the ego is merging into) keeps its circles, since a following constraint bounds
+  // only the gap along the road and let the ego move sideways into it.
   for (const SceneCar& car : cars) {
-    if (car.ds <= 0 || std::abs(car.info.road.d - ego_target_d) > target_half_width) continue;
+    if (car.ds <= 0 || car.gap <= 0 || std::abs(car.info.road.d - ego_target_d) > target_half_width)
+      continue;
     if (!leader || car.ds < leader->ds) leader = &car;
   }
   for (const SceneCar& car : cars) {
