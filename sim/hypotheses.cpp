@@ -12,7 +12,6 @@ namespace mhgame::sim {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kStartClearance = 0.1;  // m between circles at the current state
 
 // Does `sec` have a lane whose centre is within half a lane width of d (the lane at d goes on)?
 bool hasLaneAt(const RoadSection& sec, double d) {
@@ -166,16 +165,6 @@ int circleCount(double length, double width, const ScenarioConfig& cfg) {
                   circlesForSlack(length, width, cfg.planner.circle_slack));
 }
 
-// Smallest distance between the circles of two covers (road-aligned, centres (d, s)).
-double circleGap(const planner::AgentSpec& a, const planner::AgentSpec& b) {
-  double best = std::numeric_limits<double>::infinity();
-  for (double oa : a.circle_offsets)
-    for (double ob : b.circle_offsets)
-      best = std::min(best,
-                      std::hypot(a.state[0] - b.state[0], (a.state[1] + oa) - (b.state[1] + ob)));
-  return best - a.circle_radius - b.circle_radius;
-}
-
 planner::AgentSpec carSpec(const VehicleInfo& v, double s_origin, const ScenarioConfig& cfg) {
   planner::AgentSpec a;
   a.state = {v.road.d, v.road.s - s_origin, v.road.vd, v.road.vs};
@@ -308,14 +297,10 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
     const RoadLane& lane = csec.nearestLane(v.road.d);
     const bool ahead = car.ds > 0;
     planner::AgentSpec base = carSpec(v, s_origin, cfg);
-    // Circles that already overlap the ego's now (a conservative cover beside a wide truck, or a
-    // car closer than the margin) would make the first knots infeasible: shrink this car's
-    // radius to the current clearance, at least to half its width.
-    const double clearance = circleGap(sc.ego, base);
-    if (clearance < kStartClearance)
-      base.circle_radius =
-          std::max(0.5 * v.width, base.circle_radius + clearance - kStartClearance);
-
+    // Circles that already overlap the ego's now (a truck's cover beside the ego, a car closer
+    // than the margin) keep their radii: the game relaxes the overlap at the first knot and
+    // requires the full radii again after planner.collision_recovery_s. (Shrinking the radius
+    // to the present clearance let the ego close in a little more at every replan.)
     if (pc.variant == Variant::kPredictThenPlan) {
       planner::OtherAgentSpec o;
       o.agent = v.id + ":cv";

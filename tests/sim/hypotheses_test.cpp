@@ -92,5 +92,59 @@ TEST(PlannerScene, ACarAlongsideInTheTargetLaneIsAvoidedNotFollowed) {
   EXPECT_EQ(pa.scene.ego.follow[0].leader, "truck:keep");
 }
 
+// Gap between the hulls of two agents' circles (capsules along p_long: the segment between the
+// end circles' centres, swept by the radius), agent blocks [p_lat, p_long, ...] of x.
+double hullGap(const planner::Vector& x, planner::Index xa, const planner::AgentSpec& a,
+               planner::Index xb, const planner::AgentSpec& b) {
+  const auto [a_lo, a_hi] = std::minmax_element(a.circle_offsets.begin(), a.circle_offsets.end());
+  const auto [b_lo, b_hi] = std::minmax_element(b.circle_offsets.begin(), b.circle_offsets.end());
+  const double sa = x(xa + 1), sb = x(xb + 1);
+  const double along =
+      std::max({0.0, (sb + *b_lo) - (sa + *a_hi), (sa + *a_lo) - (sb + *b_hi)});  // 0: overlap
+  return std::hypot(x(xa) - x(xb), along) - a.circle_radius - b.circle_radius;
+}
+
+// A truck alongside in the next lane, 3 m away sideways: its circles and the ego's overlap
+// (radii 2.10 + 1.32 m) though the rectangles are 0.85 m apart. The game relaxes that overlap at
+// the first knot and requires the full radii again from planner.collision_recovery_s (2 s, knot
+// 11) on. Until 2026-12-18 the truck's radius was also shrunk to the present clearance, so the
+// plan never had to recover it, and replan after replan the ego could close in by the 0.1 m the
+// shrink left each time (onramp seed 4 merged into a passing car that way). Oracle: the hull
+// gap with the truck's radius from a scene where it is far away, on the solved plan.
+TEST(PlannerScene, OverlappingCirclesAtTheStartRecoverTheirFullRadiiInTheRecoveryTime) {
+  const RoadFrame frame = threeLanes();
+  const double d0 = frame.sections()[0].lanes[0].dCenter;
+  const double d1 = frame.sections()[0].lanes[1].dCenter;
+  ScenarioConfig cfg;
+  cfg.hypotheses.lane_change_prior = 0.001;
+  VehicleInfo ego;
+  ego.id = "ego";
+  ego.road = {500.0, d0 + 0.5, 24.0, 0.0};
+  ego.length = cfg.ego.length;
+  ego.width = cfg.ego.width;
+  const SceneCar far = carAt("truck", ego, 60.0, d1, 24.0, 12.0, 2.5);
+  const double full = buildPlannerScene(ego, {far}, frame, cfg, ego.road.s, d0)
+                          .scene.others.at(0)
+                          .spec.circle_radius;
+  const SceneCar truck = carAt("truck", ego, 2.0, d1, 24.0, 12.0, 2.5);
+  PlannerScene ps = buildPlannerScene(ego, {truck}, frame, cfg, ego.road.s, d0);
+  planner::MultiHypothesisScene& sc = ps.scene;
+  ASSERT_EQ(sc.others.at(0).agent, "truck:keep");
+  EXPECT_EQ(sc.others[0].spec.circle_radius, full);
+  sc.others.resize(1);  // the keep-lane replica, which the ego avoids (it is ahead)
+  planner::AgentSpec truck_full = sc.others[0].spec;
+  truck_full.circle_radius = full;
+  const auto g = planner::buildGame(sc);
+  const planner::Index xt = g.problem.dynamics.state_offset(1);
+  ASSERT_LT(hullGap(g.problem.x0, 0, sc.ego, xt, truck_full), 0.0);  // overlapping now
+  RecedingHorizonSolver solver(toSolverOptions(cfg.planner.solver), 1, retryOptions(cfg.planner));
+  const planner::SolveResult r = solver.solve(sc, "truck:keep-;").result;
+  ASSERT_EQ(r.status, planner::SolveStatus::Converged) << r.message;
+  const auto k_full =
+      static_cast<size_t>(1 + std::lround(cfg.planner.collision_recovery_s / sc.dt));  // knot 11
+  for (size_t t = k_full; t < r.xs.size(); ++t)
+    EXPECT_GE(hullGap(r.xs[t], 0, sc.ego, xt, truck_full), -1e-6) << "knot " << t;
+}
+
 }  // namespace
 }  // namespace mhgame::sim
