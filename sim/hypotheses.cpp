@@ -296,6 +296,10 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
     const RoadSection& csec = frame.sectionAt(v.road.s);
     const RoadLane& lane = csec.nearestLane(v.road.d);
     const bool ahead = car.ds > 0;
+    // Traffic rules: the ego yields to a car ahead of it and to one in another lane (a car in
+    // the lane the ego moves into has priority, whether it is ahead or behind); a car behind in
+    // the ego's lane must keep its distance.
+    const bool ego_yields = ahead || car.relativeLane != 0;
     planner::AgentSpec base = carSpec(v, s_origin, cfg);
     // Circles that already overlap the ego's now (a truck's cover beside the ego, a car closer
     // than the margin) keep their radii: the game relaxes the overlap at the first knot and
@@ -371,7 +375,7 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
       // The leader in the ego's target lane gets the following constraint below instead of
       // circles (both would bound the same longitudinal gap: near-dependent active rows).
       const bool follows = is_leader && pc.follow_headway_s > 0;
-      if (pc.responsibility == Responsibility::kTrafficRules && ahead) {
+      if (pc.responsibility == Responsibility::kTrafficRules && ego_yields) {
         o.avoids_ego = false;
         if (!follows) sc.ego.avoid.push_back(o.agent);
       } else {

@@ -146,5 +146,42 @@ TEST(PlannerScene, OverlappingCirclesAtTheStartRecoverTheirFullRadiiInTheRecover
     EXPECT_GE(hullGap(r.xs[t], 0, sc.ego, xt, truck_full), -1e-6) << "knot " << t;
 }
 
+// Ownership under planner.responsibility: traffic_rules. The car changing lanes yields: with a
+// car in another lane (here passing from behind, like onramp seed 4 on 2026-12-18, where the
+// ego merged into a car that owned the constraint and so was assumed to make room), the ego owns
+// the constraint with its keep-lane replica. A car behind in the ego's own lane owns it (it
+// must keep its distance); a car ahead in the ego's lane is its leader (following constraint).
+TEST(PlannerScene, TheEgoOwnsItsConstraintsWithCarsInOtherLanesAndAhead) {
+  const RoadFrame frame = threeLanes();
+  const double d0 = frame.sections()[0].lanes[0].dCenter;
+  const double d1 = frame.sections()[0].lanes[1].dCenter;
+  ScenarioConfig cfg;
+  VehicleInfo ego;
+  ego.id = "ego";
+  ego.road = {500.0, d0, 24.0, 0.0};
+  ego.length = cfg.ego.length;
+  ego.width = cfg.ego.width;
+  auto owner = [&](const SceneCar& car, double target_d) {
+    const PlannerScene ps = buildPlannerScene(ego, {car}, frame, cfg, ego.road.s, target_d);
+    EXPECT_EQ(ps.scene.others.at(0).agent, "car:keep");
+    const bool ego_avoids = std::find(ps.scene.ego.avoid.begin(), ps.scene.ego.avoid.end(),
+                                      "car:keep") != ps.scene.ego.avoid.end();
+    const bool follows = !ps.scene.ego.follow.empty();
+    EXPECT_NE(ego_avoids || follows, ps.scene.others.at(0).avoids_ego);  // exactly one owner
+    return follows ? "follow" : ego_avoids ? "ego" : "car";
+  };
+  SceneCar passing = carAt("car", ego, -3.0, d1, 27.7, 4.5, 1.8);  // relative lane +1
+  EXPECT_STREQ(owner(passing, d1), "ego");
+  EXPECT_STREQ(owner(passing, d0), "ego");
+  SceneCar behind = carAt("car", ego, -8.0, d0, 27.7, 4.5, 1.8);
+  behind.relativeLane = 0;
+  EXPECT_STREQ(owner(behind, d0), "car");
+  SceneCar leader = carAt("car", ego, 20.0, d0, 20.0, 4.5, 1.8);
+  leader.relativeLane = 0;
+  EXPECT_STREQ(owner(leader, d0), "follow");
+  cfg.planner.responsibility = Responsibility::kReplicas;  // the paper's rule: the car's
+  EXPECT_STREQ(owner(passing, d1), "car");
+}
+
 }  // namespace
 }  // namespace mhgame::sim
