@@ -296,10 +296,18 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
     const RoadSection& csec = frame.sectionAt(v.road.s);
     const RoadLane& lane = csec.nearestLane(v.road.d);
     const bool ahead = car.ds > 0;
-    // Traffic rules: the ego yields to a car ahead of it and to one in another lane (a car in
-    // the lane the ego moves into has priority, whether it is ahead or behind); a car behind in
-    // the ego's lane must keep its distance.
-    const bool ego_yields = ahead || car.relativeLane != 0;
+    // A car on an edge off the ego's route (on the highway beside the on-ramp the ego is on) has
+    // no lane in the frame: the section at its s is the ego's, whose nearest lane can be metres
+    // away (the ramp's, for a car on the highway). Its keep-lane replica holds its lateral
+    // offset instead, and it gets no lane-change replicas. (Internal junction lanes lead onto
+    // the route's next section, and a car of unknown edge counts as on the route.)
+    const bool on_route =
+        v.edgeId.empty() || v.edgeId.front() == ':' || frame.sectionIndex(v.edgeId) >= 0;
+    const double lane_center = on_route ? lane.dCenter : v.road.d;
+    // Traffic rules: the ego yields to a car ahead of it and to one in another lane of the route
+    // (a car in the lane the ego moves into has priority, whether it is ahead or behind); a car
+    // behind in the ego's lane must keep its distance.
+    const bool ego_yields = ahead || (on_route && car.relativeLane != 0);
     planner::AgentSpec base = carSpec(v, s_origin, cfg);
     // Circles that already overlap the ego's now (a truck's cover beside the ego, a car closer
     // than the margin) keep their radii: the game relaxes the overlap at the first knot and
@@ -332,6 +340,7 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
     // Adjacent lanes that exist at the car's position.
     std::vector<std::pair<std::string, const RoadLane*>> targets;
     for (const auto& l : csec.lanes) {
+      if (!on_route) break;
       if (l.index == lane.index - 1) targets.push_back({"right", &l});
       if (l.index == lane.index + 1) targets.push_back({"left", &l});
     }
@@ -370,7 +379,7 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
       o.politeness = weightFor(p);
       o.spec = base;
       o.spec.speed_target = speeds[k].second;
-      o.spec.lane_center = lane.dCenter;
+      o.spec.lane_center = lane_center;
       // Keep-lane: who is responsible for the gap between the ego and this car.
       // The leader in the ego's target lane gets the following constraint below instead of
       // circles (both would bound the same longitudinal gap: near-dependent active rows).
@@ -387,7 +396,7 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
       }
       sc.others.push_back(o);
       out.agents.push_back(
-          {v.id, speeds[k].first, p, *o.politeness, lane.dCenter, speeds[k].second});
+          {v.id, speeds[k].first, p, *o.politeness, lane_center, speeds[k].second});
       out.key += o.agent + (o.avoids_ego ? "+" : "-") + (follows ? "f;" : ";");  // the shape
     }
     for (const auto& [kind, l] : targets) {

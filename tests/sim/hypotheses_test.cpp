@@ -26,6 +26,7 @@ SceneCar carAt(const std::string& id, const VehicleInfo& ego, double ds, double 
                double length, double width) {
   SceneCar c;
   c.info.id = id;
+  c.info.edgeId = "e";
   c.info.road = {ego.road.s + ds, d, vs, 0.0};
   c.info.length = length;
   c.info.width = width;
@@ -181,6 +182,33 @@ TEST(PlannerScene, TheEgoOwnsItsConstraintsWithCarsInOtherLanesAndAhead) {
   EXPECT_STREQ(owner(leader, d0), "follow");
   cfg.planner.responsibility = Responsibility::kReplicas;  // the paper's rule: the car's
   EXPECT_STREQ(owner(passing, d1), "car");
+}
+
+// A car on an edge off the ego's route (like a highway car while the ego is still on the
+// on-ramp, onramp seed 9 on 2026-12-18): its keep-lane replica used the nearest lane of the
+// ego's section, the ramp's lane 5 m away, and so was planned to swerve into the ego. It holds
+// its lateral offset, has no lane-change replicas, and, behind the ego, owns its constraint.
+TEST(PlannerScene, ACarOffTheRouteKeepsItsLateralOffset) {
+  const RoadFrame frame = threeLanes();
+  const double d0 = frame.sections()[0].lanes[0].dCenter;
+  ScenarioConfig cfg;
+  VehicleInfo ego;
+  ego.id = "ego";
+  ego.road = {500.0, d0, 24.0, 0.0};
+  ego.length = cfg.ego.length;
+  ego.width = cfg.ego.width;
+  SceneCar car = carAt("car", ego, -16.0, d0 + 5.1, 24.4, 4.5, 1.8);
+  car.info.edgeId = "hw_up";
+  const PlannerScene ps = buildPlannerScene(ego, {car}, frame, cfg, ego.road.s, d0);
+  ASSERT_EQ(ps.scene.others.size(), 1u);
+  EXPECT_EQ(ps.scene.others[0].agent, "car:keep");
+  EXPECT_EQ(ps.scene.others[0].spec.lane_center, d0 + 5.1);
+  EXPECT_TRUE(ps.scene.others[0].avoids_ego);
+  car.info.edgeId = "e";  // on the route: the nearest lane's centre and both lane changes
+  const PlannerScene pr = buildPlannerScene(ego, {car}, frame, cfg, ego.road.s, d0);
+  ASSERT_EQ(pr.scene.others.size(), 3u);
+  EXPECT_EQ(pr.scene.others[0].spec.lane_center, frame.sections()[0].lanes[1].dCenter);
+  EXPECT_FALSE(pr.scene.others[0].avoids_ego);
 }
 
 }  // namespace
