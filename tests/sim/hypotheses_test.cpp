@@ -22,6 +22,16 @@ RoadFrame threeLanes() {
       {{"e", {lane("e_0", -8.75), lane("e_1", -5.25), lane("e_2", -1.75)}}});
 }
 
+// The ego at s = 500 m, lateral offset d, 24 m/s along the road, with the config's size.
+VehicleInfo egoAt(double d, const ScenarioConfig& cfg) {
+  VehicleInfo ego;
+  ego.id = "ego";
+  ego.road = {500.0, d, 24.0, 0.0};
+  ego.length = cfg.ego.length;
+  ego.width = cfg.ego.width;
+  return ego;
+}
+
 SceneCar carAt(const std::string& id, const VehicleInfo& ego, double ds, double d, double vs,
                double length, double width) {
   SceneCar c;
@@ -50,11 +60,7 @@ TEST(PlannerScene, ACarAlongsideInTheTargetLaneIsAvoidedNotFollowed) {
   const double d0 = frame.sections()[0].lanes[0].dCenter;
   const double d1 = frame.sections()[0].lanes[1].dCenter;
   ScenarioConfig cfg;
-  VehicleInfo ego;
-  ego.id = "ego";
-  ego.road = {500.0, d0, 24.0, 0.0};
-  ego.length = cfg.ego.length;
-  ego.width = cfg.ego.width;
+  const VehicleInfo ego = egoAt(d0, cfg);
   const SceneCar truck = carAt("truck", ego, 3.65, d1, 24.8, 12.0, 2.5);
   ASSERT_LT(truck.gap, 0.0);
   const PlannerScene ps = buildPlannerScene(ego, {truck}, frame, cfg, ego.road.s, d1);
@@ -118,11 +124,7 @@ TEST(PlannerScene, OverlappingCirclesAtTheStartRecoverTheirFullRadiiInTheRecover
   const double d1 = frame.sections()[0].lanes[1].dCenter;
   ScenarioConfig cfg;
   cfg.hypotheses.lane_change_prior = 0.001;
-  VehicleInfo ego;
-  ego.id = "ego";
-  ego.road = {500.0, d0 + 0.5, 24.0, 0.0};
-  ego.length = cfg.ego.length;
-  ego.width = cfg.ego.width;
+  const VehicleInfo ego = egoAt(d0 + 0.5, cfg);
   const SceneCar far = carAt("truck", ego, 60.0, d1, 24.0, 12.0, 2.5);
   const double full = buildPlannerScene(ego, {far}, frame, cfg, ego.road.s, d0)
                           .scene.others.at(0)
@@ -157,11 +159,7 @@ TEST(PlannerScene, TheEgoOwnsItsConstraintsWithCarsInOtherLanesAndAhead) {
   const double d0 = frame.sections()[0].lanes[0].dCenter;
   const double d1 = frame.sections()[0].lanes[1].dCenter;
   ScenarioConfig cfg;
-  VehicleInfo ego;
-  ego.id = "ego";
-  ego.road = {500.0, d0, 24.0, 0.0};
-  ego.length = cfg.ego.length;
-  ego.width = cfg.ego.width;
+  const VehicleInfo ego = egoAt(d0, cfg);
   auto owner = [&](const SceneCar& car, double target_d) {
     const PlannerScene ps = buildPlannerScene(ego, {car}, frame, cfg, ego.road.s, target_d);
     EXPECT_EQ(ps.scene.others.at(0).agent, "car:keep");
@@ -192,11 +190,7 @@ TEST(PlannerScene, ACarOffTheRouteKeepsItsLateralOffset) {
   const RoadFrame frame = threeLanes();
   const double d0 = frame.sections()[0].lanes[0].dCenter;
   ScenarioConfig cfg;
-  VehicleInfo ego;
-  ego.id = "ego";
-  ego.road = {500.0, d0, 24.0, 0.0};
-  ego.length = cfg.ego.length;
-  ego.width = cfg.ego.width;
+  const VehicleInfo ego = egoAt(d0, cfg);
   SceneCar car = carAt("car", ego, -16.0, d0 + 5.1, 24.4, 4.5, 1.8);
   car.info.edgeId = "hw_up";
   const PlannerScene ps = buildPlannerScene(ego, {car}, frame, cfg, ego.road.s, d0);
