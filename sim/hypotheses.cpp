@@ -339,10 +339,11 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
 
     // Adjacent lanes that exist at the car's position.
     std::vector<std::pair<std::string, const RoadLane*>> targets;
-    for (const auto& l : csec.lanes) {
-      if (!on_route) break;
-      if (l.index == lane.index - 1) targets.push_back({"right", &l});
-      if (l.index == lane.index + 1) targets.push_back({"left", &l});
+    if (on_route) {
+      for (const auto& l : csec.lanes) {
+        if (l.index == lane.index - 1) targets.push_back({"right", &l});
+        if (l.index == lane.index + 1) targets.push_back({"left", &l});
+      }
     }
     const double p_keep = targets.empty() ? 1.0 - prior : 1.0 - prior;
     const double p_each = targets.empty() ? 0.0 : prior / static_cast<double>(targets.size());

@@ -7,12 +7,15 @@
 // - Every selected car: a keep-lane replica and one lane-change replica per adjacent lane that
 //   exists (terminal lateral equality at that lane's centre); with speed hypotheses, keep-lane
 //   is split into current speed / lane limit x speed factor / leader's speed. The lane-change
-//   prior is split evenly over the lanes that exist; keep-lane gets the rest.
+//   prior is split evenly over the lanes that exist; keep-lane gets the rest. A car on an edge
+//   off the ego's route has no lanes in the frame: keep-lane only, at its present offset.
 // - Variants: `ignore` and `cautious` set every politeness weight to the odds of 0.01 and 0.99;
 //   `predict_then_plan` turns every car into one constant-velocity agent (zero control as an
 //   equality) whose avoidance the ego owns.
 // - Collision geometry: each car's rectangle covered by circles (sim/collision.hpp) plus the
-//   safety margin; who owns the ego-replica constraints follows `planner.responsibility`.
+//   safety margin; who owns the ego-replica constraints follows `planner.responsibility`
+//   (traffic rules: the ego yields to cars ahead of it and to cars in other lanes of the route;
+//   its leader, ahead of its front bumper in the target lane, gets a following constraint).
 #include <optional>
 #include <string>
 #include <vector>
