@@ -52,7 +52,8 @@ namespace {
   throw InvalidProblem("scene: " + msg);
 }
 
-void checkFinite(const AgentSpec& a, const std::string& who, int knots) {
+// An agent's own data: finite state and weights, speed steps within the horizon.
+void checkAgent(const AgentSpec& a, const std::string& who, int knots) {
   int prev = 0;
   for (const auto& st : a.speed_steps) {
     if (!std::isfinite(st.target)) fail(who + ": non-finite speed_steps target");
@@ -249,7 +250,7 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
   for (size_t a = 0; a < g.agent_names.size(); ++a) {
     if (!index_of.emplace(g.agent_names[a], static_cast<Index>(a)).second)
       fail("duplicate agent name '" + g.agent_names[a] + "'");
-    checkFinite(*specs[a], "agent '" + g.agent_names[a] + "'", scene.knots);
+    checkAgent(*specs[a], "agent '" + g.agent_names[a] + "'", scene.knots);
   }
 
   const Index n = static_cast<Index>(specs.size());

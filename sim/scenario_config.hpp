@@ -42,7 +42,8 @@ struct EgoSection {
   bool anticipate_speed_limits = true;
   /// The planner's speed cost eases the speed from one target to the next over about
   /// sqrt(accel_long_weight / speed_weight) s on either side of a step (1 s by default): with
-  /// 2 s the ego is within 14 % of the step of the new limit when it reaches it (0: half).
+  /// 2 s it is within e^-2 / 2 = 7 % of the step of the new limit when it reaches it (0: half;
+  /// measured on the on-ramp: 22.51 m/s at the end of the 22.22 m/s ramp).
   double speed_limit_margin_s = 2.0;
 };
 

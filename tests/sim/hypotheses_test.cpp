@@ -32,6 +32,15 @@ VehicleInfo egoAt(double d, const ScenarioConfig& cfg) {
   return ego;
 }
 
+// Every test: the ego on the 3-lane edge, in lane 0 (d0) or moving to lane 1 (d1).
+class PlannerSceneTest : public ::testing::Test {
+ protected:
+  const RoadFrame frame = threeLanes();
+  const double d0 = frame.sections()[0].lanes[0].dCenter;
+  const double d1 = frame.sections()[0].lanes[1].dCenter;
+  ScenarioConfig cfg;
+};
+
 SceneCar carAt(const std::string& id, const VehicleInfo& ego, double ds, double d, double vs,
                double length, double width) {
   SceneCar c;
@@ -55,11 +64,7 @@ SceneCar carAt(const std::string& id, const VehicleInfo& ego, double ds, double 
 // them, the truck being ahead), and the solved plan keeps the rectangles apart at every knot
 // (the same plan under the following constraint alone overlapped the truck at knots 11-16).
 // A truck 10 m ahead of the ego's front is its leader, with the following constraint.
-TEST(PlannerScene, ACarAlongsideInTheTargetLaneIsAvoidedNotFollowed) {
-  const RoadFrame frame = threeLanes();
-  const double d0 = frame.sections()[0].lanes[0].dCenter;
-  const double d1 = frame.sections()[0].lanes[1].dCenter;
-  ScenarioConfig cfg;
+TEST_F(PlannerSceneTest, ACarAlongsideInTheTargetLaneIsAvoidedNotFollowed) {
   const VehicleInfo ego = egoAt(d0, cfg);
   const SceneCar truck = carAt("truck", ego, 3.65, d1, 24.8, 12.0, 2.5);
   ASSERT_LT(truck.gap, 0.0);
@@ -118,11 +123,7 @@ double hullGap(const planner::Vector& x, planner::Index xa, const planner::Agent
 // plan never had to recover it, and replan after replan the ego could close in by the 0.1 m the
 // shrink left each time (onramp seed 4 merged into a passing car that way). Oracle: the hull
 // gap with the truck's radius from a scene where it is far away, on the solved plan.
-TEST(PlannerScene, OverlappingCirclesAtTheStartRecoverTheirFullRadiiInTheRecoveryTime) {
-  const RoadFrame frame = threeLanes();
-  const double d0 = frame.sections()[0].lanes[0].dCenter;
-  const double d1 = frame.sections()[0].lanes[1].dCenter;
-  ScenarioConfig cfg;
+TEST_F(PlannerSceneTest, OverlappingCirclesAtTheStartRecoverTheirFullRadiiInTheRecoveryTime) {
   cfg.hypotheses.lane_change_prior = 0.001;
   const VehicleInfo ego = egoAt(d0 + 0.5, cfg);
   const SceneCar far = carAt("truck", ego, 60.0, d1, 24.0, 12.0, 2.5);
@@ -154,11 +155,7 @@ TEST(PlannerScene, OverlappingCirclesAtTheStartRecoverTheirFullRadiiInTheRecover
 // ego merged into a car that owned the constraint and so was assumed to make room), the ego owns
 // the constraint with its keep-lane replica. A car behind in the ego's own lane owns it (it
 // must keep its distance); a car ahead in the ego's lane is its leader (following constraint).
-TEST(PlannerScene, TheEgoOwnsItsConstraintsWithCarsInOtherLanesAndAhead) {
-  const RoadFrame frame = threeLanes();
-  const double d0 = frame.sections()[0].lanes[0].dCenter;
-  const double d1 = frame.sections()[0].lanes[1].dCenter;
-  ScenarioConfig cfg;
+TEST_F(PlannerSceneTest, TheEgoOwnsItsConstraintsWithCarsInOtherLanesAndAhead) {
   const VehicleInfo ego = egoAt(d0, cfg);
   auto owner = [&](const SceneCar& car, double target_d) {
     const PlannerScene ps = buildPlannerScene(ego, {car}, frame, cfg, ego.road.s, target_d);
@@ -186,10 +183,7 @@ TEST(PlannerScene, TheEgoOwnsItsConstraintsWithCarsInOtherLanesAndAhead) {
 // on-ramp, onramp seed 9 on 2026-12-18): its keep-lane replica used the nearest lane of the
 // ego's section, the ramp's lane 5 m away, and so was planned to swerve into the ego. It holds
 // its lateral offset, has no lane-change replicas, and, behind the ego, owns its constraint.
-TEST(PlannerScene, ACarOffTheRouteKeepsItsLateralOffset) {
-  const RoadFrame frame = threeLanes();
-  const double d0 = frame.sections()[0].lanes[0].dCenter;
-  ScenarioConfig cfg;
+TEST_F(PlannerSceneTest, ACarOffTheRouteKeepsItsLateralOffset) {
   const VehicleInfo ego = egoAt(d0, cfg);
   SceneCar car = carAt("car", ego, -16.0, d0 + 5.1, 24.4, 4.5, 1.8);
   car.info.edgeId = "hw_up";
