@@ -281,7 +281,8 @@ void Episode::start() {
   snaps_ << std::setprecision(9);
   steps_ << "t,s,d,v_s,v_d,x,y,heading_deg,speed,sumo_speed,lane,"
             "cmd_x,cmd_y,cmd_angle,cmd_a_s,cmd_a_d,"
-            "gap_ahead,leader_speed,gap_behind,follower_speed,plan,solver_status,hypotheses\n";
+            "gap_ahead,leader_speed,gap_behind,follower_speed,follower_accel,plan,solver_status,"
+            "hypotheses\n";
   snaps_ << "t,why,id,s,d,length,width,is_ego\n";
 }
 
@@ -501,6 +502,7 @@ void Episode::record(const std::vector<VehicleInfo>& all) {
   r.leaderSpeed = lt.leaderSpeed;
   r.gapBehind = lt.gapBehind;
   r.followerSpeed = lt.followerSpeed;
+  r.followerAccel = lt.followerAccel;
   r.freeFlowSpeed = egoSpeedTarget(cfg_, lane);
   records_.push_back(r);
   auto num = [](double v) { return std::isfinite(v) ? std::to_string(v) : std::string(); };
@@ -510,8 +512,8 @@ void Episode::record(const std::vector<VehicleInfo>& all) {
          << ',' << last_cmd_.y << ',' << last_cmd_.angleDeg << ',' << last_accel_[1] << ','
          << last_accel_[0] << ',' << num(lt.gapAhead) << ','
          << (lt.leaderId.empty() ? "" : num(lt.leaderSpeed)) << ',' << num(lt.gapBehind) << ','
-         << lt.followerSpeed << ',' << plan_.source << ',' << last_status_ << ',' << hyp_text_
-         << '\n';
+         << lt.followerSpeed << ',' << (lt.followerId.empty() ? "" : num(lt.followerAccel)) << ','
+         << plan_.source << ',' << last_status_ << ',' << hyp_text_ << '\n';
 }
 
 void Episode::snapshot(const std::vector<VehicleInfo>& all, const std::string& why) {
@@ -599,6 +601,7 @@ void Episode::finish(EpisodeResult& r) {
   if (session_) session_->close();
   MetricsConfig mc;
   mc.headwayThreshold = cfg_.metrics.headway_threshold_s;
+  mc.hardBrakeDecel = cfg_.metrics.hard_brake_decel_mps2;
   mc.freeFlowSpeed = cfg_.ego.desired_speed;  // each record has its own (record())
   const EpisodeMetrics m = computeMetrics(records_, mc);
   nlohmann::json metrics = toJson(m);

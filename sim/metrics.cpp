@@ -69,9 +69,13 @@ EpisodeMetrics computeMetrics(const std::vector<StepRecord>& rec, const MetricsC
       const double closing = r.followerSpeed - r.speed;
       m.minTtc = std::min(m.minTtc, timeToCollision(r.gapBehind, closing));
       m.maxDrac = std::max(m.maxDrac, drac(r.gapBehind, closing));
+      m.followerDecelMax = std::max(m.followerDecelMax, -r.followerAccel);
     }
     if (k > 0) {
       const double dt = r.t - rec[k - 1].t;
+      const StepRecord& q = rec[k - 1];
+      if (std::isfinite(q.gapBehind) && -q.followerAccel > cfg.hardBrakeDecel)
+        m.followerHardBrakeTime += dt;
       // The free-flow speed where the interval starts (the lane the ego is leaving counts).
       const double vFree =
           rec[k - 1].freeFlowSpeed > 0.0 ? rec[k - 1].freeFlowSpeed : cfg.freeFlowSpeed;
@@ -115,6 +119,8 @@ nlohmann::json toJson(const EpisodeMetrics& m) {
           {"min_ttc_s", num(m.minTtc)},
           {"time_headway_below_s", num(m.timeBelowHeadway)},
           {"max_drac", num(m.maxDrac)},
+          {"follower_decel_max_mps2", num(m.followerDecelMax)},
+          {"follower_hard_brake_s", num(m.followerHardBrakeTime)},
           {"accel_long_rms", num(m.accelLongRms)},
           {"accel_long_max", num(m.accelLongMax)},
           {"accel_lat_rms", num(m.accelLatRms)},

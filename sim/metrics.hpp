@@ -8,6 +8,10 @@
 //   Closing speed ahead = v_ego - v_leader, behind = v_follower - v_ego.
 // - time headway (ahead only): gap / v_ego for v_ego > 0.1 m/s.
 // - DRAC (deceleration rate to avoid a crash): closing^2 / (2 gap) when closing and gap > 0.
+// - follower braking: the deceleration (-acceleration, m/s^2) of the car behind the ego in its
+//   lane, the car the ego's manoeuvres make brake (a cut-in close in front of it, a hard brake):
+//   its maximum over the records with a follower, and the time during which it exceeds
+//   MetricsConfig::hardBrakeDecel (summed over the intervals that start at such a record).
 // - accelerations: backward differences of v_s (longitudinal) and v_d (lateral); jerks: backward
 //   differences of those. RMS and max |.| over the samples that exist (n-1 and n-2).
 // - mean speed: mean of the ego speed over the records; progress: s_last - s_first; time loss
@@ -38,11 +42,13 @@ struct StepRecord {
   double leaderSpeed = 0.0;
   double gapBehind = std::numeric_limits<double>::infinity();
   double followerSpeed = 0.0;
+  double followerAccel = 0.0;  // m/s^2; the follower's, when there is one (gapBehind finite)
   double freeFlowSpeed = 0.0;  // m/s at this record; <= 0: MetricsConfig::freeFlowSpeed
 };
 
 struct MetricsConfig {
   double headwayThreshold = 1.0;  // s
+  double hardBrakeDecel = 4.0;    // m/s^2: a follower braking harder than this brakes hard
   // m/s, for records without their own; <= 0 with a record that has none: time loss is NaN.
   double freeFlowSpeed = 0.0;
 };
@@ -54,6 +60,8 @@ struct EpisodeMetrics {
   double minTtc = std::numeric_limits<double>::infinity();
   double timeBelowHeadway = 0.0;  // s
   double maxDrac = 0.0;
+  double followerDecelMax = 0.0;       // m/s^2, >= 0
+  double followerHardBrakeTime = 0.0;  // s
   double accelLongRms = 0.0, accelLongMax = 0.0;
   double accelLatRms = 0.0, accelLatMax = 0.0;
   double jerkLongRms = 0.0, jerkLongMax = 0.0;

@@ -88,14 +88,16 @@ struct MetricDef {
   MetricSummary GroupStats::*field;
 };
 const std::vector<MetricDef>& summarizedMetrics() {
-  static const std::vector<MetricDef> defs{{"min_ttc_s", &GroupStats::min_ttc},
-                                           {"min_gap_m", &GroupStats::min_gap},
-                                           {"jerk_long_rms", &GroupStats::jerk_long_rms},
-                                           {"jerk_lat_rms", &GroupStats::jerk_lat_rms},
-                                           {"accel_long_rms", &GroupStats::accel_long_rms},
-                                           {"accel_lat_rms", &GroupStats::accel_lat_rms},
-                                           {"mean_speed_mps", &GroupStats::mean_speed},
-                                           {"time_loss_s", &GroupStats::time_loss}};
+  static const std::vector<MetricDef> defs{
+      {"min_ttc_s", &GroupStats::min_ttc},
+      {"min_gap_m", &GroupStats::min_gap},
+      {"jerk_long_rms", &GroupStats::jerk_long_rms},
+      {"jerk_lat_rms", &GroupStats::jerk_lat_rms},
+      {"accel_long_rms", &GroupStats::accel_long_rms},
+      {"accel_lat_rms", &GroupStats::accel_lat_rms},
+      {"mean_speed_mps", &GroupStats::mean_speed},
+      {"time_loss_s", &GroupStats::time_loss},
+      {"follower_decel_max_mps2", &GroupStats::follower_decel_max}};
   return defs;
 }
 
@@ -265,8 +267,13 @@ Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts
   }
 
   // Paired comparisons against the baseline on the same seeds (and other parameters).
-  const std::vector<std::string> paired_metrics{"collision",     "min_ttc_s",   "min_gap_m",
-                                                "jerk_long_rms", "time_loss_s", "mean_speed_mps"};
+  const std::vector<std::string> paired_metrics{"collision",
+                                                "min_ttc_s",
+                                                "min_gap_m",
+                                                "jerk_long_rms",
+                                                "time_loss_s",
+                                                "mean_speed_mps",
+                                                "follower_decel_max_mps2"};
   for (const auto& pv : pvalues) {
     const auto base_it = ok.find({pv, rep.baseline});
     if (base_it == ok.end()) continue;
@@ -350,17 +357,19 @@ std::string reportMarkdown(const Report& rep, const std::string& db_path,
   md << "\n## Comfort and efficiency (means [95% CI])\n\n";
   md << "| " << by
      << " | variant | jerk long RMS | jerk lat RMS | accel long RMS | "
-        "accel lat RMS | mean speed (m/s) | time loss (s) | fallback rate | replan p50 (ms) | "
-        "replan p95 (ms) |\n";
-  md << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+        "accel lat RMS | mean speed (m/s) | time loss (s) | follower decel max (m/s^2) | "
+        "fallback rate | replan p50 (ms) | replan p95 (ms) |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& g : rep.groups) {
     md << "| " << g.param_value << " | " << g.variant << " | " << ci(g.jerk_long_rms) << " | "
        << ci(g.jerk_lat_rms) << " | " << ci(g.accel_long_rms) << " | " << ci(g.accel_lat_rms)
-       << " | " << ci(g.mean_speed) << " | " << ci(g.time_loss) << " | "
-       << fmtFixed(g.fallback_rate, 3) << " | " << fmt(g.latency_p50_ms) << " | "
+       << " | " << ci(g.mean_speed) << " | " << ci(g.time_loss) << " | " << ci(g.follower_decel_max)
+       << " | " << fmtFixed(g.fallback_rate, 3) << " | " << fmt(g.latency_p50_ms) << " | "
        << fmt(g.latency_p95_ms) << " |\n";
   }
-  md << "\nReplan latency: median over runs of each run's p50 and p95.\n";
+  md << "\nReplan latency: median over runs of each run's p50 and p95. Follower decel max: the "
+        "hardest braking of the car behind the ego in its lane, per run (what the ego's cut-ins "
+        "and brakings cost the car behind it).\n";
   if (!rep.paired.empty()) {
     md << "\n## Paired comparisons with `" << rep.baseline << "` (same seeds)\n\n";
     md << "Difference variant - " << rep.baseline
@@ -420,9 +429,9 @@ std::string pairedCsv(const Report& rep) {
 }
 
 std::string runsCsv(const std::vector<RunRecord>& runs, const std::string& by) {
-  static const std::vector<std::string> cols{"min_ttc_s",    "min_gap_m",      "jerk_long_rms",
-                                             "jerk_lat_rms", "accel_long_rms", "mean_speed_mps",
-                                             "time_loss_s"};
+  static const std::vector<std::string> cols{
+      "min_ttc_s",      "min_gap_m",      "jerk_long_rms", "jerk_lat_rms",
+      "accel_long_rms", "mean_speed_mps", "time_loss_s",   "follower_decel_max_mps2"};
   std::ostringstream out;
   out << "param_value,variant,seed,status,end_reason,collision";
   for (const auto& c : cols) out << "," << c;

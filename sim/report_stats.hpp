@@ -70,7 +70,7 @@ struct GroupStats {
   std::size_t collisions = 0;
   Interval collision_ci;
   MetricSummary min_ttc, min_gap, jerk_long_rms, jerk_lat_rms, accel_long_rms, accel_lat_rms,
-      mean_speed, time_loss;
+      mean_speed, time_loss, follower_decel_max;
   double fallback_rate = 0;  ///< fallbacks / replans, pooled (NaN without replans)
   double latency_p50_ms = 0, latency_p95_ms = 0;  ///< medians over runs of per-run p50 / p95
 };

@@ -165,6 +165,7 @@ void describe(V& v, HypothesesSection& c) {
 template <class V>
 void describe(V& v, MetricsSection& c) {
   v("headway_threshold_s", c.headway_threshold_s, Above<double>{0.0, 100.0});
+  v("hard_brake_decel_mps2", c.hard_brake_decel_mps2, Above<double>{0.0, 100.0});
 }
 
 template <class V>

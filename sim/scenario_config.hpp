@@ -210,6 +210,7 @@ struct HypothesesSection {
 
 struct MetricsSection {
   double headway_threshold_s = 1.0;
+  double hard_brake_decel_mps2 = 4.0;  ///< follower braking harder than this counts as hard
 };
 
 struct ScenarioConfig {

@@ -59,6 +59,7 @@ LaneGaps nearestAheadAndBehind(const VehicleInfo& ego, const std::vector<Vehicle
       g.gapBehind = gap;
       g.followerId = v.id;
       g.followerSpeed = v.road.vs;
+      g.followerAccel = v.acceleration;
     }
   }
   return g;

@@ -85,6 +85,7 @@ struct LaneGaps {
   std::string followerId;
   double gapBehind = std::numeric_limits<double>::infinity();
   double followerSpeed = 0.0;
+  double followerAccel = 0.0;  // m/s^2 along s (SUMO's acceleration of the follower)
 };
 LaneGaps laneGaps(const VehicleInfo& ego, const std::vector<VehicleInfo>& others,
                   double egoLaneCenterD, double egoLaneWidth);

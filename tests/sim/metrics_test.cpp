@@ -124,5 +124,38 @@ TEST(Metrics, OverlapGivesZeroTtcAndNegativeGap) {
   EXPECT_TRUE(std::isnan(m.timeLoss));
 }
 
+// The follower's braking: its largest deceleration over the records that have a follower, and
+// the time it brakes harder than the threshold (intervals starting at such a record).
+TEST(Metrics, FollowerBraking) {
+  std::vector<StepRecord> r(6);
+  const double acc[6] = {-1.0, -5.0, -6.5, -2.0, -9.0, -4.5};
+  const double gap[6] = {8.0, 7.0, 6.0, 6.0, kInf, 9.0};  // no follower at record 4
+  for (int k = 0; k < 6; ++k) {
+    r[k].t = 0.1 * k;
+    r[k].speed = 20.0;
+    r[k].gapBehind = gap[k];
+    r[k].followerSpeed = 20.0;
+    r[k].followerAccel = acc[k];
+  }
+  MetricsConfig cfg;
+  cfg.hardBrakeDecel = 4.0;
+  EpisodeMetrics m = computeMetrics(r, cfg);
+  // Record 4's -9 has no follower; the largest of the others is 6.5.
+  EXPECT_DOUBLE_EQ(m.followerDecelMax, 6.5);
+  // Intervals starting at records 1 and 2 (5 and 6.5 > 4); record 5 is the last (no interval).
+  EXPECT_NEAR(m.followerHardBrakeTime, 0.2, 1e-12);
+  cfg.hardBrakeDecel = 6.0;
+  m = computeMetrics(r, cfg);
+  EXPECT_NEAR(m.followerHardBrakeTime, 0.1, 1e-12);
+  // Accelerating followers only: no braking.
+  for (auto& x : r) x.followerAccel = 1.0;
+  m = computeMetrics(r, cfg);
+  EXPECT_EQ(m.followerDecelMax, 0.0);
+  EXPECT_EQ(m.followerHardBrakeTime, 0.0);
+  const nlohmann::json j = toJson(m);
+  EXPECT_TRUE(j.contains("follower_decel_max_mps2"));
+  EXPECT_TRUE(j.contains("follower_hard_brake_s"));
+}
+
 }  // namespace
 }  // namespace mhgame::sim

@@ -95,11 +95,13 @@ TEST(Scene, CorridorGapsIncludeCarsMovingIntoTheLane) {
   std::vector<VehicleInfo> cars = {car("straddling", 140.0, 2.5), car("left", 110.0, 3.5),
                                    car("behind", 95.0, 0.0), car("left_behind", 90.0, -3.5)};
   cars[2].road.vs = 31.0;
+  cars[2].acceleration = -5.5;
   LaneGaps g = corridorGaps(ego, cars, 0.0, 3.5, 0.0);
   EXPECT_EQ(g.leaderId, "straddling");
   EXPECT_EQ(g.followerId, "behind");
   EXPECT_DOUBLE_EQ(g.gapBehind, 5.0 - 4.5);
   EXPECT_DOUBLE_EQ(g.followerSpeed, 31.0);
+  EXPECT_DOUBLE_EQ(g.followerAccel, -5.5);
   cars.push_back(car("in_lane", 130.0, 0.4));
   EXPECT_EQ(corridorGaps(ego, cars, 0.0, 3.5, 0.0).leaderId, "in_lane");
   g = corridorGaps(ego, {car("left", 110.0, 3.5)}, 0.0, 3.5, 0.0);
