@@ -102,6 +102,13 @@ std::optional<LaneEndAhead> laneEndAhead(const RoadFrame& frame, double s, doubl
   return std::nullopt;
 }
 
+double laneChangeRearGap(double v_follower, double v_ego, const PlannerSection& pc) {
+  const double b = pc.lane_change_rear_decel_mps2;
+  const double g = pc.lane_change_rear_standstill_m + pc.lane_change_rear_headway_s * v_follower +
+                   (v_follower * v_follower - v_ego * v_ego) / (2.0 * b);
+  return std::max(pc.lane_change_rear_gap_min_m, g);
+}
+
 double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                      const RoadFrame& frame, const ScenarioConfig& cfg, double current_target_d) {
   const RoadSection& sec = frame.sectionAt(ego.road.s);
@@ -141,7 +148,12 @@ double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all
       if (l->index == here.index + side) return l;
     return nullptr;
   };
-  auto roomIn = [&](const LaneGaps& t) { return t.gapAhead >= 20.0 && t.gapBehind >= 10.0; };
+  // Room behind: what the new follower needs not to brake (an empty lane has gapBehind = inf).
+  auto roomBehind = [&](const LaneGaps& t, double at_least) {
+    return t.gapBehind >=
+           std::max(at_least, laneChangeRearGap(t.followerSpeed, ego.road.vs, cfg.planner));
+  };
+  auto roomIn = [&](const LaneGaps& t) { return t.gapAhead >= 20.0 && roomBehind(t, 0.0); };
   double best_d = here.dCenter;
   if (mine.gapAhead < 80.0 && mine.leaderSpeed < v_des - 2.0) {
     if (const RoadLane* l = adjacent(+1)) {
@@ -150,7 +162,8 @@ double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all
     }
   } else if (const RoadLane* r = cfg.planner.keep_right ? adjacent(-1) : nullptr) {
     const LaneGaps t = laneGaps(ego, all, r->dCenter, r->width);
-    if (t.gapAhead > 120.0 && t.gapBehind > 30.0 && freeSpeed(t) >= freeSpeed(mine))
+    if (t.gapAhead > 120.0 && t.gapBehind > 30.0 && roomBehind(t, 30.0) &&
+        freeSpeed(t) >= freeSpeed(mine))
       best_d = r->dCenter;
   }
   return best_d;

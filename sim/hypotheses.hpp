@@ -44,11 +44,21 @@ struct PlannerScene {
   double s_origin = 0;
 };
 
+/// The bumper gap behind the ego that a new follower at speed v_follower needs in order not to
+/// brake when the ego (at v_ego) enters its lane in front of it, for Krauss car-following (SUMO's
+/// default model): its safe speed behind a leader at v_ego with gap g beyond its standstill gap
+/// g0, -tau b + sqrt((tau b)^2 + v_ego^2 + 2 b (g - g0)), is at least v_follower iff
+/// g >= g0 + tau v_follower + (v_follower^2 - v_ego^2) / (2 b). The planner's collision rows
+/// keep only the cars' circles apart, so without this a cut-in 10 m in front of a car at 27 m/s
+/// made SUMO brake it at its emergency 9 m/s^2. Never below planner.lane_change_rear_gap_min_m.
+double laneChangeRearGap(double v_follower, double v_ego, const PlannerSection& pc);
+
 /// The lane centre (d) the ego should drive toward: the route's need first (a lane that ends
 /// within `lookahead` m must be left for the nearest lane that continues; ego.target_lane near
 /// the route's end), else the current target if still sensible, else a faster adjacent lane
-/// when the current one is blocked by a slower leader. `current_target_d` is the previous choice
-/// (NaN at the start). `all` are every other vehicle's states.
+/// when the current one is blocked by a slower leader (and, with planner.keep_right, a free right
+/// lane); a lane is taken only with laneChangeRearGap behind the ego in it. `current_target_d` is
+/// the previous choice (NaN at the start). `all` are every other vehicle's states.
 double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                      const RoadFrame& frame, const ScenarioConfig& cfg, double current_target_d);
 

@@ -115,6 +115,10 @@ void describe(V& v, PlannerSection& c) {
   v("follow_headway_s", c.follow_headway_s, Range<double>{0.0, 10.0});
   v("follow_min_gap_m", c.follow_min_gap_m, Range<double>{0.0, 100.0});
   v("follow_recovery_mps", c.follow_recovery_mps, Range<double>{0.0, 100.0});
+  v("lane_change_rear_headway_s", c.lane_change_rear_headway_s, Range<double>{0.0, 10.0});
+  v("lane_change_rear_decel_mps2", c.lane_change_rear_decel_mps2, Above<double>{0.0, 20.0});
+  v("lane_change_rear_standstill_m", c.lane_change_rear_standstill_m, Range<double>{0.0, 100.0});
+  v("lane_change_rear_gap_min_m", c.lane_change_rear_gap_min_m, Range<double>{0.0, 1000.0});
   v("fallback_min_decel", c.fallback_min_decel, Range<double>{0.0, 20.0});
   v("road_edge_margin", c.road_edge_margin, Range<double>{0.0, 5.0});
   v("lane_end_margin", c.lane_end_margin, Range<double>{0.0, 5.0});

@@ -133,6 +133,14 @@ struct PlannerSection {
   double a_lat_max = 2;
   double follow_headway_s = 1.0;  ///< time headway kept behind the leader in the target lane
   double follow_min_gap_m = 2.0;  ///< bumper gap at standstill
+  /// Gap acceptance behind the ego when it chooses to pass or to return right: the new follower
+  /// must not have to brake (sim/hypotheses.hpp laneChangeRearGap). The follower's assumed
+  /// car-following: Krauss (SUMO's default) with this reaction time, deceleration and
+  /// standstill gap; the required gap is never below lane_change_rear_gap_min_m.
+  double lane_change_rear_headway_s = 1.0;
+  double lane_change_rear_decel_mps2 = 4.5;
+  double lane_change_rear_standstill_m = 2.5;
+  double lane_change_rear_gap_min_m = 10.0;
   /// When the ego is closer than the headway gap (a cut-in, a merge), the gap it must keep is
   /// relaxed to the present one and must grow back at this rate (m per s of the horizon).
   double follow_recovery_mps = 2.0;

@@ -222,6 +222,60 @@ TEST(RoadFrame, LeaderAtTheSpeedLimitIsNotPassedWhenTheEgoKeepsTheLimit) {
   EXPECT_NEAR(chooseEgoLane(ego, all, f, cfg, std::nan("")), d1, 1e-9);
 }
 
+// The rear gap of the lane choice against Krauss's safe speed (the oracle): at the returned gap
+// the follower's safe speed behind the ego equals its own speed; the floor holds where the
+// formula asks for less.
+TEST(RoadFrame, LaneChangeRearGapIsWhereTheFollowersKraussSafeSpeedEqualsItsSpeed) {
+  PlannerSection pc;  // tau 1 s, b 4.5 m/s^2, standstill 2.5 m, floor 10 m
+  auto vsafe = [&](double v_leader, double gap) {
+    const double tb = pc.lane_change_rear_headway_s * pc.lane_change_rear_decel_mps2;
+    return -tb + std::sqrt(tb * tb + v_leader * v_leader +
+                           2.0 * pc.lane_change_rear_decel_mps2 *
+                               (gap - pc.lane_change_rear_standstill_m));
+  };
+  for (const auto& [vf, ve] : std::vector<std::pair<double, double>>{
+           {25.17, 26.8}, {27.0, 25.0}, {33.0, 28.0}, {20.0, 20.0}}) {
+    const double g = laneChangeRearGap(vf, ve, pc);
+    ASSERT_GT(g, pc.lane_change_rear_gap_min_m);
+    EXPECT_NEAR(vsafe(ve, g), vf, 1e-9) << vf << " behind " << ve;
+    EXPECT_LT(vsafe(ve, g - 1.0), vf);  // any closer and it brakes
+  }
+  // A slow follower far below the ego's speed needs less than the floor.
+  EXPECT_DOUBLE_EQ(laneChangeRearGap(10.0, 30.0, pc), pc.lane_change_rear_gap_min_m);
+}
+
+// Blocked by a slower leader, the ego passes on the left only with the new follower's gap: at
+// 27 m/s in front of a car at 25 m/s that is 2.5 + 25 + (25^2 - 27^2) / 9 = 15.94 m. 12 m (the
+// old fixed 10 m let it in, and SUMO braked that car at 9 m/s^2) keeps it in its lane.
+TEST(RoadFrame, EgoPassesOnlyWithTheGapTheNewFollowerNeeds) {
+  EdgeGeometry e{"e",
+                 {{"e_0", 3.5, {{0, 0}, {1000, 0}}, 1000.0, 40.0},
+                  {"e_1", 3.5, {{0, 3.5}, {1000, 3.5}}, 1000.0, 40.0}}};
+  const RoadFrame f = RoadFrame::fromEdges({e});
+  const double d0 = f.sections()[0].lanes[0].dCenter, d1 = f.sections()[0].lanes[1].dCenter;
+  auto at = [](const std::string& id, double s, double d, double vs) {
+    VehicleInfo v;
+    v.id = id;
+    v.road.s = s;
+    v.road.d = d;
+    v.road.vs = vs;
+    v.length = 0.0;  // bumper gaps = centre distances
+    return v;
+  };
+  VehicleInfo ego = at("ego", 300.0, d0, 27.0);
+  ScenarioConfig cfg;
+  cfg.ego.desired_speed = 30.0;
+  const VehicleInfo leader = at("leader", 330.0, d0, 20.0);
+  EXPECT_NEAR(chooseEgoLane(ego, {leader}, f, cfg, std::nan("")), d1, 1e-9);  // empty lane
+  EXPECT_NEAR(chooseEgoLane(ego, {leader, at("f", 288.0, d1, 25.0)}, f, cfg, std::nan("")), d0,
+              1e-9);
+  EXPECT_NEAR(chooseEgoLane(ego, {leader, at("f", 283.0, d1, 25.0)}, f, cfg, std::nan("")), d1,
+              1e-9);
+  // The same 12 m behind a car much slower than the ego is room enough (the 10 m floor).
+  EXPECT_NEAR(chooseEgoLane(ego, {leader, at("f", 288.0, d1, 15.0)}, f, cfg, std::nan("")), d1,
+              1e-9);
+}
+
 // The speed target ahead: a 20 m/s edge up to x = 500 m, then a 33 m/s one whose left lane
 // allows only 25 m/s; the ego wants 28 m/s. At s = 401 m, 20 m/s and 0.2 s knots, knot t is at
 // 401 + 4 t: past 500 m from knot 25 on. A margin of 2 s (40 m) moves a higher limit's step
