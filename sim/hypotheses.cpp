@@ -350,10 +350,16 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
       continue;
     }
 
-    // Adjacent lanes that exist at the car's position.
+    // Adjacent lanes at the car's position that go on over the distance it covers within the
+    // horizon: no car is hypothesised into a lane that ends in front of it (the on-ramp's
+    // acceleration lane beside the highway, the lane that drops). Such a replica had to reach
+    // the ending lane's centre by the last knot, across the path of the ego merging out of it.
     std::vector<std::pair<std::string, const RoadLane*>> targets;
     if (on_route) {
+      const auto goes_on =
+          continuingLanes(frame, v.road.s, std::max(0.0, v.road.vs) * pc.horizon_s);
       for (const auto& l : csec.lanes) {
+        if (std::find(goes_on.begin(), goes_on.end(), &l) == goes_on.end()) continue;
         if (l.index == lane.index - 1) targets.push_back({"right", &l});
         if (l.index == lane.index + 1) targets.push_back({"left", &l});
       }

@@ -199,5 +199,41 @@ TEST_F(PlannerSceneTest, ACarOffTheRouteKeepsItsLateralOffset) {
   EXPECT_FALSE(pr.scene.others[0].avoids_ego);
 }
 
+// An on-ramp's acceleration lane (lane 0 of edge "a", ending at x = 600 m) beside a 2-lane road:
+// a car in the middle lane gets no lane-change replica into it once the lane ends within the
+// distance the car covers over the horizon (6 s at 25 m/s: 150 m); the left lane change then
+// has the whole lane-change prior. Like onramp seed 4 (2026-12-19), where two such replicas
+// had to reach the ramp lane's centre across the path of the ego merging out of it.
+TEST_F(PlannerSceneTest, NoLaneChangeIntoALaneThatEndsWithinTheHorizon) {
+  auto lane = [](const std::string& id, double y, double x0, double x1) {
+    return LaneGeometry{id, 3.5, {{x0, y}, {x1, y}}};
+  };
+  const RoadFrame ramp = RoadFrame::fromEdges(
+      {{"a", {lane("a_0", -8.75, 0, 600), lane("a_1", -5.25, 0, 600), lane("a_2", -1.75, 0, 600)}},
+       {"b", {lane("b_0", -5.25, 600, 2000), lane("b_1", -1.75, 600, 2000)}}});
+  ASSERT_EQ(ramp.sections()[0].lanes.size(), 3u);
+  const double r0 = ramp.sections()[0].lanes[0].dCenter, r1 = ramp.sections()[0].lanes[1].dCenter;
+  auto kinds = [&](double s_car) {
+    VehicleInfo ego = egoAt(r0, cfg);
+    ego.road.s = s_car + 20.0;
+    SceneCar car = carAt("car", ego, -20.0, r1, 25.0, 4.5, 1.8);
+    car.info.edgeId = "a";
+    const PlannerScene ps = buildPlannerScene(ego, {car}, ramp, cfg, ego.road.s, r1);
+    std::vector<std::string> out;
+    for (const auto& h : ps.agents) out.push_back(h.kind + "@" + std::to_string(h.p));
+    return out;
+  };
+  const double prior = cfg.hypotheses.lane_change_prior;
+  // 450 + 150 = 600: the lane ends within reach; at 200 m it does not.
+  const std::vector<std::string> near_end = kinds(460.0);
+  ASSERT_EQ(near_end.size(), 2u);
+  EXPECT_EQ(near_end[0], "keep@" + std::to_string(1.0 - prior));
+  EXPECT_EQ(near_end[1], "left@" + std::to_string(prior));
+  const std::vector<std::string> early = kinds(200.0);
+  ASSERT_EQ(early.size(), 3u);
+  EXPECT_EQ(early[1], "right@" + std::to_string(prior / 2));
+  EXPECT_EQ(early[2], "left@" + std::to_string(prior / 2));
+}
+
 }  // namespace
 }  // namespace mhgame::sim
