@@ -472,9 +472,13 @@ TEST(ClosedLoop, LaneDropIsLeftBeforeTheLaneEnds) {
 // Lanedrop seed 4 (game): the leader brakes hard for the lane drop while the solves are
 // Infeasible for 4 s. The braking fallback at a fixed 3 m/s^2 rear-ended it at t = 64.1 s, and
 // once stopped the ego slid off the road sideways. Now it stops behind the leader and drives on.
+// The lane choice's gap behind is set back to the fixed 10 m of before 2026-12-19: with the
+// new follower's Krauss gap (the default) the ego no longer gets into the failing solves here.
 TEST(ClosedLoop, BrakingFallbackStopsBehindALeaderBrakingForALaneDrop) {
-  const EpisodeRun r = runConfig(std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/lanedrop.yaml",
-                                 "lanedrop-4", "--seed 4 --set episode.duration_s=26");
+  const EpisodeRun r = runConfig(
+      std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/lanedrop.yaml", "lanedrop-4",
+      "--seed 4 --set episode.duration_s=26 --set planner.lane_change_rear_headway_s=0 --set "
+      "planner.lane_change_rear_standstill_m=0 --set planner.lane_change_rear_decel_mps2=20");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.summary["end_reason"], "completed");
   EXPECT_EQ(metric(r, "collisions"), 0);
