@@ -195,6 +195,17 @@ TEST(RoadFrame, LaneSpeedLimitIsInRoadMetresAndInfiniteWithoutOne) {
   EXPECT_TRUE(std::isinf(lanes[1].speedLimit));
 }
 
+// A vehicle at road-frame (s, d) driving at vs along the road, of the given length.
+VehicleInfo vehicleAt(const std::string& id, double s, double d, double vs, double length = 4.5) {
+  VehicleInfo v;
+  v.id = id;
+  v.road.s = s;
+  v.road.d = d;
+  v.road.vs = vs;
+  v.length = length;
+  return v;
+}
+
 // The lane choice wants the same speed as the planner: a leader driving at the lane's limit,
 // below ego.desired_speed, does not block the ego when it respects the limit, and does when it
 // does not (then the free left lane is faster by the desired speed's margin).
@@ -204,13 +215,8 @@ TEST(RoadFrame, LeaderAtTheSpeedLimitIsNotPassedWhenTheEgoKeepsTheLimit) {
                   {"e_1", 3.5, {{0, 3.5}, {1000, 3.5}}, 1000.0, 25.0}}};
   const RoadFrame f = RoadFrame::fromEdges({e});
   const double d0 = f.sections()[0].lanes[0].dCenter, d1 = f.sections()[0].lanes[1].dCenter;
-  auto at = [](const std::string& id, double s, double d, double vs) {
-    VehicleInfo v;
-    v.id = id;
-    v.road.s = s;
-    v.road.d = d;
-    v.road.vs = vs;
-    return v;
+  const auto at = [](const std::string& id, double s, double d, double vs) {
+    return vehicleAt(id, s, d, vs);
   };
   const VehicleInfo ego = at("ego", 100.0, d0, 25.0);
   const std::vector<VehicleInfo> all = {at("leader", 140.0, d0, 25.0)};
@@ -253,14 +259,8 @@ TEST(RoadFrame, EgoPassesOnlyWithTheGapTheNewFollowerNeeds) {
                   {"e_1", 3.5, {{0, 3.5}, {1000, 3.5}}, 1000.0, 40.0}}};
   const RoadFrame f = RoadFrame::fromEdges({e});
   const double d0 = f.sections()[0].lanes[0].dCenter, d1 = f.sections()[0].lanes[1].dCenter;
-  auto at = [](const std::string& id, double s, double d, double vs) {
-    VehicleInfo v;
-    v.id = id;
-    v.road.s = s;
-    v.road.d = d;
-    v.road.vs = vs;
-    v.length = 0.0;  // bumper gaps = centre distances
-    return v;
+  const auto at = [](const std::string& id, double s, double d, double vs) {
+    return vehicleAt(id, s, d, vs, 0.0);  // bumper gaps = centre distances
   };
   VehicleInfo ego = at("ego", 300.0, d0, 27.0);
   ScenarioConfig cfg;
