@@ -162,8 +162,7 @@ double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all
     }
   } else if (const RoadLane* r = cfg.planner.keep_right ? adjacent(-1) : nullptr) {
     const LaneGaps t = laneGaps(ego, all, r->dCenter, r->width);
-    if (t.gapAhead > 120.0 && t.gapBehind > 30.0 && roomBehind(t, 30.0) &&
-        freeSpeed(t) >= freeSpeed(mine))
+    if (t.gapAhead > 120.0 && roomBehind(t, 30.0) && freeSpeed(t) >= freeSpeed(mine))
       best_d = r->dCenter;
   }
   return best_d;

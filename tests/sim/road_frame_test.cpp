@@ -215,11 +215,8 @@ TEST(RoadFrame, LeaderAtTheSpeedLimitIsNotPassedWhenTheEgoKeepsTheLimit) {
                   {"e_1", 3.5, {{0, 3.5}, {1000, 3.5}}, 1000.0, 25.0}}};
   const RoadFrame f = RoadFrame::fromEdges({e});
   const double d0 = f.sections()[0].lanes[0].dCenter, d1 = f.sections()[0].lanes[1].dCenter;
-  const auto at = [](const std::string& id, double s, double d, double vs) {
-    return vehicleAt(id, s, d, vs);
-  };
-  const VehicleInfo ego = at("ego", 100.0, d0, 25.0);
-  const std::vector<VehicleInfo> all = {at("leader", 140.0, d0, 25.0)};
+  const VehicleInfo ego = vehicleAt("ego", 100.0, d0, 25.0);
+  const std::vector<VehicleInfo> all = {vehicleAt("leader", 140.0, d0, 25.0)};
   ScenarioConfig cfg;
   cfg.ego.desired_speed = 30.0;
   cfg.ego.respect_speed_limit = true;
@@ -259,21 +256,22 @@ TEST(RoadFrame, EgoPassesOnlyWithTheGapTheNewFollowerNeeds) {
                   {"e_1", 3.5, {{0, 3.5}, {1000, 3.5}}, 1000.0, 40.0}}};
   const RoadFrame f = RoadFrame::fromEdges({e});
   const double d0 = f.sections()[0].lanes[0].dCenter, d1 = f.sections()[0].lanes[1].dCenter;
-  const auto at = [](const std::string& id, double s, double d, double vs) {
-    return vehicleAt(id, s, d, vs, 0.0);  // bumper gaps = centre distances
-  };
-  VehicleInfo ego = at("ego", 300.0, d0, 27.0);
+  // Length 0: bumper gaps = centre distances.
+  VehicleInfo ego = vehicleAt("ego", 300.0, d0, 27.0, 0.0);
   ScenarioConfig cfg;
   cfg.ego.desired_speed = 30.0;
-  const VehicleInfo leader = at("leader", 330.0, d0, 20.0);
+  const VehicleInfo leader = vehicleAt("leader", 330.0, d0, 20.0, 0.0);
   EXPECT_NEAR(chooseEgoLane(ego, {leader}, f, cfg, std::nan("")), d1, 1e-9);  // empty lane
-  EXPECT_NEAR(chooseEgoLane(ego, {leader, at("f", 288.0, d1, 25.0)}, f, cfg, std::nan("")), d0,
-              1e-9);
-  EXPECT_NEAR(chooseEgoLane(ego, {leader, at("f", 283.0, d1, 25.0)}, f, cfg, std::nan("")), d1,
-              1e-9);
+  EXPECT_NEAR(
+      chooseEgoLane(ego, {leader, vehicleAt("f", 288.0, d1, 25.0, 0.0)}, f, cfg, std::nan("")), d0,
+      1e-9);
+  EXPECT_NEAR(
+      chooseEgoLane(ego, {leader, vehicleAt("f", 283.0, d1, 25.0, 0.0)}, f, cfg, std::nan("")), d1,
+      1e-9);
   // The same 12 m behind a car much slower than the ego is room enough (the 10 m floor).
-  EXPECT_NEAR(chooseEgoLane(ego, {leader, at("f", 288.0, d1, 15.0)}, f, cfg, std::nan("")), d1,
-              1e-9);
+  EXPECT_NEAR(
+      chooseEgoLane(ego, {leader, vehicleAt("f", 288.0, d1, 15.0, 0.0)}, f, cfg, std::nan("")), d1,
+      1e-9);
 }
 
 // The speed target ahead: a 20 m/s edge up to x = 500 m, then a 33 m/s one whose left lane
