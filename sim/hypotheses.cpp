@@ -363,7 +363,12 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
         if (l.index == lane.index + 1) targets.push_back({"left", &l});
       }
     }
-    const double p_keep = targets.empty() ? 1.0 - prior : 1.0 - prior;
+    // Keep-lane gets 1 - prior also for a car with no lane-change target (off the route, or
+    // beside lanes that end): the remainder stands for a move the game does not model, as the
+    // paper's green car in Example C. Giving it the whole probability would make the ego's
+    // politeness weight jump (p / (1 - p): 4 to infinity at prior 0.2) whenever a car's last
+    // target lane comes within a horizon of its end.
+    const double p_keep = 1.0 - prior;
     const double p_each = targets.empty() ? 0.0 : prior / static_cast<double>(targets.size());
 
     // Keep-lane hypotheses (optionally split by speed).
