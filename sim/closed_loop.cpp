@@ -135,6 +135,26 @@ BrakingFallback brakingFallback(const VehicleInfo& ego, const std::vector<Vehicl
   return out;
 }
 
+bool planCutsInFront(const EgoPlan& plan, double t_now, double window, const VehicleInfo& ego,
+                     const std::vector<VehicleInfo>& cars, const PlannerSection& pc) {
+  auto side_by_side = [&](const VehicleInfo& c, double d_ego) {
+    return std::abs(c.road.d - d_ego) < 0.5 * (c.width + ego.width);
+  };
+  for (const auto& c : cars) {
+    if (c.id == ego.id) continue;
+    // Already behind the ego in its path: a follower it did not cut in front of.
+    if (side_by_side(c, ego.road.d) && c.road.s < ego.road.s) continue;
+    for (double tau = 0; tau <= window + 1e-9; tau += plan.dt) {
+      const auto xe = plan.at(t_now + tau);
+      const double s_c = c.road.s + c.road.vs * tau;
+      if (s_c >= xe[1] || !side_by_side(c, xe[0])) continue;
+      const double gap = xe[1] - s_c - 0.5 * (ego.length + c.length);
+      if (gap < laneChangeRearGap(c.road.vs, xe[3], pc)) return true;
+    }
+  }
+  return false;
+}
+
 namespace {
 
 // True if the ego's plan keeps clear of every car's constant-velocity prediction over `horizon`
@@ -402,7 +422,10 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
     // horizon) and is clear over it: an old plan is not followed past its end.
     const double window = cfg_.planner.horizon_s * 0.5;
     const bool covers = plan_.covers(t, window);
-    if (covers && plan_.source != "brake" && planIsClear(plan_, t, window, ego_, near, 0.2)) {
+    // Nor is it kept if it cuts in front of a car closer than that car needs not to brake.
+    if (covers && plan_.source != "brake" && planIsClear(plan_, t, window, ego_, near, 0.2) &&
+        !(cfg_.planner.kept_plan_rear_gap &&
+          planCutsInFront(plan_, t, window, ego_, near, cfg_.planner))) {
       ++kept_previous_;
       plan_.source = "previous";
     } else {

@@ -71,6 +71,15 @@ struct BrakingFallback {
 BrakingFallback brakingFallback(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                                 const RoadFrame& frame, const PlannerSection& pc, double window);
 
+/// Does the plan, over `window` seconds from `t_now`, put the ego in front of a car it is not
+/// in front of now, closer than that car needs not to brake (laneChangeRearGap, Krauss)? The
+/// cars move at their present speed along their present lateral offset (their own lateral
+/// motion is theirs to answer for); "in front of" means ahead with the bodies overlapping
+/// sideways. A kept plan (a failed solve's fallback) that merges in front of a faster car made
+/// SUMO brake that car at its emergency 9 m/s^2 (onramp seed 4).
+bool planCutsInFront(const EgoPlan& plan, double t_now, double window, const VehicleInfo& ego,
+                     const std::vector<VehicleInfo>& cars, const PlannerSection& pc);
+
 struct EpisodeResult {
   std::string end_reason;  ///< completed, collision, ego_left, route_end, interrupted, ...
   std::string message;     ///< detail for errors

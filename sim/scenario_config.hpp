@@ -141,6 +141,9 @@ struct PlannerSection {
   double lane_change_rear_decel_mps2 = 4.5;
   double lane_change_rear_standstill_m = 2.5;
   double lane_change_rear_gap_min_m = 10.0;
+  /// A failed solve keeps the previous plan only if the plan does not cut in front of a car
+  /// closer than laneChangeRearGap (sim/closed_loop.hpp planCutsInFront); else it brakes in lane.
+  bool kept_plan_rear_gap = true;
   /// When the ego is closer than the headway gap (a cut-in, a merge), the gap it must keep is
   /// relaxed to the present one and must grow back at this rate (m per s of the horizon).
   double follow_recovery_mps = 2.0;

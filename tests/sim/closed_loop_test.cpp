@@ -159,6 +159,49 @@ TEST(EgoPlan, FallbackBrakesAsHardAsABrakingLeaderRequires) {
   EXPECT_EQ(fallbackDeceleration(v, 1.0, v_l, min_gap, least, b), b);   // inside min_gap
 }
 
+// A kept plan must not cut in front of a car closer than Krauss's gap. The plan merges from
+// d = -3.5 to d = 0 over 3 s at 25 m/s; a car in the target lane at 27.5 m/s closes in at
+// 2.5 m/s. The bodies (1.8 m wide) overlap sideways from tau = 1.6 s; the worst knot is the last
+// one of the window. At tau = 3 the bumper gap is D - 7.5 - 4.5 for a start D behind (centres),
+// and the car needs 2.5 + 1.0 * 27.5 + (27.5^2 - 25^2) / (2 * 4.5) = 44.58 m: D >= 56.58.
+TEST(EgoPlan, AKeptPlanMayNotCutInFrontOfACarCloserThanItsBrakingGap) {
+  EgoPlan plan;
+  plan.t0 = 10.0;
+  plan.dt = 0.2;
+  const double vd = 3.5 / 3.0;
+  for (int k = 0; k <= 30; ++k) {
+    const double tau = 0.2 * k;
+    plan.x.push_back(
+        {std::min(0.0, -3.5 + vd * tau), 100.0 + 25.0 * tau, tau < 3.0 ? vd : 0.0, 25.0});
+    if (k < 30) plan.u.push_back({0.0, 0.0});
+  }
+  PlannerSection pc;  // headway 1 s, decel 4.5, standstill 2.5, at least 10 m
+  VehicleInfo ego;
+  ego.id = "ego";
+  ego.road = {100.0, -3.5, 25.0, vd};
+  auto car = [](double s, double d, double vs, double vd_car) {
+    VehicleInfo c;
+    c.id = "car";
+    c.road = {s, d, vs, vd_car};
+    return c;
+  };
+  EXPECT_FALSE(planCutsInFront(plan, 10.0, 3.0, ego, {ego, car(100.0 - 57.0, 0.0, 27.5, 0)}, pc));
+  EXPECT_TRUE(planCutsInFront(plan, 10.0, 3.0, ego, {ego, car(100.0 - 56.0, 0.0, 27.5, 0)}, pc));
+  // Over a 2 s window the worst knot is tau = 2 (D >= 54.08).
+  EXPECT_FALSE(planCutsInFront(plan, 10.0, 2.0, ego, {ego, car(100.0 - 56.0, 0.0, 27.5, 0)}, pc));
+  EXPECT_TRUE(planCutsInFront(plan, 10.0, 2.0, ego, {ego, car(100.0 - 54.0, 0.0, 27.5, 0)}, pc));
+  // Before the bodies overlap sideways (tau < 1.46 s) the gap does not count.
+  EXPECT_FALSE(planCutsInFront(plan, 10.0, 1.4, ego, {ego, car(100.0 - 20.0, 0.0, 27.5, 0)}, pc));
+  // A car already behind the ego in its lane is a follower the plan did not cut in front of.
+  EXPECT_FALSE(planCutsInFront(plan, 10.0, 3.0, ego, {ego, car(100.0 - 8.0, -3.5, 27.5, 0)}, pc));
+  // A car behind that moves into the ego's path itself: its lateral motion is its own.
+  EgoPlan straight = brakingPlan(10.0, {-3.5, 100.0, 0.0, 25.0}, -3.5, 0.2, 30, 0.0);
+  EXPECT_FALSE(
+      planCutsInFront(straight, 10.0, 3.0, ego, {ego, car(100.0 - 15.0, 0.0, 27.5, -1.2)}, pc));
+  // A car ahead is not a follower, whatever its gap.
+  EXPECT_FALSE(planCutsInFront(plan, 10.0, 3.0, ego, {ego, car(100.0 + 10.0, 0.0, 25.0, 0)}, pc));
+}
+
 TEST(ClosedLoop, FreeRoadHoldsLaneAndDesiredSpeed) {
   const EpisodeRun r = runScenario("free-road");
   ASSERT_EQ(r.code, 0) << r.err;
