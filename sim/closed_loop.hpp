@@ -4,7 +4,8 @@
 // previous solution shifted in time, with its working set), and between replans the ego follows
 // its plan at the SUMO step rate through moveToXY. A failed or non-converged solve keeps the
 // previous plan while it is collision-free against the cars around the ego (constant-velocity
-// check, every car within 300 m), else falls back to braking in lane (brakingFallback); every
+// check, every car within 300 m) and does not cut in front of a car closer than that car's
+// braking gap (planCutsInFront), else falls back to braking in lane (brakingFallback); every
 // fallback is counted.
 //
 // Outputs in the run folder: steps.csv (every step), summary.json (metrics, end reason, seed,
