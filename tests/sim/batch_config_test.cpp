@@ -171,11 +171,15 @@ TEST(SweepConfig, WorkerCommandLine) {
   EXPECT_EQ(argv[3], "run");
 }
 
+// The sweep files under configs/sweeps.
+constexpr const char* kShippedSweeps[] = {"politeness-smoke.yaml", "politeness.yaml",
+                                          "politeness-onramp.yaml"};
+
 TEST(SweepConfig, ShippedSweepsParseStructurally) {
   // configs/sweeps/*.yaml against the runner contract; the grid key is checked by the real
   // runner's config once it exists, so only the structure is checked here.
   const auto none = [](const std::string&, const std::vector<std::string>&) {};
-  for (const char* name : {"politeness-smoke.yaml", "politeness.yaml"}) {
+  for (const char* name : kShippedSweeps) {
     const std::string path = std::string(MHGAME_SOURCE_DIR) + "/configs/sweeps/" + name;
     std::ifstream in(path);
     ASSERT_TRUE(in) << path;
@@ -192,6 +196,9 @@ TEST(SweepConfig, ShippedSweepsParseStructurally) {
     if (std::string(name) == "politeness.yaml") {
       EXPECT_EQ(expandRuns(s).size(), 7u * 20u * 5u);
     }
+    if (std::string(name) == "politeness-onramp.yaml") {
+      EXPECT_EQ(expandRuns(s).size(), 3u * 20u * 2u);
+    }
   }
 }
 
@@ -206,7 +213,7 @@ TEST(SweepConfig, ShippedSweepsPassTheRunnersDryParse) {
   const RunConfigCheck real = [](const std::string& base, const std::vector<std::string>& ov) {
     (void)loadScenario(base, ov);
   };
-  for (const char* name : {"politeness-smoke.yaml", "politeness.yaml"}) {
+  for (const char* name : kShippedSweeps) {
     const SweepSpec s = loadSweep(std::string(MHGAME_SOURCE_DIR) + "/configs/sweeps/" + name);
     EXPECT_NO_THROW(checkRunConfigs(s, real)) << name;
   }
