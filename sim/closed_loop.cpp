@@ -140,14 +140,15 @@ bool planCutsInFront(const EgoPlan& plan, double t_now, double window, const Veh
   auto side_by_side = [&](const VehicleInfo& c, double d_ego) {
     return std::abs(c.road.d - d_ego) < 0.5 * (c.width + ego.width);
   };
-  for (const auto& c : cars) {
-    if (c.id == ego.id) continue;
-    // Already behind the ego in its path: a follower it did not cut in front of.
-    if (side_by_side(c, ego.road.d) && c.road.s < ego.road.s) continue;
-    for (double tau = 0; tau <= window + 1e-9; tau += plan.dt) {
-      const auto xe = plan.at(t_now + tau);
+  // Already behind the ego in its path: a follower it did not cut in front of.
+  auto follows_now = [&](const VehicleInfo& c) {
+    return c.id == ego.id || (side_by_side(c, ego.road.d) && c.road.s < ego.road.s);
+  };
+  for (double tau = 0; tau <= window + 1e-9; tau += plan.dt) {
+    const auto xe = plan.at(t_now + tau);  // once per knot, as in planIsClear
+    for (const auto& c : cars) {
       const double s_c = c.road.s + c.road.vs * tau;
-      if (s_c >= xe[1] || !side_by_side(c, xe[0])) continue;
+      if (s_c >= xe[1] || !side_by_side(c, xe[0]) || follows_now(c)) continue;
       const double gap = xe[1] - s_c - 0.5 * (ego.length + c.length);
       if (gap < laneChangeRearGap(c.road.vs, xe[3], pc)) return true;
     }
