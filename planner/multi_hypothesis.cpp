@@ -322,14 +322,28 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
     c.first_knot = 1;  // knot 0 is the given initial state
     c.last_knot = -1;  // through the terminal knot
     if (scene.collision_recovery_s > 0) {
-      // The distance of the closest circles is 1-Lipschitz in the relative position, which
-      // the initial velocities move by dt |v_rel| up to knot 1: with explicit Euler
-      // g(x_1) >= g(x_0) - dt |v_rel| whatever the controls.
-      const double g0 = c.function->value(prob.x0, Vector::Zero(prob.dynamics.control_dim()));
-      const double v_rel =
-          std::hypot(sa.state[DoubleIntegrator::kVLat] - sb.state[DoubleIntegrator::kVLat],
-                     sa.state[DoubleIntegrator::kVLong] - sb.state[DoubleIntegrator::kVLong]);
-      const double e1 = std::max(0.0, -(g0 - scene.dt * v_rel));
+      // What knot 1 cannot avoid. With zero accelerations the relative position moves by
+      // dt v_rel (v_rel: the initial relative velocity) under both integrators. The distance
+      // of the closest circles is 1-Lipschitz, so g(x_1) >= g(x_0) - dt |v_rel|. The hull's
+      // distance (to a segment) is also convex, so g(x_1) >= g(x_0) + dt grad g . v_rel: a
+      // car passing alongside (v_rel along the segment) gets no slack. The Lipschitz bound
+      // gave it dt |v_rel| less the clearance whenever it was that close, so a plan could
+      // start by closing in, and replan after replan the ego did (0.5 m per 0.2 s beside a car
+      // 3 m/s faster, into a collision, in a lanedrop run of 2026-12-20).
+      const Vector u0 = Vector::Zero(prob.dynamics.control_dim());
+      const double g0 = c.function->value(prob.x0, u0);
+      const double vl = sa.state[DoubleIntegrator::kVLat] - sb.state[DoubleIntegrator::kVLat];
+      const double vs = sa.state[DoubleIntegrator::kVLong] - sb.state[DoubleIntegrator::kVLong];
+      double drop = scene.dt * std::hypot(vl, vs);  // the most g can fall by knot 1
+      if (circles && scene.collision_hull) {
+        Vector gx = Vector::Zero(prob.dynamics.state_dim());
+        Vector gu = Vector::Zero(prob.dynamics.control_dim());
+        c.function->gradient(prob.x0, u0, gx, gu);
+        const double rate = gx[prob.dynamics.position_index(owner, 0)] * vl +
+                            gx[prob.dynamics.position_index(owner, 1)] * vs;
+        drop = std::max(0.0, -scene.dt * rate);
+      }
+      const double e1 = std::max(0.0, -(g0 - drop));
       if (e1 > 0.0) {
         c.knot_offset.assign(static_cast<size_t>(scene.knots + 1), 0.0);
         for (Index t = 1; t <= scene.knots; ++t)

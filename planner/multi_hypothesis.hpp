@@ -112,11 +112,13 @@ struct MultiHypothesisScene {
   Integrator integrator = Integrator::ExplicitEuler;
   double collision_distance = 3.354102;  ///< centre distance between two single-circle agents
   /// A collision constraint already violated at the start, or one the initial velocities carry
-  /// into violation at knot 1 (by up to dt |v_rel|), is relaxed by that violation at knot 1,
-  /// and the relaxation shrinks linearly to zero over this many seconds. Otherwise such a start
-  /// makes the game infeasible from x0 (under explicit Euler knot 1 follows from x0 alone; under
-  /// zero-order hold the controls add dt^2/2 times the relative acceleration). 0: off (the
-  /// paper's scenes).
+  /// into violation at knot 1, is relaxed by that violation at knot 1, and the relaxation
+  /// shrinks linearly to zero over this many seconds. Otherwise such a start makes the game
+  /// infeasible from x0 (under explicit Euler knot 1 follows from x0 alone; under zero-order
+  /// hold the controls add dt^2/2 times the relative acceleration). What the velocities can
+  /// carry: dt |v_rel| for circles; for the hull (convex) dt times the rate at which its
+  /// distance falls along v_rel, nothing for a car passing alongside. 0: off (the paper's
+  /// scenes).
   double collision_recovery_s = 0.0;
   /// With no guess_state anywhere, an agent with following constraints starts (cold) from a
   /// rollout that brakes as little as keeps them, the others coasting; false: every agent

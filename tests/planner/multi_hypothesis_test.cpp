@@ -257,6 +257,36 @@ TEST(MultiHypothesisGame, InitialOverlapRecoversOverTheRecoveryTime) {
   EXPECT_GE(gap(s.knots), -1e-6);  // recovered in full by the end
 }
 
+// The knot-1 slack of a collision constraint is what zero accelerations cannot avoid. Ego and
+// car side by side, 3.2 m apart sideways (hull radii 1.5 + 1.5: 0.2 m of clearance), the car
+// 3 m/s faster. Oracles by hand: with the hull (the distance to a segment, convex) the passing
+// car moves along the segment, the distance's rate is 0 and there is no slack; closing in
+// sideways at 2 m/s instead, knot 1 cannot be better than 0.2 - 0.2 * 2 = -0.2. Without the hull
+// (a minimum over circle pairs, not convex) the Lipschitz bound stays: dt |v_rel| - 0.2.
+TEST(MultiHypothesisGame, KnotOneSlackIsWhatZeroAccelerationsCannotAvoid) {
+  auto slack = [](bool hull, double v_lat_car) {
+    MultiHypothesisScene s = egoAt20();
+    s.collision_recovery_s = 2.0;
+    s.collision_hull = hull;
+    s.ego.circle_offsets = {-1.5, 0.0, 1.5};
+    s.ego.circle_radius = 1.5;
+    s.ego.avoid = {"car"};
+    OtherAgentSpec car = carAt20("car", 3.2, 0.0);
+    car.spec.circle_offsets = s.ego.circle_offsets;
+    car.spec.circle_radius = 1.5;
+    car.spec.state[2] = v_lat_car;
+    car.spec.state[3] = 23.0;
+    s.others = {car};
+    const auto g = buildGame(s);
+    const auto& c = g.problem.constraints.at(static_cast<size_t>(g.collisions.at(0).constraint));
+    return c.knot_offset.empty() ? 0.0 : c.knot_offset.at(1);
+  };
+  EXPECT_EQ(slack(true, 0.0), 0.0);
+  EXPECT_NEAR(slack(true, -2.0), 0.2, 1e-12);
+  EXPECT_NEAR(slack(false, 0.0), 0.2 * 3.0 - 0.2, 1e-12);
+  EXPECT_NEAR(slack(false, -2.0), 0.2 * std::hypot(2.0, 3.0) - 0.2, 1e-12);
+}
+
 // The ego starts 15 m behind a leader at the same speed, with a 1 s headway and a 7 m gap
 // required (27 m in all): the following gap is relaxed to the present one and must recover at
 // 2 m/s. Oracle: the schedule min(gap, relaxed[t]), evaluated on the solved trajectory.
