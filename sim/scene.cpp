@@ -31,6 +31,16 @@ std::vector<SceneCar> selectCars(const VehicleInfo& ego, const std::vector<Vehic
     return a.info.id < b.info.id;
   });
   if (cfg.maxCars >= 0 && cand.size() > static_cast<std::size_t>(cfg.maxCars)) {
+    // The car ahead in the ego's lane is always kept (in place of the farthest one), however many
+    // cars are nearer beside: without it the plan can drive at full speed toward a car stopped
+    // ahead (onramp seed 9: one stopped at the end of the acceleration lane, 50 m ahead, three
+    // cars nearer in the highway's lanes; braking came too late).
+    const auto leader = std::find_if(cand.begin(), cand.end(), [](const SceneCar& c) {
+      return c.relativeLane == 0 && c.ds > 0;
+    });
+    const auto k = static_cast<std::ptrdiff_t>(cfg.maxCars);
+    if (k > 0 && leader != cand.end() && leader - cand.begin() >= k)
+      cand[static_cast<std::size_t>(k - 1)] = *leader;
     cand.resize(static_cast<std::size_t>(cfg.maxCars));
   }
   return cand;

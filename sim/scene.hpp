@@ -6,7 +6,8 @@
 // [-rangeBehind, rangeAhead] and its relative lane (round((d_car - d_egoLane) / laneWidth), where
 // d_egoLane is the centre of the ego's lane in the road frame) is within +-maxLaneOffset. The
 // candidates are sorted by |ds| (ties by id, so the order is deterministic) and the first maxCars
-// are kept.
+// are kept; when the nearest car ahead in the ego's lane (relative lane 0, ds > 0) is not among
+// them, it replaces the last one kept.
 #include <limits>
 #include <string>
 #include <vector>

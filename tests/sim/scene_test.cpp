@@ -66,6 +66,28 @@ TEST(Scene, SelectsNearestWithinRangeAndAdjacentLanes) {
   EXPECT_TRUE(selectCars(ego, others, 0.0, 3.5, cfg).empty());
 }
 
+// Oracle: the rule by hand. Three cars nearer beside the ego (all within 10 m) and one
+// stopped 50 m ahead in its lane: K = 3 keeps the car ahead in place of the farthest beside;
+// a car behind in the ego's lane gets no such place.
+TEST(Scene, TheCarAheadInTheEgosLaneIsAlwaysSelected) {
+  const VehicleInfo ego = car("ego", 100.0, 0.0);
+  const std::vector<VehicleInfo> others = {
+      car("left_a", 104.0, 3.5), car("left_b", 92.0, 3.5), car("right_c", 109.0, -3.5),
+      car("stopped_ahead", 150.0, 0.0), car("behind_same", 70.0, 0.0)};
+  SceneConfig cfg;  // K = 3
+  EXPECT_EQ(ids(selectCars(ego, others, 0.0, 3.5, cfg)),
+            (std::vector<std::string>{"left_a", "left_b", "stopped_ahead"}));
+  cfg.maxCars = 1;
+  EXPECT_EQ(ids(selectCars(ego, others, 0.0, 3.5, cfg)),
+            (std::vector<std::string>{"stopped_ahead"}));
+  const std::vector<VehicleInfo> no_leader = {car("left_a", 104.0, 3.5), car("left_b", 92.0, 3.5),
+                                              car("right_c", 109.0, -3.5),
+                                              car("behind_same", 70.0, 0.0)};
+  cfg.maxCars = 3;
+  EXPECT_EQ(ids(selectCars(ego, no_leader, 0.0, 3.5, cfg)),
+            (std::vector<std::string>{"left_a", "left_b", "right_c"}));
+}
+
 TEST(Scene, TiesAreOrderedById) {
   const VehicleInfo ego = car("ego", 0.0, 0.0);
   SceneConfig cfg;
