@@ -324,6 +324,59 @@ LqGameSolver::LqGameSolver(const LqGameDims& d) : dims_(d) {
     nrows_seen_[static_cast<size_t>(i)].assign(T1, 0);
   }
   cached_low_ = T + 1;
+  hcols_.assign(static_cast<size_t>(N),
+                std::vector<Index>(static_cast<size_t>(std::max<Index>(T, 1) * (nx + nu)), 0));
+  hncols_.assign(static_cast<size_t>(N), std::vector<Index>(static_cast<size_t>(T), 0));
+  hncols_x_ = hncols_;
+  hcross_.assign(static_cast<size_t>(N), std::vector<char>(static_cast<size_t>(T), 1));
+  gacc_ = Vector::Zero(nx + nu);
+}
+
+void LqGameSolver::scan_hessians(const LqGame& g) {
+  const Index T = dims_.horizon, nx = dims_.nx, nu = dims_.nu, nz = nx + nu;
+  for (size_t s = 0; s < hcols_.size(); ++s)
+    for (Index t = 0; t < T; ++t) {
+      const auto ts = static_cast<size_t>(t);
+      const Matrix& H = g.H[s][ts];
+      Index* cols = hcols_[s].data() + t * nz;
+      Index n = 0, nxc = 0;
+      double ux = 0.0;  // sum of |H_ux|: NaN or > 0 unless every entry is 0
+      for (Index j = 0; j < nz; ++j) {
+        const double* h = H.data() + j * nz;
+        double a = 0.0, b = 0.0;  // |column| over the state rows, over the control rows
+        for (Index r = 0; r < nx; ++r) a += std::abs(h[r]);
+        for (Index r = nx; r < nz; ++r) b += std::abs(h[r]);
+        if (j < nx) ux += b;
+        if (!(a + b == 0.0)) {
+          cols[n++] = j;
+          if (j < nx) ++nxc;
+        }
+      }
+      hncols_[s][ts] = n;
+      hncols_x_[s][ts] = nxc;
+      hcross_[s][ts] = !(ux == 0.0);
+    }
+}
+
+// grad_ = q + H_x x + H_u u over H's non-zero columns (hcols_): each entry sums the terms of
+// its row in column order from zero, as Eigen's matrix-vector product does (the zero terms it
+// adds change no partial sum), so the result is the same bits as the dense product's.
+void LqGameSolver::stage_gradient(const LqGame& g, Index i, Index t, const LqSolution& sol) {
+  const Index nx = dims_.nx, nu = dims_.nu, nz = nx + nu;
+  const auto s = static_cast<size_t>(i);
+  const auto ts = static_cast<size_t>(t);
+  const Matrix& H = g.H[s][ts];
+  const Index* cols = hcols_[s].data() + t * nz;
+  const Index n = hncols_[s][ts], nxc = hncols_x_[s][ts];
+  const Vector& x = sol.x[ts];
+  const Vector& u = sol.u[ts];
+  grad_ = g.q[s][ts];
+  gacc_.setZero();
+  for (Index k = 0; k < nxc; ++k) gacc_.noalias() += H.col(cols[k]) * x(cols[k]);
+  grad_ += gacc_;
+  gacc_.setZero();
+  for (Index k = nxc; k < n; ++k) gacc_.noalias() += H.col(cols[k]) * u(cols[k] - nx);
+  grad_ += gacc_;
 }
 
 namespace {
@@ -502,6 +555,7 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
   if (start >= T) {
     blk_ = opt.exploit_block_structure && blocks_valid(g);
     di_ = blk_ && opt.exploit_block_sparsity && double_integrator_blocks(g);
+    scan_hessians(g);
   }
   const bool blk = blk_, di = di_;
   last_stages_computed_ = 0;
@@ -762,8 +816,9 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
       const auto Hux = Hs.block(nx, 0, nu, nx);
       const auto Huu = Hs.block(nx, nx, nu, nu);
       const Vector& qv = g.q[s][ts];
-      // Cross terms are skipped when H_ux = 0 (costs separable in x and u, the usual case).
-      const bool cross = !(Hux.array() == 0.0).all();
+      // Cross terms are skipped when H_ux = 0 (costs separable in x and u, the usual case; a
+      // regularisation changes only H_uu).
+      const bool cross = hcross_[s][ts] != 0;
       auto qu = grad_.head(nu);
       qu = qv.tail(nu);
       qu.noalias() += Huu * k;
@@ -919,10 +974,7 @@ void LqGameSolver::recover_multipliers(const LqGame& g, Index i, LqSolution& sol
   // Gradient of player i's LQ cost at the solution, and x-gradient through others' policies.
   auto stage_gradient = [&](Index t) {
     const auto ts = static_cast<size_t>(t);
-    const Matrix& H = g.H[s][ts];
-    grad_ = g.q[s][ts];
-    grad_.noalias() += H.leftCols(nx) * sol.x[ts];
-    grad_.noalias() += H.rightCols(nu) * sol.u[ts];
+    this->stage_gradient(g, i, t, sol);
     const double reg = sol.regularisation[s][ts];
     if (reg > 0.0) grad_.segment(nx + o, mi) += reg * sol.u[ts].segment(o, mi);
   };

@@ -149,6 +149,16 @@ class LqGameSolver {
   bool uniform42_ = false;  // every agent block 4 states x 2 controls (fixed-size kernels)
   bool blocks_valid(const LqGame& g) const;
   bool double_integrator_blocks(const LqGame& g) const;  // every agent block, every stage
+  // Which columns of each player's stage Hessian H are not all zero (a cost touches only some
+  // agents), found by a full solve and reused by resolve() (H is unchanged there): the
+  // multiplier recovery's gradient H [x; u] runs over them only. Per player, stage t's
+  // columns are hcols_[i][t * (nx + nu) + k] for k < hncols_[i][t], the first hncols_x_[i][t]
+  // of them state columns; hcross_[i][t]: H_ux != 0 (the value update's cross terms).
+  void scan_hessians(const LqGame& g);
+  void stage_gradient(const LqGame& g, Index player, Index t, const LqSolution& sol);
+  std::vector<std::vector<Index>> hcols_, hncols_, hncols_x_;
+  std::vector<std::vector<char>> hcross_;
+  Vector gacc_;  // scratch of stage_gradient (nx + nu)
   // Per stage, the closed loop A + B K (not with double-integrator blocks, whose multiplier
   // recovery uses B'E and B'v instead: BtE_, btv_).
   std::vector<Matrix> Acl_;
