@@ -251,6 +251,71 @@ TEST(LqGame, FeedbackNashIsBestResponseOnRandomConstrainedGames) {
   EXPECT_EQ(solved, 12);
 }
 
+// Stage Hessians with zero rows and columns (a player's cost that touches only some states
+// and controls, as a replica's does): the solver skips those columns in the multiplier
+// recovery's gradient, and the H_ux = 0 test decides the value update's cross terms. The
+// best-response oracle (multipliers included) holds, and a resolve() after a row change, which
+// reuses the zero pattern, is bit-identical to a full solve.
+TEST(LqGame, SparseStageHessiansGiveTheBestResponse) {
+  for (unsigned seed = 300; seed < 308; ++seed) {
+    std::mt19937 rng(seed);
+    RandomGameSpec sp;
+    sp.nx = 6;
+    sp.m = {2, 1, 2};
+    sp.horizon = 7;
+    sp.coupled_costs = true;  // H_ux != 0 before the zeros below
+    const LqGameDims d = make_dims(sp, {2, 2, 2});
+    LqGame g(d);
+    testing::fill_random_game(rng, sp, g);
+    const Index nx = d.nx, nu = d.nu;
+    std::bernoulli_distribution drop(0.4);
+    Index zero_cols = 0, separable = 0;
+    for (Index i = 0; i < d.num_players(); ++i) {
+      const auto s = static_cast<size_t>(i);
+      const Index o = d.u_off[s], mi = d.u_dim[s];
+      for (Index t = 0; t < sp.horizon; ++t) {
+        Matrix& H = g.H[s][static_cast<size_t>(t)];
+        // A principal submatrix of a PSD matrix stays PSD; the own control block is kept.
+        for (Index j = 0; j < nx + nu; ++j) {
+          if (j >= nx + o && j < nx + o + mi) continue;
+          if (!drop(rng)) continue;
+          H.row(j).setZero();
+          H.col(j).setZero();
+          ++zero_cols;
+        }
+        if ((t + i) % 3 == 0) {  // separable in x and u at some stages
+          H.block(nx, 0, nu, nx).setZero();
+          H.block(0, nx, nx, nu).setZero();
+          ++separable;
+        }
+      }
+    }
+    ASSERT_GT(zero_cols, 0);
+    ASSERT_GT(separable, 0);
+    testing::add_random_row(rng, g, 0, 3);
+    testing::add_random_row(rng, g, 1, 4);
+    testing::add_random_row(rng, g, 2, 6);
+    testing::add_random_row(rng, g, 2, 7);
+    LqGameSolver solver(d);
+    LqSolution sol(d);
+    ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok) << seed;
+    EXPECT_LT(sol.stationarity_residual, 1e-7);
+    expect_best_responses(g, sol, 1e-6);
+    // Drop player 0's row at knot 3 and resolve (stages 3 to 0); compare with a fresh full solve.
+    --g.nrows[0][3];
+    LqSolution resolved(d), full(d);
+    ASSERT_EQ(solver.resolve(g, StageEquilibrium::Nash, {}, resolved), LqStatus::Ok);
+    EXPECT_EQ(solver.last_stages_computed(), 4);
+    LqGameSolver fresh(d);
+    ASSERT_EQ(fresh.solve(g, StageEquilibrium::Nash, {}, full), LqStatus::Ok);
+    for (Index i = 0; i < d.num_players(); ++i)
+      EXPECT_TRUE(resolved.mu[static_cast<size_t>(i)] == full.mu[static_cast<size_t>(i)]);
+    for (Index t = 0; t <= sp.horizon; ++t)
+      EXPECT_TRUE(resolved.x[static_cast<size_t>(t)] == full.x[static_cast<size_t>(t)]);
+    expect_best_responses(g, full, 1e-6);
+  }
+}
+
 // Open-loop Nash equilibrium by one dense solve of all players' trajectory KKT conditions.
 std::vector<Vector> open_loop_nash(const LqGame& g) {
   const Index nx = g.dims.nx, nu = g.dims.nu, T = g.dims.horizon, N = g.dims.num_players();
