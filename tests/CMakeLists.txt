@@ -30,3 +30,11 @@ add_test(NAME replay COMMAND mhgame replay ${CMAKE_CURRENT_SOURCE_DIR}/replay
                              --out ${CMAKE_CURRENT_BINARY_DIR}/replay-out ${MHGAME_REPLAY_MODE})
 set_tests_properties(replay PROPERTIES LABELS replay ENVIRONMENT SUMO_HOME=/usr/share/sumo
                                        TIMEOUT 900)
+
+# scripts/paper-c-search on its smallest grid: it runs on a fresh machine (PyYAML installed by
+# scripts/install-deps) and writes its table; the search itself is documented in the README.
+add_test(NAME paper_c_search_quick
+         COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/paper-c-search --quick
+                 --bin $<TARGET_FILE:mhgame> --out ${CMAKE_CURRENT_BINARY_DIR}/paper-c-search-out)
+set_tests_properties(paper_c_search_quick PROPERTIES LABELS scripts TIMEOUT 300
+                     PASS_REGULAR_EXPRESSION "4 settings x 3 cases")

@@ -200,5 +200,37 @@ TEST(PaperC, CollisionsHoldAndTheCompromiseDoesNotAppear) {
   EXPECT_NEAR(mean_speed["0.99,0.99"], mean_speed["0.99,0.01"], 1e-6);
 }
 
+// The variant of C found by scripts/paper-c-search (configs/paper/double-lane-change-
+// compromise.yaml: the authors' concept, the green car closer ahead, a higher longitudinal
+// weight for the ego): there the paper's words hold on our solutions.
+TEST(PaperC, TheCompromiseAppearsInTheSearchedVariant) {
+  std::map<std::string, double> mean_speed;
+  for (auto [p1, p2] : {std::pair{"0.99", "0.01"}, {"0.01", "0.99"}, {"0.99", "0.99"}}) {
+    const std::string what = std::string(p1) + "," + p2;
+    const SolveJob j =
+        solvePaper("double-lane-change-compromise.yaml",
+                   {std::string("p.red_fast=") + p1, std::string("p.green_lane_change=") + p2});
+    ASSERT_EQ(j.result.status, SolveStatus::Converged) << what;
+    expectHonest(j, what);
+    EXPECT_GE(worstCollisionMargin(j), -1e-6) << what;
+    EXPECT_GE(minSpeed(j, "ego"), 0.0) << what << ": the ego never drives backwards";
+    double v = 0;
+    for (size_t t = 0; t < j.result.xs.size(); ++t) v += state(j, "ego", t, 3);
+    mean_speed[what] = v / static_cast<double>(j.result.xs.size());
+    if (what == "0.99,0.99") {
+      double green_mu = 0;
+      for (const auto& c : j.game.collisions)
+        if (j.game.agent_names[static_cast<size_t>(c.owner)] == "green")
+          green_mu = std::max(green_mu,
+                              j.result.multipliers[static_cast<size_t>(c.constraint)].maxCoeff());
+      EXPECT_GT(green_mu, 1e-6) << "the green car's collision constraint is active";
+    }
+  }
+  const double lo = std::min(mean_speed["0.99,0.01"], mean_speed["0.01,0.99"]);
+  const double hi = std::max(mean_speed["0.99,0.01"], mean_speed["0.01,0.99"]);
+  EXPECT_GT(mean_speed["0.99,0.99"], lo + 1e-6);
+  EXPECT_LT(mean_speed["0.99,0.99"], hi - 1e-6);
+}
+
 }  // namespace
 }  // namespace mhgame::app
