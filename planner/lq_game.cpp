@@ -329,6 +329,14 @@ LqGameSolver::LqGameSolver(const LqGameDims& d) : dims_(d) {
   hncols_.assign(static_cast<size_t>(N), std::vector<Index>(static_cast<size_t>(T), 0));
   hncols_x_ = hncols_;
   hcross_.assign(static_cast<size_t>(N), std::vector<char>(static_cast<size_t>(T), 1));
+  hlocal_.assign(static_cast<size_t>(N), std::vector<char>(static_cast<size_t>(T), 0));
+  own_agent_.assign(static_cast<size_t>(N), -1);
+  local_.assign(static_cast<size_t>(N), 0);
+  for (Index i = 0; i < N; ++i)
+    for (size_t a = 0; a < d.agents.size(); ++a)
+      if (d.agents[a].u_off == d.u_off[static_cast<size_t>(i)] &&
+          d.agents[a].u_dim == d.u_dim[static_cast<size_t>(i)] && d.agents[a].u_dim > 0)
+        own_agent_[static_cast<size_t>(i)] = static_cast<Index>(a);
   gacc_ = Vector::Zero(nx + nu);
 }
 
@@ -355,6 +363,16 @@ void LqGameSolver::scan_hessians(const LqGame& g) {
       hncols_[s][ts] = n;
       hncols_x_[s][ts] = nxc;
       hcross_[s][ts] = !(ux == 0.0);
+      bool local = own_agent_[s] >= 0;
+      if (local) {
+        const auto& a = dims_.agents[static_cast<size_t>(own_agent_[s])];
+        for (Index k = 0; k < n && local; ++k) {
+          const Index j = cols[k];
+          local = (j >= a.x_off && j < a.x_off + a.x_dim) ||
+                  (j >= nx + a.u_off && j < nx + a.u_off + a.u_dim);
+        }
+      }
+      hlocal_[s][ts] = local ? 1 : 0;
     }
 }
 
@@ -377,6 +395,60 @@ void LqGameSolver::stage_gradient(const LqGame& g, Index i, Index t, const LqSol
   gacc_.setZero();
   for (Index k = nxc; k < n; ++k) gacc_.noalias() += H.col(cols[k]) * u(cols[k] - nx);
   grad_ += gacc_;
+}
+
+bool LqGameSolver::zero_outside_block(const Matrix& P, Index x0, Index n) {
+  const Index nx = P.rows();
+  for (Index c = 0; c < nx; ++c) {
+    const double* pc = P.data() + c * nx;
+    if (c >= x0 && c < x0 + n) {
+      for (Index r = 0; r < x0; ++r)
+        if (pc[r] != 0.0) return false;
+      for (Index r = x0 + n; r < nx; ++r)
+        if (pc[r] != 0.0) return false;
+    } else {
+      for (Index r = 0; r < nx; ++r)
+        if (pc[r] != 0.0) return false;
+    }
+  }
+  return true;
+}
+
+// With P_{t+1}, H_t and the player's policy rows K_i local to its agent block (state columns
+// [x0, x0 + xd), controls [o, o + mi)), Y = G + H_ux + 1/2 E K is zero outside rows o..o+mi and
+// the block's columns, and K'Y outside the block's rows and columns is a sum of zero terms
+// (exactly +0 from Eigen's products, which sum each entry in order from +0). Inside, each
+// entry sums its non-zero terms in the same order as Eigen's GEMM (k ascending, from +0), so
+// this is the full update's result bit for bit at a fraction of its flops.
+bool LqGameSolver::local_value_update(Index i, bool cross, const Matrix& Hs, const Matrix& K,
+                                      Matrix& Pt) {
+  const auto s = static_cast<size_t>(i);
+  const auto& a = dims_.agents[static_cast<size_t>(own_agent_[s])];
+  const Index nx = dims_.nx, x0 = a.x_off, xd = a.x_dim, o = a.u_off, mi = a.u_dim;
+  for (Index c = 0; c < nx; ++c) {
+    if (c >= x0 && c < x0 + xd) continue;
+    for (Index k = o; k < o + mi; ++k)
+      if (K(k, c) != 0.0) return false;
+  }
+  const Matrix& G = Gb_[s];
+  const Matrix& E = Eb_[s];  // B'P B + H_uu
+  // Y rows o..o+mi over the block's columns (in W1_'s storage).
+  for (Index c = x0; c < x0 + xd; ++c)
+    for (Index r = o; r < o + mi; ++r) {
+      double acc = 0.0;
+      for (Index k = o; k < o + mi; ++k) acc += E(r, k) * K(k, c);
+      W1_(r, c) = cross ? (G(r, c) + Hs(nx + r, c)) + acc * 0.5 : G(r, c) + acc * 0.5;
+    }
+  Pt.setZero();
+  for (Index c = x0; c < x0 + xd; ++c)
+    for (Index r = x0; r < x0 + xd; ++r) {
+      double acc = 0.0;
+      for (Index k = o; k < o + mi; ++k) acc += K(k, r) * W1_(k, c);
+      tmpnn_(r, c) = acc;
+    }
+  for (Index c = x0; c < x0 + xd; ++c)
+    for (Index r = c; r < x0 + xd; ++r) Pt(r, c) = (Hs(r, c) + tmpnn_(r, c)) + tmpnn_(c, r);
+  return true;
 }
 
 namespace {
@@ -559,6 +631,7 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
   }
   const bool blk = blk_, di = di_;
   last_stages_computed_ = 0;
+  last_local_updates_ = 0;
   // Keeps V_t (every player's value function and constraint-to-go after stage t).
   auto save_stage = [&](Index t) {
     const auto ts = static_cast<size_t>(t);
@@ -645,6 +718,12 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
       const Matrix& F = F_[s];
       Index nr = 0;
       const Index ns = g.nrows[s][ts];
+      // Whether the value update may stay in the player's agent block (local_value_update).
+      local_[s] = 0;
+      if (blk && opt.exploit_local_players && hlocal_[s][ts]) {
+        const auto& a = dims_.agents[static_cast<size_t>(own_agent_[s])];
+        local_[s] = zero_outside_block(Ps_[s][ts + 1], a.x_off, a.x_dim) ? 1 : 0;
+      }
       if (ns > 0) M.topRows(ns) = g.rows[s][ts].topRows(ns);
       nr = ns;
       const Index nf = nF_[s];
@@ -828,16 +907,20 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
         // p_t = qx + Hux'k + K'(qu + Huu k) + Acl'(P c + p + P B k) (P, p of stage t+1).
         Matrix &PA = PA_[s], &PB = PB_[s], &E = Eb_[s];
         E += Huu;
-        W1_ = Gb_[s];
-        if (cross) W1_ += Hux;
-        W1_.noalias() += 0.5 * E * K;
-        tmpnn_.noalias() = K.transpose() * W1_;
         // Straight into V_t's storage: the lower triangle of Hxx + K'Y + Y'K (one pass), then
         // A'PA on whole rows (the upper triangle is overwritten by the mirror below).
         Matrix& Pt = Ps_[s][ts];
-        for (Index col = 0; col < nx; ++col)
-          for (Index r = col; r < nx; ++r)
-            Pt(r, col) = (Hxx(r, col) + tmpnn_(r, col)) + tmpnn_(col, r);
+        if (local_[s] && local_value_update(i, cross, Hs, K, Pt)) {
+          ++last_local_updates_;
+        } else {
+          W1_ = Gb_[s];
+          if (cross) W1_ += Hux;
+          W1_.noalias() += 0.5 * E * K;
+          tmpnn_.noalias() = K.transpose() * W1_;
+          for (Index col = 0; col < nx; ++col)
+            for (Index r = col; r < nx; ++r)
+              Pt(r, col) = (Hxx(r, col) + tmpnn_(r, col)) + tmpnn_(col, r);
+        }
         Vector& w = vb_[s];
         w.noalias() += PB * k;
         if (cross) pnew_.noalias() += Hux.transpose() * k;

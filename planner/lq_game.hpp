@@ -86,6 +86,12 @@ struct LqSolverOptions {
   // and multipliers to rounding (another formula for the recovery); off: the dense 4 x 2
   // block kernels (the reference in tests).
   bool exploit_block_sparsity = true;
+  // With block structure, a player whose value function and stage Hessian are zero outside its
+  // own agent's block, and whose policy rows are too (a replica with no constraint coupling it
+  // to the others since the horizon's end), gets its value update computed on that block only.
+  // Bit-identical to the full update (the products outside the block are sums of zeros); off:
+  // the full update (the reference in tests).
+  bool exploit_local_players = true;
 };
 
 // Every field (resolve() reuses a previous solve only under equal options): keep in step.
@@ -93,7 +99,8 @@ inline bool operator==(const LqSolverOptions& a, const LqSolverOptions& b) {
   return a.rank_tol == b.rank_tol && a.feasibility_tol == b.feasibility_tol &&
          a.singular_tol == b.singular_tol && a.min_hessian_eig == b.min_hessian_eig &&
          a.exploit_block_structure == b.exploit_block_structure &&
-         a.exploit_block_sparsity == b.exploit_block_sparsity;
+         a.exploit_block_sparsity == b.exploit_block_sparsity &&
+         a.exploit_local_players == b.exploit_local_players;
 }
 
 class LqGameSolver {
@@ -115,6 +122,9 @@ class LqGameSolver {
                    LqSolution& sol);
   // Backward-pass stages the last solve or resolve computed (the rest were reused).
   Index last_stages_computed() const { return last_stages_computed_; }
+  // Player-stages of the last solve or resolve whose value update stayed in the player's agent
+  // block (LqSolverOptions::exploit_local_players).
+  Index last_local_updates() const { return last_local_updates_; }
   // Wall-clock seconds of the last solve or resolve by phase (reported, never used).
   struct PhaseTimes {
     double backward = 0.0;     // value functions, constraint-to-go, policies
@@ -158,7 +168,18 @@ class LqGameSolver {
   void stage_gradient(const LqGame& g, Index player, Index t, const LqSolution& sol);
   std::vector<std::vector<Index>> hcols_, hncols_, hncols_x_;
   std::vector<std::vector<char>> hcross_;
-  Vector gacc_;  // scratch of stage_gradient (nx + nu)
+  // Player i's own agent block (its control block is that agent's; -1: none) and, per stage,
+  // whether H_t^i is zero outside that agent's state and control blocks (hlocal_).
+  std::vector<Index> own_agent_;
+  std::vector<std::vector<char>> hlocal_;
+  // True if P (nx x nx) is zero outside the square block [x0, x0 + n).
+  static bool zero_outside_block(const Matrix& P, Index x0, Index n);
+  // The value update's P_t = Hxx + K'Y + Y'K (lower triangle, before A'PA) for a player whose
+  // P_{t+1} and H_t are local to its own agent block a and whose policy rows are too: every
+  // product outside the block is a sum of zeros, so only the block is computed (the same bits).
+  bool local_value_update(Index i, bool cross, const Matrix& Hs, const Matrix& K, Matrix& Pt);
+  std::vector<char> local_;  // per player, this stage: local_value_update may apply
+  Vector gacc_;              // scratch of stage_gradient (nx + nu)
   // Per stage, the closed loop A + B K (not with double-integrator blocks, whose multiplier
   // recovery uses B'E and B'v instead: BtE_, btv_).
   std::vector<Matrix> Acl_;
@@ -194,7 +215,7 @@ class LqGameSolver {
   bool have_cache_ = false, blk_ = false, di_ = false;
   StageEquilibrium cached_concept_ = StageEquilibrium::Nash;
   LqSolverOptions cached_opt_;
-  Index last_stages_computed_ = 0;
+  Index last_stages_computed_ = 0, last_local_updates_ = 0;
   PhaseTimes phase_times_;
 };
 

@@ -833,6 +833,101 @@ TEST(LqGame, DoubleIntegratorBlocksMatchTheBlockKernels) {
   }
 }
 
+// Replica-like players: H^i and the terminal cost zero outside the player's own agent block
+// (player 0, the "ego", keeps a dense cost). Player 2 has no rows, so its value function stays
+// in its block over the whole horizon; player 1 has a row coupling it to the others at knot 4
+// (its value function is dense from there back); player 3 a row on its own state only. The
+// block-only value update gives the full update's results bit for bit, under both concepts and
+// through resolve(), and the equilibrium is the best response.
+TEST(LqGame, LocalPlayersValueUpdateMatchesTheFullUpdate) {
+  for (unsigned seed = 600; seed < 606; ++seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> unif(-0.2, 0.2);
+    RandomGameSpec sp;
+    sp.nx = 16;
+    sp.m = {2, 2, 2, 2};
+    sp.horizon = 10;
+    sp.coupled_costs = true;
+    LqGameDims d = make_dims(sp, {3, 3, 3, 3});
+    for (Index a = 0; a < 4; ++a) d.agents.push_back({4 * a, 4, 2 * a, 2});
+    LqGame g(d);
+    testing::fill_random_game(rng, sp, g);
+    const Index nx = d.nx, nu = d.nu;
+    for (size_t t = 0; t < g.A.size(); ++t) {
+      g.A[t].setZero();
+      g.B[t].setZero();
+      for (const auto& a : d.agents) {
+        const Index x = a.x_off, u = a.u_off;
+        const double dt = 0.3 + unif(rng);
+        for (Index r = 0; r < 4; ++r) g.A[t](x + r, x + r) = 1.0 + 0.1 * unif(rng);
+        g.A[t](x, x + 2) = dt;
+        g.A[t](x + 1, x + 3) = dt;
+        g.B[t](x, u) = 0.5 * dt * dt;
+        g.B[t](x + 1, u + 1) = 0.5 * dt * dt;
+        g.B[t](x + 2, u) = dt;
+        g.B[t](x + 3, u + 1) = dt;
+      }
+    }
+    // Players 1-3: costs local to their own agent (state 4i..4i+3, control 2i, 2i+1).
+    for (Index i = 1; i < 4; ++i) {
+      const auto s = static_cast<size_t>(i);
+      auto outside = [&](Index j) {
+        const bool xs = j >= 4 * i && j < 4 * i + 4, us = j >= nx + 2 * i && j < nx + 2 * i + 2;
+        return !(xs || us);
+      };
+      for (Index t = 0; t < sp.horizon; ++t) {
+        Matrix& H = g.H[s][static_cast<size_t>(t)];
+        for (Index j = 0; j < nx + nu; ++j)
+          if (outside(j)) {
+            H.row(j).setZero();
+            H.col(j).setZero();
+            g.q[s][static_cast<size_t>(t)](j) = 0.0;
+          }
+      }
+      for (Index j = 0; j < nx; ++j)
+        if (outside(j)) {
+          g.HT[s].row(j).setZero();
+          g.HT[s].col(j).setZero();
+          g.qT[s](j) = 0.0;
+        }
+    }
+    testing::add_random_row(rng, g, 0, 3);
+    testing::add_random_row(rng, g, 1, 4);  // couples player 1 to every state
+    {
+      Index& nr = g.nrows[3][6];
+      Matrix& rows = g.rows[3][6];
+      rows.row(nr).setZero();
+      rows(nr, 12) = 1.0;        // player 3's own lateral position ...
+      rows(nr, nx + 6) = 0.5;    // ... and control
+      rows(nr, nx + nu) = -0.2;  // = 0.2
+      ++nr;
+    }
+    LqSolverOptions full;
+    full.exploit_local_players = false;
+    for (StageEquilibrium concept_kind :
+         {StageEquilibrium::Nash, StageEquilibrium::ConstraintPreserving}) {
+      const std::string tag =
+          std::string(to_string(concept_kind)) + " seed " + std::to_string(seed);
+      LqGameSolver solver(d), ref_solver(d);
+      LqSolution loc(d), ref(d);
+      ASSERT_EQ(solver.solve(g, concept_kind, {}, loc), LqStatus::Ok) << tag;
+      ASSERT_EQ(ref_solver.solve(g, concept_kind, full, ref), LqStatus::Ok) << tag;
+      // Player 2 at every stage, player 1 after its row, player 3 after its own row at least.
+      EXPECT_GE(solver.last_local_updates(), sp.horizon + (sp.horizon - 5) + (sp.horizon - 7))
+          << tag;
+      EXPECT_EQ(ref_solver.last_local_updates(), 0) << tag;
+      expect_identical(loc, ref, tag);
+      if (concept_kind == StageEquilibrium::Nash) expect_best_responses(g, loc, 1e-6);
+      // resolve() after a row change (player 2 gets one at knot 7: local again before it).
+      testing::add_random_row(rng, g, 2, 7);
+      ASSERT_EQ(solver.resolve(g, concept_kind, {}, loc), LqStatus::Ok) << tag;
+      ASSERT_EQ(ref_solver.solve(g, concept_kind, full, ref), LqStatus::Ok) << tag;
+      expect_identical(loc, ref, tag + " resolve");
+      --g.nrows[2][7];
+    }
+  }
+}
+
 // Phase times are bookkeeping (never asserted against a speed): each phase of a successful
 // solve is counted, and a solve that fails in the backward pass has no rollout or multipliers.
 TEST(LqGame, PhaseTimesCoverTheSolveAndAFailureEndsInTheBackwardPass) {
