@@ -765,7 +765,6 @@ void expect_same_policy(const LqSolution& a, const LqSolution& b, const std::str
 TEST(LqGame, DoubleIntegratorBlocksMatchTheBlockKernels) {
   for (unsigned seed = 500; seed < 506; ++seed) {
     std::mt19937 rng(seed);
-    std::uniform_real_distribution<double> unif(-0.2, 0.2);
     RandomGameSpec sp;
     sp.nx = 12;
     sp.m = {2, 2, 2};
@@ -774,22 +773,7 @@ TEST(LqGame, DoubleIntegratorBlocksMatchTheBlockKernels) {
     for (Index a = 0; a < 3; ++a) d.agents.push_back({4 * a, 4, 2 * a, 2});
     LqGame g(d);
     testing::fill_random_game(rng, sp, g);
-    const bool euler = seed % 2 == 1;
-    for (size_t t = 0; t < g.A.size(); ++t) {
-      g.A[t].setZero();
-      g.B[t].setZero();
-      for (const auto& a : d.agents) {
-        const Index x = a.x_off, u = a.u_off;
-        const double dt = 0.3 + unif(rng);
-        for (Index r = 0; r < 4; ++r) g.A[t](x + r, x + r) = 1.0 + 0.1 * unif(rng);
-        g.A[t](x, x + 2) = dt;
-        g.A[t](x + 1, x + 3) = dt + 0.1 * unif(rng);
-        g.B[t](x, u) = euler ? 0.0 : 0.5 * dt * dt;
-        g.B[t](x + 1, u + 1) = euler ? 0.0 : 0.5 * dt * dt + 0.01 * unif(rng);
-        g.B[t](x + 2, u) = dt;
-        g.B[t](x + 3, u + 1) = dt + 0.1 * unif(rng);
-      }
-    }
+    testing::fill_double_integrator_dynamics(rng, g, /*euler=*/seed % 2 == 1, /*perturb=*/true);
     testing::add_random_row(rng, g, 0, 3);
     testing::add_random_row(rng, g, 0, 8);
     testing::add_random_row(rng, g, 1, 5);
@@ -842,7 +826,6 @@ TEST(LqGame, DoubleIntegratorBlocksMatchTheBlockKernels) {
 TEST(LqGame, LocalPlayersValueUpdateMatchesTheFullUpdate) {
   for (unsigned seed = 600; seed < 606; ++seed) {
     std::mt19937 rng(seed);
-    std::uniform_real_distribution<double> unif(-0.2, 0.2);
     RandomGameSpec sp;
     sp.nx = 16;
     sp.m = {2, 2, 2, 2};
@@ -853,21 +836,7 @@ TEST(LqGame, LocalPlayersValueUpdateMatchesTheFullUpdate) {
     LqGame g(d);
     testing::fill_random_game(rng, sp, g);
     const Index nx = d.nx, nu = d.nu;
-    for (size_t t = 0; t < g.A.size(); ++t) {
-      g.A[t].setZero();
-      g.B[t].setZero();
-      for (const auto& a : d.agents) {
-        const Index x = a.x_off, u = a.u_off;
-        const double dt = 0.3 + unif(rng);
-        for (Index r = 0; r < 4; ++r) g.A[t](x + r, x + r) = 1.0 + 0.1 * unif(rng);
-        g.A[t](x, x + 2) = dt;
-        g.A[t](x + 1, x + 3) = dt;
-        g.B[t](x, u) = 0.5 * dt * dt;
-        g.B[t](x + 1, u + 1) = 0.5 * dt * dt;
-        g.B[t](x + 2, u) = dt;
-        g.B[t](x + 3, u + 1) = dt;
-      }
-    }
+    testing::fill_double_integrator_dynamics(rng, g, /*euler=*/false, /*perturb=*/false);
     // Players 1-3: costs local to their own agent (state 4i..4i+3, control 2i, 2i+1).
     for (Index i = 1; i < 4; ++i) {
       const auto s = static_cast<size_t>(i);

@@ -75,6 +75,30 @@ inline void fill_random_game(std::mt19937& rng, const RandomGameSpec& sp, LqGame
   g.x0 = random_matrix(rng, nx, 1, 1.0);
 }
 
+// Double-integrator dynamics for every agent block of g.dims.agents (4 states, 2 controls): a
+// random step dt per agent and stage, the diagonal of A_jj near 1; zero-order hold, or explicit
+// Euler (B_jj's position rows zero). `perturb` adds small noise to some entries (the pattern,
+// not the values, is what the solver's double-integrator kernels rely on).
+inline void fill_double_integrator_dynamics(std::mt19937& rng, LqGame& g, bool euler,
+                                            bool perturb) {
+  std::uniform_real_distribution<double> unif(-0.2, 0.2);
+  for (size_t t = 0; t < g.A.size(); ++t) {
+    g.A[t].setZero();
+    g.B[t].setZero();
+    for (const auto& a : g.dims.agents) {
+      const Index x = a.x_off, u = a.u_off;
+      const double dt = 0.3 + unif(rng);
+      for (Index r = 0; r < 4; ++r) g.A[t](x + r, x + r) = 1.0 + 0.1 * unif(rng);
+      g.A[t](x, x + 2) = dt;
+      g.A[t](x + 1, x + 3) = dt + (perturb ? 0.1 * unif(rng) : 0.0);
+      g.B[t](x, u) = euler ? 0.0 : 0.5 * dt * dt;
+      if (!euler) g.B[t](x + 1, u + 1) = 0.5 * dt * dt + (perturb ? 0.01 * unif(rng) : 0.0);
+      g.B[t](x + 2, u) = dt;
+      g.B[t](x + 3, u + 1) = dt + (perturb ? 0.1 * unif(rng) : 0.0);
+    }
+  }
+}
+
 // Adds a random row for player i at knot t (uses only player i's control, none at t = T).
 inline void add_random_row(std::mt19937& rng, LqGame& g, Index i, Index t) {
   const Index nx = g.dims.nx, nu = g.dims.nu, T = g.dims.horizon;
