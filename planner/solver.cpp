@@ -153,6 +153,18 @@ bool GameSolver::time_exceeded() const {
   return opt_.time_budget_seconds > 0 && now_seconds() - t_start_ > opt_.time_budget_seconds;
 }
 
+bool GameSolver::lq_cap_reached(std::string& msg) const {
+  if (stats_.lq_solves >= opt_.max_lq_solves) {
+    msg = "LQ-solve cap reached in the active set";
+    return true;
+  }
+  if (control_ && stats_.lq_solves >= control_->max_lq_solves.load(std::memory_order_relaxed)) {
+    msg = "stopped by the caller's LQ-solve cap";
+    return true;
+  }
+  return false;
+}
+
 void GameSolver::initialise(const GameProblem& p, const WarmStart& warm) {
   const double dt = p.dt;
   for (auto& v : mu_) v.setZero();
@@ -469,10 +481,7 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
   // primal (ratio-test) method below.
   if (opt_.primal_dual_iterations > 0) {
     for (Index it = 0; it < opt_.primal_dual_iterations; ++it) {
-      if (stats_.lq_solves >= opt_.max_lq_solves) {
-        msg = "LQ-solve cap reached in the active set";
-        return SolveStatus::MaxIterations;
-      }
+      if (lq_cap_reached(msg)) return SolveStatus::MaxIterations;
       build_rows(p);
       const double t0 = now_seconds();
       const LqStatus st = solve_lq();
@@ -516,10 +525,7 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
     hashes_.clear();
   }
   for (Index it = 0; it < opt_.max_active_set_iterations; ++it) {
-    if (stats_.lq_solves >= opt_.max_lq_solves) {
-      msg = "LQ-solve cap reached in the active set";
-      return SolveStatus::MaxIterations;
-    }
+    if (lq_cap_reached(msg)) return SolveStatus::MaxIterations;
     if (time_exceeded()) {
       msg = "time budget exceeded in the active set";
       return SolveStatus::TimeBudgetExceeded;
@@ -792,6 +798,12 @@ SolveResult GameSolver::solve(const GameProblem& problem, const WarmStart& warm)
 }
 
 void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& warm) {
+  solve(p, r, warm, nullptr);
+}
+
+void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& warm,
+                       const SolveControl* control) {
+  control_ = control;
   check_shape(p);
   // Result storage of another shape (e.g. default-constructed) is re-sized here, outside the
   // solve loop; pass a make_result() object for an allocation-free call.

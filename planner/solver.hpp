@@ -16,7 +16,9 @@
 // With StageEquilibrium::ConstraintPreserving the step condition means stationarity in that
 // concept; the multipliers are then a least-squares fit of each player's Nash KKT conditions
 // and stats.lq_residual (also inside kkt_residual) shows how far the point is from Nash.
+#include <atomic>
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -129,6 +131,21 @@ struct SolveResult {
   Vector player_offset(const GameProblem& p, Index player, Index t) const;
 };
 
+// A cap on a solve's LQ solves that the caller may lower while the solve runs, from another
+// thread (the closed loop's race of two stage concepts, sim/receding_solver.hpp). The solve
+// checks it, with SolverOptions::max_lq_solves, before every LQ solve and stops with
+// MaxIterations when its count has reached it. A solve that it never stops gives the same
+// result as one without it.
+struct SolveControl {
+  std::atomic<Index> max_lq_solves{std::numeric_limits<Index>::max()};
+  // Lowers the cap to n (never raises it).
+  void lower_to(Index n) {
+    Index cur = max_lq_solves.load(std::memory_order_relaxed);
+    while (n < cur && !max_lq_solves.compare_exchange_weak(cur, n, std::memory_order_relaxed)) {
+    }
+  }
+};
+
 struct WarmStart {
   const SolveResult* previous = nullptr;
   Index shift = 0;  // stages to shift by (receding horizon)
@@ -143,6 +160,9 @@ class GameSolver {
   // Allocation-free variant when `result` comes from make_result() (or a previous solve of
   // this shape); other storage is re-sized first.
   void solve(const GameProblem& problem, SolveResult& result, const WarmStart& warm = {});
+  // With a caller's cap (nullptr: none), read before every LQ solve.
+  void solve(const GameProblem& problem, SolveResult& result, const WarmStart& warm,
+             const SolveControl* control);
   SolveResult make_result() const;
   const SolverOptions& options() const { return opt_; }
   // The last LQ game (linearisation at the last outer iterate) and its solution (in step
@@ -178,6 +198,8 @@ class GameSolver {
   void measure(const GameProblem& p);
   void write_result(const GameProblem& p, SolveResult& r) const;
   bool time_exceeded() const;
+  // The LQ-solve cap reached: the options' or the caller's (SolveControl); sets msg.
+  bool lq_cap_reached(std::string& msg) const;
   std::uint64_t working_set_hash() const;
 
   SolverOptions opt_;
@@ -198,6 +220,7 @@ class GameSolver {
   std::vector<std::uint64_t> hashes_;
   std::vector<std::pair<Index, Index>> added_;
   double t_start_ = 0.0;
+  const SolveControl* control_ = nullptr;  // the running solve's caller cap, if any
   SolveStats stats_;
 };
 

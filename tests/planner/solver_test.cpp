@@ -363,6 +363,44 @@ TEST(Solver, IterationCapReportsMaxIterations) {
   EXPECT_LE(r2.stats.lq_solves, 2);
 }
 
+// A caller's cap (SolveControl) stops a solve like the options' cap; one that never binds
+// leaves the result as it is without one, bit for bit.
+TEST(Solver, ACallersLqSolveCapStopsTheSolveAndOneThatDoesNotBindChangesNothing) {
+  GameProblem g = testing::example_a(0.01);
+  GameSolver solver(g);
+  const SolveResult free_run = solver.solve(g);
+  ASSERT_EQ(free_run.status, SolveStatus::Converged) << free_run.message;
+  ASSERT_GT(free_run.stats.lq_solves, 3);
+
+  SolveControl loose;
+  loose.lower_to(free_run.stats.lq_solves);  // reached only once the solve has converged
+  SolveResult r = solver.make_result();
+  solver.solve(g, r, {}, &loose);
+  ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
+  EXPECT_EQ(r.stats.lq_solves, free_run.stats.lq_solves);
+  for (size_t t = 0; t < r.xs.size(); ++t) EXPECT_EQ(r.xs[t], free_run.xs[t]) << t;
+  for (size_t c = 0; c < r.multipliers.size(); ++c)
+    EXPECT_EQ(r.multipliers[c], free_run.multipliers[c]) << c;
+
+  SolveControl tight;
+  tight.lower_to(3);
+  tight.lower_to(5);  // never raised
+  EXPECT_EQ(tight.max_lq_solves.load(), 3);
+  solver.solve(g, r, {}, &tight);
+  EXPECT_EQ(r.status, SolveStatus::MaxIterations);
+  EXPECT_EQ(r.stats.lq_solves, 3);
+  EXPECT_NE(r.message.find("caller"), std::string::npos) << r.message;
+
+  SolveControl zero;
+  zero.lower_to(0);
+  solver.solve(g, r, {}, &zero);
+  EXPECT_EQ(r.status, SolveStatus::MaxIterations);
+  EXPECT_EQ(r.stats.lq_solves, 0);
+  // The next solve without a control is not stopped.
+  solver.solve(g, r, {});
+  EXPECT_EQ(r.status, SolveStatus::Converged);
+}
+
 TEST(Solver, TimeBudgetIsOffByDefaultAndHonouredWhenSet) {
   GameProblem g = testing::example_a(0.01);
   SolverOptions o;
