@@ -282,10 +282,7 @@ int benchScenes(const BenchArgs& a, const CommonOptions& opts) {
     }
     csv << std::setprecision(9) << "t,status,warm,outer_iterations,lq_solves,solve_ms\n";
   }
-  sim::RecedingHorizonSolver rhs(
-      sim::toSolverOptions(cfg.planner.solver),
-      static_cast<planner::Index>(std::lround(cfg.planner.replan_period_s / cfg.planner.knot_dt)),
-      sim::retryOptions(cfg.planner), cfg.planner.retry_sticky);
+  sim::RecedingHorizonSolver rhs(sim::replanProtocol(cfg.planner));
   std::map<std::string, int> statuses;
   std::vector<double> ms, lq_conv;
   long lq_total = 0;

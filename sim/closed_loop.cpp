@@ -227,6 +227,7 @@ class Episode {
   // Counters.
   int replans_ = 0, fallbacks_ = 0, kept_previous_ = 0, braking_ = 0, warm_starts_ = 0;
   int retries_ = 0, retries_converged_ = 0;  // replans solved again under the retry concept
+  long lq_solves_not_taken_ = 0;  // of solves whose result was not taken (timing-dependent)
   std::map<std::string, int> status_counts_;
   std::vector<double> latency_ms_;
   std::map<int, std::vector<double>> latency_by_players_;  // players (ego + replicas) -> ms
@@ -382,11 +383,7 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   for (const auto& h : ps.agents) hyp << h.car << ':' << h.kind << ':' << h.p << ' ';
   hyp_text_ = hyp.str();
 
-  if (!rhs_)
-    rhs_.emplace(
-        toSolverOptions(cfg_.planner.solver),
-        static_cast<Index>(std::lround(cfg_.planner.replan_period_s / cfg_.planner.knot_dt)),
-        retryOptions(cfg_.planner), cfg_.planner.retry_sticky);
+  if (!rhs_) rhs_.emplace(replanProtocol(cfg_.planner));
   // A problem the builder or solver rejects is a failed solve: the fallback keeps the ego
   // safe, and the message is logged.
   RecedingHorizonSolver::Attempt attempt = rhs_->solve(ps.scene, ps.key);
@@ -394,6 +391,7 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   if (attempt.retried) ++retries_;
   if (attempt.retried && attempt.result.status == planner::SolveStatus::Converged)
     ++retries_converged_;
+  lq_solves_not_taken_ += attempt.other_lq_solves;
   if (attempt.threw) spdlog::warn("t={:.1f} s: replan failed: {}", t, attempt.result.message);
   const planner::SolveResult& res = attempt.result;
   last_status_ = planner::to_string(res.status);
@@ -637,6 +635,8 @@ void Episode::finish(EpisodeResult& r) {
   metrics["fallbacks_kept_previous"] = kept_previous_;
   metrics["retries"] = retries_;
   metrics["retries_converged"] = retries_converged_;
+  // With planner.solver_threads 2 this count depends on when each solve stopped the other.
+  metrics["lq_solves_not_taken"] = lq_solves_not_taken_;
   metrics["fallbacks_braking"] = braking_;
   metrics["warm_starts"] = warm_starts_;
   metrics["replan_latency_p50_ms"] = numberOrNull(percentile(latency_ms_, 0.5));

@@ -1,71 +1,196 @@
 #include "sim/receding_solver.hpp"
 
-#include <exception>
 #include <utility>
 
 namespace mhgame::sim {
 
+SolveWorker::SolveWorker() : thread_([this] { loop(); }) {}
+
+SolveWorker::~SolveWorker() {
+  {
+    std::lock_guard<std::mutex> lock(m_);
+    quit_ = true;
+  }
+  cv_.notify_all();
+  thread_.join();
+}
+
+void SolveWorker::start(std::function<void()> task) {
+  {
+    std::lock_guard<std::mutex> lock(m_);
+    task_ = std::move(task);
+    error_ = nullptr;
+    busy_ = true;
+  }
+  cv_.notify_all();
+}
+
+void SolveWorker::wait() {
+  std::unique_lock<std::mutex> lock(m_);
+  cv_.wait(lock, [this] { return !busy_; });
+  if (error_) std::rethrow_exception(std::exchange(error_, nullptr));
+}
+
+void SolveWorker::loop() {
+  std::unique_lock<std::mutex> lock(m_);
+  for (;;) {
+    cv_.wait(lock, [this] { return quit_ || (busy_ && task_); });
+    if (quit_) return;
+    std::function<void()> task = std::move(task_);
+    task_ = nullptr;
+    lock.unlock();
+    std::exception_ptr error;
+    try {
+      task();
+    } catch (...) {
+      error = std::current_exception();
+    }
+    lock.lock();
+    error_ = error;
+    busy_ = false;
+    cv_.notify_all();
+  }
+}
+
+RecedingHorizonSolver::RecedingHorizonSolver(ReplanProtocol protocol)
+    : protocol_(std::move(protocol)) {
+  if (protocol_.shift < 1) protocol_.shift = 1;
+  if (protocol_.threads < 1) protocol_.threads = 1;
+}
+
 RecedingHorizonSolver::RecedingHorizonSolver(planner::SolverOptions options, planner::Index shift,
                                              std::optional<planner::SolverOptions> retry,
                                              bool sticky)
-    : options_(std::move(options)),
-      retry_options_(std::move(retry)),
-      shift_(shift < 1 ? 1 : shift),
-      sticky_(sticky) {}
+    : RecedingHorizonSolver(ReplanProtocol{std::move(options), std::move(retry), shift, sticky}) {}
+
+namespace {
+bool converged(const planner::SolveResult& r) {
+  return r.status == planner::SolveStatus::Converged;
+}
+void addStats(planner::SolveStats& to, const planner::SolveStats& from) {
+  to.outer_iterations += from.outer_iterations;
+  to.lq_solves += from.lq_solves;
+  to.lq_stages += from.lq_stages;
+  to.time_total += from.time_total;
+  to.time_data += from.time_data;
+  to.time_lq += from.time_lq;
+  to.time_lq_multipliers += from.time_lq_multipliers;
+}
+}  // namespace
 
 RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
     const planner::MultiHypothesisScene& scene, const std::string& key) {
   Attempt a;
   planner::WarmStart warm;
+  const auto& retry = protocol_.retry;
   if (last_ && last_key_ == key) {
     warm.previous = &*last_;
-    warm.shift = shift_;
+    warm.shift = protocol_.shift;
     a.warm = true;
-    a.retry_first = sticky_ && retry_options_ && last_by_retry_;
+    a.retry_first = protocol_.sticky && retry && last_by_retry_;
   }
+  bool taken_second = false;
   try {
     const auto game = planner::buildGame(scene);
     if (!solver_ || solver_key_ != key) {
-      solver_ = std::make_unique<planner::GameSolver>(game.problem, options_);
+      solver_ = std::make_unique<planner::GameSolver>(game.problem, protocol_.first);
+      second_solver_.reset();
+      if (retry) second_solver_ = std::make_unique<planner::GameSolver>(game.problem, *retry);
       solver_key_ = key;
     }
-    if (a.retry_first) solver_->set_options(*retry_options_);
-    a.result = solver_->solve(game.problem, warm);
-    if (a.result.status != planner::SolveStatus::Converged && retry_options_) {
-      const planner::SolveStats first_stats = a.result.stats;
-      const planner::SolveStatus first_status = a.result.status;
-      a.retried = true;
-      const planner::SolverOptions& second = a.retry_first ? options_ : *retry_options_;
-      solver_->set_options(second);
+    const planner::SolverOptions& first = a.retry_first ? *retry : protocol_.first;
+    solver_->set_options(first);
+    if (!retry) {
       a.result = solver_->solve(game.problem, warm);
-      a.result.stats.outer_iterations += first_stats.outer_iterations;
-      a.result.stats.lq_solves += first_stats.lq_solves;
-      a.result.stats.lq_stages += first_stats.lq_stages;
-      a.result.stats.time_total += first_stats.time_total;
-      a.result.stats.time_data += first_stats.time_data;
-      a.result.stats.time_lq += first_stats.time_lq;
-      a.result.stats.time_lq_multipliers += first_stats.time_lq_multipliers;
-      a.result.message = "retried under " +
-                         std::string(planner::to_string(second.stage_equilibrium)) + " after " +
-                         planner::to_string(first_status) +
-                         (a.result.message.empty() ? "" : ": " + a.result.message);
+    } else {
+      const planner::SolverOptions& second = a.retry_first ? protocol_.first : *retry;
+      second_solver_->set_options(second);
+      const bool fewest = protocol_.choice == RetryChoice::kFewestLqSolves;
+      // Each solve lowers the other's cap to the count at which the other could still be
+      // taken: a solve is stopped only when its result can no longer be, so the taken result
+      // does not depend on whether the two run one after the other or at once.
+      planner::SolveControl first_cap, second_cap;
+      planner::SolveResult r1 = solver_->make_result(), r2 = second_solver_->make_result();
+      std::exception_ptr second_error;
+      bool second_ran = false;
+      auto solve_second = [&] {
+        try {
+          second_solver_->solve(game.problem, r2, warm, &second_cap);
+          if (fewest && converged(r2)) first_cap.lower_to(r2.stats.lq_solves);
+        } catch (...) {
+          second_error = std::current_exception();
+        }
+      };
+      auto solve_first = [&] {
+        solver_->solve(game.problem, r1, warm, &first_cap);
+        if (converged(r1)) second_cap.lower_to(fewest ? r1.stats.lq_solves - 1 : 0);
+      };
+      if (protocol_.threads >= 2) {
+        if (!worker_) worker_ = std::make_unique<SolveWorker>();
+        second_ran = true;
+        worker_->start(solve_second);
+        try {
+          solve_first();
+        } catch (...) {
+          second_cap.lower_to(0);
+          worker_->wait();
+          throw;
+        }
+        worker_->wait();
+      } else {
+        solve_first();
+        if (second_cap.max_lq_solves.load() > 0) {
+          second_ran = true;
+          solve_second();
+        }
+      }
+      if (second_error && (fewest || !converged(r1))) std::rethrow_exception(second_error);
+      const bool ok1 = converged(r1), ok2 = second_ran && !second_error && converged(r2);
+      const auto second_name = std::string(planner::to_string(second.stage_equilibrium));
+      if (fewest) {
+        taken_second = ok2 ? !ok1 || r2.stats.lq_solves < r1.stats.lq_solves
+                           : !ok1 && second_ran && !second_error;
+        // The solve not taken may have been stopped (when, is a matter of timing with two
+        // threads): its LQ solves are counted apart, and the message does not use its status
+        // unless neither converged (then neither was stopped).
+        a.other_lq_solves = taken_second ? r1.stats.lq_solves : r2.stats.lq_solves;
+        const planner::SolveStatus first_status = r1.status;
+        a.result = taken_second ? std::move(r2) : std::move(r1);
+        if (taken_second)
+          a.result.message =
+              (ok2 ? "solved under " + second_name + ", which converged first (fewer LQ solves)"
+                   : "retried under " + second_name + " after " +
+                         planner::to_string(first_status)) +
+              (a.result.message.empty() ? "" : ": " + a.result.message);
+      } else if (ok1) {
+        a.other_lq_solves = second_ran ? r2.stats.lq_solves : 0;  // stopped (two threads)
+        a.result = std::move(r1);
+      } else {
+        taken_second = true;
+        a.result = std::move(r2);
+        addStats(a.result.stats, r1.stats);  // neither solve was stopped
+        a.result.message = "retried under " + second_name + " after " +
+                           planner::to_string(r1.status) +
+                           (a.result.message.empty() ? "" : ": " + a.result.message);
+      }
+      a.retried = taken_second;
     }
-    if (a.retry_first && !a.retried)
+    if (a.retry_first && !taken_second)
       a.result.message =
-          "solved under " + std::string(planner::to_string(retry_options_->stage_equilibrium)) +
+          "solved under " + std::string(planner::to_string(retry->stage_equilibrium)) +
           " first (sticky retry)" + (a.result.message.empty() ? "" : ": " + a.result.message);
-    if (a.retry_first || a.retried) solver_->set_options(options_);
   } catch (const std::exception& ex) {
     a.result = planner::SolveResult{};
     a.result.status = planner::SolveStatus::NumericalFailure;
     a.result.message = ex.what();
     a.threw = true;
     solver_.reset();
+    second_solver_.reset();
   }
-  if (a.result.status == planner::SolveStatus::Converged) {
+  if (converged(a.result)) {
     last_ = a.result;
     last_key_ = key;
-    last_by_retry_ = a.retry_first != a.retried;
+    last_by_retry_ = a.retry_first != taken_second;
   } else {
     last_.reset();
     last_by_retry_ = false;

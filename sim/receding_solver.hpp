@@ -3,21 +3,72 @@
 // scenes` (which re-solves recorded scenes) so that both follow the same protocol: the game
 // of the scene is built, the solver instance is kept while the problem shape (the scene's key)
 // stays the same, and a solve is warm-started from the last converged result of the same key
-// shifted by `shift` stages. A failed solve drops that result. Optionally, a solve that does not
-// converge is repeated from the same start with other options (another stage-equilibrium
-// concept, its own caps). With `sticky`, a replan warm-started from a result that needed the
-// retry's options is solved under them first (and under the first options if that fails).
+// shifted by `shift` stages. A failed solve drops that result.
+//
+// Optionally a second solve under other options (another stage-equilibrium concept, its own
+// caps) from the same start. Which of the two results a replan takes is a rule of LQ-solve
+// counts (RetryChoice), never of timing:
+// - kOnFailure: the first solve's if it converged, else the second's (which runs only then);
+// - kFewestLqSolves: both run; the converged one with fewer LQ solves, the first on a tie
+//   (the second's if neither converged).
+// With `threads` 2 the second solve runs alongside the first in a worker thread, and each
+// stops the other (planner::SolveControl) as soon as the other can no longer be taken; a solve
+// is stopped only then, so the replan's result and its statistics are those of `threads` 1.
+// The LQ solves of a solve whose result is not taken, which can depend on timing, are counted
+// apart (Attempt::other_lq_solves).
+// With `sticky`, a replan warm-started from a result that needed the second options is solved
+// under them first (and under the first options second).
+#include <condition_variable>
+#include <exception>
+#include <functional>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
+#include <thread>
 
 #include "planner/multi_hypothesis.hpp"
 #include "planner/solver.hpp"
 
 namespace mhgame::sim {
 
+enum class RetryChoice { kOnFailure, kFewestLqSolves };
+
+/// How a replan is solved (see the file comment).
+struct ReplanProtocol {
+  planner::SolverOptions first;
+  std::optional<planner::SolverOptions> retry;  ///< the second solve's options, if any
+  planner::Index shift = 1;                     ///< stages a warm start is shifted by
+  bool sticky = false;
+  RetryChoice choice = RetryChoice::kOnFailure;
+  int threads = 1;  ///< 1 or 2
+};
+
+/// One background thread that runs one task at a time (the second solve of a replan).
+class SolveWorker {
+ public:
+  SolveWorker();
+  ~SolveWorker();
+  SolveWorker(const SolveWorker&) = delete;
+  SolveWorker& operator=(const SolveWorker&) = delete;
+  /// Starts `task` on the worker; the previous task must have been waited for.
+  void start(std::function<void()> task);
+  /// Waits for the task started last; rethrows what it threw.
+  void wait();
+
+ private:
+  void loop();
+  std::mutex m_;
+  std::condition_variable cv_;
+  std::function<void()> task_;
+  std::exception_ptr error_;
+  bool busy_ = false, quit_ = false;
+  std::thread thread_;
+};
+
 class RecedingHorizonSolver {
  public:
+  explicit RecedingHorizonSolver(ReplanProtocol protocol);
   RecedingHorizonSolver(planner::SolverOptions options, planner::Index shift,
                         std::optional<planner::SolverOptions> retry = std::nullopt,
                         bool sticky = false);
@@ -26,21 +77,25 @@ class RecedingHorizonSolver {
     planner::SolveResult result;  ///< status NumericalFailure with the message when it threw
     bool warm = false;            ///< warm-started from the previous converged result
     bool threw = false;           ///< the builder or solver rejected the problem
-    /// The first solve did not converge and `result` is the second's (its stats count both).
+    /// `result` is the second solve's: under kOnFailure the first did not converge (the stats
+    /// count both solves), under kFewestLqSolves the second converged in fewer LQ solves or
+    /// neither converged (the stats are the second's).
     bool retried = false;
     /// Solved first under the retry's options (sticky, after a result that needed them).
     bool retry_first = false;
+    /// LQ solves of the solve whose result was not taken, when result.stats does not count
+    /// them: always under kFewestLqSolves, and under kOnFailure the second solve that two
+    /// threads started and the first's convergence stopped. Depends on timing with two threads.
+    planner::Index other_lq_solves = 0;
   };
   /// Solves the scene's game. On Converged the result is kept for the next warm start.
   Attempt solve(const planner::MultiHypothesisScene& scene, const std::string& key);
 
  private:
-  planner::SolverOptions options_;
-  std::optional<planner::SolverOptions> retry_options_;
-  planner::Index shift_;
-  bool sticky_;
-  std::unique_ptr<planner::GameSolver> solver_;
+  ReplanProtocol protocol_;
+  std::unique_ptr<planner::GameSolver> solver_, second_solver_;
   std::string solver_key_;
+  std::unique_ptr<SolveWorker> worker_;
   std::optional<planner::SolveResult> last_;
   std::string last_key_;
   bool last_by_retry_ = false;  ///< last_ converged under the retry's options

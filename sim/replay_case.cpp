@@ -244,8 +244,10 @@ std::vector<double> checkpointTimes(const ReplayCase& c, const ScenarioConfig& c
   return out;
 }
 
+// Latencies, and the LQ solves of solves whose result was not taken, which depend on when
+// each of two solver threads stopped the other (planner.solver_threads).
 bool isWallClockMetric(const std::string& name) {
-  return name.find("latency") != std::string::npos;
+  return name.find("latency") != std::string::npos || name == "lq_solves_not_taken";
 }
 
 nlohmann::json makeGoldenRecord(const ReplayCase& c, const ScenarioConfig& cfg,

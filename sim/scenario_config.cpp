@@ -103,6 +103,10 @@ void describe(V& v, PlannerSection& c) {
                          {"constraint_preserving", RetryConcept::kConstraintPreserving}}});
   v("retry_max_lq_solves", c.retry_max_lq_solves, Range<int>{0, 10000000});
   v("retry_sticky", c.retry_sticky);
+  v("retry_choice", c.retry_choice,
+    OneOf<RetryChoice>{{{"on_failure", RetryChoice::kOnFailure},
+                        {"fewest_lq_solves", RetryChoice::kFewestLqSolves}}});
+  v("solver_threads", c.solver_threads, Range<int>{1, 2});
   v("accel_lat_weight", c.accel_lat_weight, Above<double>{0.0, 1e9});
   v("accel_long_weight", c.accel_long_weight, Above<double>{0.0, 1e9});
   v("speed_weight", c.speed_weight, kWeight);
@@ -137,6 +141,9 @@ void describe(V& v, PlannerSection& c) {
   if constexpr (std::is_same_v<V, config::Reader>) {
     if (c.v_min >= c.v_max) v.failHere("v_min", "v_min must be below v_max");
     if (c.knot_dt > c.horizon_s) v.failHere("knot_dt", "knot_dt must not exceed horizon_s");
+    if (c.retry_sticky && c.retry_choice == RetryChoice::kFewestLqSolves)
+      v.failHere("retry_sticky",
+                 "retry_sticky needs retry_choice on_failure (fewest_lq_solves solves both)");
   }
 }
 

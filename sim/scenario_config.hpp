@@ -3,11 +3,13 @@
 // and desired speed, the receding-horizon planner, the scene and hypothesis generator, metrics.
 // Read with the project's config framework (common/config.hpp); every key has a default except
 // the network and the ego's route.
+#include <cmath>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "planner/types.hpp"
+#include "sim/receding_solver.hpp"
 #include "sim/solver_section.hpp"
 
 namespace mhgame::sim {
@@ -120,6 +122,14 @@ struct PlannerSection {
   /// default: over highway seeds 1-20 and lanedrop and onramp seeds 1-5 it needs 30 % fewer LQ
   /// solves but has 14 % more fallbacks (README, the retry protocol re-measured).
   bool retry_sticky = false;
+  /// Which result a replan takes when there is a second solve (sim/receding_solver.hpp):
+  /// on_failure (the second solve's only if the first does not converge) or fewest_lq_solves
+  /// (both solve; the converged one with fewer LQ solves, the first on a tie).
+  RetryChoice retry_choice = RetryChoice::kOnFailure;
+  /// 2: the second solve runs alongside the first in another thread, and each stops the other
+  /// once its result cannot be taken; the results are those of 1, which solves one after
+  /// the other.
+  int solver_threads = 1;
   /// Ego costs: u' diag(accel_lat_weight, accel_long_weight) u + speed_weight (v - v*)^2 +
   /// lane_weight (d - centre of the nearest or target lane)^2.
   double accel_lat_weight = 4;
@@ -200,6 +210,19 @@ inline std::optional<planner::SolverOptions> retryOptions(const PlannerSection& 
   if (o.stage_equilibrium == p.solver.stage_equilibrium) return std::nullopt;
   if (p.retry_max_lq_solves > 0) o.max_lq_solves = p.retry_max_lq_solves;
   return o;
+}
+
+/// The replan protocol of the closed loop: the first solve's options, the retry's, the warm
+/// start's shift (replan period over knot dt), the choice between the two results, threads.
+inline ReplanProtocol replanProtocol(const PlannerSection& p) {
+  ReplanProtocol r;
+  r.first = toSolverOptions(p.solver);
+  r.retry = retryOptions(p);
+  r.shift = static_cast<planner::Index>(std::lround(p.replan_period_s / p.knot_dt));
+  r.sticky = p.retry_sticky;
+  r.choice = p.retry_choice;
+  r.threads = p.solver_threads;
+  return r;
 }
 
 struct SceneSection {

@@ -259,3 +259,35 @@ TEST(PlannerConfig, RetryOptionsFollowTheFirstSolvesConcept) {
   p.retry_stage_equilibrium = RetryConcept::kNone;
   EXPECT_FALSE(mhgame::sim::retryOptions(p).has_value());
 }
+
+// The race of the two solves (planner.retry_choice, planner.solver_threads): allowed values
+// in the errors, and the replan protocol they give.
+TEST(PlannerConfig, RetryChoiceAndSolverThreadsAreCheckedAndReachTheProtocol) {
+  const std::string base = std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml";
+  const auto error = [&](const std::vector<std::string>& ov) -> std::string {
+    try {
+      (void)mhgame::sim::loadScenario(base, ov);
+    } catch (const mhgame::config::ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  std::string e = error({"planner.solver_threads=3"});
+  EXPECT_NE(e.find("solver_threads"), std::string::npos) << e;
+  EXPECT_NE(e.find("[1, 2]"), std::string::npos) << e;
+  e = error({"planner.retry_choice=fastest"});
+  EXPECT_NE(e.find("on_failure"), std::string::npos) << e;
+  EXPECT_NE(e.find("fewest_lq_solves"), std::string::npos) << e;
+  e = error({"planner.retry_sticky=true", "planner.retry_choice=fewest_lq_solves"});
+  EXPECT_NE(e.find("--set planner.retry_sticky=true"), std::string::npos) << e;
+  EXPECT_NE(e.find("on_failure"), std::string::npos) << e;
+
+  const auto cfg = mhgame::sim::loadScenario(
+      base, {"planner.retry_choice=fewest_lq_solves", "planner.solver_threads=2"});
+  const mhgame::sim::ReplanProtocol p = mhgame::sim::replanProtocol(cfg.planner);
+  EXPECT_EQ(p.choice, mhgame::sim::RetryChoice::kFewestLqSolves);
+  EXPECT_EQ(p.threads, 2);
+  EXPECT_EQ(p.shift, 1);  // replan period 0.2 s over knots of 0.2 s
+  ASSERT_TRUE(p.retry.has_value());
+  EXPECT_EQ(p.retry->stage_equilibrium, mhgame::planner::StageEquilibrium::ConstraintPreserving);
+}

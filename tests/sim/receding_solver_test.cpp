@@ -1,10 +1,18 @@
 // The replan protocol of the closed loop (sim::RecedingHorizonSolver): warm starts by key, the
-// retry under other options, and the sticky retry.
+// retry under other options, the sticky retry, the choice by fewest LQ solves and the race of
+// the two solves in two threads.
 #include "sim/receding_solver.hpp"
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
+#include <vector>
+
+#include "sim/scenario_config.hpp"
+#include "sim/scene_io.hpp"
 
 namespace mhgame::sim {
 namespace {
@@ -90,6 +98,106 @@ TEST(RecedingHorizonSolver, StickyWithoutRetryOptionsSolvesUnderTheFirstOnes) {
   EXPECT_TRUE(b.warm);
   EXPECT_FALSE(b.retry_first);
   EXPECT_FALSE(b.retried);
+}
+
+// 17 consecutive replans of highway seed 3 (4 players; recorded at c2635fe with
+// episode.record_scenes), in which nash and constraint-preserving each need fewer LQ solves
+// than the other on some scenes, and nash fails on others.
+std::vector<std::pair<std::string, planner::MultiHypothesisScene>> recordedScenes() {
+  std::ifstream in(std::string(MHGAME_SOURCE_DIR) + "/tests/sim/data/highway-seed3-scenes.jsonl");
+  std::vector<std::pair<std::string, planner::MultiHypothesisScene>> out;
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    out.emplace_back(j.at("key").get<std::string>(), sceneFromJson(j.at("scene")));
+  }
+  return out;
+}
+
+// The closed loop's first and retry options (planner section defaults).
+ReplanProtocol closedLoopProtocol(RetryChoice choice, int threads) {
+  ReplanProtocol p;
+  p.first = toSolverOptions(closedLoopSolverDefaults());
+  p.retry = p.first;
+  p.retry->stage_equilibrium = planner::StageEquilibrium::ConstraintPreserving;
+  p.retry->max_lq_solves = 150;
+  p.choice = choice;
+  p.threads = threads;
+  return p;
+}
+
+// Fewest LQ solves, against an oracle that solves every scene under both options with fresh
+// solvers from the same warm start and applies the rule: the taken result is the converged one
+// with fewer LQ solves (the first on a tie), bit for bit.
+TEST(RecedingHorizonSolver, FewestLqSolvesTakesTheConvergedSolveWithFewerLqSolves) {
+  const auto scenes = recordedScenes();
+  ASSERT_EQ(scenes.size(), 17u);
+  const ReplanProtocol proto = closedLoopProtocol(RetryChoice::kFewestLqSolves, 1);
+  RecedingHorizonSolver rhs(proto);
+  std::optional<planner::SolveResult> last;
+  std::string last_key;
+  int took_first = 0, took_second_both_converged = 0, took_second_first_failed = 0;
+  for (const auto& [key, scene] : scenes) {
+    const auto game = planner::buildGame(scene);
+    planner::WarmStart warm;
+    if (last && last_key == key) warm = {&*last, proto.shift};
+    planner::GameSolver s1(game.problem, proto.first), s2(game.problem, *proto.retry);
+    const planner::SolveResult r1 = s1.solve(game.problem, warm);
+    const planner::SolveResult r2 = s2.solve(game.problem, warm);
+    const bool ok1 = r1.status == SolveStatus::Converged, ok2 = r2.status == SolveStatus::Converged;
+    const bool second = ok2 ? !ok1 || r2.stats.lq_solves < r1.stats.lq_solves : !ok1;
+    const planner::SolveResult& want = second ? r2 : r1;
+
+    const auto a = rhs.solve(scene, key);
+    ASSERT_FALSE(a.threw) << a.result.message;
+    EXPECT_EQ(a.retried, second);
+    EXPECT_EQ(a.result.status, want.status);
+    EXPECT_EQ(a.result.stats.lq_solves, want.stats.lq_solves);
+    EXPECT_EQ(a.other_lq_solves,
+              second ? r1.stats.lq_solves
+                     : (ok1 ? std::min(r2.stats.lq_solves, r1.stats.lq_solves - 1) : 0));
+    ASSERT_EQ(a.result.xs.size(), want.xs.size());
+    for (size_t t = 0; t < want.xs.size(); ++t) EXPECT_EQ(a.result.xs[t], want.xs[t]) << t;
+    took_first += second ? 0 : 1;
+    took_second_both_converged += second && ok1 ? 1 : 0;
+    took_second_first_failed += second && !ok1 ? 1 : 0;
+    if (want.status == SolveStatus::Converged) {
+      last = want;
+      last_key = key;
+    } else {
+      last.reset();
+    }
+  }
+  // The scenes exercise every branch of the rule.
+  EXPECT_GT(took_first, 0);
+  EXPECT_GT(took_second_both_converged, 0);
+  EXPECT_GT(took_second_first_failed, 0);
+}
+
+// Two threads give the results of one, for both choices: statuses, trajectories, statistics,
+// flags and messages; only the LQ solves of the result not taken may differ.
+TEST(RecedingHorizonSolver, TwoThreadsGiveTheResultsOfOne) {
+  const auto scenes = recordedScenes();
+  for (RetryChoice choice : {RetryChoice::kOnFailure, RetryChoice::kFewestLqSolves}) {
+    RecedingHorizonSolver one(closedLoopProtocol(choice, 1)), two(closedLoopProtocol(choice, 2));
+    int retried = 0;
+    for (const auto& [key, scene] : scenes) {
+      const auto a = one.solve(scene, key);
+      const auto b = two.solve(scene, key);
+      EXPECT_EQ(a.result.status, b.result.status);
+      EXPECT_EQ(a.result.message, b.result.message);
+      EXPECT_EQ(a.retried, b.retried);
+      EXPECT_EQ(a.warm, b.warm);
+      EXPECT_EQ(a.result.stats.lq_solves, b.result.stats.lq_solves);
+      EXPECT_EQ(a.result.stats.outer_iterations, b.result.stats.outer_iterations);
+      ASSERT_EQ(a.result.xs.size(), b.result.xs.size());
+      for (size_t t = 0; t < a.result.xs.size(); ++t) EXPECT_EQ(a.result.xs[t], b.result.xs[t]);
+      for (size_t c = 0; c < a.result.multipliers.size(); ++c)
+        EXPECT_EQ(a.result.multipliers[c], b.result.multipliers[c]);
+      retried += a.retried ? 1 : 0;
+    }
+    EXPECT_GT(retried, 0);
+  }
 }
 
 }  // namespace
