@@ -124,12 +124,15 @@ struct PlannerSection {
   bool retry_sticky = false;
   /// Which result a replan takes when there is a second solve (sim/receding_solver.hpp):
   /// on_failure (the second solve's only if the first does not converge) or fewest_lq_solves
-  /// (both solve; the converged one with fewer LQ solves, the first on a tie).
-  RetryChoice retry_choice = RetryChoice::kOnFailure;
+  /// (both solve; the converged one with fewer LQ solves, the first on a tie). On highway
+  /// seeds 1-20 with two threads, fewest_lq_solves takes the replan p95 from 53 to 20 ms (7
+  /// players: 51 to 12 ms) with 85 fallbacks against 98; over 120 episodes of the three
+  /// networks 849 against 824 (README, closed-loop bench).
+  RetryChoice retry_choice = RetryChoice::kFewestLqSolves;
   /// 2: the second solve runs alongside the first in another thread, and each stops the other
   /// once its result cannot be taken; the results are those of 1, which solves one after
-  /// the other.
-  int solver_threads = 1;
+  /// the other (more throughput when every core runs an episode of a sweep).
+  int solver_threads = 2;
   /// Ego costs: u' diag(accel_lat_weight, accel_long_weight) u + speed_weight (v - v*)^2 +
   /// lane_weight (d - centre of the nearest or target lane)^2.
   double accel_lat_weight = 4;

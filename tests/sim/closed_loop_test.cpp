@@ -389,9 +389,12 @@ TEST(ClosedLoop, CarBesideTheEgoWithAMergeHypothesisConvergesUnderConstraintPres
 // replan's, and its LQ solves count both solves (the first one stops at its cap of 400); the
 // retry has a cap of its own (planner.retry_max_lq_solves). The first solve adds every violated
 // row in its primal-dual updates (planner.primal_dual_adds=all), the rule under which it runs
-// into the cap; with the default rule it ends DualInfeasible after 352 LQ solves.
+// into the cap; with the default rule it ends DualInfeasible after 352 LQ solves. The choice
+// is planner.retry_choice=on_failure (the second solve only when the first fails); the
+// default, fewest_lq_solves, is checked at the end.
 TEST(ClosedLoop, AFailedSolveRetriedUnderTheOtherConceptConvergesAndCountsBothSolves) {
-  const std::string rule = " --set planner.primal_dual_adds=all";
+  const std::string rule =
+      " --set planner.primal_dual_adds=all --set planner.retry_choice=on_failure";
   const std::string first =
       rule + " --set planner.max_lq_solves=400 --set planner.retry_max_lq_solves=0";
   const auto plain = solveMergeBesideEgo(first + " --set planner.retry_stage_equilibrium=none");
@@ -412,13 +415,19 @@ TEST(ClosedLoop, AFailedSolveRetriedUnderTheOtherConceptConvergesAndCountsBothSo
   ASSERT_EQ(capped.size(), 6u);
   EXPECT_EQ(capped[1], "MaxIterations");
   EXPECT_EQ(capped[4], "410");
-  // The closed loop's default protocol (configs/sumo/highway.yaml): nash stops at its cap of 50
-  // and the retry under the other concept converges.
+  // The closed loop's caps (configs/sumo/highway.yaml), on_failure: nash stops at its cap of
+  // 50 and the retry under the other concept converges; the LQ solves count both.
+  const auto on_failure = solveMergeBesideEgo(" --set planner.retry_choice=on_failure");
+  ASSERT_EQ(on_failure.size(), 6u);
+  EXPECT_EQ(on_failure[1], "Converged");
+  EXPECT_GT(std::stoi(on_failure[4]), 50);
+  EXPECT_LE(std::stoi(on_failure[4]), 200);
+  // The default choice, fewest_lq_solves (two threads): the same converged result, whose LQ
+  // solves are the second solve's alone (nash's 50 are counted apart).
   const auto dflt = solveMergeBesideEgo("");
   ASSERT_EQ(dflt.size(), 6u);
   EXPECT_EQ(dflt[1], "Converged");
-  EXPECT_GT(std::stoi(dflt[4]), 50);
-  EXPECT_LE(std::stoi(dflt[4]), 200);
+  EXPECT_EQ(std::stoi(dflt[4]), std::stoi(on_failure[4]) - 50);
   // Retrying under the concept the solve already uses is no retry.
   const auto same = solveMergeBesideEgo(first + " --set planner.retry_stage_equilibrium=nash");
   ASSERT_EQ(same.size(), 6u);
