@@ -15,6 +15,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
 #include <stdexcept>
 #include <utility>
 
@@ -340,6 +342,29 @@ LqGameSolver::LqGameSolver(const LqGameDims& d) : dims_(d) {
   gacc_ = Vector::Zero(nx + nu);
 }
 
+namespace {
+// The bits of x without its sign: 0 exactly for +0 and -0.
+inline std::uint64_t magnitude_bits(double x) {
+  std::uint64_t b;
+  std::memcpy(&b, &x, sizeof b);
+  return b << 1;
+}
+// Whether any of h[0..n) is non-zero (or NaN): four accumulators, so that the vectorised loop
+// is not one long dependency chain.
+inline bool any_nonzero(const double* h, Index n) {
+  std::uint64_t a0 = 0, a1 = 0, a2 = 0, a3 = 0;
+  Index r = 0;
+  for (; r + 4 <= n; r += 4) {
+    a0 |= magnitude_bits(h[r]);
+    a1 |= magnitude_bits(h[r + 1]);
+    a2 |= magnitude_bits(h[r + 2]);
+    a3 |= magnitude_bits(h[r + 3]);
+  }
+  for (; r < n; ++r) a0 |= magnitude_bits(h[r]);
+  return (a0 | a1 | a2 | a3) != 0;
+}
+}  // namespace
+
 void LqGameSolver::scan_hessians(const LqGame& g) {
   const Index T = dims_.horizon, nx = dims_.nx, nu = dims_.nu, nz = nx + nu;
   for (size_t s = 0; s < hcols_.size(); ++s)
@@ -348,21 +373,22 @@ void LqGameSolver::scan_hessians(const LqGame& g) {
       const Matrix& H = g.H[s][ts];
       Index* cols = hcols_[s].data() + t * nz;
       Index n = 0, nxc = 0;
-      double ux = 0.0;  // sum of |H_ux|: NaN or > 0 unless every entry is 0
+      // An entry is +0 or -0 exactly when its bits shifted left by one (the sign out) are 0;
+      // NaN and infinities are not, so they count as non-zero. OR-ing the shifted bits of a
+      // column is an integer reduction, which the compiler vectorises (a sum of |h| is not).
+      std::uint64_t ux = 0;  // over H_ux: the control rows of the state columns
       for (Index j = 0; j < nz; ++j) {
         const double* h = H.data() + j * nz;
-        double a = 0.0, b = 0.0;  // |column| over the state rows, over the control rows
-        for (Index r = 0; r < nx; ++r) a += std::abs(h[r]);
-        for (Index r = nx; r < nz; ++r) b += std::abs(h[r]);
-        if (j < nx) ux += b;
-        if (!(a + b == 0.0)) {
-          cols[n++] = j;
-          if (j < nx) ++nxc;
+        if (!any_nonzero(h, nz)) continue;
+        cols[n++] = j;
+        if (j < nx) {
+          ++nxc;
+          ux |= any_nonzero(h + nx, nu) ? 1 : 0;
         }
       }
       hncols_[s][ts] = n;
       hncols_x_[s][ts] = nxc;
-      hcross_[s][ts] = !(ux == 0.0);
+      hcross_[s][ts] = ux != 0;
       bool local = own_agent_[s] >= 0;
       if (local) {
         const auto& a = dims_.agents[static_cast<size_t>(own_agent_[s])];
