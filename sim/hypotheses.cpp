@@ -177,6 +177,10 @@ int circleCount(double length, double width, const ScenarioConfig& cfg) {
                   circlesForSlack(length, width, cfg.planner.circle_slack));
 }
 
+// Below this acceleration (m/s^2) the ego's leader counts as braking (SUMO's dawdling, sigma,
+// stays above it).
+constexpr double kFirmBraking = 1.0;
+
 planner::AgentSpec carSpec(const VehicleInfo& v, double s_origin, const ScenarioConfig& cfg) {
   planner::AgentSpec a;
   a.state = {v.road.d, v.road.s - s_origin, v.road.vd, v.road.vs};
@@ -373,12 +377,18 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
 
     // Keep-lane hypotheses (optionally split by speed).
     std::vector<std::pair<std::string, double>> speeds;  // (kind, desired speed)
+    // The ego's leader braking firmly: its keep-lane replica is predicted slowing down.
+    const bool leader_brakes = &car == leader && v.acceleration < -kFirmBraking;
+    const double v_keep =
+        leader_brakes
+            ? std::max(0.0, v.road.vs + v.acceleration * cfg.hypotheses.braking_lookahead_s)
+            : v.road.vs;
     if (cfg.hypotheses.speed_hypotheses) {
-      speeds.push_back({"keep@current", v.road.vs});
+      speeds.push_back({"keep@current", v_keep});
       speeds.push_back({"keep@limit", v.desiredSpeed > 0 ? v.desiredSpeed : v.road.vs});
       speeds.push_back({"keep@leader", std::isfinite(v.leaderSpeed) ? v.leaderSpeed : v.road.vs});
     } else {
-      speeds.push_back({"keep", v.road.vs});
+      speeds.push_back({"keep", v_keep});
     }
     auto weightFor = [&](double p) {
       switch (pc.variant) {

@@ -159,6 +159,7 @@ template <class V>
 void describe(V& v, HypothesesSection& c) {
   v("lane_change_prior", c.lane_change_prior, Range<double>{0.001, 0.999});
   v("speed_hypotheses", c.speed_hypotheses);
+  v("braking_lookahead_s", c.braking_lookahead_s, Range<double>{0.0, 30.0});
   v("speed_priors", c.speed_priors, 3);
   v("control_lat_weight", c.control_lat_weight, Above<double>{0.0, 1e9});
   v("control_long_weight", c.control_long_weight, Above<double>{0.0, 1e9});

@@ -238,6 +238,11 @@ struct SceneSection {
 struct HypothesesSection {
   double lane_change_prior = 0.1;  ///< total probability of a lane change, split over the lanes
   bool speed_hypotheses = false;   ///< keep-lane split into current / limit / leader speed
+  /// The ego's leader braking harder than 1 m/s^2: its keep-lane replica tracks the speed it
+  /// reaches by braking this long at its present deceleration (0, the default: its present
+  /// speed). At 2 s, seeds 1-40 of the three networks had no collision (2 with 0) but 1181
+  /// fallbacks against 849 (README, closed loop: a braking leader), so it is off by default.
+  double braking_lookahead_s = 0.0;
   std::vector<double> speed_priors{0.5, 0.3, 0.2};  ///< shares of the keep-lane probability
   double control_lat_weight = 4;
   double control_long_weight = 1;

@@ -199,6 +199,39 @@ TEST_F(PlannerSceneTest, ACarOffTheRouteKeepsItsLateralOffset) {
   EXPECT_FALSE(pr.scene.others[0].avoids_ego);
 }
 
+// hypotheses.braking_lookahead_s: the keep-lane replica of the ego's leader, when it brakes
+// harder than 1 m/s^2, tracks the speed it reaches by braking that long at its present
+// deceleration (not below 0); otherwise, for other cars, and with the default 0, the present
+// speed.
+TEST_F(PlannerSceneTest, ABrakingCarsKeepLaneReplicaTracksTheSpeedItBrakesTo) {
+  const VehicleInfo ego = egoAt(d0, cfg);
+  SceneCar car = carAt("car", ego, 30.0, d0, 22.0, 4.5, 1.8);
+  car.relativeLane = 0;
+  car.info.acceleration = -3.0;
+  auto keep_target = [&](const ScenarioConfig& c) {
+    const PlannerScene ps = buildPlannerScene(ego, {car}, frame, c, ego.road.s, d0);
+    for (const auto& o : ps.scene.others)
+      if (o.agent == "car:keep") return o.spec.speed_target;
+    ADD_FAILURE() << "no keep-lane replica";
+    return -1.0;
+  };
+  EXPECT_DOUBLE_EQ(keep_target(cfg), 22.0);  // default 0 s: the present speed
+  ScenarioConfig c2 = cfg;
+  c2.hypotheses.braking_lookahead_s = 2.0;
+  EXPECT_DOUBLE_EQ(keep_target(c2), 16.0);
+  c2.hypotheses.braking_lookahead_s = 10.0;
+  EXPECT_DOUBLE_EQ(keep_target(c2), 0.0);  // not below a standstill
+  car.info.acceleration = 1.5;
+  EXPECT_DOUBLE_EQ(keep_target(c2), 22.0);  // accelerating: the present speed
+  car.info.acceleration = -0.5;
+  EXPECT_DOUBLE_EQ(keep_target(c2), 22.0);  // dawdling, not braking
+  car.info.acceleration = -3.0;
+  car.info.road.d = d1;  // beside the ego, in the next lane: not its leader
+  car.relativeLane = 1;
+  c2.hypotheses.braking_lookahead_s = 2.0;
+  EXPECT_DOUBLE_EQ(keep_target(c2), 22.0);
+}
+
 // An on-ramp's acceleration lane (lane 0 of edge "a", ending at x = 600 m) beside a 2-lane road:
 // a car in the middle lane gets no lane-change replica into it once the lane ends within the
 // distance the car covers over the horizon (6 s at 25 m/s: 150 m); the left lane change then
