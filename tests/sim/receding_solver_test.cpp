@@ -7,6 +7,7 @@
 
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -98,6 +99,24 @@ TEST(RecedingHorizonSolver, StickyWithoutRetryOptionsSolvesUnderTheFirstOnes) {
   EXPECT_TRUE(b.warm);
   EXPECT_FALSE(b.retry_first);
   EXPECT_FALSE(b.retried);
+}
+
+// The worker thread of the race: runs each task started, wait() returns after it (so its
+// writes are visible), rethrows what it threw, and the worker takes the next task after that.
+TEST(SolveWorker, RunsEachTaskAndRethrowsWhatItThrew) {
+  SolveWorker w;
+  int sum = 0;
+  for (int i = 1; i <= 50; ++i) {
+    w.start([&sum, i] { sum += i; });
+    w.wait();
+  }
+  EXPECT_EQ(sum, 1275);
+  w.start([] { throw std::runtime_error("task failed"); });
+  EXPECT_THROW(w.wait(), std::runtime_error);
+  bool ran = false;
+  w.start([&ran] { ran = true; });
+  EXPECT_NO_THROW(w.wait());
+  EXPECT_TRUE(ran);
 }
 
 // 17 consecutive replans of highway seed 3 (4 players; recorded at c2635fe with
