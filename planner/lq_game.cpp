@@ -376,19 +376,19 @@ void LqGameSolver::scan_hessians(const LqGame& g) {
       // An entry is +0 or -0 exactly when its bits shifted left by one (the sign out) are 0;
       // NaN and infinities are not, so they count as non-zero. OR-ing the shifted bits of a
       // column is an integer reduction, which the compiler vectorises (a sum of |h| is not).
-      std::uint64_t ux = 0;  // over H_ux: the control rows of the state columns
+      bool cross = false;  // H_ux (the control rows of the state columns) is not zero
       for (Index j = 0; j < nz; ++j) {
         const double* h = H.data() + j * nz;
         if (!any_nonzero(h, nz)) continue;
         cols[n++] = j;
         if (j < nx) {
           ++nxc;
-          ux |= any_nonzero(h + nx, nu) ? 1 : 0;
+          cross = cross || any_nonzero(h + nx, nu);
         }
       }
       hncols_[s][ts] = n;
       hncols_x_[s][ts] = nxc;
-      hcross_[s][ts] = ux != 0;
+      hcross_[s][ts] = cross;
       bool local = own_agent_[s] >= 0;
       if (local) {
         const auto& a = dims_.agents[static_cast<size_t>(own_agent_[s])];

@@ -147,9 +147,12 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
       if (second_error && (fewest || !converged(r1))) std::rethrow_exception(second_error);
       const bool ok1 = converged(r1), ok2 = second_ran && !second_error && converged(r2);
       const auto second_name = std::string(planner::to_string(second.stage_equilibrium));
+      const auto retried_after = [&](planner::SolveStatus first_status) {
+        return "retried under " + second_name + " after " + planner::to_string(first_status);
+      };
       if (fewest) {
-        taken_second = ok2 ? !ok1 || r2.stats.lq_solves < r1.stats.lq_solves
-                           : !ok1 && second_ran && !second_error;
+        // (When the first did not converge the second ran, and did not throw: rethrown above.)
+        taken_second = ok2 ? !ok1 || r2.stats.lq_solves < r1.stats.lq_solves : !ok1;
         // The solve not taken may have been stopped (when, is a matter of timing with two
         // threads): its LQ solves are counted apart, and the message does not use its status
         // unless neither converged (then neither was stopped).
@@ -159,8 +162,7 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
         if (taken_second)
           a.result.message =
               (ok2 ? "solved under " + second_name + ", which converged first (fewer LQ solves)"
-                   : "retried under " + second_name + " after " +
-                         planner::to_string(first_status)) +
+                   : retried_after(first_status)) +
               (a.result.message.empty() ? "" : ": " + a.result.message);
       } else if (ok1) {
         a.other_lq_solves = second_ran ? r2.stats.lq_solves : 0;  // stopped (two threads)
@@ -169,9 +171,8 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
         taken_second = true;
         a.result = std::move(r2);
         addStats(a.result.stats, r1.stats);  // neither solve was stopped
-        a.result.message = "retried under " + second_name + " after " +
-                           planner::to_string(r1.status) +
-                           (a.result.message.empty() ? "" : ": " + a.result.message);
+        a.result.message =
+            retried_after(r1.status) + (a.result.message.empty() ? "" : ": " + a.result.message);
       }
       a.retried = taken_second;
     }
