@@ -15,10 +15,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <cstdint>
-#include <cstring>
 #include <stdexcept>
 #include <utility>
+
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 
 #include "planner/dense.hpp"
 
@@ -343,25 +345,23 @@ LqGameSolver::LqGameSolver(const LqGameDims& d) : dims_(d) {
 }
 
 namespace {
-// The bits of x without its sign: 0 exactly for +0 and -0.
-inline std::uint64_t magnitude_bits(double x) {
-  std::uint64_t b;
-  std::memcpy(&b, &x, sizeof b);
-  return b << 1;
-}
-// Whether any of h[0..n) is non-zero (or NaN): four accumulators, so that the vectorised loop
-// is not one long dependency chain.
+// Whether any of h[0..n) is non-zero: NaN counts as non-zero (it compares unequal to 0), +0 and
+// -0 do not. With SSE2 two compares of two doubles per step OR-ed into masks, a few
+// instructions per four entries (a sum of |h| would be one long dependency chain).
 inline bool any_nonzero(const double* h, Index n) {
-  std::uint64_t a0 = 0, a1 = 0, a2 = 0, a3 = 0;
   Index r = 0;
+#ifdef __SSE2__
+  const __m128d zero = _mm_setzero_pd();
+  __m128d m0 = zero, m1 = zero;
   for (; r + 4 <= n; r += 4) {
-    a0 |= magnitude_bits(h[r]);
-    a1 |= magnitude_bits(h[r + 1]);
-    a2 |= magnitude_bits(h[r + 2]);
-    a3 |= magnitude_bits(h[r + 3]);
+    m0 = _mm_or_pd(m0, _mm_cmpneq_pd(_mm_loadu_pd(h + r), zero));
+    m1 = _mm_or_pd(m1, _mm_cmpneq_pd(_mm_loadu_pd(h + r + 2), zero));
   }
-  for (; r < n; ++r) a0 |= magnitude_bits(h[r]);
-  return (a0 | a1 | a2 | a3) != 0;
+  if (_mm_movemask_pd(_mm_or_pd(m0, m1)) != 0) return true;
+#endif
+  for (; r < n; ++r)
+    if (h[r] != 0.0) return true;
+  return false;
 }
 }  // namespace
 
@@ -373,9 +373,8 @@ void LqGameSolver::scan_hessians(const LqGame& g) {
       const Matrix& H = g.H[s][ts];
       Index* cols = hcols_[s].data() + t * nz;
       Index n = 0, nxc = 0;
-      // An entry is +0 or -0 exactly when its bits shifted left by one (the sign out) are 0;
-      // NaN and infinities are not, so they count as non-zero. OR-ing the shifted bits of a
-      // column is an integer reduction, which the compiler vectorises (a sum of |h| is not).
+      // Zero columns (+0 or -0 entries only) are skipped; NaN and infinities count as
+      // non-zero.
       bool cross = false;  // H_ux (the control rows of the state columns) is not zero
       for (Index j = 0; j < nz; ++j) {
         const double* h = H.data() + j * nz;
@@ -428,13 +427,9 @@ bool LqGameSolver::zero_outside_block(const Matrix& P, Index x0, Index n) {
   for (Index c = 0; c < nx; ++c) {
     const double* pc = P.data() + c * nx;
     if (c >= x0 && c < x0 + n) {
-      for (Index r = 0; r < x0; ++r)
-        if (pc[r] != 0.0) return false;
-      for (Index r = x0 + n; r < nx; ++r)
-        if (pc[r] != 0.0) return false;
-    } else {
-      for (Index r = 0; r < nx; ++r)
-        if (pc[r] != 0.0) return false;
+      if (any_nonzero(pc, x0) || any_nonzero(pc + x0 + n, nx - x0 - n)) return false;
+    } else if (any_nonzero(pc, nx)) {
+      return false;
     }
   }
   return true;
@@ -547,34 +542,42 @@ bool reduced_hessian_pd(const Eigen::Ref<const Matrix>& Q, const Eigen::Ref<cons
 bool LqGameSolver::blocks_valid(const LqGame& g) const {
   if (dims_.agents.empty()) return false;
   const Index nx = dims_.nx;
-  for (size_t t = 0; t < g.A.size(); ++t) {
-    for (const auto& a : dims_.agents) {
-      // Column blocks of agent a: non-zero only in its own state rows.
-      const auto Ac = g.A[t].middleCols(a.x_off, a.x_dim);
-      const auto Bc = g.B[t].middleCols(a.u_off, a.u_dim);
-      if ((Ac.topRows(a.x_off).array() != 0.0).any() ||
-          (Ac.bottomRows(nx - a.x_off - a.x_dim).array() != 0.0).any() ||
-          (Bc.topRows(a.x_off).array() != 0.0).any() ||
-          (Bc.bottomRows(nx - a.x_off - a.x_dim).array() != 0.0).any())
-        return false;
+  // Every column of agent a's blocks of A and B is zero outside the agent's state rows.
+  auto local_columns = [nx](const Matrix& X, Index c0, Index nc, Index r0, Index nr) {
+    for (Index c = c0; c < c0 + nc; ++c) {
+      const double* x = X.data() + c * nx;
+      if (any_nonzero(x, r0) || any_nonzero(x + r0 + nr, nx - r0 - nr)) return false;
     }
-  }
+    return true;
+  };
+  for (size_t t = 0; t < g.A.size(); ++t)
+    for (const auto& a : dims_.agents)
+      if (!local_columns(g.A[t], a.x_off, a.x_dim, a.x_off, a.x_dim) ||
+          !local_columns(g.B[t], a.u_off, a.u_dim, a.x_off, a.x_dim))
+        return false;
   return true;
 }
 
 bool LqGameSolver::double_integrator_blocks(const LqGame& g) const {
   if (!uniform42_) return false;
-  // Non-zeros allowed in a 4 x 4 A_jj (row-major bit r * 4 + c) and a 4 x 2 B_jj (r * 2 + c).
-  constexpr unsigned kA = (1u << 0) | (1u << 5) | (1u << 10) | (1u << 15) | (1u << 2) | (1u << 7);
-  constexpr unsigned kB = (1u << 0) | (1u << 3) | (1u << 4) | (1u << 7);
+  // Per agent, A_jj may be non-zero only on its diagonal and at (0, 2), (1, 3); B_jj only at
+  // (0, 0), (1, 1), (2, 0), (3, 1). The entries that must be zero, column by column.
+  const Index nx = dims_.nx;
   for (size_t t = 0; t < g.A.size(); ++t)
-    for (const auto& a : dims_.agents)
-      for (Index r = 0; r < 4; ++r) {
-        for (Index c = 0; c < 4; ++c)
-          if (!(kA & (1u << (r * 4 + c))) && g.A[t](a.x_off + r, a.x_off + c) != 0.0) return false;
-        for (Index c = 0; c < 2; ++c)
-          if (!(kB & (1u << (r * 2 + c))) && g.B[t](a.x_off + r, a.u_off + c) != 0.0) return false;
-      }
+    for (const auto& a : dims_.agents) {
+      const double* A = g.A[t].data() + a.x_off * nx + a.x_off;  // A_jj(0, 0); column stride nx
+      const double* B = g.B[t].data() + a.u_off * nx + a.x_off;
+      const double* a0 = A;
+      const double* a1 = A + nx;
+      const double* a2 = A + 2 * nx;
+      const double* a3 = A + 3 * nx;
+      const double* b0 = B;
+      const double* b1 = B + nx;
+      if (a0[1] != 0.0 || a0[2] != 0.0 || a0[3] != 0.0 || a1[0] != 0.0 || a1[2] != 0.0 ||
+          a1[3] != 0.0 || a2[1] != 0.0 || a2[3] != 0.0 || a3[0] != 0.0 || a3[2] != 0.0 ||
+          b0[1] != 0.0 || b0[3] != 0.0 || b1[0] != 0.0 || b1[2] != 0.0)
+        return false;
+    }
   return true;
 }
 

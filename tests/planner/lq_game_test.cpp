@@ -805,15 +805,28 @@ TEST(LqGame, DoubleIntegratorBlocksMatchTheBlockKernels) {
       expect_same_policy(si, blk, tag + " resolve");
       --g.nrows[1][6];
     }
-    // One entry outside the pattern (agent 1's A_jj(2, 0) at stage 4): block kernels throughout.
-    LqGame h = g;
-    h.A[4](6, 4) = 0.05;
-    LqGameSolver solver(d);
-    LqSolution a(d), b(d);
-    ASSERT_EQ(solver.solve(h, StageEquilibrium::Nash, {}, a), LqStatus::Ok);
-    ASSERT_EQ(solver.solve(h, StageEquilibrium::Nash, blocks, b), LqStatus::Ok);
-    expect_identical(a, b, "outside the pattern, seed " + std::to_string(seed));
-    expect_best_responses(h, a, 1e-6);
+    // One entry outside the pattern (each of the 10 of agent 1's A_jj and the 4 of its B_jj,
+    // at stage 4): block kernels throughout (the double-integrator kernels would ignore it).
+    const std::vector<std::pair<Index, Index>> off_a = {{0, 1}, {0, 3}, {1, 0}, {1, 2}, {2, 0},
+                                                        {2, 1}, {2, 3}, {3, 0}, {3, 1}, {3, 2}};
+    const std::vector<std::pair<Index, Index>> off_b = {{0, 1}, {1, 0}, {2, 1}, {3, 0}};
+    for (size_t e = 0; e < off_a.size() + off_b.size(); ++e) {
+      LqGame h = g;
+      const bool in_a = e < off_a.size();
+      const auto [r, c] = in_a ? off_a[e] : off_b[e - off_a.size()];
+      if (in_a)
+        h.A[4](4 + r, 4 + c) = 0.05;
+      else
+        h.B[4](4 + r, 2 + c) = 0.05;
+      const std::string where = std::string(in_a ? "A" : "B") + "(" + std::to_string(r) + ", " +
+                                std::to_string(c) + ") seed " + std::to_string(seed);
+      LqGameSolver solver(d);
+      LqSolution a(d), b(d);
+      ASSERT_EQ(solver.solve(h, StageEquilibrium::Nash, {}, a), LqStatus::Ok) << where;
+      ASSERT_EQ(solver.solve(h, StageEquilibrium::Nash, blocks, b), LqStatus::Ok) << where;
+      expect_identical(a, b, "outside the pattern at " + where);
+      expect_best_responses(h, a, 1e-6);
+    }
   }
 }
 
