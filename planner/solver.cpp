@@ -41,6 +41,8 @@ void SolverOptions::validate() const {
   if (max_line_search_steps < 1) bad("max_line_search_steps must be >= 1");
   if (!std::isfinite(time_budget_seconds)) bad("time_budget_seconds must be finite");
   if (!std::isfinite(max_step)) bad("max_step must be finite");
+  if (!(max_step_growth >= 1.0) || !std::isfinite(max_step_growth))
+    bad("max_step_growth must be finite and >= 1 (1: a fixed cap)");
   if (primal_dual_iterations < 0) bad("primal_dual_iterations must be >= 0");
   if (max_dual_infeasible_iterations < 1) bad("max_dual_infeasible_iterations must be >= 1");
   for (double tol : {tol_step, tol_feasibility, tol_complementarity, tol_dual})
@@ -830,6 +832,7 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
   std::string& msg = r.message;
   bool done = false;
   Index dual_infeasible_run = 0;
+  double step_cap = opt_.max_step;  // this outer step's cap (SolverOptions::max_step_growth)
   for (Index iter = 0; iter < opt_.max_outer_iterations && !done; ++iter) {
     stats_.outer_iterations = iter + 1;
     if (time_exceeded()) {
@@ -906,14 +909,16 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
     // Without sufficient decrease for any trial step, take the trial with the least
     // violation (the largest such step on ties).
     double alpha = 1.0;
-    if (opt_.max_step > 0 && stats_.stationarity > opt_.max_step)
-      alpha = opt_.max_step / stats_.stationarity;  // optional step-length cap
+    const bool capped = step_cap > 0 && stats_.stationarity > step_cap;
+    if (capped) alpha = step_cap / stats_.stationarity;  // optional step-length cap
     double best_alpha = alpha, best_phi = kInf;
     bool accepted = false;
+    double phi_first = kInf;  // the violation after the first trial (the whole capped step)
     for (Index ls = 0; ls < opt_.max_line_search_steps; ++ls) {
       rollout(p, alpha);
       double phi = 0.0;
       const double vmax = violation(p, xtrial_, utrial_, &phi);
+      if (ls == 0) phi_first = phi;
       if (phi <= (1.0 - 1e-4 * alpha) * phi0 || vmax <= opt_.tol_feasibility) {
         accepted = true;
         break;
@@ -929,6 +934,14 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
       rollout(p, alpha);
     }
     stats_.min_step_length = std::min(stats_.min_step_length, alpha);
+    // Trust-region update of the cap (SolverOptions::max_step_growth): it grows after a capped
+    // step, taken whole from a dual-feasible working set, that removed at least 3/4 of the
+    // violation the linearisation predicted it to (alpha phi0: the working set's rows are
+    // linear in the step); otherwise it is max_step again. A feasible point (phi0 = 0) gives
+    // no such evidence.
+    const bool predicted = capped && !dual_infeasible && alpha == step_cap / stats_.stationarity &&
+                           phi0 > opt_.tol_feasibility && phi0 - phi_first >= 0.75 * alpha * phi0;
+    step_cap = predicted ? step_cap * opt_.max_step_growth : opt_.max_step;
 #ifdef MHGAME_SOLVER_TRACE
     std::fprintf(stderr, "  line search: phi0 %.3e alpha %.3e accepted %d\n", phi0, alpha,
                  accepted ? 1 : 0);

@@ -54,9 +54,17 @@ struct SolverOptions {
   Index max_line_search_steps = 12;
   // Cap on the inf-norm of an outer step (state and control, problem units): a crude trust
   // region on top of the line search. Full LQ steps from a poor initial guess can land in a
-  // basin without a dual-feasible working set (Example A at p = 0.5 does with no cap).
-  // <= 0: off.
+  // basin without a dual-feasible working set (Example A at p = 0.5 did with no cap when it
+  // was added; with the present working-set rules it converges without one). <= 0: off.
   double max_step = 5.0;
+  // A trust-region radius's update of that cap: after an outer step that the cap shortened,
+  // taken whole from a dual-feasible working set, and that removed at least 3/4 of the
+  // constraint violation the linearisation predicted it to, the cap for the next step is
+  // this many times longer; after any other step it is max_step again (a feasible point
+  // gives no evidence: its violation cannot fall). 1: a fixed cap. From a far initial guess
+  // on a nearly linear problem a fixed cap walks max_step per outer iteration (the paper's
+  // Example B: 10 and 15 capped steps at p = 0.01 and 0.99).
+  double max_step_growth = 2.0;
   // Active set: first drop every negative multiplier at once after a full step; on a repeated
   // working set fall back to dropping the most negative one (classic primal active set).
   bool batch_drops = false;

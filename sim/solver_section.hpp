@@ -22,6 +22,8 @@ struct SolverSection {
   double time_budget_s = detail::kLibraryDefaults.time_budget_seconds;
   /// cap on the inf-norm of an outer step; 0: no cap
   double max_step = detail::kLibraryDefaults.max_step;
+  /// the cap grows by this after a capped step taken whole; 1: a fixed cap
+  double max_step_growth = detail::kLibraryDefaults.max_step_growth;
   /// primal-dual working-set updates before the primal method
   int primal_dual_iterations = static_cast<int>(detail::kLibraryDefaults.primal_dual_iterations);
   /// violated rows a primal-dual update adds: the worst knot of each run, or all
@@ -56,6 +58,7 @@ void describeSolverFields(V& v, SolverSection& c) {
   v("tolerance", c.tolerance, Above<double>{0.0, 1.0});
   v("time_budget_s", c.time_budget_s, Range<double>{0.0, 1e6});
   v("max_step", c.max_step, Range<double>{0.0, 1e9});
+  v("max_step_growth", c.max_step_growth, Range<double>{1.0, 1e3});
   v("primal_dual_iterations", c.primal_dual_iterations, Range<int>{0, 100000});
   v("primal_dual_adds", c.primal_dual_adds,
     OneOf<planner::PrimalDualAdds>{{{"per_run", planner::PrimalDualAdds::MostViolatedPerRun},
@@ -85,6 +88,7 @@ inline planner::SolverOptions toSolverOptions(const SolverSection& c) {
   o.tol_complementarity = c.tolerance;
   o.time_budget_seconds = c.time_budget_s;
   o.max_step = c.max_step;
+  o.max_step_growth = c.max_step_growth;
   o.primal_dual_iterations = c.primal_dual_iterations;
   o.primal_dual_adds = c.primal_dual_adds;
   o.batch_drops = c.batch_drops;

@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <thread>
 #include <utility>
@@ -101,7 +102,8 @@ TEST(Solver, ExampleAExtremeProbabilitiesConverge) {
 }
 
 // Example A at p = 0.5: converges with the default step cap; without it (full SQP steps) this
-// solver ends in a basin with no dual-feasible working set. Either way the status is honest.
+// solver once ended in a basin with no dual-feasible working set (with the present
+// working-set rules it converges). Either way the status is honest.
 TEST(Solver, ExampleAIntermediateProbability) {
   GameProblem g = testing::example_a(0.5);
   {
@@ -135,6 +137,46 @@ GameProblem one_integrator(Index horizon, double dt, double speed_target, double
   pl.cost.add_running(speed_weight, make_speed_tracking(3, speed_target));
   g.players.push_back(pl);
   return g;
+}
+
+// A terminal equality far from the initial guess (at rest at the origin) on a linear-quadratic
+// problem: every LQ step points at the one solution z*, d0 = |z*|_inf away. A fixed cap
+// (max_step_growth = 1) moves at most max_step per outer step, so it needs at least
+// ceil(d0 / max_step) of them; a cap that doubles after each capped step taken whole covers
+// max_step (2^k - 1) in k steps: about log2(d0 / max_step + 1), one full step and the final
+// check. Both end at the same solution.
+TEST(Solver, AStepCapThatGrowsAfterWholeStepsReachesAFarSolutionInFewerOuterIterations) {
+  GameProblem g = one_integrator(20, 0.5, 0.0, 1e-3);
+  Constraint reach;
+  reach.function = make_state_equality(DoubleIntegrator::kLong, 60.0);
+  reach.kind = ConstraintKind::Equality;
+  reach.owner = 0;
+  reach.first_knot = reach.last_knot = g.horizon;
+  g.constraints = {reach};
+  SolverOptions fixed;
+  fixed.max_step = 5.0;
+  fixed.max_step_growth = 1.0;
+  SolverOptions growing = fixed;
+  growing.max_step_growth = 2.0;
+  GameSolver a(g, fixed), b(g, growing);
+  const SolveResult ra = a.solve(g), rb = b.solve(g);
+  ASSERT_EQ(ra.status, SolveStatus::Converged) << ra.message;
+  ASSERT_EQ(rb.status, SolveStatus::Converged) << rb.message;
+  double d0 = 0.0;
+  for (Index t = 0; t <= g.horizon; ++t) {
+    const auto ts = static_cast<size_t>(t);
+    EXPECT_LT((ra.xs[ts] - rb.xs[ts]).cwiseAbs().maxCoeff(), 1e-6) << "knot " << t;
+    d0 = std::max(d0, ra.xs[ts].cwiseAbs().maxCoeff());
+    if (t < g.horizon) d0 = std::max(d0, ra.us[ts].cwiseAbs().maxCoeff());
+  }
+  EXPECT_NEAR(ra.xs.back()(DoubleIntegrator::kLong), 60.0, 1e-6);
+  ASSERT_GT(d0, 40.0);  // far: the fixed cap needs many steps
+  EXPECT_GE(ra.stats.outer_iterations, static_cast<Index>(std::ceil(d0 / 5.0)));
+  EXPECT_LE(rb.stats.outer_iterations,
+            static_cast<Index>(std::ceil(std::log2(d0 / 5.0 + 1.0))) + 2);
+  std::printf("far terminal equality, d0 %.1f: outer %ld (fixed cap) vs %ld (growing cap)\n", d0,
+              static_cast<long>(ra.stats.outer_iterations),
+              static_cast<long>(rb.stats.outer_iterations));
 }
 
 GameProblem one_player_bounds(double lo, double hi) {
@@ -653,6 +695,9 @@ TEST(Solver, BadInputIsAClearError) {
   SolverOptions bad;
   bad.tol_step = -1;
   EXPECT_THROW(GameSolver(good, bad), InvalidProblem);
+  SolverOptions shrinking;
+  shrinking.max_step_growth = 0.5;  // a cap that shrinks after good steps
+  EXPECT_THROW(GameSolver(good, shrinking), InvalidProblem);
 }
 
 }  // namespace

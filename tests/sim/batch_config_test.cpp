@@ -291,3 +291,25 @@ TEST(PlannerConfig, RetryChoiceAndSolverThreadsAreCheckedAndReachTheProtocol) {
   ASSERT_TRUE(p.retry.has_value());
   EXPECT_EQ(p.retry->stage_equilibrium, mhgame::planner::StageEquilibrium::ConstraintPreserving);
 }
+
+// The step cap's growth (planner.max_step_growth): the allowed range in the error, the value in
+// both solves' options.
+TEST(PlannerConfig, MaxStepGrowthIsCheckedAndReachesBothSolves) {
+  const std::string base = std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml";
+  try {
+    (void)mhgame::sim::loadScenario(base, {"planner.max_step_growth=0.5"});
+    ADD_FAILURE() << "max_step_growth 0.5 accepted";
+  } catch (const mhgame::config::ConfigError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("max_step_growth"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("[1, 1000]"), std::string::npos) << msg;
+  }
+  const auto cfg = mhgame::sim::loadScenario(base, {"planner.max_step_growth=3"});
+  const mhgame::sim::ReplanProtocol p = mhgame::sim::replanProtocol(cfg.planner);
+  EXPECT_EQ(p.first.max_step_growth, 3.0);
+  ASSERT_TRUE(p.retry.has_value());
+  EXPECT_EQ(p.retry->max_step_growth, 3.0);
+  const auto defaults = mhgame::sim::loadScenario(base, {});
+  EXPECT_EQ(mhgame::sim::replanProtocol(defaults.planner).first.max_step_growth,
+            mhgame::planner::SolverOptions{}.max_step_growth);
+}
