@@ -22,6 +22,18 @@ Index householder_reduce(Eigen::Ref<Matrix> M, Index rows, Index c0, Index nc, d
 bool lu_full_solve(Eigen::Ref<Matrix> A, Eigen::Ref<Matrix> B, double rel_tol, Index* perm,
                    double* pivot_ratio);
 
+// C = A B (assign) or C += alpha (A B) for column-major A (m x k, leading dimension lda), B
+// (k x n, ldb), C (m x n, ldc), in the order of summation of Eigen 3.4's blocked product
+// (SSE2): every entry sums its k terms in order from +0, except, when m % 4 >= 2, rows m - m % 4
+// and the next over the first n - n % 4 columns, which sum even and odd terms apart over the
+// first k - k % 8 and then the rest. C.noalias() = A * B and C.noalias() += alpha * A * B give
+// the same bits whenever Eigen uses that kernel (m + k + n >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD;
+// tested), without its packing: for the small products of the LQ value update.
+void ordered_product(const double* A, Index lda, const double* B, Index ldb, Index m, Index k,
+                     Index n, double* C, Index ldc);
+void ordered_product_add(const double* A, Index lda, const double* B, Index ldb, Index m, Index k,
+                         Index n, double alpha, double* C, Index ldc);
+
 // Cholesky test of a symmetric n x n matrix (copy made in `work`, n*n doubles): true if PD with
 // every pivot >= min_pivot.
 bool is_positive_definite(const Eigen::Ref<const Matrix>& S, double min_pivot, double* work);

@@ -256,6 +256,7 @@ LqGameSolver::LqGameSolver(const LqGameDims& d) : dims_(d) {
   R_ = Matrix::Zero(2 * nu, nx + 1);
   Hreg_ = Matrix::Zero(nx + nu, nx + nu);
   W1_ = Matrix::Zero(nu, nx);
+  Kt_ = Matrix::Zero(nx, nu);
   tmpnn_ = Matrix::Zero(nx, nx);
   Pnew_ = Matrix::Zero(nx, nx);
   pnew_ = Vector::Zero(nx);
@@ -881,6 +882,7 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
     k = R_.col(nx).head(nu);
     Ks_[ts] = K;
     ks_[ts] = k;
+    if (blk) Kt_ = K.transpose();  // for the value updates' K'Y
     // The closed-loop matrix for the multiplier recovery (which, with double-integrator
     // blocks, applies A and B K through their structure instead).
     if (!di) {
@@ -942,10 +944,19 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
         if (local_[s] && local_value_update(i, cross, Hs, K, Pt)) {
           ++last_local_updates_;
         } else {
+          // W1 = G + Hux + 1/2 E K, tmpnn = K'W1 (Kt_: K' of this stage). Products that
+          // Eigen's blocked kernel would compute go to the ordered kernels (its bits without its
+          // packing, dense.hpp); smaller ones Eigen computes coefficient-wise, so it does here.
           W1_ = Gb_[s];
           if (cross) W1_ += Hux;
-          W1_.noalias() += 0.5 * E * K;
-          tmpnn_.noalias() = K.transpose() * W1_;
+          if (2 * nu + nx >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD)
+            dense::ordered_product_add(E.data(), nu, K.data(), nu, nu, nu, nx, 0.5, W1_.data(), nu);
+          else
+            W1_.noalias() += 0.5 * E * K;
+          if (nu + 2 * nx >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD)
+            dense::ordered_product(Kt_.data(), nx, W1_.data(), nu, nx, nu, nx, tmpnn_.data(), nx);
+          else
+            tmpnn_.noalias() = K.transpose() * W1_;
           for (Index col = 0; col < nx; ++col)
             for (Index r = col; r < nx; ++r)
               Pt(r, col) = (Hxx(r, col) + tmpnn_(r, col)) + tmpnn_(col, r);

@@ -186,7 +186,7 @@ class LqGameSolver {
   std::vector<Vector> ccl_;  // c + B k (dense products only)
   Matrix BtE_;
   Vector btv_;
-  Matrix S_, R_, Hreg_, W1_, tmpnn_, Pnew_;
+  Matrix S_, R_, Hreg_, W1_, Kt_, tmpnn_, Pnew_;  // Kt_: the stage's K' (block value update)
   Vector pnew_, tmpn_, tmpn2_, grad_;
   std::vector<double> work_;
   std::vector<Index> iwork_;

@@ -6,9 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <array>
 #include <cmath>
 #include <cstring>
 #include <random>
+#include <string>
 #include <vector>
 
 namespace mhgame::planner {
@@ -112,6 +114,52 @@ TEST(Dense, HouseholderReducePreservesGramMatrixAndFindsTheRank) {
     // An orthogonal transformation of the rows: M'M is unchanged, and rows r.. are zero.
     EXPECT_LT((R.transpose() * R - M.transpose() * M).norm(), 1e-9 * (1.0 + M.squaredNorm()));
     EXPECT_EQ(R.bottomRows(rows - r).norm(), 0.0);
+  }
+}
+
+// The ordered products give the bits of Eigen's products, C = A' B and C += alpha A B, on the
+// shapes the LQ solver's value update uses (K'Y: 16 x 8 times 8 x 16; E K: 8 x 8 times 8 x 16;
+// those of 3 to 14 double integrators, odd counts included) and on odd ones, with exact zeros
+// among the entries (the value update's sparse K and E): every product Eigen sends to its
+// blocked kernel (m + k + n at least EIGEN_GEMM_TO_COEFFBASED_THRESHOLD).
+TEST(Dense, OrderedProductsGiveTheBitsOfEigensProducts) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unif(-2.0, 2.0);
+  auto random = [&](Index r, Index c) {
+    Matrix M(r, c);
+    for (Index j = 0; j < c; ++j)
+      for (Index i = 0; i < r; ++i) M(i, j) = unif(rng) < -1.2 ? 0.0 : unif(rng);
+    return M;
+  };
+  auto same_bits = [](const Matrix& a, const Matrix& b) {
+    return a.size() == b.size() &&
+           std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<size_t>(a.size())) == 0;
+  };
+  const std::vector<std::array<Index, 3>> shapes = {
+      {16, 8, 16},  {8, 8, 16},   {36, 18, 36}, {18, 18, 36}, {6, 6, 12}, {10, 10, 20},
+      {14, 14, 28}, {20, 10, 20}, {24, 12, 24}, {28, 14, 28}, {8, 4, 8},  {7, 13, 2},
+      {18, 19, 37}, {2, 17, 4},   {3, 9, 8},    {5, 3, 12}};
+  for (const auto& [m, k, n] : shapes) {
+    // Smaller products Eigen computes coefficient by coefficient (another order); the solver
+    // uses its own expression there.
+    ASSERT_GE(m + k + n, EIGEN_GEMM_TO_COEFFBASED_THRESHOLD);
+    const std::string tag =
+        std::to_string(m) + " x " + std::to_string(k) + " x " + std::to_string(n);
+    // C = A' B (At holds A' column-major: the solver passes the stage's K').
+    const Matrix A = random(k, m), B = random(k, n);
+    const Matrix At = A.transpose();
+    Matrix ref(m, n), got(m, n);
+    ref.noalias() = A.transpose() * B;
+    got.setConstant(std::nan(""));
+    dense::ordered_product(At.data(), m, B.data(), k, m, k, n, got.data(), m);
+    EXPECT_TRUE(same_bits(ref, got)) << tag << ": max diff " << (ref - got).cwiseAbs().maxCoeff();
+    // C += alpha A B.
+    const Matrix E = random(m, k), K = random(k, n), C0 = random(m, n);
+    Matrix ref2 = C0, got2 = C0;
+    ref2.noalias() += 0.5 * E * K;
+    dense::ordered_product_add(E.data(), m, K.data(), k, m, k, n, 0.5, got2.data(), m);
+    EXPECT_TRUE(same_bits(ref2, got2))
+        << tag << ": max diff " << (ref2 - got2).cwiseAbs().maxCoeff();
   }
 }
 
