@@ -660,6 +660,8 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
     scan_hessians(g);
   }
   const bool blk = blk_, di = di_;
+  // K'Y of the value update by dense::ordered_product: where Eigen's blocked kernel would run.
+  const bool ordered_kty = nu + 2 * nx >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD;
   last_stages_computed_ = 0;
   last_local_updates_ = 0;
   // Keeps V_t (every player's value function and constraint-to-go after stage t).
@@ -882,7 +884,7 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
     k = R_.col(nx).head(nu);
     Ks_[ts] = K;
     ks_[ts] = k;
-    if (blk) Kt_ = K.transpose();  // for the value updates' K'Y
+    if (blk && ordered_kty) Kt_ = K.transpose();  // for the value updates' K'Y
     // The closed-loop matrix for the multiplier recovery (which, with double-integrator
     // blocks, applies A and B K through their structure instead).
     if (!di) {
@@ -953,7 +955,7 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
             dense::ordered_product_add(E.data(), nu, K.data(), nu, nu, nu, nx, 0.5, W1_.data(), nu);
           else
             W1_.noalias() += 0.5 * E * K;
-          if (nu + 2 * nx >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD)
+          if (ordered_kty)
             dense::ordered_product(Kt_.data(), nx, W1_.data(), nu, nx, nu, nx, tmpnn_.data(), nx);
           else
             tmpnn_.noalias() = K.transpose() * W1_;

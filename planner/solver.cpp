@@ -911,6 +911,7 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
     double alpha = 1.0;
     const bool capped = step_cap > 0 && stats_.stationarity > step_cap;
     if (capped) alpha = step_cap / stats_.stationarity;  // optional step-length cap
+    const double alpha_first = alpha;
     double best_alpha = alpha, best_phi = kInf;
     bool accepted = false;
     double phi_first = kInf;  // the violation after the first trial (the whole capped step)
@@ -939,7 +940,7 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
     // violation the linearisation predicted it to (alpha phi0: the working set's rows are
     // linear in the step); otherwise it is max_step again. A feasible point (phi0 = 0) gives
     // no such evidence.
-    const bool predicted = capped && !dual_infeasible && alpha == step_cap / stats_.stationarity &&
+    const bool predicted = capped && !dual_infeasible && alpha == alpha_first &&
                            phi0 > opt_.tol_feasibility && phi0 - phi_first >= 0.75 * alpha * phi0;
     step_cap = predicted ? step_cap * opt_.max_step_growth : opt_.max_step;
 #ifdef MHGAME_SOLVER_TRACE

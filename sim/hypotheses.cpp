@@ -378,7 +378,8 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
     // Keep-lane hypotheses (optionally split by speed).
     std::vector<std::pair<std::string, double>> speeds;  // (kind, desired speed)
     // The ego's leader braking firmly: its keep-lane replica is predicted slowing down.
-    const bool leader_brakes = &car == leader && v.acceleration < -kFirmBraking;
+    const bool leader_brakes = cfg.hypotheses.braking_lookahead_s > 0.0 && &car == leader &&
+                               v.acceleration < -kFirmBraking;
     const double v_keep =
         leader_brakes
             ? std::max(0.0, v.road.vs + v.acceleration * cfg.hypotheses.braking_lookahead_s)

@@ -22,7 +22,7 @@ struct SolverSection {
   double time_budget_s = detail::kLibraryDefaults.time_budget_seconds;
   /// cap on the inf-norm of an outer step; 0: no cap
   double max_step = detail::kLibraryDefaults.max_step;
-  /// the cap grows by this after a capped step taken whole; 1: a fixed cap
+  /// the cap grows by this after a capped step that made the predicted progress; 1: fixed
   double max_step_growth = detail::kLibraryDefaults.max_step_growth;
   /// primal-dual working-set updates before the primal method
   int primal_dual_iterations = static_cast<int>(detail::kLibraryDefaults.primal_dual_iterations);
