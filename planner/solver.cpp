@@ -45,6 +45,7 @@ void SolverOptions::validate() const {
     bad("max_step_growth must be finite and >= 1 (1: a fixed cap)");
   if (primal_dual_iterations < 0) bad("primal_dual_iterations must be >= 0");
   if (max_dual_infeasible_iterations < 1) bad("max_dual_infeasible_iterations must be >= 1");
+  if (max_stalled_iterations < 0) bad("max_stalled_iterations must be >= 0 (0: off)");
   for (double tol : {tol_step, tol_feasibility, tol_complementarity, tol_dual})
     if (!(tol > 0) || !std::isfinite(tol)) bad("tolerances must be positive and finite");
 }
@@ -833,6 +834,10 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
   bool done = false;
   Index dual_infeasible_run = 0;
   double step_cap = opt_.max_step;  // this outer step's cap (SolverOptions::max_step_growth)
+  // SolverOptions::max_stalled_iterations: the step length at the first feasible iterate of
+  // the present run without progress (< 0: none), and that iterate's number.
+  double stall_step = -1.0, stall_travel = 0.0;  // and the length of the steps taken since
+  Index stall_iter = 0;
   for (Index iter = 0; iter < opt_.max_outer_iterations && !done; ++iter) {
     stats_.outer_iterations = iter + 1;
     if (time_exceeded()) {
@@ -903,6 +908,25 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
       done = true;
       break;
     }
+    if (opt_.max_stalled_iterations > 0) {
+      if (stats_.feasibility > opt_.tol_feasibility) {
+        stall_step = -1.0;
+      } else if (stall_step < 0.0 ||
+                 stats_.stationarity <=
+                     std::max(0.5 * stall_step, stall_step - 0.5 * stall_travel)) {
+        stall_step = stats_.stationarity;
+        stall_travel = 0.0;
+        stall_iter = iter;
+      } else if (iter - stall_iter >= opt_.max_stalled_iterations) {
+        if (!dual_infeasible) status = SolveStatus::NoProgress;
+        msg = "no progress: " + std::to_string(iter - stall_iter) +
+              " outer iterations from feasible iterates shortened the LQ step by neither half " +
+              "its length nor half the length travelled (max_stalled_iterations)";
+        if (dual_infeasible) msg += "; the last active set cycled (no dual-feasible working set)";
+        done = true;
+        break;
+      }
+    }
     // Backtracking line search on the l1 constraint violation.
     double phi0 = 0.0;
     violation(p, xbar_, ubar_, &phi0);
@@ -935,6 +959,7 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
       rollout(p, alpha);
     }
     stats_.min_step_length = std::min(stats_.min_step_length, alpha);
+    stall_travel += alpha * stats_.stationarity;
     // Trust-region update of the cap (SolverOptions::max_step_growth): it grows after a capped
     // step, taken whole from a dual-feasible working set, that removed at least 3/4 of the
     // violation the linearisation predicted it to (alpha phi0: the working set's rows are

@@ -95,6 +95,17 @@ struct SolverOptions {
   // Stop with DualInfeasible after this many consecutive outer iterations whose active set
   // found no working set with non-negative multipliers.
   Index max_dual_infeasible_iterations = 10;
+  // Progress in the feasible phase, where the l1-violation line search measures none. From a
+  // feasible iterate with LQ step length d (stationarity, inf-norm), a step of length s is
+  // predicted by the linearisation to leave d - s; progress is a later feasible iterate whose
+  // step is at most max(d / 2, d - S / 2), S the length of the steps taken since (a walk under
+  // the step cap toward a far solution counts as progress). The solve stops after this many
+  // consecutive outer iterations without progress (an infeasible iterate starts the count
+  // again): status DualInfeasible if the last iterate's active set found no dual-feasible
+  // working set, NoProgress otherwise. 0: off (the outer-iteration cap only). Example B of the
+  // paper at p = 0.66 under constraint_preserving wandered among feasible points (steps of 2
+  // to 20) until the cap: 910 LQ solves; with 10 it stops after 182.
+  Index max_stalled_iterations = 10;
   LqSolverOptions lq;
   void validate() const;
 };

@@ -17,6 +17,8 @@ const char* to_string(SolveStatus status) {
       return "NumericalFailure";
     case SolveStatus::TimeBudgetExceeded:
       return "TimeBudgetExceeded";
+    case SolveStatus::NoProgress:
+      return "NoProgress";
   }
   return "Unknown";
 }

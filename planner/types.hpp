@@ -27,6 +27,7 @@ enum class SolveStatus {
   DualInfeasible,      // active set cycles: no working set with non-negative multipliers
   NumericalFailure,    // singular / ill-conditioned stage system, NaN, ...
   TimeBudgetExceeded,  // optional wall-clock budget ran out
+  NoProgress,          // feasible, but no step along the LQ direction shortens the next step
 };
 
 const char* to_string(SolveStatus status);

@@ -39,6 +39,9 @@ struct SolverSection {
   int max_phase1_exclusions = static_cast<int>(detail::kLibraryDefaults.max_phase1_exclusions);
   /// Lagrangian Hessians with constraint curvature
   bool constraint_curvature = detail::kLibraryDefaults.constraint_curvature;
+  /// feasible outer iterations without progress (the step halved, or shortened by half the
+  /// length travelled) before a NoProgress stop; 0: off
+  int max_stalled_iterations = static_cast<int>(detail::kLibraryDefaults.max_stalled_iterations);
   /// stage-system pivot ratio below this: singular
   double singular_tol = detail::kLibraryDefaults.lq.singular_tol;
 };
@@ -68,6 +71,7 @@ void describeSolverFields(V& v, SolverSection& c) {
   v("bisect_singular_batches", c.bisect_singular_batches);
   v("max_phase1_exclusions", c.max_phase1_exclusions, Range<int>{0, 10000000});
   v("constraint_curvature", c.constraint_curvature);
+  v("max_stalled_iterations", c.max_stalled_iterations, Range<int>{0, 100000});
   v("singular_tol", c.singular_tol, Range<double>{1e-16, 1e-3});
 }
 
@@ -96,6 +100,7 @@ inline planner::SolverOptions toSolverOptions(const SolverSection& c) {
   o.bisect_singular_batches = c.bisect_singular_batches;
   o.max_phase1_exclusions = c.max_phase1_exclusions;
   o.constraint_curvature = c.constraint_curvature;
+  o.max_stalled_iterations = c.max_stalled_iterations;
   o.lq.singular_tol = c.singular_tol;
   return o;
 }

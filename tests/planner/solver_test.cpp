@@ -179,6 +179,90 @@ TEST(Solver, AStepCapThatGrowsAfterWholeStepsReachesAFarSolutionInFewerOuterIter
               static_cast<long>(rb.stats.outer_iterations));
 }
 
+// sqrt(1 + u_long^2): Newton's method on it maps u to -u^3, so from u = +-1 it alternates
+// between +1 and -1 forever (a 2-cycle of equal steps), the classic example of a full Newton
+// step that never makes progress.
+class SqrtControlCost final : public CostTerm {
+ public:
+  double value(const Eigen::Ref<const Vector>&, const Eigen::Ref<const Vector>& u) const override {
+    return std::sqrt(1.0 + u(1) * u(1));
+  }
+  void add_derivatives(const Eigen::Ref<const Vector>&, const Eigen::Ref<const Vector>& u,
+                       double weight, Eigen::Ref<Vector>, Eigen::Ref<Vector> gu, Eigen::Ref<Matrix>,
+                       Eigen::Ref<Matrix>, Eigen::Ref<Matrix> Huu) const override {
+    const double s = std::sqrt(1.0 + u(1) * u(1));
+    gu(1) += weight * u(1) / s;
+    Huu(1, 1) += weight / (s * s * s);
+  }
+  bool uses_control() const override { return true; }
+  void validate(Index, Index nu) const override {
+    if (nu < 2) throw InvalidProblem("SqrtControlCost needs two controls");
+  }
+};
+
+// Feasible phase without progress (SolverOptions::max_stalled_iterations). One double
+// integrator, no constraints, cost sum_t sqrt(1 + u_long^2) + u_lat^2, from the guess u_long = 1
+// at every stage and with no step cap: every LQ step is the Newton step, u_long -> -u_long^3, so
+// the iterates alternate between u_long = 1 and -1 with steps of the same length and never
+// converge (the minimum, u = 0, is not reached). With the rule the solve stops with NoProgress
+// after max_stalled_iterations outer iterations past the first; without it, it runs to the cap.
+// A walk under a fixed step cap toward a far solution (steps shortening by the cap each time)
+// is progress: it converges, to the one-step solution, after more than twice as many outer
+// iterations as the rule allows without progress.
+TEST(Solver, FeasibleIteratesWithoutProgressStopWithNoProgressAndACappedWalkIsProgress) {
+  GameProblem g;
+  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
+  g.horizon = 5;
+  g.dt = 0.5;
+  g.x0 = Vector::Zero(4);
+  Player pl;
+  pl.agent = 0;
+  Matrix R = Matrix::Zero(2, 2);
+  R(0, 0) = 1.0;
+  pl.cost.add_running(1.0, make_control_cost(0, R));
+  pl.cost.add_running(1.0, std::make_shared<SqrtControlCost>());
+  g.players.push_back(pl);
+  g.guess.kind = InitialGuess::Kind::Trajectory;
+  g.guess.xs.assign(6, Vector::Zero(4));
+  g.guess.us.assign(5, Vector::Zero(2));
+  for (size_t t = 0; t < 5; ++t) {
+    g.guess.us[t](1) = 1.0;
+    g.dynamics.step(g.guess.xs[t], g.guess.us[t], g.dt, g.guess.xs[t + 1]);
+  }
+  SolverOptions on;
+  on.max_step = 0.0;
+  ASSERT_EQ(on.max_stalled_iterations, 10);  // the default
+  SolverOptions off = on;
+  off.max_stalled_iterations = 0;
+  off.max_outer_iterations = 15;
+  GameSolver a(g, on), b(g, off);
+  const SolveResult ra = a.solve(g), rb = b.solve(g);
+  EXPECT_EQ(ra.status, SolveStatus::NoProgress) << ra.message;
+  EXPECT_EQ(ra.stats.outer_iterations, on.max_stalled_iterations + 1) << ra.message;
+  EXPECT_NE(ra.message.find("max_stalled_iterations"), std::string::npos) << ra.message;
+  EXPECT_EQ(rb.status, SolveStatus::MaxIterations) << rb.message;
+  EXPECT_EQ(rb.stats.outer_iterations, 15);
+  for (const SolveResult* r : {&ra, &rb}) {
+    // Still on the cycle: u_long = +-1 at every stage, the step as long as the first.
+    for (size_t t = 0; t < 5; ++t) EXPECT_NEAR(std::abs(r->us[t](1)), 1.0, 1e-6) << "stage " << t;
+    EXPECT_GT(r->stats.stationarity, 1.0);
+  }
+
+  GameProblem far = one_integrator(20, 0.5, 20.0, 1.0);
+  SolverOptions capped;
+  capped.max_step = 5.0;
+  capped.max_step_growth = 1.0;
+  SolverOptions uncapped;
+  uncapped.max_step = 0.0;
+  GameSolver c(far, capped), d(far, uncapped);
+  const SolveResult rc = c.solve(far), rd = d.solve(far);
+  ASSERT_EQ(rd.status, SolveStatus::Converged) << rd.message;
+  ASSERT_EQ(rc.status, SolveStatus::Converged) << rc.message;
+  EXPECT_GT(rc.stats.outer_iterations, 2 * capped.max_stalled_iterations);
+  for (size_t t = 0; t <= 20; ++t)
+    EXPECT_LT((rc.xs[t] - rd.xs[t]).cwiseAbs().maxCoeff(), 1e-6) << "knot " << t;
+}
+
 GameProblem one_player_bounds(double lo, double hi) {
   GameProblem g = one_integrator(5, 0.5, 2.0, 1.0);
   Constraint a;
@@ -698,6 +782,9 @@ TEST(Solver, BadInputIsAClearError) {
   SolverOptions shrinking;
   shrinking.max_step_growth = 0.5;  // a cap that shrinks after good steps
   EXPECT_THROW(GameSolver(good, shrinking), InvalidProblem);
+  SolverOptions negative_stall;
+  negative_stall.max_stalled_iterations = -1;
+  EXPECT_THROW(GameSolver(good, negative_stall), InvalidProblem);
 }
 
 }  // namespace

@@ -292,24 +292,42 @@ TEST(PlannerConfig, RetryChoiceAndSolverThreadsAreCheckedAndReachTheProtocol) {
   EXPECT_EQ(p.retry->stage_equilibrium, mhgame::planner::StageEquilibrium::ConstraintPreserving);
 }
 
-// The step cap's growth (planner.max_step_growth): the allowed range in the error, the value in
-// both solves' options.
-TEST(PlannerConfig, MaxStepGrowthIsCheckedAndReachesBothSolves) {
+// Solver keys of the planner section: the allowed range in the error, the value in both solves'
+// options, the library's default without the key. The step cap's growth (max_step_growth) and
+// the feasible phase's progress test (max_stalled_iterations).
+TEST(PlannerConfig, SolverKeysAreCheckedAndReachBothSolves) {
+  using Options = mhgame::planner::SolverOptions;
+  struct Key {
+    const char* name;
+    const char* bad;
+    const char* range;
+    const char* good;
+    double good_value;
+    double (*get)(const Options&);
+  };
+  const Key keys[] = {
+      {"max_step_growth", "0.5", "[1, 1000]", "3", 3.0,
+       [](const Options& o) { return o.max_step_growth; }},
+      {"max_stalled_iterations", "-1", "[0, 100000]", "4", 4.0,
+       [](const Options& o) { return static_cast<double>(o.max_stalled_iterations); }},
+  };
   const std::string base = std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml";
-  try {
-    (void)mhgame::sim::loadScenario(base, {"planner.max_step_growth=0.5"});
-    ADD_FAILURE() << "max_step_growth 0.5 accepted";
-  } catch (const mhgame::config::ConfigError& e) {
-    const std::string msg = e.what();
-    EXPECT_NE(msg.find("max_step_growth"), std::string::npos) << msg;
-    EXPECT_NE(msg.find("[1, 1000]"), std::string::npos) << msg;
-  }
-  const auto cfg = mhgame::sim::loadScenario(base, {"planner.max_step_growth=3"});
-  const mhgame::sim::ReplanProtocol p = mhgame::sim::replanProtocol(cfg.planner);
-  EXPECT_EQ(p.first.max_step_growth, 3.0);
-  ASSERT_TRUE(p.retry.has_value());
-  EXPECT_EQ(p.retry->max_step_growth, 3.0);
   const auto defaults = mhgame::sim::loadScenario(base, {});
-  EXPECT_EQ(mhgame::sim::replanProtocol(defaults.planner).first.max_step_growth,
-            mhgame::planner::SolverOptions{}.max_step_growth);
+  for (const Key& k : keys) {
+    const std::string key = std::string("planner.") + k.name;
+    try {
+      (void)mhgame::sim::loadScenario(base, {key + "=" + k.bad});
+      ADD_FAILURE() << key << " " << k.bad << " accepted";
+    } catch (const mhgame::config::ConfigError& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find(k.name), std::string::npos) << msg;
+      EXPECT_NE(msg.find(k.range), std::string::npos) << msg;
+    }
+    const auto cfg = mhgame::sim::loadScenario(base, {key + "=" + k.good});
+    const mhgame::sim::ReplanProtocol p = mhgame::sim::replanProtocol(cfg.planner);
+    EXPECT_EQ(k.get(p.first), k.good_value) << key;
+    ASSERT_TRUE(p.retry.has_value());
+    EXPECT_EQ(k.get(*p.retry), k.good_value) << key;
+    EXPECT_EQ(k.get(mhgame::sim::replanProtocol(defaults.planner).first), k.get(Options{})) << key;
+  }
 }
