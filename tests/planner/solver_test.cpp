@@ -15,15 +15,21 @@
 namespace mhgame::planner {
 namespace {
 
+// One double integrator from rest at the origin, no players yet.
+GameProblem integrator_shape(Index horizon, double dt) {
+  GameProblem g;
+  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
+  g.horizon = horizon;
+  g.dt = dt;
+  g.x0 = Vector::Zero(4);
+  return g;
+}
+
 // One double integrator, one stage: min r u_long^2 + w (v_long(1) - v*)^2, u_long <= b, and an
 // inactive bound u_lat >= -10. Known active set {u_long <= b} and multiplier
 // mu = -(2 r b + 2 w dt (v0 + dt b - v*)) > 0.
 TEST(Solver, KnownActiveSetAndMultiplier) {
-  GameProblem g;
-  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
-  g.horizon = 1;
-  g.dt = 0.5;
-  g.x0 = Vector::Zero(4);
+  GameProblem g = integrator_shape(1, 0.5);
   g.x0(3) = 1.0;
   const double r = 1.0, w = 4.0, vstar = 3.0, b = 0.5, dt = 0.5, v0 = 1.0;
   Player pl;
@@ -126,11 +132,7 @@ TEST(Solver, ExampleAIntermediateProbability) {
 // One double integrator at rest, horizon knots of dt: cost |u|^2 + w (v_long - v*)^2, no
 // constraints yet.
 GameProblem one_integrator(Index horizon, double dt, double speed_target, double speed_weight) {
-  GameProblem g;
-  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
-  g.horizon = horizon;
-  g.dt = dt;
-  g.x0 = Vector::Zero(4);
+  GameProblem g = integrator_shape(horizon, dt);
   Player pl;
   pl.agent = 0;
   pl.cost.add_running(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
@@ -210,11 +212,7 @@ class SqrtControlCost final : public CostTerm {
 // is progress: it converges, to the one-step solution, after more than twice as many outer
 // iterations as the rule allows without progress.
 TEST(Solver, FeasibleIteratesWithoutProgressStopWithNoProgressAndACappedWalkIsProgress) {
-  GameProblem g;
-  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
-  g.horizon = 5;
-  g.dt = 0.5;
-  g.x0 = Vector::Zero(4);
+  GameProblem g = integrator_shape(5, 0.5);
   Player pl;
   pl.agent = 0;
   Matrix R = Matrix::Zero(2, 2);
