@@ -591,7 +591,8 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
         added_.clear();
         singular_bisect = false;
         std::swap(sol_, prev_sol_);
-        build_rows(p);  // row maps of the restored working set
+        prev_sol_ = sol_;  // the last good solution (not the failed one) for a later restore
+        build_rows(p);     // row maps of the restored working set
         if (!cur_feasible) {
           phase1_batch = 1;
           phase1_halved = false;
@@ -608,6 +609,7 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
         W_[static_cast<size_t>(last_drop_c)][static_cast<size_t>(last_drop_t)] = 2;
         last_drop_c = -1;
         std::swap(sol_, prev_sol_);
+        prev_sol_ = sol_;
         build_rows(p);
       } else {
         bool any = false;
