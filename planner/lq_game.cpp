@@ -229,6 +229,7 @@ LqSolution::LqSolution(const LqGameDims& d) {
   mu.resize(N);
   for (size_t i = 0; i < N; ++i) mu[i] = Matrix::Zero(d.row_cap[i], d.horizon + 1);
   regularisation.assign(N, std::vector<double>(T, 0.0));
+  recovered.assign(N, 0);
 }
 
 LqGameSolver::LqGameSolver(const LqGameDims& d) : dims_(d) {
@@ -592,8 +593,9 @@ void LqGameSolver::save_rows(const LqGame& g) {
 }
 
 LqStatus LqGameSolver::run(const LqGame& g, StageEquilibrium concept_kind,
-                           const LqSolverOptions& opt, LqSolution& sol, Index start) {
-  const LqStatus st = solve_from(g, concept_kind, opt, sol, start);
+                           const LqSolverOptions& opt, LqSolution& sol, Index start,
+                           LqRecovery recovery) {
+  const LqStatus st = solve_from(g, concept_kind, opt, sol, start, recovery);
   save_rows(g);
   have_cache_ = true;
   cached_concept_ = concept_kind;
@@ -602,12 +604,12 @@ LqStatus LqGameSolver::run(const LqGame& g, StageEquilibrium concept_kind,
 }
 
 LqStatus LqGameSolver::solve(const LqGame& g, StageEquilibrium concept_kind,
-                             const LqSolverOptions& opt, LqSolution& sol) {
-  return run(g, concept_kind, opt, sol, dims_.horizon);
+                             const LqSolverOptions& opt, LqSolution& sol, LqRecovery recovery) {
+  return run(g, concept_kind, opt, sol, dims_.horizon, recovery);
 }
 
 LqStatus LqGameSolver::resolve(const LqGame& g, StageEquilibrium concept_kind,
-                               const LqSolverOptions& opt, LqSolution& sol) {
+                               const LqSolverOptions& opt, LqSolution& sol, LqRecovery recovery) {
   const Index T = dims_.horizon;
   Index start = T;
   if (have_cache_ && concept_kind == cached_concept_ && opt == cached_opt_) {
@@ -627,13 +629,51 @@ LqStatus LqGameSolver::resolve(const LqGame& g, StageEquilibrium concept_kind,
     // Restart at that stage, from V_{changed+1} if the previous solve computed it.
     start = std::max(changed, cached_low_ - 1);
   }
-  return run(g, concept_kind, opt, sol, std::min(start, T));
+  return run(g, concept_kind, opt, sol, std::min(start, T), recovery);
+}
+
+void LqGameSolver::closed_loop(const LqGame& g, Index t, const Matrix& K) {
+  const auto ts = static_cast<size_t>(t);
+  Matrix& Acl = Acl_[ts];
+  Acl = g.A[ts];
+  if (!blk_)
+    Acl.noalias() += g.B[ts] * K;
+  else if (uniform42_)
+    block_closed_loop<4, 2>(dims_.agents, g.B[ts], K, Acl);
+  else
+    block_closed_loop<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, g.B[ts], K, Acl);
+}
+
+double LqGameSolver::recover(const LqGame& g, LqSolution& sol, const std::vector<char>* players) {
+  if (sol.status != LqStatus::Ok) return 0.0;
+  const double t0 = seconds_now();
+  const Index N = dims_.num_players();
+  bool any = false;
+  for (Index i = 0; i < N && !any; ++i) {
+    const auto s = static_cast<size_t>(i);
+    any = !sol.recovered[s] && (!players || (*players)[s]);
+  }
+  if (!any) return 0.0;
+  // The closed loop of this solution's policy: `sol` may be an earlier solution than the last
+  // (a later resolve recomputes the closed loops of the stages it reuses).
+  if (!di_) {
+    for (Index t = 0; t < dims_.horizon; ++t) closed_loop(g, t, sol.K[static_cast<size_t>(t)]);
+    acl_stale_ = true;
+  }
+  for (Index i = 0; i < N; ++i) {
+    const auto s = static_cast<size_t>(i);
+    if (sol.recovered[s] || (players && !(*players)[s])) continue;
+    recover_multipliers(g, i, sol);
+    sol.recovered[s] = 1;
+  }
+  return seconds_now() - t0;
 }
 
 // Backward pass from stage `start` (T: the terminal stage, a full solve; below T the value
 // functions after stage start + 1 come from the cache), forward rollout, multipliers.
 LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind,
-                                  const LqSolverOptions& opt, LqSolution& sol, Index start) {
+                                  const LqSolverOptions& opt, LqSolution& sol, Index start,
+                                  LqRecovery recovery) {
   const bool cp = concept_kind == StageEquilibrium::ConstraintPreserving;
   const Index T = dims_.horizon, nx = dims_.nx, nu = dims_.nu, N = dims_.num_players();
   sol.status = LqStatus::Ok;
@@ -642,6 +682,7 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
   sol.regularised_stages = 0;
   sol.stationarity_residual = 0.0;
   sol.min_pivot_ratio = 1.0;
+  sol.recovered.assign(static_cast<size_t>(N), 0);
   const double t_begin = seconds_now();
   phase_times_ = PhaseTimes{};
   // A failed solve ends in the backward pass: its time is all backward.
@@ -721,6 +762,7 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
       const auto ts = static_cast<size_t>(t);
       sol.K[ts] = Ks_[ts];
       sol.k[ts] = ks_[ts];
+      if (!di_ && acl_stale_) closed_loop(g, t, sol.K[ts]);  // recover() used Acl_
       sol.min_pivot_ratio = std::min(sol.min_pivot_ratio, ratio_[ts]);
       for (Index i = 0; i < N; ++i) {
         const double reg = regs_[static_cast<size_t>(i)][ts];
@@ -888,16 +930,11 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
     // The closed-loop matrix for the multiplier recovery (which, with double-integrator
     // blocks, applies A and B K through their structure instead).
     if (!di) {
-      Matrix& Acl = Acl_[ts];
-      Acl = A;
+      closed_loop(g, t, K);
       if (!blk) {
-        Acl.noalias() += B * K;
         ccl_[ts] = c;
         ccl_[ts].noalias() += B * k;  // c + B k, for the dense value update
-      } else if (uniform42_)
-        block_closed_loop<4, 2>(dims_.agents, B, K, Acl);
-      else
-        block_closed_loop<Eigen::Dynamic, Eigen::Dynamic>(dims_.agents, B, K, Acl);
+      }
     }
 
     for (Index i = 0; i < N; ++i) {
@@ -1010,6 +1047,8 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
     }
   }
 
+  acl_stale_ = false;  // every stage's closed loop is this policy's
+
   // Forward rollout.
   const double t_backward = seconds_now();
   phase_times_.backward = t_backward - t_begin;
@@ -1024,7 +1063,12 @@ LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind
   }
   const double t_rollout = seconds_now();
   phase_times_.rollout = t_rollout - t_backward;
-  for (Index i = 0; i < N; ++i) recover_multipliers(g, i, sol);
+  if (recovery == LqRecovery::All) {
+    for (Index i = 0; i < N; ++i) {
+      recover_multipliers(g, i, sol);
+      sol.recovered[static_cast<size_t>(i)] = 1;
+    }
+  }
   phase_times_.multipliers = seconds_now() - t_rollout;
   return sol.status;
 }

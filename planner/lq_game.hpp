@@ -64,8 +64,12 @@ struct LqSolution {
   std::vector<std::vector<double>> regularisation;  // [i][t]
   double max_regularisation = 0.0;
   Index regularised_stages = 0;
-  double stationarity_residual = 0.0;  // max over players of the KKT least-squares residual
-  double min_pivot_ratio = 1.0;        // worst stage-system conditioning indicator
+  // Max over the recovered players of the KKT least-squares residual.
+  double stationarity_residual = 0.0;
+  // [i]: player i's costates and multipliers are recovered (LqRecovery::Deferred leaves them to
+  // LqGameSolver::recover).
+  std::vector<char> recovered;
+  double min_pivot_ratio = 1.0;  // worst stage-system conditioning indicator
 };
 
 struct LqSolverOptions {
@@ -103,6 +107,12 @@ inline bool operator==(const LqSolverOptions& a, const LqSolverOptions& b) {
          a.exploit_local_players == b.exploit_local_players;
 }
 
+// Whether a solve recovers the players' costates and multipliers (the least squares of each
+// player's whole-horizon KKT conditions, often the larger part of a solve with many rows) or
+// leaves them to LqGameSolver::recover, for a caller that needs them only for some solutions
+// (an active set: only after a full step) or some players (those with inequality rows).
+enum class LqRecovery { All, Deferred };
+
 class LqGameSolver {
  public:
   LqGameSolver() = default;
@@ -111,7 +121,7 @@ class LqGameSolver {
   // ConstraintPreserving the multipliers are still the least-squares fit of each player's
   // whole-horizon KKT conditions (others' policies fixed); the fit's residual is reported.
   LqStatus solve(const LqGame& game, StageEquilibrium concept_kind, const LqSolverOptions& opt,
-                 LqSolution& sol);
+                 LqSolution& sol, LqRecovery recovery = LqRecovery::All);
   // The same solve, for a game that differs from the one of this solver's previous solve (or
   // resolve) only in its constraint rows (rows, nrows), as in an active-set method's working
   // set changes; A, B, c, H, q, HT, qT and x0 must be unchanged (the caller's promise: they
@@ -119,7 +129,14 @@ class LqGameSolver {
   // the value functions kept from the previous solve; the result is bit-identical to solve().
   // Without a usable previous solve (none, another concept or other options) it is solve().
   LqStatus resolve(const LqGame& game, StageEquilibrium concept_kind, const LqSolverOptions& opt,
-                   LqSolution& sol);
+                   LqSolution& sol, LqRecovery recovery = LqRecovery::All);
+  // Recovers the costates and multipliers of the players of a successful solution that are not
+  // yet (those with players[i] != 0; nullptr: every player): the values solve() would have
+  // given, bit for bit. `sol` must come from a solve or resolve of `game` by this solver, in
+  // this solver's current problem shape, with the same rows (it may be an earlier solution
+  // than the last, of another working set, if `game` has its rows again). Returns the seconds
+  // it took.
+  double recover(const LqGame& game, LqSolution& sol, const std::vector<char>* players = nullptr);
   // Backward-pass stages the last solve or resolve computed (the rest were reused).
   Index last_stages_computed() const { return last_stages_computed_; }
   // Player-stages of the last solve or resolve whose value update stayed in the player's agent
@@ -137,9 +154,11 @@ class LqGameSolver {
  private:
   // solve_from, then keeps the rows, concept and options for the next resolve().
   LqStatus run(const LqGame& game, StageEquilibrium concept_kind, const LqSolverOptions& opt,
-               LqSolution& sol, Index start);
+               LqSolution& sol, Index start, LqRecovery recovery);
   LqStatus solve_from(const LqGame& game, StageEquilibrium concept_kind, const LqSolverOptions& opt,
-                      LqSolution& sol, Index start);
+                      LqSolution& sol, Index start, LqRecovery recovery);
+  // Acl_[t] = A + B K (the recovery's closed loop without double-integrator blocks).
+  void closed_loop(const LqGame& game, Index t, const Matrix& K);
   void save_rows(const LqGame& game);
   void recover_multipliers(const LqGame& game, Index player, LqSolution& sol);
   bool constraint_preserving_stage(const LqSolverOptions& opt, double* ratio);
@@ -183,6 +202,7 @@ class LqGameSolver {
   // Per stage, the closed loop A + B K (not with double-integrator blocks, whose multiplier
   // recovery uses B'E and B'v instead: BtE_, btv_).
   std::vector<Matrix> Acl_;
+  bool acl_stale_ = false;   // recover() set Acl_ from a solution's K: not the cached stages'
   std::vector<Vector> ccl_;  // c + B k (dense products only)
   Matrix BtE_;
   Vector btv_;

@@ -108,6 +108,8 @@ GameSolver::GameSolver(const GameProblem& shape, SolverOptions options) : opt_(o
   Gx_.assign(static_cast<size_t>(C_), Matrix::Zero(nx_, T_ + 1));
   Gu_.assign(static_cast<size_t>(C_), Matrix::Zero(nu_, T_ + 1));
   gval_.assign(static_cast<size_t>(C_), Vector::Zero(T_ + 1));
+  inequality_.assign(static_cast<size_t>(C_), 0);
+  recover_mask_.assign(static_cast<size_t>(N_), 0);
   hashes_.reserve(static_cast<size_t>(opt_.max_active_set_iterations + 2));
   added_.reserve(static_cast<size_t>(C_ * (T_ + 1) + 1));
 }
@@ -436,13 +438,43 @@ void GameSolver::for_each_violated_row(const GameProblem& p, PrimalDualAdds rule
   }
 }
 
+void GameSolver::recover_working_owners() {
+  for (Index i = 0; i < N_; ++i) {
+    const auto is = static_cast<size_t>(i);
+    char owns = 0;
+    for (Index t = 0; t <= T_ && !owns; ++t) {
+      const auto ts = static_cast<size_t>(t);
+      for (Index r = 0; r < lq_.nrows[is][ts] && !owns; ++r)
+        owns = inequality_[static_cast<size_t>(row_con_[is][ts][static_cast<size_t>(r)])];
+    }
+    recover_mask_[is] = owns;
+  }
+  add_recovery_time(lqs_.recover(lq_, sol_, &recover_mask_));
+}
+
+void GameSolver::add_recovery_time(double seconds) {
+  stats_.time_lq += seconds;
+  stats_.time_lq_multipliers += seconds;
+}
+
 SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
+  const SolveStatus st = active_set_steps(p, msg);
+  // Every player's multipliers for the outer iteration (a no-op for a failed LQ solution).
+  add_recovery_time(lqs_.recover(lq_, sol_));
+  return st;
+}
+
+SolveStatus GameSolver::active_set_steps(const GameProblem& p, std::string& msg) {
   // Within one active-set run the LQ game changes only in its working-set rows: after the
   // first LQ solve, the backward pass restarts at the last knot whose rows changed.
   bool lq_fresh = true;
+  // The multipliers are recovered only where they are used (LqRecovery::Deferred): those of
+  // the players with working-set inequality rows after a primal-dual update's solve or a full
+  // step, every player's when the active set ends (complete_recovery).
   auto solve_lq = [&]() {
-    const LqStatus st = lq_fresh ? lqs_.solve(lq_, opt_.stage_equilibrium, opt_.lq, sol_)
-                                 : lqs_.resolve(lq_, opt_.stage_equilibrium, opt_.lq, sol_);
+    const LqStatus st =
+        lq_fresh ? lqs_.solve(lq_, opt_.stage_equilibrium, opt_.lq, sol_, LqRecovery::Deferred)
+                 : lqs_.resolve(lq_, opt_.stage_equilibrium, opt_.lq, sol_, LqRecovery::Deferred);
     lq_fresh = false;
     stats_.lq_stages += lqs_.last_stages_computed();
     stats_.time_lq_multipliers += lqs_.last_phase_times().multipliers;
@@ -503,6 +535,7 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
       }
 #endif
       if (st != LqStatus::Ok) break;
+      recover_working_owners();
       Index changes = 0;
       for_each_working_inequality(p, sol_, [&](Index c, Index t, double mu) {
         if (mu < -opt_.tol_dual) {
@@ -693,6 +726,7 @@ SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
       cur_feasible = true;
     }
     // Full step taken with no blocking constraint: check the multipliers.
+    recover_working_owners();
     Index wc = -1, wt = -1;
     const double dv = dual_violation(p, sol_, &wc, &wt);
 #ifdef MHGAME_SOLVER_TRACE
@@ -821,6 +855,9 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
   stats_ = SolveStats{};
   r.message.clear();
   initialise(p, warm);
+  for (Index c = 0; c < C_; ++c)
+    inequality_[static_cast<size_t>(c)] =
+        p.constraints[static_cast<size_t>(c)].kind == ConstraintKind::Inequality;
 #ifdef MHGAME_SOLVER_TRACE
   for (Index c = 0; c < C_; ++c) {
     const Constraint& con = p.constraints[static_cast<size_t>(c)];

@@ -211,7 +211,14 @@ class GameSolver {
   // violates, all of them or the worst knot of each run (PrimalDualAdds).
   template <class F>
   void for_each_violated_row(const GameProblem& p, PrimalDualAdds rule, F&& f) const;
+  // The active-set method for one linearisation (active_set_steps), then every player's
+  // multipliers of the solution it ends with.
   SolveStatus active_set(const GameProblem& p, std::string& msg);
+  SolveStatus active_set_steps(const GameProblem& p, std::string& msg);
+  // Recovers the multipliers of the last LQ solution's players that own working-set
+  // inequality rows (the ones the active set reads).
+  void recover_working_owners();
+  void add_recovery_time(double seconds);
   void rollout(const GameProblem& p, double alpha);
   void take_multipliers(const GameProblem& p);
   void measure(const GameProblem& p);
@@ -236,6 +243,8 @@ class GameSolver {
   std::vector<std::vector<std::vector<Index>>> row_con_;  // [i][t][r] -> constraint
   std::vector<Matrix> Gx_, Gu_;                           // [c]: nx x (T+1), nu x (T+1)
   std::vector<Vector> gval_;                              // [c]: T+1
+  std::vector<char> inequality_;                          // [c]: an inequality constraint
+  std::vector<char> recover_mask_;                        // [i], recover_working_owners
   std::vector<std::uint64_t> hashes_;
   std::vector<std::pair<Index, Index>> added_;
   double t_start_ = 0.0;

@@ -662,7 +662,10 @@ void expect_identical(const LqSolution& a, const LqSolution& b, const std::strin
 // resolve() after working-set changes (rows added and dropped at one knot, the terminal knot,
 // no change, a failed solve and the step after it, another concept) against a full solve of
 // the same game by a second solver instance: bit-identical results, and only the stages up to
-// the last changed knot recomputed.
+// the last changed knot recomputed. A third instance resolves with LqRecovery::Deferred and
+// recovers afterwards, players 0 and 2 first, then the rest: the same bits; so does an earlier
+// solution recovered after a later resolve (its game's rows restored), and the resolves after
+// that (the random dynamics are not double-integrator blocks: the recovery uses A + B K).
 TEST(LqGame, ResolveAfterRowChangesIsBitIdenticalToAFullSolve) {
   for (bool block : {true, false}) {
     for (StageEquilibrium concept_kind :
@@ -683,29 +686,54 @@ TEST(LqGame, ResolveAfterRowChangesIsBitIdenticalToAFullSolve) {
         testing::add_random_row(rng, g, 2, 6);
         LqSolverOptions opt;
         opt.exploit_block_structure = block;
-        LqGameSolver inc(d), full(d);
-        LqSolution si(d), sf(d);
+        LqGameSolver inc(d), full(d), lazy(d);
+        LqSolution si(d), sf(d), sl(d);
         const std::string tag = std::string(block ? "block " : "dense ") + to_string(concept_kind) +
                                 " seed " + std::to_string(seed);
+        const std::vector<char> first_two = {1, 0, 1};
+        auto deferred = [&](const std::string& what) {
+          lazy.resolve(g, concept_kind, opt, sl, LqRecovery::Deferred);
+          if (sl.status != LqStatus::Ok) return;
+          EXPECT_EQ(sl.recovered, (std::vector<char>{0, 0, 0})) << tag << " " << what;
+          lazy.recover(g, sl, &first_two);
+          EXPECT_EQ(sl.recovered, first_two) << tag << " " << what;
+          for (size_t i : {size_t{0}, size_t{2}})
+            EXPECT_TRUE(sl.mu[i] == sf.mu[i]) << tag << " " << what << " player " << i;
+          lazy.recover(g, sl);
+          expect_identical(sl, sf, tag + " " + what + " (deferred)");
+        };
         // A first resolve has nothing to reuse: a full solve.
         inc.resolve(g, concept_kind, opt, si);
         full.solve(g, concept_kind, opt, sf);
         expect_identical(si, sf, tag + " first");
         EXPECT_EQ(inc.last_stages_computed(), T);
 
+        // The first resolve must also be complete before the deferred twin starts.
+        deferred("first");
         auto step = [&](const std::string& what, Index expect_stages) {
           inc.resolve(g, concept_kind, opt, si);
           full.solve(g, concept_kind, opt, sf);
           expect_identical(si, sf, tag + " " + what);
           EXPECT_EQ(inc.last_stages_computed(), expect_stages) << tag << " " << what;
+          deferred(what);
         };
         testing::add_random_row(rng, g, 1, 5);  // a row added at knot 5: stages 5..0
         step("add at 5", 6);
         testing::add_random_row(rng, g, 0, 8);
         testing::add_random_row(rng, g, 2, 2);  // the last change is at knot 8
         step("add at 8 and 2", 9);
+        // An earlier solution, left unrecovered, recovered after a later resolve.
+        const LqGame g_kept = g;
+        lazy.resolve(g, concept_kind, opt, sl, LqRecovery::Deferred);
+        const LqSolution kept_full = sf;
+        LqSolution kept = sl;
         --g.nrows[1][5];  // dropped again
         step("drop at 5", 6);
+        lazy.recover(g_kept, kept);
+        expect_identical(kept, kept_full, tag + " earlier solution recovered later");
+        // A resolve that reuses every stage, recovering at once, after that recovery.
+        lazy.resolve(g, concept_kind, opt, sl);
+        expect_identical(sl, sf, tag + " resolve after recovering an earlier solution");
         step("no change", 0);
         testing::add_random_row(rng, g, 1, T);  // terminal row: the whole pass
         step("add at T", T);
