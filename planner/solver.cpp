@@ -108,7 +108,6 @@ GameSolver::GameSolver(const GameProblem& shape, SolverOptions options) : opt_(o
   Gx_.assign(static_cast<size_t>(C_), Matrix::Zero(nx_, T_ + 1));
   Gu_.assign(static_cast<size_t>(C_), Matrix::Zero(nu_, T_ + 1));
   gval_.assign(static_cast<size_t>(C_), Vector::Zero(T_ + 1));
-  inequality_.assign(static_cast<size_t>(C_), 0);
   recover_mask_.assign(static_cast<size_t>(N_), 0);
   hashes_.reserve(static_cast<size_t>(opt_.max_active_set_iterations + 2));
   added_.reserve(static_cast<size_t>(C_ * (T_ + 1) + 1));
@@ -438,16 +437,16 @@ void GameSolver::for_each_violated_row(const GameProblem& p, PrimalDualAdds rule
   }
 }
 
-void GameSolver::recover_working_owners() {
-  for (Index i = 0; i < N_; ++i) {
-    const auto is = static_cast<size_t>(i);
-    char owns = 0;
-    for (Index t = 0; t <= T_ && !owns; ++t) {
-      const auto ts = static_cast<size_t>(t);
-      for (Index r = 0; r < lq_.nrows[is][ts] && !owns; ++r)
-        owns = inequality_[static_cast<size_t>(row_con_[is][ts][static_cast<size_t>(r)])];
-    }
-    recover_mask_[is] = owns;
+void GameSolver::recover_working_owners(const GameProblem& p) {
+  // The owners of the inequality rows build_rows put in the LQ game: those in the working set.
+  std::fill(recover_mask_.begin(), recover_mask_.end(), 0);
+  for (Index c = 0; c < C_; ++c) {
+    const auto cs = static_cast<size_t>(c);
+    const Constraint& con = p.constraints[cs];
+    if (con.kind != ConstraintKind::Inequality) continue;
+    char& owns = recover_mask_[static_cast<size_t>(con.owner)];
+    for (Index t = con.first_knot; t <= con.last(T_) && !owns; ++t)
+      owns = W_[cs][static_cast<size_t>(t)] ? 1 : 0;
   }
   add_recovery_time(lqs_.recover(lq_, sol_, &recover_mask_));
 }
@@ -470,7 +469,7 @@ SolveStatus GameSolver::active_set_steps(const GameProblem& p, std::string& msg)
   bool lq_fresh = true;
   // The multipliers are recovered only where they are used (LqRecovery::Deferred): those of
   // the players with working-set inequality rows after a primal-dual update's solve or a full
-  // step, every player's when the active set ends (complete_recovery).
+  // step, every player's when the active set ends (active_set).
   auto solve_lq = [&]() {
     const LqStatus st =
         lq_fresh ? lqs_.solve(lq_, opt_.stage_equilibrium, opt_.lq, sol_, LqRecovery::Deferred)
@@ -535,7 +534,7 @@ SolveStatus GameSolver::active_set_steps(const GameProblem& p, std::string& msg)
       }
 #endif
       if (st != LqStatus::Ok) break;
-      recover_working_owners();
+      recover_working_owners(p);
       Index changes = 0;
       for_each_working_inequality(p, sol_, [&](Index c, Index t, double mu) {
         if (mu < -opt_.tol_dual) {
@@ -726,7 +725,7 @@ SolveStatus GameSolver::active_set_steps(const GameProblem& p, std::string& msg)
       cur_feasible = true;
     }
     // Full step taken with no blocking constraint: check the multipliers.
-    recover_working_owners();
+    recover_working_owners(p);
     Index wc = -1, wt = -1;
     const double dv = dual_violation(p, sol_, &wc, &wt);
 #ifdef MHGAME_SOLVER_TRACE
@@ -855,9 +854,6 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
   stats_ = SolveStats{};
   r.message.clear();
   initialise(p, warm);
-  for (Index c = 0; c < C_; ++c)
-    inequality_[static_cast<size_t>(c)] =
-        p.constraints[static_cast<size_t>(c)].kind == ConstraintKind::Inequality;
 #ifdef MHGAME_SOLVER_TRACE
   for (Index c = 0; c < C_; ++c) {
     const Constraint& con = p.constraints[static_cast<size_t>(c)];
@@ -874,8 +870,9 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
   Index dual_infeasible_run = 0;
   double step_cap = opt_.max_step;  // this outer step's cap (SolverOptions::max_step_growth)
   // SolverOptions::max_stalled_iterations: the step length at the first feasible iterate of
-  // the present run without progress (< 0: none), and that iterate's number.
-  double stall_step = -1.0, stall_travel = 0.0;  // and the length of the steps taken since
+  // the present run without progress (< 0: none), that iterate's number, and the length of
+  // the steps taken since.
+  double stall_step = -1.0, stall_travel = 0.0;
   Index stall_iter = 0;
   for (Index iter = 0; iter < opt_.max_outer_iterations && !done; ++iter) {
     stats_.outer_iterations = iter + 1;

@@ -217,7 +217,7 @@ class GameSolver {
   SolveStatus active_set_steps(const GameProblem& p, std::string& msg);
   // Recovers the multipliers of the last LQ solution's players that own working-set
   // inequality rows (the ones the active set reads).
-  void recover_working_owners();
+  void recover_working_owners(const GameProblem& p);
   void add_recovery_time(double seconds);
   void rollout(const GameProblem& p, double alpha);
   void take_multipliers(const GameProblem& p);
@@ -243,7 +243,6 @@ class GameSolver {
   std::vector<std::vector<std::vector<Index>>> row_con_;  // [i][t][r] -> constraint
   std::vector<Matrix> Gx_, Gu_;                           // [c]: nx x (T+1), nu x (T+1)
   std::vector<Vector> gval_;                              // [c]: T+1
-  std::vector<char> inequality_;                          // [c]: an inequality constraint
   std::vector<char> recover_mask_;                        // [i], recover_working_owners
   std::vector<std::uint64_t> hashes_;
   std::vector<std::pair<Index, Index>> added_;
