@@ -1168,12 +1168,17 @@ void LqGameSolver::recover_multipliers(const LqGame& g, Index i, LqSolution& sol
     tmpn2_.noalias() -= sol.K[ts].middleRows(o, mi).transpose() * grad_.segment(nx + o, mi);
   };
 
+  // With no constraint rows (mu empty) and double-integrator blocks, the costate recursion
+  // below is this pass's recursion of a_ term for term (the same products in the same order):
+  // the costates are a_, kept as the pass goes, and the second pass is skipped.
+  const bool costates_here = di && nc_total == 0;
   // lambda_{T-1} = grad l_T - C_T' mu_T.
   Index nc = 0;
   {
     const auto Ts = static_cast<size_t>(T);
     a_ = g.qT[s];
     a_.noalias() += g.HT[s] * sol.x[Ts];
+    if (costates_here) sol.lambda[s][Ts - 1] = a_;
     const Matrix& rows = g.rows[s][Ts];
     for (Index r = 0; r < g.nrows[s][Ts]; ++r, ++nc) {
       col_knot_[static_cast<size_t>(nc)] = T;
@@ -1230,6 +1235,7 @@ void LqGameSolver::recover_multipliers(const LqGame& g, Index i, LqSolution& sol
       }
       std::swap(a_, a2_);
       std::swap(E_, E2_);
+      if (costates_here) sol.lambda[s][ts - 1] = a_;
     }
     for (Index r = 0; r < ns; ++r) {
       col_knot_[static_cast<size_t>(nc + r)] = t;
@@ -1261,6 +1267,7 @@ void LqGameSolver::recover_multipliers(const LqGame& g, Index i, LqSolution& sol
   for (Index j = 0; j < nc_total; ++j)
     mu(col_row_[static_cast<size_t>(j)], col_knot_[static_cast<size_t>(j)]) = muv[j];
 
+  if (costates_here) return;
   // Costates: lambda_{T-1} = grad l_T - C_T' mu_T; lambda_{t-1} = gx_t + Abar_t' lambda_t - C_t'
   // mu_t.
   {

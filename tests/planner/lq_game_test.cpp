@@ -805,6 +805,8 @@ TEST(LqGame, DoubleIntegratorBlocksMatchTheBlockKernels) {
     testing::add_random_row(rng, g, 0, 3);
     testing::add_random_row(rng, g, 0, 8);
     testing::add_random_row(rng, g, 1, 5);
+    // Seeds 503-505: player 1 without rows (its costates come from the recovery's first pass).
+    if (seed >= 503) --g.nrows[1][5];
     testing::add_random_row(rng, g, 2, 2);
     testing::add_random_row(rng, g, 2, sp.horizon);
     LqSolverOptions blocks, dense;
