@@ -622,8 +622,7 @@ SolveStatus GameSolver::active_set_steps(const GameProblem& p, std::string& msg)
         }
         added_.clear();
         singular_bisect = false;
-        std::swap(sol_, prev_sol_);
-        prev_sol_ = sol_;  // the last good solution (not the failed one) for a later restore
+        sol_ = prev_sol_;  // back to the last good solution, which stays the one to restore
         build_rows(p);     // row maps of the restored working set
         if (!cur_feasible) {
           phase1_batch = 1;
@@ -640,8 +639,7 @@ SolveStatus GameSolver::active_set_steps(const GameProblem& p, std::string& msg)
         // (it will not be dropped again in this outer iteration) and restore the solution.
         W_[static_cast<size_t>(last_drop_c)][static_cast<size_t>(last_drop_t)] = 2;
         last_drop_c = -1;
-        std::swap(sol_, prev_sol_);
-        prev_sol_ = sol_;
+        sol_ = prev_sol_;
         build_rows(p);
       } else {
         bool any = false;
