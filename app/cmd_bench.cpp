@@ -17,6 +17,7 @@
 #include <sstream>
 #include <thread>
 
+#include "common/version.hpp"
 #include "app/cli.hpp"
 #include "app/command.hpp"
 #include "app/solve_job.hpp"
@@ -99,7 +100,7 @@ struct BenchArgs {
 };
 
 int benchPaper(const BenchArgs& a, const CommonOptions& opts) {
-  const std::string dir = std::string(MHGAME_SOURCE_DIR) + "/configs/paper/";
+  const std::string dir = sourceDir() + "/configs/paper/";
   nlohmann::json all = nlohmann::json::array();
   std::ostringstream md;
   md << "Machine: " << machine() << "; " << a.repeat << " repeats, cold start, median.\n\n";
@@ -201,7 +202,7 @@ int benchClosedLoop(const BenchArgs& a, const CommonOptions& opts) {
     seeds = *parsed;
   }
   const std::string cfg_path =
-      a.config.empty() ? std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml" : a.config;
+      a.config.empty() ? sourceDir() + "/configs/sumo/highway.yaml" : a.config;
   sim::ScenarioConfig cfg = sim::loadScenario(cfg_path, opts.overrides);
   cfg.sumo.fcd_output = false;
   const std::string dir = a.out.empty() ? "out/bench-closed-loop" : a.out;
@@ -265,7 +266,7 @@ int benchClosedLoop(const BenchArgs& a, const CommonOptions& opts) {
 // and LQ counts of the recording run's replans.csv. With --out, one CSV row per scene.
 int benchScenes(const BenchArgs& a, const CommonOptions& opts) {
   const std::string cfg_path =
-      a.config.empty() ? std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml" : a.config;
+      a.config.empty() ? sourceDir() + "/configs/sumo/highway.yaml" : a.config;
   const sim::ScenarioConfig cfg = sim::loadScenario(cfg_path, opts.overrides);
   std::ifstream in(a.scenes);
   if (!in) {

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <iostream>
 
+#include "common/version.hpp"
 #include "app/cli.hpp"
 #include "app/command.hpp"
 #include "sim/closed_loop.hpp"
@@ -69,7 +70,7 @@ int runRunCommand(const RunArgs& a, const CommonOptions& opts) {
   if (!a.no_plot) {
     const char* py_env = std::getenv("MHGAME_PYTHON");
     const std::string python = py_env ? py_env : "/usr/bin/python3";
-    const std::string cmd = python + " '" + std::string(MHGAME_SOURCE_DIR) +
+    const std::string cmd = python + " '" + sourceDir() +
                             "/scripts/plot_run.py' '" + a.out + "' >'" + a.out + "/plot.log' 2>&1";
     if (std::system(cmd.c_str()) != 0)
       spdlog::warn("plot not made; see {}/plot.log (the data files are complete)", a.out);

@@ -1,4 +1,5 @@
 // `mhgame solve`'s job: scene config -> game -> solve -> files.
+#include "common/version.hpp"
 #include "app/solve_job.hpp"
 
 #include <spdlog/spdlog.h>
@@ -153,7 +154,7 @@ void writeSolveOutputs(const SolveJob& job, const std::string& dir) {
 
 bool plotTrajectories(const std::vector<std::string>& runs, const SceneConfig& config,
                       const std::string& out_png, const std::string& title) {
-  const std::string script = std::string(MHGAME_SOURCE_DIR) + "/scripts/plot_solve.py";
+  const std::string script = sourceDir() + "/scripts/plot_solve.py";
   const char* py_env = std::getenv("MHGAME_PYTHON");
   const std::string python = py_env ? py_env : "/usr/bin/python3";
   std::ostringstream lanes;

@@ -11,6 +11,10 @@ std::string version() {
   return MHGAME_VERSION;
 }
 
+std::string sourceDir() {
+  return MHGAME_SOURCE_DIR;
+}
+
 std::string versionLine() {
   return "mhgame " + version() + " (Eigen " + std::to_string(EIGEN_WORLD_VERSION) + "." +
          std::to_string(EIGEN_MAJOR_VERSION) + "." + std::to_string(EIGEN_MINOR_VERSION) +

@@ -9,6 +9,7 @@ function(mhgame_test_suite name dir)
   target_link_libraries(${name} PRIVATE ${ARGN} GTest::gtest GTest::gtest_main GTest::gmock
                         mhgame_warnings)
   target_compile_definitions(${name} PRIVATE MHGAME_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+                             MHGAME_SOURCE_DIR="${MHGAME_SOURCE_DIR}"
                              MHGAME_BINARY="$<TARGET_FILE:mhgame>")
   add_dependencies(${name} mhgame)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${dir}
