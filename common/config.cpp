@@ -2,6 +2,7 @@
 #include "common/config.hpp"
 
 #include <algorithm>
+#include <filesystem>
 #include <fstream>
 
 #include <nlohmann/json.hpp>
@@ -37,6 +38,45 @@ std::vector<std::string> splitPath(const std::string& path) {
   return parts;
 }
 
+// Deeper than this is not a config: a bound on the walk below (and a clear message instead of
+// a stack overflow on a file of nested brackets).
+constexpr int kMaxNesting = 64;
+
+// yaml-cpp keeps both entries of a key written twice in one mapping, and a lookup returns the
+// first: the second would be dropped without a word. Every mapping is checked for that.
+void checkKeys(const YAML::Node& n, const std::string& file, int depth) {
+  if (depth > kMaxNesting) {
+    throw ConfigError(
+        markString(file, n.Mark()), "",
+        "nesting deeper than " + std::to_string(kMaxNesting) + " levels: not a config file");
+  }
+  if (n.IsSequence()) {
+    for (const auto& item : n) checkKeys(item, file, depth + 1);
+    return;
+  }
+  if (!n.IsMap()) return;
+  std::vector<std::pair<std::string, YAML::Mark>> seen;
+  for (auto it = n.begin(); it != n.end(); ++it) {
+    if (it->first.IsScalar()) {
+      const std::string key = it->first.Scalar();
+      const YAML::Mark mark = it->first.Mark();
+      for (const auto& [other, first] : seen) {
+        if (other == key) {
+          throw ConfigError(markString(file, mark), key,
+                            "duplicate key: '" + key + "' is also set at line " +
+                                std::to_string(first.line + 1) +
+                                " of the same mapping (write each key once)");
+        }
+      }
+      seen.emplace_back(key, mark);
+    }
+    checkKeys(it->second, file, depth + 1);
+  }
+}
+
+// A config larger than this is not one (a device or a data file given by mistake).
+constexpr std::uintmax_t kMaxConfigBytes = 16u << 20;
+
 }  // namespace
 
 ConfigError::ConfigError(std::string location, std::string key_path, std::string message)
@@ -46,6 +86,20 @@ ConfigError::ConfigError(std::string location, std::string key_path, std::string
       detail_(std::move(message)) {}
 
 Document Document::fromFile(const std::string& path) {
+  std::error_code ec;
+  const auto st = std::filesystem::status(path, ec);
+  if (std::filesystem::is_directory(st))
+    throw ConfigError(path, "", "is a directory, not a config file");
+  if (std::filesystem::exists(st) && !std::filesystem::is_regular_file(st))
+    throw ConfigError(path, "", "is not a regular file (a device or a pipe?), not a config file");
+  if (std::filesystem::exists(st)) {
+    const auto bytes = std::filesystem::file_size(path, ec);
+    if (!ec && bytes > kMaxConfigBytes) {
+      throw ConfigError(path, "",
+                        "is " + std::to_string(bytes) + " bytes; a config file is at most " +
+                            std::to_string(kMaxConfigBytes) + " bytes");
+    }
+  }
   std::ifstream in(path);
   if (!in) throw ConfigError(path, "", "cannot open the config file (does it exist?)");
   std::stringstream ss;
@@ -60,8 +114,11 @@ Document Document::fromString(const std::string& text, const std::string& origin
     d.root_ = YAML::Load(text);
   } catch (const YAML::ParserException& e) {
     throw ConfigError(markString(origin, e.mark), "", "YAML syntax error: " + e.msg);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(markString(origin, e.mark), "", "cannot read the YAML: " + e.msg);
   }
   if (!d.root_ || d.root_.IsNull()) d.root_ = YAML::Node(YAML::NodeType::Map);
+  checkKeys(d.root_, origin, 0);
   return d;
 }
 

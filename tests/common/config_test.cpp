@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <fstream>
 
 namespace mhgame::config {
@@ -237,6 +238,64 @@ TEST(Config, MissingFileNamesIt) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/dir/x.yaml"), std::string::npos);
     EXPECT_NE(std::string(e.what()).find("cannot open"), std::string::npos);
   }
+}
+
+// A message of the ConfigError that `f` throws ("" if it throws none).
+template <class F>
+std::string errorOf(F&& f) {
+  try {
+    f();
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Config, DuplicateKeyIsAnErrorNamingBothLines) {
+  // yaml-cpp keeps the first of two equal keys; a config must not silently drop the second.
+  const std::string top = errorOf([] { parse("title: a\nverbose: true\ntitle: b\n"); });
+  EXPECT_NE(top.find("test.yaml:3:1"), std::string::npos) << top;
+  EXPECT_NE(top.find("duplicate key"), std::string::npos) << top;
+  EXPECT_NE(top.find("line 1"), std::string::npos) << top;
+  const std::string nested =
+      errorOf([] { parse("title: a\nsolver:\n  iterations: 5\n  iterations: 7\n"); });
+  EXPECT_NE(nested.find("test.yaml:4:3"), std::string::npos) << nested;
+  EXPECT_NE(nested.find("line 3"), std::string::npos) << nested;
+  const std::string section =
+      errorOf([] { parse("title: a\nsolver: {iterations: 5}\nsolver: {tolerance: 1}\n"); });
+  EXPECT_NE(section.find("test.yaml:3:1: solver: duplicate key"), std::string::npos) << section;
+  const std::string in_list = errorOf([] { parse("title: a\nitems:\n  - {name: x, name: y}\n"); });
+  EXPECT_NE(in_list.find("duplicate key"), std::string::npos) << in_list;
+  // The same key in two different mappings is not a duplicate.
+  EXPECT_EQ(errorOf([] { parse("title: a\nitems:\n  - {name: x}\n  - {name: y}\n"); }), "");
+}
+
+TEST(Config, DeepNestingIsAClearError) {
+  const std::string text = "title: " + std::string(5000, '[') + std::string(5000, ']') + "\n";
+  const std::string e = errorOf([&] { parse(text); });
+  EXPECT_NE(e.find("test.yaml"), std::string::npos) << e.substr(0, 200);
+  const std::string deep =
+      "title: a\nstate: " + std::string(100, '[') + std::string(100, ']') + "\n";
+  const std::string e2 = errorOf([&] { parse(deep); });
+  EXPECT_NE(e2.find("nesting deeper than"), std::string::npos) << e2.substr(0, 200);
+}
+
+TEST(Config, ADirectoryOrADeviceIsNotAConfig) {
+  const std::string dir = errorOf([] { load<Root>("/tmp"); });
+  EXPECT_NE(dir.find("/tmp: is a directory"), std::string::npos) << dir;
+  const std::string dev = errorOf([] { load<Root>("/dev/zero"); });
+  EXPECT_NE(dev.find("/dev/zero: is not a regular file"), std::string::npos) << dev;
+}
+
+TEST(Config, AnOversizedFileIsRefused) {
+  const std::string path = ::testing::TempDir() + "/mhgame-big-config.yaml";
+  {
+    std::ofstream out(path);
+    out << "title: a\n# " << std::string(17u << 20, 'x') << "\n";
+  }
+  const std::string e = errorOf([&] { load<Root>(path); });
+  EXPECT_NE(e.find("a config file is at most"), std::string::npos) << e;
+  std::remove(path.c_str());
 }
 
 TEST(Config, NodeAtFindsNestedKeysAndReportsMissingOnes) {
