@@ -138,6 +138,28 @@ double resolveProbability(const std::string& expr, const std::map<std::string, d
 
 namespace {
 
+// Every name under p: is one a hypothesis uses (NAME or 1-NAME): a misspelt name in a --set
+// (p.lane_chnge=0.99) would otherwise add an unused entry and change nothing.
+template <class Scene>
+void checkProbabilityNamesUsed(const config::Reader& r, const Scene& c) {
+  std::set<std::string> used;
+  for (const auto& h : c.hypotheses) {
+    std::string e;
+    for (char ch : h.p)
+      if (ch != ' ') e += ch;
+    if (e.rfind("1-", 0) == 0) e = e.substr(2);
+    if (c.p.count(e)) used.insert(e);
+  }
+  std::string names;
+  for (const auto& n : used) names += (names.empty() ? "" : ", ") + n;
+  for (const auto& [name, value] : c.p) {
+    if (!used.count(name))
+      r.failAt("p." + name,
+               "no hypothesis uses the probability '" + name +
+                   "' (the names the hypotheses use: " + (names.empty() ? "none" : names) + ")");
+  }
+}
+
 // Checks across fields, reported at the key they concern.
 void validate(const config::Reader& r, const SceneConfig& c) {
   for (const auto& [name, value] : c.p) {
@@ -214,6 +236,7 @@ void validate(const config::Reader& r, const SceneConfig& c) {
     check_stage(c.cars[i].agent, "cars[" + std::to_string(i) + "]");
   for (size_t i = 0; i < c.hypotheses.size(); ++i)
     check_stage(c.hypotheses[i].model, "hypotheses[" + std::to_string(i) + "]");
+  checkProbabilityNamesUsed(r, c);
 }
 
 }  // namespace

@@ -94,6 +94,11 @@ INSTANTIATE_TEST_SUITE_P(
                  {"hypotheses=[{car: red, name: a, p: fast}]"},
                  "hypotheses[0].p",
                  "neither a number nor a name"},
+        BadScene{"misspelt_p_name_in_a_set",
+                 {"p.lane_chnge=0.99"},
+                 "p.lane_chnge",
+                 "--set p.lane_chnge=0.99: p.lane_chnge: no hypothesis uses the probability "
+                 "'lane_chnge' (the names the hypotheses use: lane_change)"},
         BadScene{"bad_component",
                  {"ego.bounds=[{component: p_up, min: 0}]"},
                  "ego.bounds[0].component",
