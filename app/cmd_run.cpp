@@ -8,9 +8,9 @@
 #include <fstream>
 #include <iostream>
 
-#include "common/version.hpp"
 #include "app/cli.hpp"
 #include "app/command.hpp"
+#include "common/version.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/scenario_config.hpp"
 #include "sim/sim_error.hpp"
@@ -19,12 +19,38 @@ namespace mhgame::app {
 
 namespace {
 
-// SIGINT handling needs one process-wide flag (a signal handler can reach nothing else); it is
-// only ever set by the handler and read by the episode loop.
+// Signal handling needs process-wide flags (a signal handler can reach nothing else); they are
+// only ever set by the handler and read by the episode loop and this command.
 std::atomic<bool> g_interrupted{false};
-extern "C" void onSigint(int) {
+std::atomic<int> g_signal{0};
+extern "C" void onStopSignal(int sig) {
+  g_signal.store(sig);
   g_interrupted.store(true);
 }
+
+// SIGINT and SIGTERM (a sweep's timeout, a batch scheduler) both end the episode at the next
+// step with its outputs flushed; the previous handlers come back when the run ends.
+class StopSignals {
+ public:
+  StopSignals() {
+    g_interrupted.store(false);
+    g_signal.store(0);
+    int_ = std::signal(SIGINT, onStopSignal);
+    term_ = std::signal(SIGTERM, onStopSignal);
+  }
+  ~StopSignals() {
+    std::signal(SIGINT, int_);
+    std::signal(SIGTERM, term_);
+  }
+  StopSignals(const StopSignals&) = delete;
+  StopSignals& operator=(const StopSignals&) = delete;
+  /// The shell's exit code of a run ended by a signal: 128 + its number (130, 143).
+  static int exitCode() { return 128 + (g_signal.load() ? g_signal.load() : SIGINT); }
+
+ private:
+  void (*int_)(int) = SIG_DFL;
+  void (*term_)(int) = SIG_DFL;
+};
 
 struct RunArgs {
   std::string config;
@@ -45,19 +71,16 @@ int runRunCommand(const RunArgs& a, const CommonOptions& opts) {
     f << "# effective config (after --set overrides), written by mhgame run\n"
       << sim::scenarioToYaml(cfg);
   }
-  g_interrupted.store(false);
-  auto previous = std::signal(SIGINT, onSigint);
   sim::EpisodeResult r;
   try {
+    StopSignals signals;
     r = sim::runEpisode(cfg, seed, a.out, &g_interrupted);
   } catch (const sim::SimError& e) {
-    std::signal(SIGINT, previous);
     std::cerr << "mhgame run: "
               << (e.kind() == sim::SimError::Kind::kInput ? "input error: " : "error: ") << e.what()
               << "\n";
     return e.exitCode();
   }
-  std::signal(SIGINT, previous);
   const auto& m = r.summary["metrics"];
   std::cout << cfg.name << " seed " << seed << " [" << sim::variantName(cfg.planner.variant)
             << "]: " << r.end_reason << (r.message.empty() ? "" : " (" + r.message + ")")
@@ -70,14 +93,14 @@ int runRunCommand(const RunArgs& a, const CommonOptions& opts) {
   if (!a.no_plot) {
     const char* py_env = std::getenv("MHGAME_PYTHON");
     const std::string python = py_env ? py_env : "/usr/bin/python3";
-    const std::string cmd = python + " '" + sourceDir() +
-                            "/scripts/plot_run.py' '" + a.out + "' >'" + a.out + "/plot.log' 2>&1";
+    const std::string cmd = python + " '" + sourceDir() + "/scripts/plot_run.py' '" + a.out +
+                            "' >'" + a.out + "/plot.log' 2>&1";
     if (std::system(cmd.c_str()) != 0)
       spdlog::warn("plot not made; see {}/plot.log (the data files are complete)", a.out);
   }
   std::cout << "outputs in " << a.out << "/ (steps.csv, summary.json, fcd.xml, collisions.xml, "
             << "plot.png)\n";
-  if (r.end_reason == "interrupted") return 130;
+  if (r.end_reason == "interrupted") return StopSignals::exitCode();
   return r.exit_code;
 }
 

@@ -168,6 +168,10 @@ std::string Document::locate(const YAML::Node& node, const std::string& key_path
       return "--set " + assignment;
   }
   if (node && !node.Mark().is_null()) return markString(file_, node.Mark());
+  // A section that is in no file: created by a --set of a key below it (--set foo.bar=1).
+  for (const auto& [path, assignment] : overrides_) {
+    if (path.rfind(key_path + ".", 0) == 0) return "--set " + assignment;
+  }
   return file_;
 }
 

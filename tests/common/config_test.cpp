@@ -280,6 +280,14 @@ TEST(Config, DeepNestingIsAClearError) {
   EXPECT_NE(e2.find("nesting deeper than"), std::string::npos) << e2.substr(0, 200);
 }
 
+TEST(Config, AnUnknownSectionMadeByASetBlamesTheSet) {
+  const std::string e = errorOf([] { parse("title: a\n", {"foo.bar=1"}); });
+  EXPECT_EQ(e.rfind("--set foo.bar=1: foo: unknown key", 0), 0u) << e;
+  // A section written in the file is still located there.
+  const std::string f = errorOf([] { parse("title: a\nfoo: {bar: 1}\n", {"foo.baz=2"}); });
+  EXPECT_EQ(f.rfind("test.yaml:2:1: foo: unknown key", 0), 0u) << f;
+}
+
 TEST(Config, ADirectoryOrADeviceIsNotAConfig) {
   const std::string dir = errorOf([] { load<Root>("/tmp"); });
   EXPECT_NE(dir.find("/tmp: is a directory"), std::string::npos) << dir;

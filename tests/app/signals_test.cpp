@@ -1,0 +1,62 @@
+// `mhgame run` ends on SIGINT and SIGTERM alike: the episode stops at the next step, every
+// output is written whole (summary.json with its end_reason, CSVs that end with a full line),
+// and the exit code is the shell's 128 + the signal's number.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "tests/app/run_binary.hpp"
+
+namespace mhgame::app {
+namespace {
+
+using testing::readFile;
+using testing::ScopedTempDir;
+
+class StopSignal : public ::testing::TestWithParam<int> {};
+
+TEST_P(StopSignal, FlushesOutputsWithEndReasonAndExitCode) {
+  const int sig = GetParam();
+  const ScopedTempDir tmp("signal");
+  const std::string& dir = tmp.path();
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const std::string cfg = std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml";
+    execl(MHGAME_BINARY, MHGAME_BINARY, "run", cfg.c_str(), "--no-plot", "--out", dir.c_str(),
+          "--set", "episode.duration_s=600", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Wait until the episode is under way (steps.csv and replans.csv have rows), then signal it.
+  for (int i = 0; i < 600; ++i) {
+    if (readFile(dir + "/steps.csv").size() > 2000 && readFile(dir + "/replans.csv").size() > 500)
+      break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  kill(pid, sig);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  ASSERT_TRUE(WIFEXITED(status)) << "ended by signal " << WTERMSIG(status);
+  EXPECT_EQ(WEXITSTATUS(status), 128 + sig);
+  auto summary = nlohmann::json::parse(readFile(dir + "/summary.json"), nullptr, false);
+  ASSERT_FALSE(summary.is_discarded());
+  EXPECT_EQ(summary["end_reason"], "interrupted");
+  for (const char* csv : {"/steps.csv", "/replans.csv"}) {
+    const std::string text = readFile(dir + csv);
+    ASSERT_GT(text.size(), 500u) << csv;
+    EXPECT_EQ(text.back(), '\n') << csv << " ends mid-line";
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Signals, StopSignal, ::testing::Values(SIGINT, SIGTERM),
+                         [](const ::testing::TestParamInfo<int>& p) {
+                           return p.param == SIGINT ? "Sigint" : "Sigterm";
+                         });
+
+}  // namespace
+}  // namespace mhgame::app
