@@ -63,12 +63,22 @@ int runSolveCommand(const SolveArgs& a, const CommonOptions& opts) {
       throw config::ConfigError("--compare-p " + a.compare, "p." + name,
                                 "not a probability of this scene (p: " + names + ")");
     }
-    std::vector<std::string> runs;
+    // Every value is checked before the first solve: a bad third value must not cost two.
+    std::vector<SceneConfig> scenes;
     for (const auto& v : values) {
       std::vector<std::string> ov = opts.overrides;
       ov.push_back("p." + name + "=" + v);
-      const SceneConfig c = loadScene(a.config, ov);
-      SolveJob job = runSolve(c);
+      try {
+        scenes.push_back(loadScene(a.config, ov));
+      } catch (const config::ConfigError& e) {
+        throw config::ConfigError("--compare-p " + a.compare, "p." + name,
+                                  "value '" + v + "': " + e.detail());
+      }
+    }
+    std::vector<std::string> runs;
+    for (size_t k = 0; k < values.size(); ++k) {
+      const std::string& v = values[k];
+      SolveJob job = runSolve(scenes[k]);
       const std::string dir = a.out + "/p_" + name + "-" + v;
       writeSolveOutputs(job, dir);
       runs.push_back("p=" + v + "@" + dir + "/trajectory.csv");

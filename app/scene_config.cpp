@@ -239,13 +239,24 @@ void validate(const config::Reader& r, const SceneConfig& c) {
   checkProbabilityNamesUsed(r, c);
 }
 
+// A named probability: strictly inside (0, 1) (a NaN or infinity is not one either).
+struct Probability {
+  std::optional<std::string> operator()(double v) const {
+    if (v > 0.0 && v < 1.0) return std::nullopt;
+    return describe();
+  }
+  std::string describe() const {
+    return "a probability strictly inside (0, 1) (use 0.01 or 0.99 for near-certainty)";
+  }
+};
+
 }  // namespace
 
 template <class V>
 void describe(V& v, SceneConfig& c) {
   v("name", c.name);
   v("description", c.description);
-  v("p", c.p, Range<double>{-1e12, 1e12});
+  v("p", c.p, Probability{});
   v.section("horizon", c.horizon);
   v("integrator", c.integrator,
     OneOf<planner::Integrator>{{{"explicit_euler", planner::Integrator::ExplicitEuler},

@@ -4,6 +4,8 @@
 
 #include <gtest/gtest.h>
 
+#include <filesystem>
+
 #include "tests/app/run_binary.hpp"
 
 namespace mhgame::app {
@@ -115,6 +117,28 @@ TEST(SceneConfig, BadSceneExitsWithCode2AndNamesTheKey) {
   auto r = testing::runMhgame("solve " + paper("passing.yaml") + " --set p.lane_change=1");
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("p.lane_change"), std::string::npos) << r.err;
+}
+
+TEST(SceneConfig, ComparePChecksEveryValueBeforeTheFirstSolve) {
+  const testing::ScopedTempDir tmp("compare-p");
+  auto r = testing::runMhgame("solve " + paper("passing.yaml") +
+                              " --compare-p lane_change=0.5,7 --out " + tmp.path());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("--compare-p lane_change=0.5,7: p.lane_change: value '7': expected a "
+                       "probability strictly inside (0, 1)"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(std::filesystem::exists(tmp.path() + "/p_lane_change-0.5")) << "solved 0.5 first";
+}
+
+TEST(SceneConfig, ANanProbabilityIsNamedAsAProbability) {
+  try {
+    loadScene(paper("passing.yaml"), {"p.lane_change=.nan"});
+    FAIL() << "accepted a NaN probability";
+  } catch (const config::ConfigError& e) {
+    EXPECT_EQ(e.keyPath(), "p.lane_change");
+    EXPECT_NE(std::string(e.what()).find("strictly inside (0, 1)"), std::string::npos) << e.what();
+  }
 }
 
 TEST(SceneConfig, EffectiveConfigRoundTrips) {
