@@ -44,14 +44,15 @@ constexpr int kMaxNesting = 64;
 
 // yaml-cpp keeps both entries of a key written twice in one mapping, and a lookup returns the
 // first: the second would be dropped without a word. Every mapping is checked for that.
-void checkKeys(const YAML::Node& n, const std::string& file, int depth) {
+void checkKeys(const YAML::Node& n, const std::string& file, const std::string& path, int depth) {
   if (depth > kMaxNesting) {
     throw ConfigError(
         markString(file, n.Mark()), "",
         "nesting deeper than " + std::to_string(kMaxNesting) + " levels: not a config file");
   }
   if (n.IsSequence()) {
-    for (const auto& item : n) checkKeys(item, file, depth + 1);
+    for (std::size_t i = 0; i < n.size(); ++i)
+      checkKeys(n[i], file, path + "[" + std::to_string(i) + "]", depth + 1);
     return;
   }
   if (!n.IsMap()) return;
@@ -62,7 +63,7 @@ void checkKeys(const YAML::Node& n, const std::string& file, int depth) {
       const YAML::Mark mark = it->first.Mark();
       for (const auto& [other, first] : seen) {
         if (other == key) {
-          throw ConfigError(markString(file, mark), key,
+          throw ConfigError(markString(file, mark), path.empty() ? key : path + "." + key,
                             "duplicate key: '" + key + "' is also set at line " +
                                 std::to_string(first.line + 1) +
                                 " of the same mapping (write each key once)");
@@ -70,7 +71,8 @@ void checkKeys(const YAML::Node& n, const std::string& file, int depth) {
       }
       seen.emplace_back(key, mark);
     }
-    checkKeys(it->second, file, depth + 1);
+    const std::string sub = it->first.IsScalar() ? it->first.Scalar() : "?";
+    checkKeys(it->second, file, path.empty() ? sub : path + "." + sub, depth + 1);
   }
 }
 
@@ -118,7 +120,7 @@ Document Document::fromString(const std::string& text, const std::string& origin
     throw ConfigError(markString(origin, e.mark), "", "cannot read the YAML: " + e.msg);
   }
   if (!d.root_ || d.root_.IsNull()) d.root_ = YAML::Node(YAML::NodeType::Map);
-  checkKeys(d.root_, origin, 0);
+  checkKeys(d.root_, origin, "", 0);
   return d;
 }
 

@@ -259,13 +259,15 @@ TEST(Config, DuplicateKeyIsAnErrorNamingBothLines) {
   EXPECT_NE(top.find("line 1"), std::string::npos) << top;
   const std::string nested =
       errorOf([] { parse("title: a\nsolver:\n  iterations: 5\n  iterations: 7\n"); });
-  EXPECT_NE(nested.find("test.yaml:4:3"), std::string::npos) << nested;
+  EXPECT_NE(nested.find("test.yaml:4:3: solver.iterations: duplicate key"), std::string::npos)
+      << nested;
   EXPECT_NE(nested.find("line 3"), std::string::npos) << nested;
   const std::string section =
       errorOf([] { parse("title: a\nsolver: {iterations: 5}\nsolver: {tolerance: 1}\n"); });
   EXPECT_NE(section.find("test.yaml:3:1: solver: duplicate key"), std::string::npos) << section;
-  const std::string in_list = errorOf([] { parse("title: a\nitems:\n  - {name: x, name: y}\n"); });
-  EXPECT_NE(in_list.find("duplicate key"), std::string::npos) << in_list;
+  const std::string in_list =
+      errorOf([] { parse("title: a\nitems:\n  - {name: x}\n  - {name: x, name: y}\n"); });
+  EXPECT_NE(in_list.find("items[1].name: duplicate key"), std::string::npos) << in_list;
   // The same key in two different mappings is not a duplicate.
   EXPECT_EQ(errorOf([] { parse("title: a\nitems:\n  - {name: x}\n  - {name: y}\n"); }), "");
 }
