@@ -35,7 +35,7 @@ const char* to_string(SolveStatus status);
 // How each player's stage stationarity treats the other players' stage controls.
 enum class StageEquilibrium {
   Nash,                  // others' stage controls held fixed (paper eq. 7; default)
-  ConstraintPreserving,  // the authors' formulation (solver-notes section 6)
+  ConstraintPreserving,  // the authors' formulation (docs/solver.md, "Stage concepts")
 };
 
 const char* to_string(StageEquilibrium concept_kind);

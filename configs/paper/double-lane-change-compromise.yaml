@@ -2,7 +2,7 @@
 # with both probabilities high, (p.red_fast, p.green_lane_change) = (0.99, 0.99), the ego's speed
 # is a compromise between its speeds when it owns only the red car's avoidance (0.99, 0.01) and
 # only the green car's (0.01, 0.99), and the green car's collision constraint is active.
-# Found by scripts/paper-c-search (README, "Reproducing the paper"): with the authors' numbers
+# Found by scripts/paper-c-search (docs/paper.md, "Example C"): with the authors' numbers
 # the green car's constraint is never active. Changed from them, and only these: the authors'
 # stage concept (constraint_preserving), the green car starts at p_long 4 instead of 10 (closer
 # ahead of the ego), and the ego's longitudinal acceleration weight is 10 instead of 0.1 (with

@@ -2,7 +2,7 @@
 # Three lanes (centres -6, -2, +2). The ego moves from the left lane into the middle lane in front
 # of a red car of uncertain speed (p.red_fast) while a green car in the right lane may also move
 # into the middle lane (p.green_lane_change; its stay-in-lane hypothesis is not modelled).
-# Numbers from the authors' scripts (shared/reference/paper-examples.md), except: the authors ran
+# Numbers from the authors' scripts (docs/paper.md), except: the authors ran
 # T = 100, dt = 0.25 and gave the slow red replica weight 0; the paper says 50 knots and
 # p/(1-p), which we follow (set hypotheses[0].politeness to 0 for the authors' weight).
 name: double-lane-change

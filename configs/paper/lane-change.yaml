@@ -1,6 +1,6 @@
 # Example B of the paper (Fig. 2): the ego changes into the left lane in front of a red car whose
 # speed is uncertain; p.fast is the probability that red is the fast one (desired speed 3, not 2).
-# Numbers from the authors' scripts (shared/reference/paper-examples.md).
+# Numbers from the authors' scripts (docs/paper.md).
 name: lane-change
 description: "Example B: lane change in front of a car of uncertain speed (p = P(red is fast))"
 p:

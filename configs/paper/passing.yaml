@@ -1,7 +1,7 @@
 # Example A of the paper (Fig. 1): passing slow-moving traffic.
 # The red car ahead in the right lane may change into the ego's (left) lane; p.lane_change is the
 # probability of that hypothesis, the stay-in-lane replica has 1 - p. Numbers from the authors'
-# scripts (shared/reference/paper-examples.md). Units are the paper's (speeds of 1 to 3 per s).
+# scripts (docs/paper.md). Units are the paper's (speeds of 1 to 3 per s).
 name: passing
 description: "Example A: the ego passes a red car that may cut in (p = lane-change probability)"
 p:

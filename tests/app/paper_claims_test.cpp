@@ -178,8 +178,8 @@ TEST(PaperB, FinalPositionInterpolatesNonLinearlyUnderConstraintPreserving) {
 
 // Example C: every collision constraint holds. The paper's "compromise" at (0.99, 0.99) does not
 // appear in our solutions: the green car's collision constraint is never active, so the ego's
-// mean speed at (0.99, 0.99) equals its value at (0.99, 0.01) (solver-notes section 7). If this
-// test starts failing, the compromise may have appeared: update README "Reproducing the paper".
+// mean speed at (0.99, 0.99) equals its value at (0.99, 0.01) (docs/paper.md, "Example C"). If
+// this test starts failing, the compromise may have appeared: update docs/paper.md.
 TEST(PaperC, CollisionsHoldAndTheCompromiseDoesNotAppear) {
   std::map<std::string, double> mean_speed;
   for (auto [p1, p2] : {std::pair{"0.99", "0.01"}, {"0.01", "0.99"}, {"0.99", "0.99"}}) {
