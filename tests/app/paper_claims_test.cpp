@@ -1,7 +1,7 @@
 // The paper's claims (Laine et al. 2021, section IV), checked on our solutions of its three
 // examples (configs/paper/*.yaml). These tests state what our solver finds; where a claim of the
-// paper does not hold for our re-implementation, the test states the finding and README.md
-// ("Reproducing the paper") says so with the figures.
+// paper does not hold for our re-implementation, the test states the finding and docs/paper.md
+// says so with the figures.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -158,7 +158,7 @@ TEST(PaperA, StayReplicaIsTheSameForEveryP) {
 // Example B under the authors' concept: the ego's final longitudinal position rises with p, and
 // the interpolation is not linear in p (p = 2/3 near the midpoint, p = 0.5 below it). Our
 // finding: this holds on the returned points, but only p = 0.01 and 0.99 converge under
-// constraint_preserving (0.5 NumericalFailure, 2/3 DualInfeasible); the README reports it.
+// constraint_preserving (0.5 DualInfeasible, 2/3 NoProgress); docs/paper.md reports it.
 TEST(PaperB, FinalPositionInterpolatesNonLinearlyUnderConstraintPreserving) {
   std::map<std::string, double> final_long;
   for (const char* p : {"0.01", "0.5", "0.6667", "0.99"}) {
