@@ -161,7 +161,13 @@ json sceneToJson(const MultiHypothesisScene& s) {
 MultiHypothesisScene sceneFromJson(const json& j) {
   MultiHypothesisScene s;
   s.knots = get<int>(j, "knots", "scene");
+  if (s.knots < 1 || s.knots > 100000)
+    throw std::runtime_error("scene JSON: scene.knots: expected an integer in [1, 100000], got " +
+                             std::to_string(s.knots));
   s.dt = get<double>(j, "dt", "scene");
+  if (!(s.dt > 0.0 && std::isfinite(s.dt)))
+    throw std::runtime_error("scene JSON: scene.dt: expected a finite time step > 0, got " +
+                             std::to_string(s.dt));
   const auto integ = get<std::string>(j, "integrator", "scene");
   if (integ == "explicit_euler")
     s.integrator = Integrator::ExplicitEuler;
@@ -183,7 +189,13 @@ MultiHypothesisScene sceneFromJson(const json& j) {
     OtherAgentSpec o;
     o.agent = get<std::string>(others[k], "agent", op);
     o.car = get<std::string>(others[k], "car", op);
-    if (others[k].contains("p")) o.p = get<double>(others[k], "p", op);
+    if (others[k].contains("p")) {
+      const double p = get<double>(others[k], "p", op);
+      o.p = p;
+      if (!(p > 0.0 && p < 1.0))
+        throw std::runtime_error("scene JSON: " + op + ".p: expected a probability strictly " +
+                                 "inside (0, 1), got " + std::to_string(p));
+    }
     if (others[k].contains("politeness")) o.politeness = get<double>(others[k], "politeness", op);
     o.avoids_ego = get<bool>(others[k], "avoids_ego", op);
     o.spec = agentFromJson(others[k].at("spec"), op + ".spec");

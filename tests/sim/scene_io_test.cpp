@@ -115,5 +115,29 @@ TEST(SceneIo, MalformedScenesNameTheField) {
   EXPECT_THROW(sceneFromJson(j), std::runtime_error);
 }
 
+TEST(SceneIo, OutOfRangeValuesAreInputErrorsNamingTheField) {
+  // A hand-edited scenes.jsonl must not reach the solver as a "solver failure".
+  const auto message = [](nlohmann::json j) -> std::string {
+    try {
+      sceneFromJson(j);
+    } catch (const std::runtime_error& e) {
+      return e.what();
+    }
+    return "";
+  };
+  nlohmann::json j = sceneToJson(everyField());
+  j["dt"] = 0.0;
+  EXPECT_NE(message(j).find("scene.dt"), std::string::npos);
+  j["dt"] = -0.2;
+  EXPECT_NE(message(j).find("scene.dt"), std::string::npos);
+  j = sceneToJson(everyField());
+  j["knots"] = 0;
+  EXPECT_NE(message(j).find("scene.knots"), std::string::npos);
+  j = sceneToJson(everyField());
+  j["others"][0]["p"] = 7.5;
+  EXPECT_NE(message(j).find("scene.others[0].p: expected a probability"), std::string::npos);
+  EXPECT_EQ(message(sceneToJson(everyField())), "");
+}
+
 }  // namespace
 }  // namespace mhgame::sim
