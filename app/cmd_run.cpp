@@ -10,6 +10,7 @@
 
 #include "app/cli.hpp"
 #include "app/command.hpp"
+#include "common/config.hpp"
 #include "common/version.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/scenario_config.hpp"
@@ -59,17 +60,42 @@ struct RunArgs {
   bool no_plot = false;
 };
 
+// What a run writes into its folder. A folder used before keeps none of an earlier run's
+// outputs: a run killed early must not leave the old summary.json beside the new config.yaml.
+const char* const kRunOutputs[] = {"config.yaml",   "summary.json", "steps.csv", "replans.csv",
+                                   "snapshots.csv", "scenes.jsonl", "fcd.xml",   "collisions.xml",
+                                   "sumo.log",      "plot.png",     "plot.log"};
+
+void prepareOutputFolder(const std::string& out) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec || !fs::is_directory(out))
+    throw std::runtime_error("cannot create the output folder " + out +
+                             (ec ? ": " + ec.message() : ": a file of that name exists"));
+  for (const char* name : kRunOutputs) {
+    const fs::path p = fs::path(out) / name;
+    if (!fs::exists(fs::symlink_status(p))) continue;
+    if (fs::is_directory(fs::symlink_status(p)))
+      throw config::ConfigError("--out " + out, "",
+                                p.string() + " is a directory where the run writes a file");
+    fs::remove(p, ec);
+    if (ec)
+      throw std::runtime_error("cannot remove the earlier " + p.string() + ": " + ec.message());
+  }
+}
+
 int runRunCommand(const RunArgs& a, const CommonOptions& opts) {
   sim::ScenarioConfig cfg = sim::loadScenario(a.config, opts.overrides);
   const int seed = a.seed >= 0 ? a.seed : cfg.sumo.seed;
   cfg.sumo.seed = seed;
+  prepareOutputFolder(a.out);
   {
-    std::error_code ec;
-    std::filesystem::create_directories(a.out, ec);
     std::ofstream f(a.out + "/config.yaml");
-    if (!f) throw std::runtime_error("cannot write " + a.out + "/config.yaml");
     f << "# effective config (after --set overrides), written by mhgame run\n"
       << sim::scenarioToYaml(cfg);
+    f.close();
+    if (!f) throw std::runtime_error("cannot write " + a.out + "/config.yaml");
   }
   sim::EpisodeResult r;
   try {

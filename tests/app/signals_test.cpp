@@ -7,6 +7,8 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <thread>
 
@@ -57,6 +59,29 @@ INSTANTIATE_TEST_SUITE_P(Signals, StopSignal, ::testing::Values(SIGINT, SIGTERM)
                          [](const ::testing::TestParamInfo<int>& p) {
                            return p.param == SIGINT ? "Sigint" : "Sigterm";
                          });
+
+TEST(RunOutputs, AReusedFolderKeepsNoOutputOfAnEarlierRun) {
+  const ScopedTempDir tmp("reused-out");
+  const std::string& dir = tmp.path();
+  for (const char* f : {"/summary.json", "/steps.csv", "/plot.png"})
+    std::ofstream(dir + f) << "stale";
+  // A run that ends before its first step (the network does not exist).
+  const auto r = testing::runMhgame("run " + std::string(MHGAME_SOURCE_DIR) +
+                                    "/configs/sumo/highway.yaml --no-plot --out " + dir +
+                                    " --set sumo.network=missing.net.xml");
+  EXPECT_NE(r.code, 0);
+  for (const char* f : {"/summary.json", "/steps.csv", "/plot.png"})
+    EXPECT_EQ(readFile(dir + f).find("stale"), std::string::npos) << f << " is the earlier run's";
+}
+
+TEST(RunOutputs, ADirectoryWhereAnOutputGoesIsAnErrorNamingIt) {
+  const ScopedTempDir tmp("dir-out");
+  std::filesystem::create_directories(tmp.path() + "/summary.json/x");
+  const auto r = testing::runMhgame("run " + std::string(MHGAME_SOURCE_DIR) +
+                                    "/configs/sumo/highway.yaml --no-plot --out " + tmp.path());
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find(tmp.path() + "/summary.json is a directory"), std::string::npos) << r.err;
+}
 
 }  // namespace
 }  // namespace mhgame::app
