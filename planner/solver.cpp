@@ -1,4 +1,6 @@
-// SQP + active-set solver for constrained feedback Nash games (see solver.hpp).
+// SQP outer loop of the constrained feedback Nash game solver (solver.hpp): construction,
+// initial guess, linearisation and quadraticisation, measures, stopping tests and the line
+// search. The active-set method for one linearisation is in active_set.cpp.
 #include "planner/solver.hpp"
 
 #include <algorithm>
@@ -6,31 +8,18 @@
 #include <cmath>
 #include <limits>
 #include <utility>
-#ifdef MHGAME_SOLVER_TRACE
-#include <cstdio>
-#include <cstdlib>
-#include <typeinfo>
-#endif
+
+#include "planner/solver_trace.hpp"
 
 namespace mhgame::planner {
 
 namespace {
-double now_seconds() {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+}  // namespace
+
+double GameSolver::now_seconds() {
   return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
 }
-constexpr double kInf = std::numeric_limits<double>::infinity();
-#ifdef MHGAME_SOLVER_TRACE
-// With MHGAME_TRACE_W set: the knots of each constraint in the working set, one line each.
-void trace_working_set(const std::vector<std::vector<char>>& W) {
-  for (size_t c = 0; c < W.size(); ++c) {
-    std::fprintf(stderr, "    W c%zu:", c);
-    for (size_t t = 0; t < W[c].size(); ++t)
-      if (W[c][t]) std::fprintf(stderr, " %zu", t);
-    std::fprintf(stderr, "\n");
-  }
-}
-#endif
-}  // namespace
 
 void SolverOptions::validate() const {
   auto bad = [](const char* what) { throw InvalidProblem(std::string("SolverOptions: ") + what); };
@@ -319,15 +308,6 @@ void GameSolver::build_rows(const GameProblem& p) {
   }
 }
 
-double GameSolver::lin_value(Index c, Index t, const std::vector<Vector>& dx,
-                             const std::vector<Vector>& du) const {
-  const auto cs = static_cast<size_t>(c);
-  const auto ts = static_cast<size_t>(t);
-  double v = gval_[cs](t) + Gx_[cs].col(t).dot(dx[ts]);
-  if (t < T_) v += Gu_[cs].col(t).dot(du[ts]);
-  return v;
-}
-
 double GameSolver::violation(const GameProblem& p, const std::vector<Vector>& xs,
                              const std::vector<Vector>& us, double* l1) const {
   double vmax = 0.0, vsum = 0.0;
@@ -343,428 +323,6 @@ double GameSolver::violation(const GameProblem& p, const std::vector<Vector>& xs
   }
   if (l1) *l1 = vsum;
   return vmax;
-}
-
-std::uint64_t GameSolver::working_set_hash() const {
-  std::uint64_t h = 1469598103934665603ull;
-  for (const auto& w : W_)
-    for (char b : w) {
-      h ^= static_cast<std::uint64_t>(b + 1);
-      h *= 1099511628211ull;
-    }
-  return h;
-}
-
-template <class F>
-void GameSolver::for_each_free_inequality(const GameProblem& p, F&& f) const {
-  for (Index c = 0; c < C_; ++c) {
-    const auto cs = static_cast<size_t>(c);
-    const Constraint& con = p.constraints[cs];
-    if (con.kind != ConstraintKind::Inequality) continue;
-    for (Index t = con.first_knot; t <= con.last(T_); ++t) {
-      const auto ts = static_cast<size_t>(t);
-      if (!W_[cs][ts] && !blocked_[cs][ts]) f(c, t);
-    }
-  }
-}
-
-template <class F>
-void GameSolver::for_each_working_inequality(const GameProblem& p, const LqSolution& s,
-                                             F&& f) const {
-  for (Index i = 0; i < N_; ++i) {
-    const auto is = static_cast<size_t>(i);
-    for (Index t = 0; t <= T_; ++t) {
-      const auto ts = static_cast<size_t>(t);
-      for (Index r = 0; r < lq_.nrows[is][ts]; ++r) {
-        const Index c = row_con_[is][ts][static_cast<size_t>(r)];
-        if (p.constraints[static_cast<size_t>(c)].kind == ConstraintKind::Inequality)
-          f(c, t, s.mu[is](r, t));
-      }
-    }
-  }
-}
-
-// Returns max(0, -min mu) over working-set inequalities of an LQ solution; (worst_c, worst_t)
-// is the most negative one that may still be dropped (not marked "kept"), or -1.
-double GameSolver::dual_violation(const GameProblem& p, const LqSolution& s, Index* worst_c,
-                                  Index* worst_t) const {
-  double worst = 0.0, worst_droppable = 0.0;
-  if (worst_c) *worst_c = -1;
-  for_each_working_inequality(p, s, [&](Index c, Index t, double m) {
-    worst = std::max(worst, -m);
-    if (W_[static_cast<size_t>(c)][static_cast<size_t>(t)] == 1 && -m > worst_droppable) {
-      worst_droppable = -m;
-      if (worst_c) *worst_c = c;
-      if (worst_t) *worst_t = t;
-    }
-  });
-  return worst;
-}
-
-template <class F>
-void GameSolver::for_each_violated_row(const GameProblem& p, PrimalDualAdds rule, F&& f) const {
-  const double tol = opt_.lq.feasibility_tol;
-  if (rule == PrimalDualAdds::AllViolated) {
-    for_each_free_inequality(p, [&](Index c, Index t) {
-      if (lin_value(c, t, sol_.x, sol_.u) < -tol) f(c, t);
-    });
-    return;
-  }
-  for (Index c = 0; c < C_; ++c) {
-    const auto cs = static_cast<size_t>(c);
-    const Constraint& con = p.constraints[cs];
-    if (con.kind != ConstraintKind::Inequality) continue;
-    Index worst_t = -1;  // the most violated knot of the current run
-    double worst_v = 0.0;
-    auto end_run = [&]() {
-      if (worst_t >= 0) f(c, worst_t);
-      worst_t = -1;
-    };
-    for (Index t = con.first_knot; t <= con.last(T_); ++t) {
-      const auto ts = static_cast<size_t>(t);
-      const double v = W_[cs][ts] || blocked_[cs][ts] ? 0.0 : lin_value(c, t, sol_.x, sol_.u);
-      if (v >= -tol) {
-        end_run();
-      } else if (Gx_[cs].col(t).cwiseAbs().maxCoeff() == 0.0) {
-        end_run();
-        f(c, t);  // no state part: its knots are not coupled
-      } else if (worst_t < 0 || v < worst_v) {
-        worst_t = t;
-        worst_v = v;
-      }
-    }
-    end_run();
-  }
-}
-
-void GameSolver::recover_working_owners(const GameProblem& p) {
-  // The owners of the inequality rows build_rows put in the LQ game: those in the working set.
-  std::fill(recover_mask_.begin(), recover_mask_.end(), 0);
-  for (Index c = 0; c < C_; ++c) {
-    const auto cs = static_cast<size_t>(c);
-    const Constraint& con = p.constraints[cs];
-    if (con.kind != ConstraintKind::Inequality) continue;
-    char& owns = recover_mask_[static_cast<size_t>(con.owner)];
-    for (Index t = con.first_knot; t <= con.last(T_) && !owns; ++t)
-      owns = W_[cs][static_cast<size_t>(t)] ? 1 : 0;
-  }
-  add_recovery_time(lqs_.recover(lq_, sol_, &recover_mask_));
-}
-
-void GameSolver::add_recovery_time(double seconds) {
-  stats_.time_lq += seconds;
-  stats_.time_lq_multipliers += seconds;
-}
-
-SolveStatus GameSolver::active_set(const GameProblem& p, std::string& msg) {
-  const SolveStatus st = active_set_steps(p, msg);
-  // Every player's multipliers for the outer iteration (a no-op for a failed LQ solution).
-  add_recovery_time(lqs_.recover(lq_, sol_));
-  return st;
-}
-
-SolveStatus GameSolver::active_set_steps(const GameProblem& p, std::string& msg) {
-  // Within one active-set run the LQ game changes only in its working-set rows: after the
-  // first LQ solve, the backward pass restarts at the last knot whose rows changed.
-  bool lq_fresh = true;
-  // The multipliers are recovered only where they are used (LqRecovery::Deferred): those of
-  // the players with working-set inequality rows after a primal-dual update's solve or a full
-  // step, every player's when the active set ends (active_set).
-  auto solve_lq = [&]() {
-    const LqStatus st =
-        lq_fresh ? lqs_.solve(lq_, opt_.stage_equilibrium, opt_.lq, sol_, LqRecovery::Deferred)
-                 : lqs_.resolve(lq_, opt_.stage_equilibrium, opt_.lq, sol_, LqRecovery::Deferred);
-    lq_fresh = false;
-    stats_.lq_stages += lqs_.last_stages_computed();
-    stats_.time_lq_multipliers += lqs_.last_phase_times().multipliers;
-    return st;
-  };
-  for (auto& b : blocked_) std::fill(b.begin(), b.end(), 0);
-  hashes_.clear();
-  added_.clear();
-  for (auto& v : dx_) v.setZero();
-  for (auto& v : du_) v.setZero();
-  // Is the current point (step zero) feasible for the linearised problem?
-  bool cur_feasible = lq_.x0.cwiseAbs().maxCoeff() == 0.0;
-  for (Index t = 0; cur_feasible && t < T_; ++t)
-    cur_feasible = lq_.c[static_cast<size_t>(t)].cwiseAbs().maxCoeff() <= 1e-12;
-  for (Index c = 0; cur_feasible && c < C_; ++c) {
-    const Constraint& con = p.constraints[static_cast<size_t>(c)];
-    if (con.kind != ConstraintKind::Inequality) continue;
-    for (Index t = con.first_knot; t <= con.last(T_); ++t)
-      if (gval_[static_cast<size_t>(c)](t) < -opt_.lq.feasibility_tol) cur_feasible = false;
-  }
-  double best_dual = kInf;
-  bool have_prev = false;
-  bool batch = opt_.batch_drops;
-  Index last_drop_c = -1, last_drop_t = -1;
-  const double tol_lin = 1e-10;
-  bool singular_bisect = false;  // halving a phase-1 batch that made the stage system singular
-  Index phase1_exclusions = 0;
-  // Phase-1 batch size: all violated rows until a batch has to be halved; then twice the part
-  // that was taken (1 after a row is excluded), doubling after each batch taken whole. Rows
-  // that one batch could not take usually cannot be taken by the next one either (the same
-  // constraint at the next knots), and halving from the full set each time costs log2(batch)
-  // LQ solves per row taken or excluded.
-  constexpr Index kAllRows = std::numeric_limits<Index>::max();
-  Index phase1_batch = kAllRows;
-  bool phase1_halved = false;
-  constexpr double kBisectPivot = 1e-10;
-  // Primal-dual phase (optional): W <- {working inequalities with mu >= 0} U {violated ones},
-  // until the working set repeats; a repeat that is not a fixed point hands over to the
-  // primal (ratio-test) method below.
-  if (opt_.primal_dual_iterations > 0) {
-    for (Index it = 0; it < opt_.primal_dual_iterations; ++it) {
-      if (lq_cap_reached(msg)) return SolveStatus::MaxIterations;
-      build_rows(p);
-      const double t0 = now_seconds();
-      const LqStatus st = solve_lq();
-      stats_.time_lq += now_seconds() - t0;
-      ++stats_.lq_solves;
-      stats_.regularised_stages += sol_.regularised_stages;
-      stats_.max_regularisation = std::max(stats_.max_regularisation, sol_.max_regularisation);
-#ifdef MHGAME_SOLVER_TRACE
-      {
-        Index nw = 0;
-        for (auto& w : W_)
-          for (char b : w) nw += b ? 1 : 0;
-        std::fprintf(stderr, "  pdas it %ld: |W| %ld status %d pivot %.1e\n", static_cast<long>(it),
-                     static_cast<long>(nw), static_cast<int>(st), sol_.min_pivot_ratio);
-        if (std::getenv("MHGAME_TRACE_W")) trace_working_set(W_);
-      }
-#endif
-      if (st != LqStatus::Ok) break;
-      recover_working_owners(p);
-      Index changes = 0;
-      for_each_working_inequality(p, sol_, [&](Index c, Index t, double mu) {
-        if (mu < -opt_.tol_dual) {
-          W_[static_cast<size_t>(c)][static_cast<size_t>(t)] = 0;
-          ++changes;
-        }
-      });
-      for_each_violated_row(p, opt_.primal_dual_adds, [&](Index c, Index t) {
-        W_[static_cast<size_t>(c)][static_cast<size_t>(t)] = 1;
-        ++changes;
-      });
-      if (changes == 0) {
-        for (Index t = 0; t <= T_; ++t) {
-          dx_[static_cast<size_t>(t)] = sol_.x[static_cast<size_t>(t)];
-          if (t < T_) du_[static_cast<size_t>(t)] = sol_.u[static_cast<size_t>(t)];
-        }
-        return SolveStatus::Converged;
-      }
-      const std::uint64_t h = working_set_hash();
-      if (std::find(hashes_.begin(), hashes_.end(), h) != hashes_.end()) break;
-      if (hashes_.size() < hashes_.capacity()) hashes_.push_back(h);
-    }
-    hashes_.clear();
-  }
-  for (Index it = 0; it < opt_.max_active_set_iterations; ++it) {
-    if (lq_cap_reached(msg)) return SolveStatus::MaxIterations;
-    if (time_exceeded()) {
-      msg = "time budget exceeded in the active set";
-      return SolveStatus::TimeBudgetExceeded;
-    }
-    build_rows(p);
-    const double t0 = now_seconds();
-    LqStatus st = solve_lq();
-    // While a batch is being halved because it made the stage system singular, a part that
-    // is barely regular (pivot ratio below kBisectPivot) counts as singular too: accepting it
-    // would accept a near-singular working set with huge multipliers.
-    if (st == LqStatus::Ok && singular_bisect && !added_.empty() &&
-        sol_.min_pivot_ratio < kBisectPivot)
-      st = LqStatus::Singular;
-#ifdef MHGAME_SOLVER_TRACE
-    {
-      Index nw = 0;
-      for (auto& w : W_)
-        for (char b : w) nw += b;
-      std::fprintf(stderr,
-                   "  as it %ld: |W| %ld status %d (stage %ld player %ld) pivot %.1e feas %d\n",
-                   static_cast<long>(it), static_cast<long>(nw), static_cast<int>(st),
-                   static_cast<long>(sol_.failed_stage), static_cast<long>(sol_.failed_player),
-                   sol_.min_pivot_ratio, cur_feasible ? 1 : 0);
-      if (st != LqStatus::Ok && std::getenv("MHGAME_TRACE_W")) trace_working_set(W_);
-    }
-#endif
-    stats_.time_lq += now_seconds() - t0;
-    ++stats_.lq_solves;
-    stats_.regularised_stages += sol_.regularised_stages;
-    stats_.max_regularisation = std::max(stats_.max_regularisation, sol_.max_regularisation);
-    if (st != LqStatus::Ok) {
-      if (added_.size() > 1 && have_prev &&
-          (st == LqStatus::Infeasible ||
-           (opt_.bisect_singular_batches && st == LqStatus::Singular))) {
-        if (st == LqStatus::Singular) singular_bisect = true;
-        // A batch of violated rows (phase 1, most violated first) made the linearised
-        // constraints inconsistent (or, with bisect_singular_batches, the stage system
-        // singular): retry with its more violated half; the rest may come back in a later
-        // batch. A single row that fails, or a singular batch without the option, is excluded
-        // below.
-        const size_t keep = added_.size() / 2;
-        phase1_halved = !cur_feasible;
-        for (size_t j = keep; j < added_.size(); ++j)
-          W_[static_cast<size_t>(added_[j].first)][static_cast<size_t>(added_[j].second)] = 0;
-        added_.resize(keep);
-        continue;
-      }
-      if (!added_.empty() && have_prev) {
-        // The blocking constraint made the working set infeasible / singular: exclude it
-        // for this outer iteration and continue from the previous LQ solution.
-        for (const auto& a : added_) {
-          W_[static_cast<size_t>(a.first)][static_cast<size_t>(a.second)] = 0;
-          blocked_[static_cast<size_t>(a.first)][static_cast<size_t>(a.second)] = 1;
-#ifdef MHGAME_SOLVER_TRACE
-          std::fprintf(stderr, "    excluded c %ld t %ld (phase 1: %d) value %.3e\n",
-                       static_cast<long>(a.first), static_cast<long>(a.second),
-                       cur_feasible ? 0 : 1, lin_value(a.first, a.second, dx_, du_));
-#endif
-        }
-        added_.clear();
-        singular_bisect = false;
-        sol_ = prev_sol_;  // back to the last good solution, which stays the one to restore
-        build_rows(p);     // row maps of the restored working set
-        if (!cur_feasible) {
-          phase1_batch = 1;
-          phase1_halved = false;
-        }
-        if (!cur_feasible && opt_.max_phase1_exclusions > 0 &&
-            ++phase1_exclusions >= opt_.max_phase1_exclusions) {
-          msg = "phase 1 excluded " + std::to_string(phase1_exclusions) +
-                " violated rows the linearised constraints cannot take (max_phase1_exclusions)";
-          return SolveStatus::Infeasible;
-        }
-      } else if (last_drop_c >= 0 && have_prev) {
-        // Dropping that constraint made the working set singular / inconsistent: keep it
-        // (it will not be dropped again in this outer iteration) and restore the solution.
-        W_[static_cast<size_t>(last_drop_c)][static_cast<size_t>(last_drop_t)] = 2;
-        last_drop_c = -1;
-        sol_ = prev_sol_;
-        build_rows(p);
-      } else {
-        bool any = false;
-        for (auto& w : W_)
-          for (char& b : w) {
-            any = any || b;
-            b = 0;
-          }
-        if (it == 0 && any) continue;  // a stale warm working set: start again from empty
-        msg = st == LqStatus::Infeasible
-                  ? "linearised constraints of the working set are inconsistent"
-                  : "singular stage system";
-        return st == LqStatus::Infeasible ? SolveStatus::Infeasible : SolveStatus::NumericalFailure;
-      }
-    } else {
-      if (!cur_feasible && !added_.empty()) {
-        const Index taken = static_cast<Index>(added_.size());
-        if (phase1_halved)
-          phase1_batch = 2 * taken;
-        else if (phase1_batch != kAllRows)
-          phase1_batch = std::min(2 * phase1_batch, kAllRows / 4);
-        phase1_halved = false;
-      }
-      added_.clear();
-      singular_bisect = false;
-      prev_sol_ = sol_;
-      have_prev = true;
-    }
-    if (cur_feasible) {
-      // Ratio test from the current point toward the new solution.
-      double alpha = 1.0;
-      Index bc = -1, bt = -1;
-      for_each_free_inequality(p, [&](Index c, Index t) {
-        const double vn = lin_value(c, t, sol_.x, sol_.u);
-        if (vn >= -tol_lin) return;
-        const double vc = std::max(0.0, lin_value(c, t, dx_, du_));
-        const double a = vc / (vc - vn);
-        if (a < alpha) {
-          alpha = a;
-          bc = c;
-          bt = t;
-        }
-      });
-      for (Index t = 0; t <= T_; ++t) {
-        const auto ts = static_cast<size_t>(t);
-        dx_[ts] += alpha * (sol_.x[ts] - dx_[ts]);
-        if (t < T_) du_[ts] += alpha * (sol_.u[ts] - du_[ts]);
-      }
-      if (bc >= 0) {
-        // Re-blocked at once by the constraint just dropped: keep it in the working set.
-        const bool keep = bc == last_drop_c && bt == last_drop_t && alpha <= 1e-12;
-        W_[static_cast<size_t>(bc)][static_cast<size_t>(bt)] = keep ? 2 : 1;
-        added_.push_back({bc, bt});
-        last_drop_c = -1;
-        continue;
-      }
-      last_drop_c = -1;
-    } else {
-      for (Index t = 0; t <= T_; ++t) {
-        const auto ts = static_cast<size_t>(t);
-        dx_[ts] = sol_.x[ts];
-        if (t < T_) du_[ts] = sol_.u[ts];
-      }
-      // Phase 1: add every violated inequality at once (the worst knot per run instead: 159
-      // failed solves against 132 on highway seeds 1-20's recorded scenes).
-      for_each_violated_row(p, PrimalDualAdds::AllViolated, [&](Index c, Index t) {
-        W_[static_cast<size_t>(c)][static_cast<size_t>(t)] = 1;
-        added_.push_back({c, t});
-      });
-      if (!added_.empty()) {
-        std::sort(added_.begin(), added_.end(), [&](const auto& a, const auto& b) {
-          return lin_value(a.first, a.second, dx_, du_) < lin_value(b.first, b.second, dx_, du_);
-        });
-        if (static_cast<Index>(added_.size()) > phase1_batch) {
-          for (size_t j = static_cast<size_t>(phase1_batch); j < added_.size(); ++j)
-            W_[static_cast<size_t>(added_[j].first)][static_cast<size_t>(added_[j].second)] = 0;
-          added_.resize(static_cast<size_t>(phase1_batch));
-        }
-        continue;
-      }
-      cur_feasible = true;
-    }
-    // Full step taken with no blocking constraint: check the multipliers.
-    recover_working_owners(p);
-    Index wc = -1, wt = -1;
-    const double dv = dual_violation(p, sol_, &wc, &wt);
-#ifdef MHGAME_SOLVER_TRACE
-    std::fprintf(stderr, "    dual violation %.3e at c %ld t %ld\n", dv, static_cast<long>(wc),
-                 static_cast<long>(wt));
-#endif
-    if (dv <= opt_.tol_dual) return SolveStatus::Converged;
-    if (dv < best_dual) {
-      best_dual = dv;
-      best_sol_ = sol_;
-      for (size_t c = 0; c < W_.size(); ++c) W_best_[c] = W_[c];
-    }
-    const std::uint64_t h = working_set_hash();
-    const bool seen = std::find(hashes_.begin(), hashes_.end(), h) != hashes_.end();
-    if (seen && batch) {
-      batch = false;  // batch drops cycled: continue with single drops
-      hashes_.clear();
-    }
-    if ((seen && !batch && !hashes_.empty()) || wc < 0) {
-      std::swap(sol_, best_sol_);
-      for (size_t c = 0; c < W_.size(); ++c) W_[c] = W_best_[c];
-      build_rows(p);
-      stats_.dual_violation = best_dual;
-      msg = "active set cycles: no working set with non-negative multipliers";
-      return SolveStatus::DualInfeasible;
-    }
-    if (hashes_.size() < hashes_.capacity()) hashes_.push_back(h);
-    if (batch) {
-      // Drop every (droppable) working-set inequality with a negative multiplier.
-      for_each_working_inequality(p, sol_, [&](Index c, Index t, double mu) {
-        char& w = W_[static_cast<size_t>(c)][static_cast<size_t>(t)];
-        if (w == 1 && mu < -opt_.tol_dual) w = 0;
-      });
-    } else {
-      W_[static_cast<size_t>(wc)][static_cast<size_t>(wt)] = 0;
-    }
-    last_drop_c = batch ? -1 : wc;
-    last_drop_t = wt;
-  }
-  msg = "active-set iteration cap reached";
-  return SolveStatus::MaxIterations;
 }
 
 void GameSolver::rollout(const GameProblem& p, double alpha) {
@@ -852,33 +410,34 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
   stats_ = SolveStats{};
   r.message.clear();
   initialise(p, warm);
-#ifdef MHGAME_SOLVER_TRACE
+  if (trace_) trace_constraints(p);
+  r.status = outer_loop(p, r.message);
+  stats_.time_total = now_seconds() - t_start_;
+  write_result(p, r);
+}
+
+void GameSolver::trace_constraints(const GameProblem& p) const {
   for (Index c = 0; c < C_; ++c) {
     const Constraint& con = p.constraints[static_cast<size_t>(c)];
-    std::fprintf(stderr, "  con %ld: owner %ld %s %s knots %ld-%ld g0 %.4f\n", static_cast<long>(c),
-                 static_cast<long>(con.owner), typeid(*con.function).name(),
-                 con.kind == ConstraintKind::Equality ? "eq" : "ineq",
-                 static_cast<long>(con.first_knot), static_cast<long>(con.last(T_)),
-                 con.function->value(p.x0, Vector::Zero(nu_)) + con.offset(0));
+    trace_->on_constraint(
+        {c, con, con.last(T_), con.function->value(p.x0, Vector::Zero(nu_)) + con.offset(0)});
   }
-#endif
+}
+
+// One outer iteration: linearise the dynamics and constraints at the iterate and quadraticise
+// the players' Lagrangians (evaluate_derivatives), solve the LQ subproblem with the active set,
+// take its multipliers and measure the KKT conditions, test for a stop, then a line search
+// along the LQ step's feedback rollout.
+SolveStatus GameSolver::outer_loop(const GameProblem& p, std::string& msg) {
   SolveStatus status = SolveStatus::MaxIterations;
-  std::string& msg = r.message;
-  bool done = false;
-  Index dual_infeasible_run = 0;
-  double step_cap = opt_.max_step;  // this outer step's cap (SolverOptions::max_step_growth)
-  // SolverOptions::max_stalled_iterations: the step length at the first feasible iterate of
-  // the present run without progress (< 0: none), that iterate's number, and the length of
-  // the steps taken since.
-  double stall_step = -1.0, stall_travel = 0.0;
-  Index stall_iter = 0;
-  for (Index iter = 0; iter < opt_.max_outer_iterations && !done; ++iter) {
+  outer_ = OuterLoop{};
+  outer_.step_cap = opt_.max_step;
+  for (Index iter = 0; iter < opt_.max_outer_iterations; ++iter) {
+    outer_.iteration = iter;
     stats_.outer_iterations = iter + 1;
     if (time_exceeded()) {
-      status = SolveStatus::TimeBudgetExceeded;
       msg = "time budget exceeded";
-      done = true;
-      break;
+      return SolveStatus::TimeBudgetExceeded;
     }
     const double td = now_seconds();
     evaluate_derivatives(p);
@@ -886,142 +445,141 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
     const SolveStatus as = active_set(p, msg);
     const bool dual_infeasible = as == SolveStatus::DualInfeasible;
     if (as != SolveStatus::Converged && !dual_infeasible) {
-      status = as;
       measure(p);
-      done = true;
-      break;
+      return as;
     }
     const double dv = stats_.dual_violation;  // of the best working set, if cycling
     take_multipliers(p);
     measure(p);
-#ifdef MHGAME_SOLVER_TRACE
-    std::fprintf(stderr,
-                 "outer %ld: as %s step %.3e feas %.3e compl %.3e dual %.3e (cyc %.3e) lq %ld "
-                 "active %ld reg %.2e\n",
-                 static_cast<long>(iter), to_string(as), stats_.stationarity, stats_.feasibility,
-                 stats_.complementarity, stats_.dual_violation, dv,
-                 static_cast<long>(stats_.lq_solves), static_cast<long>(stats_.active_constraints),
-                 sol_.max_regularisation);
-#endif
-    if (dual_infeasible) {
-      // No dual-feasible working set for this linearisation: continue from its best point;
-      // if the step vanishes here, the point is stationary with negative multipliers.
-      stats_.dual_violation = std::max(stats_.dual_violation, dv);
-      stats_.kkt_residual = std::max(stats_.kkt_residual, dv);
-      status = SolveStatus::DualInfeasible;
-      ++dual_infeasible_run;
-      if (stats_.stationarity <= opt_.tol_step ||
-          dual_infeasible_run >= opt_.max_dual_infeasible_iterations) {
-        msg = stats_.stationarity <= opt_.tol_step
-                  ? "stationary point without a dual-feasible working set"
-                  : "active set cycled in consecutive outer iterations (no dual-feasible working "
-                    "set)";
-        done = true;
-        break;
-      }
-    } else {
-      dual_infeasible_run = 0;
-      status = SolveStatus::MaxIterations;
-      msg.clear();
-    }
-    if (!dual_infeasible && stats_.stationarity <= opt_.tol_step &&
-        stats_.feasibility > opt_.tol_feasibility) {
-      // A zero step that leaves constraints violated: the working set that the active set could
-      // form (some rows were excluded as inconsistent) cannot satisfy them.
-      status = SolveStatus::Infeasible;
-      msg = "stationary but infeasible: the linearised constraints cannot all hold";
-      done = true;
-      break;
-    }
-    if (!dual_infeasible && stats_.stationarity <= opt_.tol_step &&
-        stats_.feasibility <= opt_.tol_feasibility &&
-        stats_.complementarity <= opt_.tol_complementarity &&
-        stats_.dual_violation <= opt_.tol_dual &&
-        (opt_.stage_equilibrium != StageEquilibrium::Nash || stats_.lq_residual <= opt_.tol_step)) {
-      status = SolveStatus::Converged;
-      done = true;
-      break;
-    }
-    if (opt_.max_stalled_iterations > 0) {
-      if (stats_.feasibility > opt_.tol_feasibility) {
-        stall_step = -1.0;
-      } else if (stall_step < 0.0 ||
-                 stats_.stationarity <=
-                     std::max(0.5 * stall_step, stall_step - 0.5 * stall_travel)) {
-        stall_step = stats_.stationarity;
-        stall_travel = 0.0;
-        stall_iter = iter;
-      } else if (iter - stall_iter >= opt_.max_stalled_iterations) {
-        if (!dual_infeasible) status = SolveStatus::NoProgress;
-        msg = "no progress: " + std::to_string(iter - stall_iter) +
-              " outer iterations from feasible iterates shortened the LQ step by neither half " +
-              "its length nor half the length travelled (max_stalled_iterations)";
-        if (dual_infeasible) msg += "; the last active set cycled (no dual-feasible working set)";
-        done = true;
-        break;
-      }
-    }
-    // Backtracking line search on the l1 constraint violation.
-    double phi0 = 0.0;
-    violation(p, xbar_, ubar_, &phi0);
-    // Without sufficient decrease for any trial step, take the trial with the least
-    // violation (the largest such step on ties).
-    double alpha = 1.0;
-    const bool capped = step_cap > 0 && stats_.stationarity > step_cap;
-    if (capped) alpha = step_cap / stats_.stationarity;  // optional step-length cap
-    const double alpha_first = alpha;
-    double best_alpha = alpha, best_phi = kInf;
-    bool accepted = false;
-    double phi_first = kInf;  // the violation after the first trial (the whole capped step)
-    for (Index ls = 0; ls < opt_.max_line_search_steps; ++ls) {
-      rollout(p, alpha);
-      double phi = 0.0;
-      const double vmax = violation(p, xtrial_, utrial_, &phi);
-      if (ls == 0) phi_first = phi;
-      if (phi <= (1.0 - 1e-4 * alpha) * phi0 || vmax <= opt_.tol_feasibility) {
-        accepted = true;
-        break;
-      }
-      if (phi < best_phi * (1.0 - 1e-12)) {
-        best_phi = phi;
-        best_alpha = alpha;
-      }
-      alpha *= 0.5;
-    }
-    if (!accepted) {
-      alpha = best_alpha;
-      rollout(p, alpha);
-    }
-    stats_.min_step_length = std::min(stats_.min_step_length, alpha);
-    stall_travel += alpha * stats_.stationarity;
-    // Trust-region update of the cap (SolverOptions::max_step_growth): it grows after a capped
-    // step, taken whole from a dual-feasible working set, that removed at least 3/4 of the
-    // violation the linearisation predicted it to (alpha phi0: the working set's rows are
-    // linear in the step); otherwise it is max_step again. A feasible point (phi0 = 0) gives
-    // no such evidence.
-    const bool predicted = capped && !dual_infeasible && alpha == alpha_first &&
-                           phi0 > opt_.tol_feasibility && phi0 - phi_first >= 0.75 * alpha * phi0;
-    step_cap = predicted ? step_cap * opt_.max_step_growth : opt_.max_step;
-#ifdef MHGAME_SOLVER_TRACE
-    std::fprintf(stderr, "  line search: phi0 %.3e alpha %.3e accepted %d\n", phi0, alpha,
-                 accepted ? 1 : 0);
-#endif
+    if (trace_) trace_->on_outer_iteration({iter, as, stats_, dv, sol_.max_regularisation});
+    if (stop_after_iterate(dual_infeasible, dv, status, msg)) return status;
+    line_search(p, dual_infeasible);
     std::swap(xbar_, xtrial_);
     std::swap(ubar_, utrial_);
   }
-  if (!done) {
-    if (status != SolveStatus::DualInfeasible) {
-      status = SolveStatus::MaxIterations;
-      msg = "outer-iteration cap reached";
-    } else {
-      msg = "outer-iteration cap reached; last active set cycled (no dual-feasible working set)";
-    }
-    // Report the KKT measures of the final point with the last LQ step.
-    stats_.feasibility = violation(p, xbar_, ubar_, nullptr);
+  if (status != SolveStatus::DualInfeasible) {
+    status = SolveStatus::MaxIterations;
+    msg = "outer-iteration cap reached";
+  } else {
+    msg = "outer-iteration cap reached; last active set cycled (no dual-feasible working set)";
   }
-  stats_.time_total = now_seconds() - t_start_;
-  r.status = status;
-  write_result(p, r);
+  // Report the KKT measures of the final point with the last LQ step.
+  stats_.feasibility = violation(p, xbar_, ubar_, nullptr);
+  return status;
+}
+
+// The stopping tests of an iterate whose active set ended Converged or DualInfeasible.
+bool GameSolver::stop_after_iterate(bool dual_infeasible, double cycling_dual, SolveStatus& status,
+                                    std::string& msg) {
+  if (dual_infeasible) {
+    // No dual-feasible working set for this linearisation: continue from its best point;
+    // if the step vanishes here, the point is stationary with negative multipliers.
+    stats_.dual_violation = std::max(stats_.dual_violation, cycling_dual);
+    stats_.kkt_residual = std::max(stats_.kkt_residual, cycling_dual);
+    status = SolveStatus::DualInfeasible;
+    ++outer_.dual_infeasible_run;
+    if (stats_.stationarity <= opt_.tol_step ||
+        outer_.dual_infeasible_run >= opt_.max_dual_infeasible_iterations) {
+      msg = stats_.stationarity <= opt_.tol_step
+                ? "stationary point without a dual-feasible working set"
+                : "active set cycled in consecutive outer iterations (no dual-feasible working "
+                  "set)";
+      return true;
+    }
+  } else {
+    outer_.dual_infeasible_run = 0;
+    status = SolveStatus::MaxIterations;
+    msg.clear();
+    if (stats_.stationarity <= opt_.tol_step && stats_.feasibility > opt_.tol_feasibility) {
+      // A zero step that leaves constraints violated: the working set that the active set
+      // could form (some rows were excluded as inconsistent) cannot satisfy them.
+      status = SolveStatus::Infeasible;
+      msg = "stationary but infeasible: the linearised constraints cannot all hold";
+      return true;
+    }
+    if (kkt_converged()) {
+      status = SolveStatus::Converged;
+      return true;
+    }
+  }
+  return stalled(dual_infeasible, status, msg);
+}
+
+// Every convergence condition of solver.hpp at the iterate (the active set was dual feasible).
+bool GameSolver::kkt_converged() const {
+  return stats_.stationarity <= opt_.tol_step && stats_.feasibility <= opt_.tol_feasibility &&
+         stats_.complementarity <= opt_.tol_complementarity &&
+         stats_.dual_violation <= opt_.tol_dual &&
+         (opt_.stage_equilibrium != StageEquilibrium::Nash || stats_.lq_residual <= opt_.tol_step);
+}
+
+// SolverOptions::max_stalled_iterations: true (status and msg set) after that many outer
+// iterations from feasible iterates without progress.
+bool GameSolver::stalled(bool dual_infeasible, SolveStatus& status, std::string& msg) {
+  if (opt_.max_stalled_iterations <= 0) return false;
+  OuterLoop& o = outer_;
+  const Index iter = o.iteration;
+  if (stats_.feasibility > opt_.tol_feasibility) {
+    o.stall_step = -1.0;
+  } else if (o.stall_step < 0.0 ||
+             stats_.stationarity <=
+                 std::max(0.5 * o.stall_step, o.stall_step - 0.5 * o.stall_travel)) {
+    o.stall_step = stats_.stationarity;
+    o.stall_travel = 0.0;
+    o.stall_iter = iter;
+  } else if (iter - o.stall_iter >= opt_.max_stalled_iterations) {
+    if (!dual_infeasible) status = SolveStatus::NoProgress;
+    msg = "no progress: " + std::to_string(iter - o.stall_iter) +
+          " outer iterations from feasible iterates shortened the LQ step by neither half " +
+          "its length nor half the length travelled (max_stalled_iterations)";
+    if (dual_infeasible) msg += "; the last active set cycled (no dual-feasible working set)";
+    return true;
+  }
+  return false;
+}
+
+void GameSolver::line_search(const GameProblem& p, bool dual_infeasible) {
+  double phi0 = 0.0;
+  violation(p, xbar_, ubar_, &phi0);
+  // Without sufficient decrease for any trial step, take the trial with the least
+  // violation (the largest such step on ties).
+  double alpha = 1.0;
+  const bool capped = outer_.step_cap > 0 && stats_.stationarity > outer_.step_cap;
+  if (capped) alpha = outer_.step_cap / stats_.stationarity;  // optional step-length cap
+  const double alpha_first = alpha;
+  double best_alpha = alpha, best_phi = kInf;
+  bool accepted = false;
+  double phi_first = kInf;  // the violation after the first trial (the whole capped step)
+  for (Index ls = 0; ls < opt_.max_line_search_steps; ++ls) {
+    rollout(p, alpha);
+    double phi = 0.0;
+    const double vmax = violation(p, xtrial_, utrial_, &phi);
+    if (ls == 0) phi_first = phi;
+    if (phi <= (1.0 - 1e-4 * alpha) * phi0 || vmax <= opt_.tol_feasibility) {
+      accepted = true;
+      break;
+    }
+    if (phi < best_phi * (1.0 - 1e-12)) {
+      best_phi = phi;
+      best_alpha = alpha;
+    }
+    alpha *= 0.5;
+  }
+  if (!accepted) {
+    alpha = best_alpha;
+    rollout(p, alpha);
+  }
+  stats_.min_step_length = std::min(stats_.min_step_length, alpha);
+  outer_.stall_travel += alpha * stats_.stationarity;
+  // Trust-region update of the cap (SolverOptions::max_step_growth): it grows after a capped
+  // step, taken whole from a dual-feasible working set, that removed at least 3/4 of the
+  // violation the linearisation predicted it to (alpha phi0: the working set's rows are
+  // linear in the step); otherwise it is max_step again. A feasible point (phi0 = 0) gives
+  // no such evidence.
+  const bool predicted = capped && !dual_infeasible && alpha == alpha_first &&
+                         phi0 > opt_.tol_feasibility && phi0 - phi_first >= 0.75 * alpha * phi0;
+  outer_.step_cap = predicted ? outer_.step_cap * opt_.max_step_growth : opt_.max_step;
+  if (trace_) trace_->on_line_search({outer_.iteration, phi0, alpha, accepted});
 }
 
 void GameSolver::write_result(const GameProblem& p, SolveResult& r) const {

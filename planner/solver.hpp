@@ -170,6 +170,8 @@ struct WarmStart {
   Index shift = 0;  // stages to shift by (receding horizon)
 };
 
+class SolverTrace;  // solver_trace.hpp
+
 class GameSolver {
  public:
   // Validates the problem and sizes every buffer for its shape. Throws InvalidProblem.
@@ -189,14 +191,57 @@ class GameSolver {
   const LqGame& last_lq_game() const { return lq_; }
   const LqSolution& last_lq_solution() const { return sol_; }
   void set_options(const SolverOptions& o);
+  // Events of the following solves go to `trace` (solver_trace.hpp; nullptr: none, the
+  // default). Not owned: it must outlive the solves. A trace does not change a result.
+  void set_trace(SolverTrace* trace) { trace_ = trace; }
+  SolverTrace* trace() const { return trace_; }
 
  private:
+  // What the steps of one active-set run (one linearisation, active_set.cpp) share.
+  struct ActiveSetRun {
+    bool lq_fresh = true;       // the next LQ solve is the run's first (a whole backward pass)
+    bool cur_feasible = false;  // the current step satisfies the linearised inequality rows
+    bool have_prev = false;     // prev_sol_ holds a good LQ solution of this run
+    bool batch = false;         // dropping every negative multiplier at once (batch_drops)
+    double best_dual = 0.0;     // least dual violation of a full step so far (best_sol_, W_best_)
+    Index last_drop_c = -1, last_drop_t = -1;  // the row the last single drop removed
+    bool singular_bisect = false;  // halving a phase-1 batch that made the stage system singular
+    Index phase1_exclusions = 0;   // rows phase 1 excluded (max_phase1_exclusions)
+    Index phase1_batch = 0;        // most violated rows phase 1 adds next (see start_active_set)
+    bool phase1_halved = false;    // the present phase-1 batch was halved
+  };
+  // What the SQP outer loop carries from one iteration to the next.
+  struct OuterLoop {
+    Index iteration = 0;
+    Index dual_infeasible_run = 0;  // consecutive active sets without a dual-feasible one
+    double step_cap = 0.0;          // this outer step's cap (SolverOptions::max_step_growth)
+    // SolverOptions::max_stalled_iterations: the step length at the first feasible iterate of
+    // the present run without progress (< 0: none), that iterate's number, and the length of
+    // the steps taken since.
+    double stall_step = -1.0, stall_travel = 0.0;
+    Index stall_iter = 0;
+  };
+  // How the primal method goes on after a failed LQ solve.
+  enum class AfterFailure { Retry, Proceed, Stop };
+
+  static double now_seconds();
   void check_shape(const GameProblem& p) const;
   void initialise(const GameProblem& p, const WarmStart& warm);
+  // The outer loop (solver.cpp): linearise, active set, measures, stopping tests, line search.
+  SolveStatus outer_loop(const GameProblem& p, std::string& msg);
   void evaluate_derivatives(const GameProblem& p);
   void build_rows(const GameProblem& p);
   double violation(const GameProblem& p, const std::vector<Vector>& xs,
                    const std::vector<Vector>& us, double* l1) const;
+  // After an iterate's measures: true when the solve stops here (status and msg set).
+  bool stop_after_iterate(bool dual_infeasible, double cycling_dual, SolveStatus& status,
+                          std::string& msg);
+  bool kkt_converged() const;
+  bool stalled(bool dual_infeasible, SolveStatus& status, std::string& msg);
+  // Backtracking line search on the l1 violation into xtrial_, utrial_; updates the step cap.
+  void line_search(const GameProblem& p, bool dual_infeasible);
+  void trace_constraints(const GameProblem& p) const;
+  // The active set (active_set.cpp).
   double lin_value(Index c, Index t, const std::vector<Vector>& dx,
                    const std::vector<Vector>& du) const;
   double dual_violation(const GameProblem& p, const LqSolution& s, Index* worst_c,
@@ -215,6 +260,25 @@ class GameSolver {
   // multipliers of the solution it ends with.
   SolveStatus active_set(const GameProblem& p, std::string& msg);
   SolveStatus active_set_steps(const GameProblem& p, std::string& msg);
+  void start_active_set(const GameProblem& p);
+  bool linearised_start_feasible(const GameProblem& p) const;
+  // The LQ solve of the working set's rows (a resolve after the run's first), counted.
+  LqStatus solve_lq();
+  LqStatus counted_lq_solve();
+  void trace_lq_solve(bool primal_dual, Index it, LqStatus st) const;
+  // Primal-dual working-set updates; true when they end the active set (status set).
+  bool primal_dual_updates(const GameProblem& p, std::string& msg, SolveStatus& status);
+  Index primal_dual_update(const GameProblem& p);
+  // The primal method's steps.
+  LqStatus primal_lq_solve(const GameProblem& p, Index it);
+  AfterFailure after_failed_solve(const GameProblem& p, LqStatus st, Index it, std::string& msg,
+                                  SolveStatus& status);
+  bool exclude_added_rows(const GameProblem& p, std::string& msg);
+  void accept_solution();
+  bool step_to_blocking_row(const GameProblem& p);
+  bool add_phase1_batch(const GameProblem& p);
+  bool check_multipliers(const GameProblem& p, std::string& msg, SolveStatus& status);
+  void take_whole_step();
   // Recovers the multipliers of the last LQ solution's players that own working-set
   // inequality rows (the ones the active set reads).
   void recover_working_owners(const GameProblem& p);
@@ -246,8 +310,11 @@ class GameSolver {
   std::vector<char> recover_mask_;                        // [i], recover_working_owners
   std::vector<std::uint64_t> hashes_;
   std::vector<std::pair<Index, Index>> added_;
+  ActiveSetRun as_;
+  OuterLoop outer_;
   double t_start_ = 0.0;
   const SolveControl* control_ = nullptr;  // the running solve's caller cap, if any
+  SolverTrace* trace_ = nullptr;
   SolveStats stats_;
 };
 

@@ -6,10 +6,14 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 #include <thread>
 #include <utility>
+#include <vector>
 
 #include "lq_test_util.hpp"
+#include "planner/solver_trace.hpp"
 #include "scenarios.hpp"
 
 namespace mhgame::planner {
@@ -457,6 +461,134 @@ TEST(Solver, RowsOutOfReachFromTheStartEndPhaseOneAtTheExclusionCap) {
   GameSolver uncapped(g);
   const SolveResult u = uncapped.solve(g);
   EXPECT_NE(u.status, SolveStatus::Converged) << u.message;
+}
+
+// Counts a trace's events and checks that each names the outer iteration it happens in.
+class CountingTrace : public SolverTrace {
+ public:
+  Index constraints = 0, lq_solves = 0, primal_dual_solves = 0, excluded = 0, dual_checks = 0;
+  Index outer = 0, line_searches = 0;
+  bool in_order = true;
+  std::vector<RowExcludedTraceEvent> excluded_rows;
+  void on_constraint(const ConstraintTraceEvent& e) override {
+    in_order = in_order && e.index == constraints && outer == 0 && lq_solves == 0;
+    ++constraints;
+  }
+  void on_lq_solve(const LqSolveTraceEvent& e) override {
+    in_order = in_order && e.outer_iteration == outer;
+    ++lq_solves;
+    primal_dual_solves += e.primal_dual ? 1 : 0;
+  }
+  void on_row_excluded(const RowExcludedTraceEvent& e) override {
+    in_order = in_order && e.outer_iteration == outer;
+    ++excluded;
+    excluded_rows.push_back(e);
+  }
+  void on_dual_check(const DualCheckTraceEvent& e) override {
+    in_order = in_order && e.outer_iteration == outer;
+    ++dual_checks;
+  }
+  void on_outer_iteration(const OuterIterationTraceEvent& e) override {
+    in_order = in_order && e.iteration == outer;
+    ++outer;
+  }
+  void on_line_search(const LineSearchTraceEvent& e) override {
+    in_order = in_order && e.outer_iteration + 1 == outer && e.alpha > 0 && e.alpha <= 1;
+    ++line_searches;
+  }
+};
+
+// A trace set on the solver sees every LQ solve (the solve's own count), one summary per outer
+// iteration of a converged solve and a line search between consecutive ones, and the problem's
+// constraints once; the result is the same as without a trace, bit for bit.
+TEST(Solver, ATraceReceivesTheEventsOfASolveAndChangesNothing) {
+  const GameProblem g = testing::example_a(0.5);
+  GameSolver plain(g);
+  const SolveResult r0 = plain.solve(g);
+  ASSERT_EQ(r0.status, SolveStatus::Converged) << r0.message;
+  ASSERT_GT(r0.stats.outer_iterations, 1);
+
+  GameSolver traced(g);
+  CountingTrace trace;
+  traced.set_trace(&trace);
+  EXPECT_EQ(traced.trace(), &trace);
+  const SolveResult r1 = traced.solve(g);
+  EXPECT_EQ(r1.status, r0.status);
+  EXPECT_EQ(r1.stats.outer_iterations, r0.stats.outer_iterations);
+  EXPECT_EQ(r1.stats.lq_solves, r0.stats.lq_solves);
+  EXPECT_EQ(r1.stats.lq_stages, r0.stats.lq_stages);
+  for (size_t t = 0; t < r0.xs.size(); ++t) EXPECT_EQ(r1.xs[t], r0.xs[t]) << "knot " << t;
+  for (size_t t = 0; t < r0.us.size(); ++t) EXPECT_EQ(r1.us[t], r0.us[t]) << "stage " << t;
+  for (size_t c = 0; c < r0.multipliers.size(); ++c) {
+    EXPECT_EQ(r1.multipliers[c], r0.multipliers[c]) << "constraint " << c;
+    EXPECT_EQ(r1.working_set[c], r0.working_set[c]) << "constraint " << c;
+  }
+
+  EXPECT_TRUE(trace.in_order);
+  EXPECT_EQ(trace.constraints, static_cast<Index>(g.constraints.size()));
+  EXPECT_EQ(trace.lq_solves, r1.stats.lq_solves);
+  EXPECT_EQ(trace.outer, r1.stats.outer_iterations);
+  EXPECT_EQ(trace.line_searches, r1.stats.outer_iterations - 1);  // none after the last
+  EXPECT_GE(trace.dual_checks + trace.primal_dual_solves, trace.outer);
+  EXPECT_EQ(trace.excluded, 0);
+
+  // Unset again: no events, the same result.
+  traced.set_trace(nullptr);
+  const Index seen = trace.lq_solves;
+  const SolveResult r2 = traced.solve(g);
+  EXPECT_EQ(trace.lq_solves, seen);
+  EXPECT_EQ(r2.stats.lq_solves, r0.stats.lq_solves);
+  EXPECT_EQ(r2.xs.back(), r0.xs.back());
+}
+
+// The rows phase 1 excludes are the speed rows out of reach (v_long(t) <= 0.5 t < 12 for
+// t <= 23), each linearisation violated where it is excluded; at least as many as the cap on
+// exclusions that ended the solve.
+TEST(Solver, ATraceSeesTheRowsPhaseOneExcludes) {
+  const GameProblem g = unreachable_speed();
+  SolverOptions capped;
+  capped.max_phase1_exclusions = 3;
+  GameSolver solver(g, capped);
+  CountingTrace trace;
+  solver.set_trace(&trace);
+  const SolveResult r = solver.solve(g);
+  ASSERT_EQ(r.status, SolveStatus::Infeasible) << r.message;
+  EXPECT_TRUE(trace.in_order);
+  EXPECT_EQ(trace.lq_solves, r.stats.lq_solves);
+  EXPECT_GE(trace.excluded, capped.max_phase1_exclusions);
+  for (const auto& e : trace.excluded_rows) {
+    EXPECT_EQ(e.constraint, 0);
+    EXPECT_GE(e.knot, 1);
+    EXPECT_LE(e.knot, 23);
+    EXPECT_TRUE(e.phase1);
+    EXPECT_LT(e.linearised_value, 0.0);
+  }
+}
+
+// StderrTrace writes one "outer" line per outer-iteration event and one "con" line per
+// constraint.
+TEST(Solver, StderrTracePrintsOneLinePerOuterIteration) {
+  const GameProblem g = testing::example_a(0.99);
+  std::FILE* out = std::tmpfile();
+  ASSERT_NE(out, nullptr);
+  StderrTrace text(true, out);
+  GameSolver solver(g);
+  solver.set_trace(&text);
+  const SolveResult r = solver.solve(g);
+  ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
+  std::rewind(out);
+  Index outer = 0, con = 0, lq = 0;
+  char line[4096];
+  while (std::fgets(line, sizeof line, out)) {
+    const std::string l(line);
+    outer += l.rfind("outer ", 0) == 0 ? 1 : 0;
+    con += l.rfind("  con ", 0) == 0 ? 1 : 0;
+    lq += l.rfind("  pdas it ", 0) == 0 || l.rfind("  as it ", 0) == 0 ? 1 : 0;
+  }
+  std::fclose(out);
+  EXPECT_EQ(outer, r.stats.outer_iterations);
+  EXPECT_EQ(con, static_cast<Index>(g.constraints.size()));
+  EXPECT_EQ(lq, r.stats.lq_solves);
 }
 
 TEST(Solver, BoundsFeasibleCaseConvergesWithKktConditions) {
