@@ -218,19 +218,35 @@ void followingGuess(const std::vector<const AgentSpec*>& specs,
   }
 }
 
-}  // namespace
+// What the steps of buildGame share: the scene, the game being built, every agent's spec (the
+// ego first, then the others in order) and the agents' indices by name.
+struct GameBuild {
+  const MultiHypothesisScene& scene;
+  MultiHypothesisGame& g;
+  std::vector<const AgentSpec*> specs;
+  std::map<std::string, Index> index_of;
 
-MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
+  GameProblem& prob() { return g.problem; }
+  const AgentSpec& spec(Index a) const { return *specs[static_cast<size_t>(a)]; }
+  std::string who(Index a) const { return "agent '" + g.agent_names[static_cast<size_t>(a)] + "'"; }
+};
+
+void checkScene(const MultiHypothesisScene& scene) {
   if (scene.knots < 1) fail("the horizon needs at least one stage (knots >= 1)");
   if (!(scene.dt > 0) || !std::isfinite(scene.dt)) fail("dt must be finite and > 0");
   if (!(scene.collision_distance > 0)) fail("collision_distance must be > 0");
   if (!(scene.collision_recovery_s >= 0) || !std::isfinite(scene.collision_recovery_s))
     fail("collision_recovery_s must be finite and >= 0 (0: off)");
+}
 
-  MultiHypothesisGame g;
-  std::vector<const AgentSpec*> specs{&scene.ego};
-  g.agent_names.push_back("ego");
-  g.politeness.push_back(1.0);
+// The agents: the ego (weight 1), then each other agent with its weight in the ego's cost
+// (explicit politeness, else the odds p/(1-p) of its hypothesis, else 0). Checks the
+// probabilities (inside (0, 1), at most 1 per car), the names and each agent's own data.
+void addAgents(GameBuild& b) {
+  const MultiHypothesisScene& scene = b.scene;
+  b.specs.push_back(&scene.ego);
+  b.g.agent_names.push_back("ego");
+  b.g.politeness.push_back(1.0);
   std::map<std::string, double> p_sum;
   for (const auto& o : scene.others) {
     if (o.p && !(*o.p > 0.0 && *o.p < 1.0))
@@ -239,236 +255,292 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
     if (o.p) p_sum[o.car] += *o.p;
     const double w = o.politenessWeight();
     if (!std::isfinite(w) || w < 0) fail("agent '" + o.agent + "': politeness must be >= 0");
-    specs.push_back(&o.spec);
-    g.agent_names.push_back(o.agent);
-    g.politeness.push_back(w);
+    b.specs.push_back(&o.spec);
+    b.g.agent_names.push_back(o.agent);
+    b.g.politeness.push_back(w);
   }
   for (const auto& [car, sum] : p_sum)
     if (sum > 1.0 + 1e-12)
       fail("the probabilities of car '" + car + "' sum to " + std::to_string(sum) + " > 1");
-  std::map<std::string, Index> index_of;
-  for (size_t a = 0; a < g.agent_names.size(); ++a) {
-    if (!index_of.emplace(g.agent_names[a], static_cast<Index>(a)).second)
-      fail("duplicate agent name '" + g.agent_names[a] + "'");
-    checkAgent(*specs[a], "agent '" + g.agent_names[a] + "'", scene.knots);
+  for (size_t a = 0; a < b.g.agent_names.size(); ++a) {
+    if (!b.index_of.emplace(b.g.agent_names[a], static_cast<Index>(a)).second)
+      fail("duplicate agent name '" + b.g.agent_names[a] + "'");
+    checkAgent(*b.specs[a], "agent '" + b.g.agent_names[a] + "'", scene.knots);
   }
+}
 
-  const Index n = static_cast<Index>(specs.size());
+// One double integrator per agent; the initial state and, when some agent has a guess_state,
+// the initial guess (a rollout from the guess states, the others' initial states elsewhere).
+void setDynamicsAndStart(GameBuild& b) {
+  const Index n = static_cast<Index>(b.specs.size());
   std::vector<std::shared_ptr<const AgentDynamics>> agents(
-      static_cast<size_t>(n), std::make_shared<DoubleIntegrator>(scene.integrator));
-  GameProblem& prob = g.problem;
+      static_cast<size_t>(n), std::make_shared<DoubleIntegrator>(b.scene.integrator));
+  GameProblem& prob = b.prob();
   prob.dynamics = JointDynamics(agents);
-  prob.horizon = scene.knots;
-  prob.dt = scene.dt;
+  prob.horizon = b.scene.knots;
+  prob.dt = b.scene.dt;
   prob.x0 = Vector::Zero(prob.dynamics.state_dim());
   Vector guess = Vector::Zero(prob.dynamics.state_dim());
   bool any_guess = false;
-  std::vector<PlayerCost> own(static_cast<size_t>(n));
   for (Index a = 0; a < n; ++a) {
-    const AgentSpec& s = *specs[static_cast<size_t>(a)];
-    const Index xo = prob.dynamics.state_offset(a), uo = prob.dynamics.control_offset(a);
+    const AgentSpec& s = b.spec(a);
+    const Index xo = prob.dynamics.state_offset(a);
     for (int k = 0; k < 4; ++k) {
       prob.x0(xo + k) = s.state[static_cast<size_t>(k)];
       guess(xo + k) = s.guess_state ? (*s.guess_state)[static_cast<size_t>(k)]
                                     : s.state[static_cast<size_t>(k)];
     }
     any_guess = any_guess || s.guess_state.has_value();
-    own[static_cast<size_t>(a)] = ownCost(s, xo, uo);
   }
   if (any_guess) {
     prob.guess.kind = InitialGuess::Kind::RolloutState;
     prob.guess.state = guess;
   }
+}
 
-  // Players: agent a is player a. The ego adds w * (other's running cost), paper eq. 9.
+// Players: agent a is player a with its own running cost; the ego's adds w * (the other
+// agent's running cost) for every other agent of weight w > 0, paper eq. 9.
+void addPlayers(GameBuild& b) {
+  GameProblem& prob = b.prob();
+  const Index n = static_cast<Index>(b.specs.size());
+  std::vector<PlayerCost> own(static_cast<size_t>(n));
+  for (Index a = 0; a < n; ++a)
+    own[static_cast<size_t>(a)] =
+        ownCost(b.spec(a), prob.dynamics.state_offset(a), prob.dynamics.control_offset(a));
+  const std::vector<double>& w = b.g.politeness;
   for (Index a = 0; a < n; ++a) {
     Player pl;
-    pl.name = g.agent_names[static_cast<size_t>(a)];
+    pl.name = b.g.agent_names[static_cast<size_t>(a)];
     pl.agent = a;
     pl.cost = own[static_cast<size_t>(a)];
     if (a == 0)
-      for (Index b = 1; b < n; ++b)
-        if (g.politeness[static_cast<size_t>(b)] > 0)
-          pl.cost.add_scaled(own[static_cast<size_t>(b)], g.politeness[static_cast<size_t>(b)],
-                             false);
+      for (Index o = 1; o < n; ++o)
+        if (w[static_cast<size_t>(o)] > 0)
+          pl.cost.add_scaled(own[static_cast<size_t>(o)], w[static_cast<size_t>(o)], false);
     prob.players.push_back(std::move(pl));
   }
+}
 
-  // Constraints: each on its owner only.
-  // One constraint per pair of agents: the distance of their closest pair of circles (see
-  // CollisionAvoidance). An agent without circles is one circle at its centre and the pair's
-  // distance is the scene's collision_distance.
-  auto addCollision = [&](Index owner, Index other) {
-    const AgentSpec& sa = *specs[static_cast<size_t>(owner)];
-    const AgentSpec& sb = *specs[static_cast<size_t>(other)];
-    const bool circles = !sa.circle_offsets.empty() && !sb.circle_offsets.empty();
-    const std::vector<double> zero{0.0};
-    const auto& oa = circles ? sa.circle_offsets : zero;
-    const auto& ob = circles ? sb.circle_offsets : zero;
-    const double dist = circles ? sa.circle_radius + sb.circle_radius : scene.collision_distance;
-    std::vector<CollisionAvoidance::Offset> offsets;
-    for (double a_off : oa)
-      for (double b_off : ob) {
-        const CollisionAvoidance::Offset o{0.0, a_off - b_off};
-        if (std::find(offsets.begin(), offsets.end(), o) == offsets.end()) offsets.push_back(o);
-      }
-    Constraint c;
-    c.function = std::make_shared<CollisionAvoidance>(
-        prob.dynamics.position_index(owner, 0), prob.dynamics.position_index(owner, 1),
-        prob.dynamics.position_index(other, 0), prob.dynamics.position_index(other, 1), dist,
-        std::move(offsets), circles && scene.collision_hull);
-    c.owner = owner;
-    c.kind = ConstraintKind::Inequality;
-    c.first_knot = 1;  // knot 0 is the given initial state
-    c.last_knot = -1;  // through the terminal knot
-    if (scene.collision_recovery_s > 0) {
-      // What knot 1 cannot avoid. With zero accelerations the relative position moves by
-      // dt v_rel (v_rel: the initial relative velocity) under both integrators. The distance
-      // of the closest circles is 1-Lipschitz, so g(x_1) >= g(x_0) - dt |v_rel|. The hull's
-      // distance (to a segment) is also convex, so g(x_1) >= g(x_0) + dt grad g . v_rel: a
-      // car passing alongside (v_rel along the segment) gets no slack. The Lipschitz bound
-      // gave it dt |v_rel| less the clearance whenever it was that close, so a plan could
-      // start by closing in, and replan after replan the ego did (0.5 m per 0.2 s beside a car
-      // 3 m/s faster, into a collision, in a lanedrop run of 2026-12-20).
-      const Vector u0 = Vector::Zero(prob.dynamics.control_dim());
-      const double g0 = c.function->value(prob.x0, u0);
-      const double vl = sa.state[DoubleIntegrator::kVLat] - sb.state[DoubleIntegrator::kVLat];
-      const double vs = sa.state[DoubleIntegrator::kVLong] - sb.state[DoubleIntegrator::kVLong];
-      double drop = scene.dt * std::hypot(vl, vs);  // the most g can fall by knot 1
-      if (circles && scene.collision_hull) {
-        Vector gx = Vector::Zero(prob.dynamics.state_dim());
-        Vector gu = Vector::Zero(prob.dynamics.control_dim());
-        c.function->gradient(prob.x0, u0, gx, gu);
-        const double rate = gx[prob.dynamics.position_index(owner, 0)] * vl +
-                            gx[prob.dynamics.position_index(owner, 1)] * vs;
-        drop = std::max(0.0, -scene.dt * rate);
-      }
-      const double e1 = std::max(0.0, -(g0 - drop));
-      if (e1 > 0.0) {
-        c.knot_offset.assign(static_cast<size_t>(scene.knots + 1), 0.0);
-        for (Index t = 1; t <= scene.knots; ++t)
-          c.knot_offset[static_cast<size_t>(t)] =
-              e1 * std::max(0.0, 1.0 - static_cast<double>(t - 1) * scene.dt /
-                                           scene.collision_recovery_s);
+// An inequality owned by `owner` at knots 1..T (knot 0 is the given initial state).
+Constraint stateInequality(Index owner, std::shared_ptr<const ConstraintFunction> f) {
+  Constraint c;
+  c.function = std::move(f);
+  c.owner = owner;
+  c.kind = ConstraintKind::Inequality;
+  c.first_knot = 1;
+  c.last_knot = -1;  // through the terminal knot
+  return c;
+}
+
+// scene.collision_recovery_s: the relaxation of a collision constraint c between owner and
+// other by what knot 1 cannot avoid, shrinking linearly to zero. With zero accelerations the
+// relative position moves by dt v_rel (v_rel: the initial relative velocity) under both
+// integrators. The distance of the closest circles is 1-Lipschitz, so g(x_1) >= g(x_0) - dt
+// |v_rel|. The hull's distance (to a segment) is also convex, so g(x_1) >= g(x_0) + dt grad g .
+// v_rel: a car passing alongside (v_rel along the segment) gets no slack. The Lipschitz bound
+// gave it dt |v_rel| less the clearance whenever it was that close, so a plan could start by
+// closing in, and replan after replan the ego did (0.5 m per 0.2 s beside a car 3 m/s faster,
+// into a collision, in a lanedrop run of 2026-12-20).
+void relaxCollisionStart(const GameBuild& b, Index owner, Index other, bool hull, Constraint& c) {
+  const MultiHypothesisScene& scene = b.scene;
+  const GameProblem& prob = b.g.problem;
+  const AgentSpec& sa = b.spec(owner);
+  const AgentSpec& sb = b.spec(other);
+  const Vector u0 = Vector::Zero(prob.dynamics.control_dim());
+  const double g0 = c.function->value(prob.x0, u0);
+  const double vl = sa.state[DoubleIntegrator::kVLat] - sb.state[DoubleIntegrator::kVLat];
+  const double vs = sa.state[DoubleIntegrator::kVLong] - sb.state[DoubleIntegrator::kVLong];
+  double drop = scene.dt * std::hypot(vl, vs);  // the most g can fall by knot 1
+  if (hull) {
+    Vector gx = Vector::Zero(prob.dynamics.state_dim());
+    Vector gu = Vector::Zero(prob.dynamics.control_dim());
+    c.function->gradient(prob.x0, u0, gx, gu);
+    const double rate = gx[prob.dynamics.position_index(owner, 0)] * vl +
+                        gx[prob.dynamics.position_index(owner, 1)] * vs;
+    drop = std::max(0.0, -scene.dt * rate);
+  }
+  const double e1 = std::max(0.0, -(g0 - drop));
+  if (e1 > 0.0) {
+    c.knot_offset.assign(static_cast<size_t>(scene.knots + 1), 0.0);
+    for (Index t = 1; t <= scene.knots; ++t)
+      c.knot_offset[static_cast<size_t>(t)] =
+          e1 *
+          std::max(0.0, 1.0 - static_cast<double>(t - 1) * scene.dt / scene.collision_recovery_s);
+  }
+}
+
+// One constraint per pair of agents, owned by the avoiding one: the distance of their closest
+// pair of circles (see CollisionAvoidance). An agent without circles is one circle at its
+// centre and the pair's distance is the scene's collision_distance.
+void addCollision(GameBuild& b, Index owner, Index other) {
+  const MultiHypothesisScene& scene = b.scene;
+  GameProblem& prob = b.prob();
+  const AgentSpec& sa = b.spec(owner);
+  const AgentSpec& sb = b.spec(other);
+  const bool circles = !sa.circle_offsets.empty() && !sb.circle_offsets.empty();
+  const std::vector<double> zero{0.0};
+  const auto& oa = circles ? sa.circle_offsets : zero;
+  const auto& ob = circles ? sb.circle_offsets : zero;
+  const double dist = circles ? sa.circle_radius + sb.circle_radius : scene.collision_distance;
+  std::vector<CollisionAvoidance::Offset> offsets;
+  for (double a_off : oa)
+    for (double b_off : ob) {
+      const CollisionAvoidance::Offset o{0.0, a_off - b_off};
+      if (std::find(offsets.begin(), offsets.end(), o) == offsets.end()) offsets.push_back(o);
+    }
+  Constraint c = stateInequality(
+      owner, std::make_shared<CollisionAvoidance>(
+                 prob.dynamics.position_index(owner, 0), prob.dynamics.position_index(owner, 1),
+                 prob.dynamics.position_index(other, 0), prob.dynamics.position_index(other, 1),
+                 dist, std::move(offsets), circles && scene.collision_hull));
+  if (scene.collision_recovery_s > 0)
+    relaxCollisionStart(b, owner, other, circles && scene.collision_hull, c);
+  b.g.collisions.push_back({static_cast<Index>(prob.constraints.size()), owner, other});
+  prob.constraints.push_back(c);
+}
+
+// Agent a's collision constraints: with the ego (a replica that avoids_ego), then with each
+// agent it avoids; a pair at most once.
+void addCollisions(GameBuild& b, Index a, std::set<std::pair<Index, Index>>& pairs) {
+  if (a > 0 && b.scene.others[static_cast<size_t>(a - 1)].avoids_ego && pairs.insert({a, 0}).second)
+    addCollision(b, a, 0);
+  for (const auto& name : b.spec(a).avoid) {
+    auto it = b.index_of.find(name);
+    if (it == b.index_of.end()) fail(b.who(a) + " avoids unknown agent '" + name + "'");
+    if (it->second == a) fail("agent '" + name + "' cannot avoid itself");
+    if (pairs.insert({a, it->second}).second) addCollision(b, a, it->second);
+  }
+}
+
+// Agent a's following constraints: p_long(leader) - p_long(a) - headway v_long(a) >= gap,
+// relaxed knot by knot to min(gap, relaxed[t]).
+void addFollowing(GameBuild& b, Index a) {
+  GameProblem& prob = b.prob();
+  const Index xo = prob.dynamics.state_offset(a);
+  const Index knots = b.scene.knots;
+  for (const auto& f : b.spec(a).follow) {
+    auto it = b.index_of.find(f.leader);
+    if (it == b.index_of.end() || it->second == a)
+      fail(b.who(a) + " follows unknown agent '" + f.leader + "'");
+    if (!std::isfinite(f.gap) || !(f.headway >= 0) || !std::isfinite(f.headway))
+      fail("follow gap must be finite and headway finite and >= 0");
+    Constraint c = stateInequality(
+        a, std::make_shared<LinearStateCombination>(
+               std::vector<std::pair<Index, double>>{
+                   {prob.dynamics.state_offset(it->second) + DoubleIntegrator::kLong, 1.0},
+                   {xo + DoubleIntegrator::kLong, -1.0},
+                   {xo + DoubleIntegrator::kVLong, -f.headway}},
+               -f.gap));
+    if (!f.relaxed.empty()) {
+      if (static_cast<Index>(f.relaxed.size()) != knots + 1)
+        fail("follow relaxation of '" + b.g.agent_names[static_cast<size_t>(a)] + "' has " +
+             std::to_string(f.relaxed.size()) + " entries, the horizon needs " +
+             std::to_string(knots + 1));
+      c.knot_offset.assign(static_cast<size_t>(knots + 1), 0.0);
+      for (Index t = 0; t <= knots; ++t) {
+        const double r = f.relaxed[static_cast<size_t>(t)];
+        if (!std::isfinite(r)) fail("follow relaxation entries must be finite");
+        c.knot_offset[static_cast<size_t>(t)] = f.gap - std::min(f.gap, r);
       }
     }
-    g.collisions.push_back({static_cast<Index>(prob.constraints.size()), owner, other});
     prob.constraints.push_back(c);
-  };
-  std::set<std::pair<Index, Index>> pairs;
-  for (Index a = 0; a < n; ++a) {
-    const AgentSpec& s = *specs[static_cast<size_t>(a)];
-    const Index xo = prob.dynamics.state_offset(a), uo = prob.dynamics.control_offset(a);
-    if (a > 0 && scene.others[static_cast<size_t>(a - 1)].avoids_ego && pairs.insert({a, 0}).second)
-      addCollision(a, 0);
-    for (const auto& name : s.avoid) {
-      auto it = index_of.find(name);
-      if (it == index_of.end())
-        fail("agent '" + g.agent_names[static_cast<size_t>(a)] + "' avoids unknown agent '" + name +
-             "'");
-      if (it->second == a) fail("agent '" + name + "' cannot avoid itself");
-      if (pairs.insert({a, it->second}).second) addCollision(a, it->second);
-    }
-    for (const auto& f : s.follow) {
-      auto it = index_of.find(f.leader);
-      if (it == index_of.end() || it->second == a)
-        fail("agent '" + g.agent_names[static_cast<size_t>(a)] + "' follows unknown agent '" +
-             f.leader + "'");
-      if (!std::isfinite(f.gap) || !(f.headway >= 0) || !std::isfinite(f.headway))
-        fail("follow gap must be finite and headway finite and >= 0");
-      Constraint c;
-      c.function = std::make_shared<LinearStateCombination>(
-          std::vector<std::pair<Index, double>>{
-              {prob.dynamics.state_offset(it->second) + DoubleIntegrator::kLong, 1.0},
-              {xo + DoubleIntegrator::kLong, -1.0},
-              {xo + DoubleIntegrator::kVLong, -f.headway}},
-          -f.gap);
-      c.owner = a;
-      c.kind = ConstraintKind::Inequality;
-      c.first_knot = 1;
-      c.last_knot = -1;
-      if (!f.relaxed.empty()) {
-        if (static_cast<Index>(f.relaxed.size()) != scene.knots + 1)
-          fail("follow relaxation of '" + g.agent_names[static_cast<size_t>(a)] + "' has " +
-               std::to_string(f.relaxed.size()) + " entries, the horizon needs " +
-               std::to_string(scene.knots + 1));
-        c.knot_offset.assign(static_cast<size_t>(scene.knots + 1), 0.0);
-        for (Index t = 0; t <= scene.knots; ++t) {
-          const double r = f.relaxed[static_cast<size_t>(t)];
-          if (!std::isfinite(r)) fail("follow relaxation entries must be finite");
-          c.knot_offset[static_cast<size_t>(t)] = f.gap - std::min(f.gap, r);
-        }
-      }
-      prob.constraints.push_back(c);
-    }
-    if (s.lane_end) {
-      const auto& le = *s.lane_end;
-      if (!std::isfinite(le.s_end) || !std::isfinite(le.line) || (le.side != 1 && le.side != -1) ||
-          !(le.slope >= 0) || !std::isfinite(le.slope))
-        fail("agent '" + g.agent_names[static_cast<size_t>(a)] +
-             "': lane_end needs finite s_end and line, side +1 or -1 and a finite slope >= 0");
-      Constraint c;
-      c.function = le.side > 0 ? make_state_lower_bound(xo + DoubleIntegrator::kLat, le.line)
-                               : make_state_upper_bound(xo + DoubleIntegrator::kLat, le.line);
-      c.owner = a;
-      c.kind = ConstraintKind::Inequality;
-      c.first_knot = 1;
-      c.last_knot = -1;
-      c.knot_offset.assign(static_cast<size_t>(scene.knots + 1), 0.0);
-      for (Index t = 0; t <= scene.knots; ++t) {
-        const double s_t = s.state[DoubleIntegrator::kLong] +
-                           s.state[DoubleIntegrator::kVLong] * static_cast<double>(t) * scene.dt;
-        c.knot_offset[static_cast<size_t>(t)] = le.slope * std::max(0.0, le.s_end - s_t);
-      }
-      prob.constraints.push_back(c);
-    }
-    if (s.terminal_lateral) {
-      Constraint c;
-      c.function = make_state_equality(xo + DoubleIntegrator::kLat, *s.terminal_lateral);
-      c.owner = a;
+  }
+}
+
+// Agent a's lane end (AgentSpec::LaneEnd), a lateral bound loosened by slope * (s_end - s_t).
+void addLaneEnd(GameBuild& b, Index a) {
+  const AgentSpec& s = b.spec(a);
+  if (!s.lane_end) return;
+  const auto& le = *s.lane_end;
+  if (!std::isfinite(le.s_end) || !std::isfinite(le.line) || (le.side != 1 && le.side != -1) ||
+      !(le.slope >= 0) || !std::isfinite(le.slope))
+    fail(b.who(a) +
+         ": lane_end needs finite s_end and line, side +1 or -1 and a finite slope >= 0");
+  const Index lat = b.prob().dynamics.state_offset(a) + DoubleIntegrator::kLat;
+  Constraint c = stateInequality(
+      a, le.side > 0 ? make_state_lower_bound(lat, le.line) : make_state_upper_bound(lat, le.line));
+  const Index knots = b.scene.knots;
+  c.knot_offset.assign(static_cast<size_t>(knots + 1), 0.0);
+  for (Index t = 0; t <= knots; ++t) {
+    const double s_t = s.state[DoubleIntegrator::kLong] +
+                       s.state[DoubleIntegrator::kVLong] * static_cast<double>(t) * b.scene.dt;
+    c.knot_offset[static_cast<size_t>(t)] = le.slope * std::max(0.0, le.s_end - s_t);
+  }
+  b.prob().constraints.push_back(c);
+}
+
+// Agent a's terminal lateral equality p_lat(T) = value.
+void addTerminalLateral(GameBuild& b, Index a) {
+  const AgentSpec& s = b.spec(a);
+  if (!s.terminal_lateral) return;
+  Constraint c;
+  c.function = make_state_equality(b.prob().dynamics.state_offset(a) + DoubleIntegrator::kLat,
+                                   *s.terminal_lateral);
+  c.owner = a;
+  c.kind = ConstraintKind::Equality;
+  c.first_knot = b.scene.knots;
+  c.last_knot = b.scene.knots;
+  b.prob().constraints.push_back(c);
+}
+
+// Agent a's component bounds: an equality at every stage when lo == hi, else an inequality per
+// finite side; controls at stages 0..T-1, states at knots 1..T.
+void addBounds(GameBuild& b, Index a) {
+  GameProblem& prob = b.prob();
+  const Index xo = prob.dynamics.state_offset(a), uo = prob.dynamics.control_offset(a);
+  const Index knots = b.scene.knots;
+  for (const auto& bound : b.spec(a).bounds) {
+    const auto [k, is_control] = componentIndex(bound.component);
+    if (!(bound.lo <= bound.hi)) fail(b.who(a) + ": bound lo > hi");
+    Constraint c;
+    c.owner = a;
+    c.first_knot = is_control ? 0 : 1;
+    c.last_knot = is_control ? knots - 1 : -1;
+    if (bound.lo == bound.hi) {  // an equality at every stage
       c.kind = ConstraintKind::Equality;
-      c.first_knot = scene.knots;
-      c.last_knot = scene.knots;
+      c.function = is_control ? make_control_lower_bound(uo + k, bound.lo)
+                              : make_state_equality(xo + k, bound.lo);
       prob.constraints.push_back(c);
+      continue;
     }
-    for (const auto& b : s.bounds) {
-      const auto [k, is_control] = componentIndex(b.component);
-      if (!(b.lo <= b.hi))
-        fail("agent '" + g.agent_names[static_cast<size_t>(a)] + "': bound lo > hi");
-      if (b.lo == b.hi) {  // an equality at every stage
-        Constraint c;
-        c.owner = a;
-        c.kind = ConstraintKind::Equality;
+    c.kind = ConstraintKind::Inequality;
+    for (int side = 0; side < 2; ++side) {
+      const double v = side == 0 ? bound.lo : bound.hi;
+      if (!std::isfinite(v)) continue;
+      if (is_control)
         c.function =
-            is_control ? make_control_lower_bound(uo + k, b.lo) : make_state_equality(xo + k, b.lo);
-        c.first_knot = is_control ? 0 : 1;
-        c.last_knot = is_control ? scene.knots - 1 : -1;
-        prob.constraints.push_back(c);
-        continue;
-      }
-      for (int side = 0; side < 2; ++side) {
-        const double v = side == 0 ? b.lo : b.hi;
-        if (!std::isfinite(v)) continue;
-        Constraint c;
-        c.owner = a;
-        c.kind = ConstraintKind::Inequality;
-        if (is_control) {
-          c.function =
-              side == 0 ? make_control_lower_bound(uo + k, v) : make_control_upper_bound(uo + k, v);
-          c.first_knot = 0;
-          c.last_knot = scene.knots - 1;
-        } else {
-          c.function =
-              side == 0 ? make_state_lower_bound(xo + k, v) : make_state_upper_bound(xo + k, v);
-          c.first_knot = 1;
-          c.last_knot = -1;
-        }
-        prob.constraints.push_back(c);
-      }
+            side == 0 ? make_control_lower_bound(uo + k, v) : make_control_upper_bound(uo + k, v);
+      else
+        c.function =
+            side == 0 ? make_state_lower_bound(xo + k, v) : make_state_upper_bound(xo + k, v);
+      prob.constraints.push_back(c);
     }
   }
+}
+
+}  // namespace
+
+// The game of paper section III-B in steps: the agents and their weights, dynamics and start,
+// players and costs, then each agent's constraints on itself (collisions, following, lane end,
+// terminal lateral, bounds, in this order), the cold-start guess.
+MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
+  checkScene(scene);
+  MultiHypothesisGame g;
+  GameBuild b{scene, g, {}, {}};
+  addAgents(b);
+  setDynamicsAndStart(b);
+  addPlayers(b);
+  std::set<std::pair<Index, Index>> pairs;
+  for (Index a = 0; a < static_cast<Index>(b.specs.size()); ++a) {
+    addCollisions(b, a, pairs);
+    addFollowing(b, a);
+    addLaneEnd(b, a);
+    addTerminalLateral(b, a);
+    addBounds(b, a);
+  }
+  GameProblem& prob = g.problem;
   if (prob.guess.kind == InitialGuess::Kind::None && scene.follow_guess)
-    followingGuess(specs, index_of, scene, prob);
+    followingGuess(b.specs, b.index_of, scene, prob);
   prob.validate();
   return g;
 }

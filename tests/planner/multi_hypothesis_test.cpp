@@ -3,9 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <random>
+#include <vector>
 
 #include "planner/solver.hpp"
 
@@ -143,6 +145,68 @@ TEST(MultiHypothesisGame, CircleCoveredCarsGetOneCollisionConstraintPerPair) {
   x(8 + DoubleIntegrator::kLong) = 0.75;
   EXPECT_NEAR(ch.function->value(x, u), 2.0 - 2.4, 1e-12);
   EXPECT_NEAR(c.function->value(x, u), std::hypot(2.0, 0.75) - 2.4, 1e-12);
+}
+
+// An agent's bounds become its own rows, in the order given: lo < hi an inequality per finite
+// side, lo == hi an equality; control rows at stages 0..T-1, state rows at knots 1..T. Oracle:
+// the bound's slack (component - lo, hi - component) at a random point, its own block only.
+TEST(MultiHypothesisGame, BoundsAreTheAgentsOwnRowsOnTheirKnots) {
+  const double inf = std::numeric_limits<double>::infinity();
+  MultiHypothesisScene s = twoHypotheses(0.5);
+  s.others[0].spec.bounds = {{Component::kALong, -6.0, 3.0},
+                             {Component::kVLong, 0.0, inf},
+                             {Component::kALat, 0.0, 0.0},
+                             {Component::kPLat, 1.5, 1.5}};
+  const auto g = buildGame(s);
+  std::vector<const Constraint*> own;
+  for (const auto& c : g.problem.constraints)
+    if (c.owner == 1) own.push_back(&c);
+  ASSERT_EQ(own.size(), 5u);  // red_stay avoids no one: its bounds only
+  std::mt19937 rng(5);
+  std::normal_distribution<double> n01;
+  Vector x(12), u(6);
+  for (Index i = 0; i < 12; ++i) x(i) = n01(rng);
+  for (Index i = 0; i < 6; ++i) u(i) = n01(rng);
+  // red_stay is agent 1: state 4..7 [p_lat, p_long, v_lat, v_long], control 2..3 [a_lat, a_long].
+  struct Row {
+    ConstraintKind kind;
+    bool control;
+    double slack;
+  };
+  const std::vector<Row> expected{{ConstraintKind::Inequality, true, u(3) + 6.0},
+                                  {ConstraintKind::Inequality, true, 3.0 - u(3)},
+                                  {ConstraintKind::Inequality, false, x(7) - 0.0},
+                                  {ConstraintKind::Equality, true, u(2) - 0.0},
+                                  {ConstraintKind::Equality, false, x(4) - 1.5}};
+  for (size_t j = 0; j < own.size(); ++j) {
+    const Constraint& c = *own[j];
+    EXPECT_EQ(c.kind, expected[j].kind) << "row " << j;
+    EXPECT_EQ(c.first_knot, expected[j].control ? 0 : 1) << "row " << j;
+    EXPECT_EQ(c.last(s.knots), expected[j].control ? s.knots - 1 : s.knots) << "row " << j;
+    const double v = c.function->value(x, u);
+    if (c.kind == ConstraintKind::Inequality)
+      EXPECT_NEAR(v, expected[j].slack, 1e-12) << "row " << j;
+    else
+      EXPECT_NEAR(std::abs(v), std::abs(expected[j].slack), 1e-12) << "row " << j;
+  }
+}
+
+// A guess_state on one agent: the solver's initial guess is the rollout from the guess states,
+// every other agent's initial state elsewhere; without any, no guess (no following rows).
+TEST(MultiHypothesisGame, AGuessStateMakesARolloutGuessFromIt) {
+  MultiHypothesisScene s = twoHypotheses(0.5);
+  EXPECT_EQ(buildGame(s).problem.guess.kind, InitialGuess::Kind::None);
+  s.others[1].spec.guess_state = std::array<double, 4>{-1.0, 2.0, 0.5, 1.5};
+  const auto g = buildGame(s);
+  ASSERT_EQ(g.problem.guess.kind, InitialGuess::Kind::RolloutState);
+  const Vector& x = g.problem.guess.state;
+  ASSERT_EQ(x.size(), 12);
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_EQ(x(k), s.ego.state[static_cast<size_t>(k)]);
+    EXPECT_EQ(x(4 + k), s.others[0].spec.state[static_cast<size_t>(k)]);
+    EXPECT_EQ(x(8 + k), (*s.others[1].spec.guess_state)[static_cast<size_t>(k)]);
+    EXPECT_EQ(g.problem.x0(8 + k), s.others[1].spec.state[static_cast<size_t>(k)]);
+  }
 }
 
 TEST(MultiHypothesisGame, ExplicitPolitenessReplacesTheOdds) {
