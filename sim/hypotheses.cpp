@@ -238,40 +238,142 @@ double oddsWeight(double p) {
 
 }  // namespace
 
-PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCar>& cars,
-                               const RoadFrame& frame, const ScenarioConfig& cfg, double s_origin,
-                               double ego_target_d) {
-  const auto& pc = cfg.planner;
-  PlannerScene out;
-  out.s_origin = s_origin;
-  auto& sc = out.scene;
-  sc.knots = std::max(1, static_cast<int>(std::lround(pc.horizon_s / pc.knot_dt)));
-  sc.dt = pc.knot_dt;
-  sc.integrator = planner::Integrator::ZeroOrderHold;
-  sc.collision_recovery_s = pc.collision_recovery_s;
-  sc.follow_guess = pc.follow_guess;
-  sc.collision_hull = pc.collision_hull;
+const char* toString(HypothesisKind kind) {
+  switch (kind) {
+    case HypothesisKind::Keep:
+      return "keep";
+    case HypothesisKind::KeepAtCurrent:
+      return "keep@current";
+    case HypothesisKind::KeepAtLimit:
+      return "keep@limit";
+    case HypothesisKind::KeepAtLeader:
+      return "keep@leader";
+    case HypothesisKind::Left:
+      return "left";
+    case HypothesisKind::Right:
+      return "right";
+    case HypothesisKind::Cv:
+      return "cv";
+  }
+  return "?";
+}
 
-  // The ego.
-  const RoadSection& sec = frame.sectionAt(ego.road.s);
+std::vector<std::pair<HypothesisKind, const RoadLane*>> laneChangeTargets(const RoadFrame& frame,
+                                                                          const VehicleInfo& v,
+                                                                          double horizon_s) {
+  // Adjacent lanes at the car's position that go on over the distance it covers within the
+  // horizon: no car is hypothesised into a lane that ends in front of it (the on-ramp's
+  // acceleration lane beside the highway, the lane that drops). Such a replica had to reach
+  // the ending lane's centre by the last knot, across the path of the ego merging out of it.
+  const RoadSection& csec = frame.sectionAt(v.road.s);
+  const RoadLane& lane = csec.nearestLane(v.road.d);
+  std::vector<std::pair<HypothesisKind, const RoadLane*>> targets;
+  const auto goes_on = continuingLanes(frame, v.road.s, std::max(0.0, v.road.vs) * horizon_s);
+  for (const auto& l : csec.lanes) {
+    if (std::find(goes_on.begin(), goes_on.end(), &l) == goes_on.end()) continue;
+    if (l.index == lane.index - 1) targets.push_back({HypothesisKind::Right, &l});
+    if (l.index == lane.index + 1) targets.push_back({HypothesisKind::Left, &l});
+  }
+  return targets;
+}
+
+std::vector<std::pair<HypothesisKind, double>> keepLaneSpeeds(const VehicleInfo& v, bool is_leader,
+                                                              const ScenarioConfig& cfg) {
+  const auto& hc = cfg.hypotheses;
+  std::vector<std::pair<HypothesisKind, double>> speeds;  // (kind, desired speed)
+  // The ego's leader braking firmly: its keep-lane replica is predicted slowing down.
+  const bool leader_brakes =
+      hc.braking_lookahead_s > 0.0 && is_leader && v.acceleration < -kFirmBraking;
+  const double v_keep = leader_brakes
+                            ? std::max(0.0, v.road.vs + v.acceleration * hc.braking_lookahead_s)
+                            : v.road.vs;
+  if (hc.speed_hypotheses) {
+    speeds.push_back({HypothesisKind::KeepAtCurrent, v_keep});
+    speeds.push_back(
+        {HypothesisKind::KeepAtLimit, v.desiredSpeed > 0 ? v.desiredSpeed : v.road.vs});
+    speeds.push_back(
+        {HypothesisKind::KeepAtLeader, std::isfinite(v.leaderSpeed) ? v.leaderSpeed : v.road.vs});
+  } else {
+    speeds.push_back({HypothesisKind::Keep, v_keep});
+  }
+  return speeds;
+}
+
+namespace {
+
+// One replan's planner scene as it is built: the scene's settings, the ego, then every car's
+// agents in the order of `cars`, each appended to the scene, the agent list and the shape key.
+class SceneBuilder {
+ public:
+  SceneBuilder(const VehicleInfo& ego, const RoadFrame& frame, const ScenarioConfig& cfg,
+               double s_origin)
+      : ego_(ego), frame_(frame), cfg_(cfg), pc_(cfg.planner), s_origin_(s_origin) {
+    out_.s_origin = s_origin;
+    auto& sc = out_.scene;
+    sc.knots = std::max(1, static_cast<int>(std::lround(pc_.horizon_s / pc_.knot_dt)));
+    sc.dt = pc_.knot_dt;
+    sc.integrator = planner::Integrator::ZeroOrderHold;
+    sc.collision_recovery_s = pc_.collision_recovery_s;
+    sc.follow_guess = pc_.follow_guess;
+    sc.collision_hull = pc_.collision_hull;
+  }
+
+  void addEgo(double ego_target_d);
+  // The leader is ahead of the ego's front bumper: a car alongside (bumper gap <= 0, e.g. in
+  // the lane the ego is merging into) keeps its circles, since a following constraint bounds
+  // only the gap along the road and let the ego move sideways into it.
+  const SceneCar* leaderIn(const std::vector<SceneCar>& cars, double ego_target_d) const;
+  void addCar(const SceneCar& car, const SceneCar* leader);
+  PlannerScene take() { return std::move(out_); }
+
+ private:
+  void addPrediction(const SceneCar& car, const planner::AgentSpec& base, bool is_leader);
+  void addKeepLane(const SceneCar& car, const planner::AgentSpec& base, double lane_center,
+                   double p_keep, bool ego_yields, bool is_leader);
+  void addLaneChange(const VehicleInfo& v, const planner::AgentSpec& base, HypothesisKind kind,
+                     const RoadLane& target, double p);
+  double weightFor(double p) const {
+    switch (pc_.variant) {
+      case Variant::kIgnore:
+        return oddsWeight(0.01);
+      case Variant::kCautious:
+        return oddsWeight(0.99);
+      default:
+        return oddsWeight(p);
+    }
+  }
+
+  const VehicleInfo& ego_;
+  const RoadFrame& frame_;
+  const ScenarioConfig& cfg_;
+  const PlannerSection& pc_;
+  double s_origin_;
+  PlannerScene out_;
+};
+
+void SceneBuilder::addEgo(double ego_target_d) {
+  const auto& pc = pc_;
+  const VehicleInfo& ego = ego_;
+  auto& sc = out_.scene;
+  const RoadSection& sec = frame_.sectionAt(ego.road.s);
   auto& e = sc.ego;
-  e.state = {ego.road.d, ego.road.s - s_origin, ego.road.vd, ego.road.vs};
+  e.state = {ego.road.d, ego.road.s - s_origin_, ego.road.vd, ego.road.vs};
   e.control_weights = {pc.accel_lat_weight, pc.accel_long_weight};
   e.speed_weight = pc.speed_weight;
   // Knot by knot, the limits near where the ego's present speed takes it (as for the lane end
   // below).
   const double v_now = std::max(ego.road.vs, 5.0);
   EgoSpeedPlan ego_speeds =
-      egoSpeedPlan(cfg, frame, ego.road.s, ego.road.d, v_now, sc.knots, sc.dt);
+      egoSpeedPlan(cfg_, frame_, ego.road.s, ego.road.d, v_now, sc.knots, sc.dt);
   e.speed_target = ego_speeds.target;
   e.speed_steps = std::move(ego_speeds.steps);
   e.lane_weight = pc.lane_weight;
   e.lane_center = ego_target_d;
-  const CircleCover ego_cover = coverRectangle(cfg.ego.length, cfg.ego.width,
-                                               circleCount(cfg.ego.length, cfg.ego.width, cfg));
+  const CircleCover ego_cover = coverRectangle(cfg_.ego.length, cfg_.ego.width,
+                                               circleCount(cfg_.ego.length, cfg_.ego.width, cfg_));
   e.circle_offsets = ego_cover.offsets;
   e.circle_radius = ego_cover.radius + 0.5 * pc.safety_margin;
-  const double half_w = 0.5 * cfg.ego.width + pc.road_edge_margin;
+  const double half_w = 0.5 * cfg_.ego.width + pc.road_edge_margin;
   double d_lo = sec.dRightEdge() + half_w, d_hi = sec.dLeftEdge() - half_w;
   d_lo = std::min(d_lo, ego.road.d - 0.05);  // never start outside the road-edge bound
   d_hi = std::max(d_hi, ego.road.d + 0.05);
@@ -280,10 +382,10 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   e.bounds.push_back({planner::Component::kALong, pc.a_long_min, pc.a_long_max});
   e.bounds.push_back({planner::Component::kALat, -pc.a_lat_max, pc.a_lat_max});
   // An ending lane: the ego's centre must be on the continuing lane by the lane's end.
-  if (const auto end = laneEndAhead(frame, ego.road.s, ego.road.d, v_now * pc.horizon_s + 50.0);
+  if (const auto end = laneEndAhead(frame_, ego.road.s, ego.road.d, v_now * pc.horizon_s + 50.0);
       end && end->s_end > ego.road.s) {
     planner::AgentSpec::LaneEnd le;
-    le.s_end = end->s_end - s_origin;
+    le.s_end = end->s_end - s_origin_;
     le.side = end->side;
     le.line = end->line + end->side * pc.lane_end_margin;
     le.slope = sec.nearestLane(ego.road.d).width / (v_now * pc.lane_end_funnel_s);
@@ -293,164 +395,152 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
     const double left = end->s_end - ego.road.s;
     if (miss > le.slope * left) le.slope = miss / left + 1e-6;
     e.lane_end = le;
-    out.key += "lane_end;";
+    out_.key += "lane_end;";
   }
+}
 
-  const double prior = cfg.hypotheses.lane_change_prior;
+const SceneCar* SceneBuilder::leaderIn(const std::vector<SceneCar>& cars,
+                                       double ego_target_d) const {
+  const RoadSection& sec = frame_.sectionAt(ego_.road.s);
   const SceneCar* leader = nullptr;
   const double target_half_width = 0.5 * sec.nearestLane(ego_target_d).width;
-  // The leader is ahead of the ego's front bumper: a car alongside (bumper gap <= 0, e.g. in
-  // the lane the ego is merging into) keeps its circles, since a following constraint bounds
-  // only the gap along the road and let the ego move sideways into it.
   for (const SceneCar& car : cars) {
     if (car.ds <= 0 || car.gap <= 0 || std::abs(car.info.road.d - ego_target_d) > target_half_width)
       continue;
     if (!leader || car.ds < leader->ds) leader = &car;
   }
-  for (const SceneCar& car : cars) {
-    const VehicleInfo& v = car.info;
-    const RoadSection& csec = frame.sectionAt(v.road.s);
-    const RoadLane& lane = csec.nearestLane(v.road.d);
-    const bool ahead = car.ds > 0;
-    // A car on an edge off the ego's route (on the highway beside the on-ramp the ego is on) has
-    // no lane in the frame: the section at its s is the ego's, whose nearest lane can be metres
-    // away (the ramp's, for a car on the highway). Its keep-lane replica holds its lateral
-    // offset instead, and it gets no lane-change replicas. (Internal junction lanes lead onto
-    // the route's next section, and a car of unknown edge counts as on the route.)
-    const bool on_route =
-        v.edgeId.empty() || v.edgeId.front() == ':' || frame.sectionIndex(v.edgeId) >= 0;
-    const double lane_center = on_route ? lane.dCenter : v.road.d;
-    // Traffic rules: the ego yields to a car ahead of it and to one in another lane of the route
-    // (a car in the lane the ego moves into has priority, whether it is ahead or behind); a car
-    // behind in the ego's lane must keep its distance.
-    const bool ego_yields = ahead || (on_route && car.relativeLane != 0);
-    planner::AgentSpec base = carSpec(v, s_origin, cfg);
-    // Circles that already overlap the ego's now (a truck's cover beside the ego, a car closer
-    // than the margin) keep their radii: the game relaxes the overlap at the first knot and
-    // requires the full radii again after planner.collision_recovery_s. (Shrinking the radius
-    // to the present clearance let the ego close in a little more at every replan.)
-    if (pc.variant == Variant::kPredictThenPlan) {
-      planner::OtherAgentSpec o;
-      o.agent = v.id + ":cv";
-      o.car = v.id;
-      o.politeness = 0.0;
-      o.avoids_ego = false;
-      o.spec = base;
-      o.spec.bounds = {{planner::Component::kALat, 0.0, 0.0},
-                       {planner::Component::kALong, 0.0, 0.0}};
-      // The same constraints as the game: a time headway behind the leader in the target
-      // lane (on its prediction), circles against every other prediction.
-      const bool follows = &car == leader && pc.follow_headway_s > 0;
-      if (follows) {
-        sc.ego.follow.push_back(
-            followLeader(o.agent, v, car.ds, ego.road.vs, cfg, sc.knots, sc.dt));
-      } else {
-        sc.ego.avoid.push_back(o.agent);
-      }
-      sc.others.push_back(o);
-      out.agents.push_back({v.id, "cv", 0.0, 0.0, v.road.d, v.road.vs});
-      out.key += o.agent + (o.avoids_ego ? "+" : "-") + (follows ? "f;" : ";");  // the shape
-      continue;
-    }
+  return leader;
+}
 
-    // Adjacent lanes at the car's position that go on over the distance it covers within the
-    // horizon: no car is hypothesised into a lane that ends in front of it (the on-ramp's
-    // acceleration lane beside the highway, the lane that drops). Such a replica had to reach
-    // the ending lane's centre by the last knot, across the path of the ego merging out of it.
-    std::vector<std::pair<std::string, const RoadLane*>> targets;
-    if (on_route) {
-      const auto goes_on =
-          continuingLanes(frame, v.road.s, std::max(0.0, v.road.vs) * pc.horizon_s);
-      for (const auto& l : csec.lanes) {
-        if (std::find(goes_on.begin(), goes_on.end(), &l) == goes_on.end()) continue;
-        if (l.index == lane.index - 1) targets.push_back({"right", &l});
-        if (l.index == lane.index + 1) targets.push_back({"left", &l});
-      }
-    }
-    // Keep-lane gets 1 - prior also for a car with no lane-change target (off the route, or
-    // beside lanes that end): the remainder stands for a move the game does not model, as the
-    // paper's green car in Example C. Giving it the whole probability would make the ego's
-    // politeness weight jump (p / (1 - p): 4 to infinity at prior 0.2) whenever a car's last
-    // target lane comes within a horizon of its end.
-    const double p_keep = 1.0 - prior;
-    const double p_each = targets.empty() ? 0.0 : prior / static_cast<double>(targets.size());
-
-    // Keep-lane hypotheses (optionally split by speed).
-    std::vector<std::pair<std::string, double>> speeds;  // (kind, desired speed)
-    // The ego's leader braking firmly: its keep-lane replica is predicted slowing down.
-    const bool leader_brakes = cfg.hypotheses.braking_lookahead_s > 0.0 && &car == leader &&
-                               v.acceleration < -kFirmBraking;
-    const double v_keep =
-        leader_brakes
-            ? std::max(0.0, v.road.vs + v.acceleration * cfg.hypotheses.braking_lookahead_s)
-            : v.road.vs;
-    if (cfg.hypotheses.speed_hypotheses) {
-      speeds.push_back({"keep@current", v_keep});
-      speeds.push_back({"keep@limit", v.desiredSpeed > 0 ? v.desiredSpeed : v.road.vs});
-      speeds.push_back({"keep@leader", std::isfinite(v.leaderSpeed) ? v.leaderSpeed : v.road.vs});
-    } else {
-      speeds.push_back({"keep", v_keep});
-    }
-    auto weightFor = [&](double p) {
-      switch (pc.variant) {
-        case Variant::kIgnore:
-          return oddsWeight(0.01);
-        case Variant::kCautious:
-          return oddsWeight(0.99);
-        default:
-          return oddsWeight(p);
-      }
-    };
-    // The nearest car ahead in the ego's target lane: the ego keeps a time headway behind every
-    // keep-lane replica of it (relaxed to the present gap when it is already closer).
-    const bool is_leader = &car == leader;
-    for (size_t k = 0; k < speeds.size(); ++k) {
-      const double p =
-          p_keep * (cfg.hypotheses.speed_hypotheses ? cfg.hypotheses.speed_priors[k] : 1.0);
-      planner::OtherAgentSpec o;
-      o.agent = v.id + ":" + speeds[k].first;
-      o.car = v.id;
-      o.p = p;
-      o.politeness = weightFor(p);
-      o.spec = base;
-      o.spec.speed_target = speeds[k].second;
-      o.spec.lane_center = lane_center;
-      // Keep-lane: who is responsible for the gap between the ego and this car.
-      // The leader in the ego's target lane gets the following constraint below instead of
-      // circles (both would bound the same longitudinal gap: near-dependent active rows).
-      const bool follows = is_leader && pc.follow_headway_s > 0;
-      if (pc.responsibility == Responsibility::kTrafficRules && ego_yields) {
-        o.avoids_ego = false;
-        if (!follows) sc.ego.avoid.push_back(o.agent);
-      } else {
-        o.avoids_ego = !follows;
-      }
-      if (follows) {
-        sc.ego.follow.push_back(
-            followLeader(o.agent, v, car.ds, ego.road.vs, cfg, sc.knots, sc.dt));
-      }
-      sc.others.push_back(o);
-      out.agents.push_back(
-          {v.id, speeds[k].first, p, *o.politeness, lane_center, speeds[k].second});
-      out.key += o.agent + (o.avoids_ego ? "+" : "-") + (follows ? "f;" : ";");  // the shape
-    }
-    for (const auto& [kind, l] : targets) {
-      planner::OtherAgentSpec o;
-      o.agent = v.id + ":" + kind;
-      o.car = v.id;
-      o.p = p_each;
-      o.politeness = weightFor(p_each);
-      o.avoids_ego = true;  // a car changing lanes keeps clear of the ego (paper's ownership)
-      o.spec = base;
-      o.spec.speed_target = v.road.vs;
-      o.spec.lane_center = l->dCenter;
-      o.spec.terminal_lateral = l->dCenter;
-      sc.others.push_back(o);
-      out.agents.push_back({v.id, kind, p_each, *o.politeness, l->dCenter, v.road.vs});
-      out.key += o.agent + (o.avoids_ego ? "+;" : "-;");  // ownership changes the shape
-    }
+void SceneBuilder::addCar(const SceneCar& car, const SceneCar* leader) {
+  const VehicleInfo& v = car.info;
+  const RoadLane& lane = frame_.sectionAt(v.road.s).nearestLane(v.road.d);
+  const bool ahead = car.ds > 0;
+  const bool is_leader = &car == leader;
+  // A car on an edge off the ego's route (on the highway beside the on-ramp the ego is on) has
+  // no lane in the frame: the section at its s is the ego's, whose nearest lane can be metres
+  // away (the ramp's, for a car on the highway). Its keep-lane replica holds its lateral
+  // offset instead, and it gets no lane-change replicas. (Internal junction lanes lead onto
+  // the route's next section, and a car of unknown edge counts as on the route.)
+  const bool on_route =
+      v.edgeId.empty() || v.edgeId.front() == ':' || frame_.sectionIndex(v.edgeId) >= 0;
+  const double lane_center = on_route ? lane.dCenter : v.road.d;
+  // Traffic rules: the ego yields to a car ahead of it and to one in another lane of the route
+  // (a car in the lane the ego moves into has priority, whether it is ahead or behind); a car
+  // behind in the ego's lane must keep its distance.
+  const bool ego_yields = ahead || (on_route && car.relativeLane != 0);
+  const planner::AgentSpec base = carSpec(v, s_origin_, cfg_);
+  // Circles that already overlap the ego's now (a truck's cover beside the ego, a car closer
+  // than the margin) keep their radii: the game relaxes the overlap at the first knot and
+  // requires the full radii again after planner.collision_recovery_s. (Shrinking the radius
+  // to the present clearance let the ego close in a little more at every replan.)
+  if (pc_.variant == Variant::kPredictThenPlan) {
+    addPrediction(car, base, is_leader);
+    return;
   }
-  return out;
+  const auto targets = on_route ? laneChangeTargets(frame_, v, pc_.horizon_s)
+                                : std::vector<std::pair<HypothesisKind, const RoadLane*>>{};
+  // Keep-lane gets 1 - prior also for a car with no lane-change target (off the route, or
+  // beside lanes that end): the remainder stands for a move the game does not model, as the
+  // paper's green car in Example C. Giving it the whole probability would make the ego's
+  // politeness weight jump (p / (1 - p): 4 to infinity at prior 0.2) whenever a car's last
+  // target lane comes within a horizon of its end.
+  const double prior = cfg_.hypotheses.lane_change_prior;
+  const double p_keep = 1.0 - prior;
+  const double p_each = targets.empty() ? 0.0 : prior / static_cast<double>(targets.size());
+  addKeepLane(car, base, lane_center, p_keep, ego_yields, is_leader);
+  for (const auto& [kind, l] : targets) addLaneChange(v, base, kind, *l, p_each);
+}
+
+void SceneBuilder::addPrediction(const SceneCar& car, const planner::AgentSpec& base,
+                                 bool is_leader) {
+  const VehicleInfo& v = car.info;
+  auto& sc = out_.scene;
+  planner::OtherAgentSpec o;
+  o.agent = v.id + ":" + toString(HypothesisKind::Cv);
+  o.car = v.id;
+  o.politeness = 0.0;
+  o.avoids_ego = false;
+  o.spec = base;
+  o.spec.bounds = {{planner::Component::kALat, 0.0, 0.0}, {planner::Component::kALong, 0.0, 0.0}};
+  // The same constraints as the game: a time headway behind the leader in the target
+  // lane (on its prediction), circles against every other prediction.
+  const bool follows = is_leader && pc_.follow_headway_s > 0;
+  if (follows) {
+    sc.ego.follow.push_back(followLeader(o.agent, v, car.ds, ego_.road.vs, cfg_, sc.knots, sc.dt));
+  } else {
+    sc.ego.avoid.push_back(o.agent);
+  }
+  sc.others.push_back(o);
+  out_.agents.push_back({v.id, HypothesisKind::Cv, 0.0, 0.0, v.road.d, v.road.vs});
+  out_.key += o.agent + (o.avoids_ego ? "+" : "-") + (follows ? "f;" : ";");  // the shape
+}
+
+void SceneBuilder::addKeepLane(const SceneCar& car, const planner::AgentSpec& base,
+                               double lane_center, double p_keep, bool ego_yields, bool is_leader) {
+  const VehicleInfo& v = car.info;
+  auto& sc = out_.scene;
+  const auto speeds = keepLaneSpeeds(v, is_leader, cfg_);
+  // The nearest car ahead in the ego's target lane: the ego keeps a time headway behind every
+  // keep-lane replica of it (relaxed to the present gap when it is already closer).
+  for (size_t k = 0; k < speeds.size(); ++k) {
+    const double p =
+        p_keep * (cfg_.hypotheses.speed_hypotheses ? cfg_.hypotheses.speed_priors[k] : 1.0);
+    planner::OtherAgentSpec o;
+    o.agent = v.id + ":" + toString(speeds[k].first);
+    o.car = v.id;
+    o.p = p;
+    o.politeness = weightFor(p);
+    o.spec = base;
+    o.spec.speed_target = speeds[k].second;
+    o.spec.lane_center = lane_center;
+    // Keep-lane: who is responsible for the gap between the ego and this car.
+    // The leader in the ego's target lane gets the following constraint below instead of
+    // circles (both would bound the same longitudinal gap: near-dependent active rows).
+    const bool follows = is_leader && pc_.follow_headway_s > 0;
+    if (pc_.responsibility == Responsibility::kTrafficRules && ego_yields) {
+      o.avoids_ego = false;
+      if (!follows) sc.ego.avoid.push_back(o.agent);
+    } else {
+      o.avoids_ego = !follows;
+    }
+    if (follows) {
+      sc.ego.follow.push_back(
+          followLeader(o.agent, v, car.ds, ego_.road.vs, cfg_, sc.knots, sc.dt));
+    }
+    sc.others.push_back(o);
+    out_.agents.push_back({v.id, speeds[k].first, p, *o.politeness, lane_center, speeds[k].second});
+    out_.key += o.agent + (o.avoids_ego ? "+" : "-") + (follows ? "f;" : ";");  // the shape
+  }
+}
+
+void SceneBuilder::addLaneChange(const VehicleInfo& v, const planner::AgentSpec& base,
+                                 HypothesisKind kind, const RoadLane& target, double p) {
+  planner::OtherAgentSpec o;
+  o.agent = v.id + ":" + toString(kind);
+  o.car = v.id;
+  o.p = p;
+  o.politeness = weightFor(p);
+  o.avoids_ego = true;  // a car changing lanes keeps clear of the ego (paper's ownership)
+  o.spec = base;
+  o.spec.speed_target = v.road.vs;
+  o.spec.lane_center = target.dCenter;
+  o.spec.terminal_lateral = target.dCenter;
+  out_.scene.others.push_back(o);
+  out_.agents.push_back({v.id, kind, p, *o.politeness, target.dCenter, v.road.vs});
+  out_.key += o.agent + (o.avoids_ego ? "+;" : "-;");  // ownership changes the shape
+}
+
+}  // namespace
+
+PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCar>& cars,
+                               const RoadFrame& frame, const ScenarioConfig& cfg, double s_origin,
+                               double ego_target_d) {
+  SceneBuilder b(ego, frame, cfg, s_origin);
+  b.addEgo(ego_target_d);
+  const SceneCar* leader = b.leaderIn(cars, ego_target_d);
+  for (const SceneCar& car : cars) b.addCar(car, leader);
+  return b.take();
 }
 
 }  // namespace mhgame::sim

@@ -18,6 +18,7 @@
 //   its leader, ahead of its front bumper in the target lane, gets a following constraint).
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "planner/multi_hypothesis.hpp"
@@ -27,10 +28,20 @@
 
 namespace mhgame::sim {
 
+/// What a car's replica in the game stands for: keeping its lane (at its speed, or with speed
+/// hypotheses at its current speed, the lane limit x its speed factor, its leader's speed), a
+/// change to the lane on its left or right, or (predict_then_plan) a constant-velocity
+/// prediction.
+enum class HypothesisKind { Keep, KeepAtCurrent, KeepAtLimit, KeepAtLeader, Left, Right, Cv };
+
+/// The kind's text, in agent names ("car:kind"), the scene key and steps.csv's hypotheses: keep,
+/// keep@current, keep@limit, keep@leader, left, right, cv.
+const char* toString(HypothesisKind kind);
+
 /// What one agent of the planner scene stands for (agent i+1 of the game).
 struct HypothesisInfo {
-  std::string car;    ///< SUMO vehicle id
-  std::string kind;   ///< keep, left, right, keep@current, keep@limit, keep@leader, cv (prediction)
+  std::string car;  ///< SUMO vehicle id
+  HypothesisKind kind = HypothesisKind::Keep;
   double p = 0;       ///< probability (0 for a constant-velocity prediction)
   double weight = 0;  ///< politeness weight in the ego's cost
   double target_d = 0;
@@ -93,7 +104,23 @@ struct LaneEndAhead {
 };
 std::optional<LaneEndAhead> laneEndAhead(const RoadFrame& frame, double s, double d, double ahead);
 
-/// Builds the planner scene for one replan.
+/// The lane-change replicas of a car on the route: left and right for the adjacent lanes at its
+/// position that go on over the distance it covers in `horizon_s` at its present speed (no
+/// replica into a lane that ends in front of it).
+std::vector<std::pair<HypothesisKind, const RoadLane*>> laneChangeTargets(const RoadFrame& frame,
+                                                                          const VehicleInfo& v,
+                                                                          double horizon_s);
+
+/// The keep-lane replicas of a car and their desired speeds: keep at its speed, or with
+/// hypotheses.speed_hypotheses keep@current (its speed), keep@limit (its desired speed, else its
+/// speed) and keep@leader (its leader's speed, else its speed). The ego's leader (`is_leader`)
+/// braking harder than 1 m/s^2, with hypotheses.braking_lookahead_s > 0, is predicted at the
+/// speed it reaches after that look-ahead (at least 0) instead of its speed.
+std::vector<std::pair<HypothesisKind, double>> keepLaneSpeeds(const VehicleInfo& v, bool is_leader,
+                                                              const ScenarioConfig& cfg);
+
+/// Builds the planner scene for one replan: the ego, then every car's agents (a prediction under
+/// predict_then_plan, else its keep-lane then its lane-change replicas) in the order of `cars`.
 PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCar>& cars,
                                const RoadFrame& frame, const ScenarioConfig& cfg, double s_origin,
                                double ego_target_d);

@@ -5,6 +5,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <limits>
+#include <utility>
 
 #include "planner/solver.hpp"
 #include "sim/collision.hpp"
@@ -253,7 +255,7 @@ TEST_F(PlannerSceneTest, NoLaneChangeIntoALaneThatEndsWithinTheHorizon) {
     car.info.edgeId = "a";
     const PlannerScene ps = buildPlannerScene(ego, {car}, ramp, cfg, ego.road.s, r1);
     std::vector<std::string> out;
-    for (const auto& h : ps.agents) out.push_back(h.kind + "@" + std::to_string(h.p));
+    for (const auto& h : ps.agents) out.push_back(toString(h.kind) + ("@" + std::to_string(h.p)));
     return out;
   };
   const double prior = cfg.hypotheses.lane_change_prior;
@@ -266,6 +268,34 @@ TEST_F(PlannerSceneTest, NoLaneChangeIntoALaneThatEndsWithinTheHorizon) {
   ASSERT_EQ(early.size(), 3u);
   EXPECT_EQ(early[1], "right@" + std::to_string(prior / 2));
   EXPECT_EQ(early[2], "left@" + std::to_string(prior / 2));
+}
+
+// hypotheses.speed_hypotheses: keep-lane splits into the car's present speed, its desired speed
+// (lane limit x speed factor) and its leader's speed, each the present speed when unknown; the
+// agent names and steps.csv carry the kinds' fixed text.
+TEST_F(PlannerSceneTest, SpeedHypothesesSplitKeepLaneIntoCurrentLimitAndLeaderSpeeds) {
+  const VehicleInfo ego = egoAt(d0, cfg);
+  SceneCar car = carAt("car", ego, 30.0, d0, 22.0, 4.5, 1.8);
+  car.info.desiredSpeed = 30.5;
+  car.info.leaderSpeed = 18.0;
+  ScenarioConfig c2 = cfg;
+  c2.hypotheses.speed_hypotheses = true;
+  using K = HypothesisKind;
+  using Speeds = std::vector<std::pair<HypothesisKind, double>>;
+  EXPECT_EQ(keepLaneSpeeds(car.info, false, c2),
+            (Speeds{{K::KeepAtCurrent, 22.0}, {K::KeepAtLimit, 30.5}, {K::KeepAtLeader, 18.0}}));
+  car.info.desiredSpeed = 0.0;                                      // unknown
+  car.info.leaderSpeed = std::numeric_limits<double>::quiet_NaN();  // no leader
+  EXPECT_EQ(keepLaneSpeeds(car.info, false, c2),
+            (Speeds{{K::KeepAtCurrent, 22.0}, {K::KeepAtLimit, 22.0}, {K::KeepAtLeader, 22.0}}));
+  EXPECT_EQ(keepLaneSpeeds(car.info, false, cfg), (Speeds{{K::Keep, 22.0}}));
+  EXPECT_STREQ(toString(K::Keep), "keep");
+  EXPECT_STREQ(toString(K::KeepAtCurrent), "keep@current");
+  EXPECT_STREQ(toString(K::KeepAtLimit), "keep@limit");
+  EXPECT_STREQ(toString(K::KeepAtLeader), "keep@leader");
+  EXPECT_STREQ(toString(K::Left), "left");
+  EXPECT_STREQ(toString(K::Right), "right");
+  EXPECT_STREQ(toString(K::Cv), "cv");
 }
 
 }  // namespace

@@ -1,0 +1,202 @@
+// The episode's outputs and counters (sim/episode_recorder.hpp).
+#include "sim/episode_recorder.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+
+#include "common/config.hpp"
+#include "common/version.hpp"
+#include "sim/closed_loop.hpp"
+#include "sim/scene_io.hpp"
+#include "sim/sim_error.hpp"
+#include "sim/sumo_version.hpp"
+
+namespace mhgame::sim {
+
+namespace {
+
+nlohmann::json numberOrNull(double v) {
+  return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr);
+}
+
+// steps.csv's optional numbers: std::to_string's six decimals, empty when not finite.
+std::string optionalNumber(double v) {
+  return std::isfinite(v) ? std::to_string(v) : std::string();
+}
+
+}  // namespace
+
+EpisodeRecorder::EpisodeRecorder(const std::string& out_dir, bool record_scenes)
+    : out_(out_dir),
+      steps_file_(out_dir + "/steps.csv"),
+      snaps_file_(out_dir + "/snapshots.csv"),
+      replans_file_(out_dir + "/replans.csv"),
+      steps_(steps_file_),
+      snaps_(snaps_file_),
+      replans_csv_(replans_file_) {
+  if (record_scenes) {
+    scenes_ = std::make_unique<std::ofstream>(out_ + "/scenes.jsonl");
+    if (!*scenes_) throw SimError(SimError::Kind::kInput, "cannot write into " + out_);
+  }
+  if (!steps_file_ || !snaps_file_ || !replans_file_)
+    throw SimError(SimError::Kind::kInput, "cannot write into " + out_);
+  replans_csv_.header({"t", "status", "plan", "players", "warm", "outer_iterations", "lq_solves",
+                       "active_constraints", "kkt_residual", "latency_ms", "message"});
+  steps_.header({"t",
+                 "s",
+                 "d",
+                 "v_s",
+                 "v_d",
+                 "x",
+                 "y",
+                 "heading_deg",
+                 "speed",
+                 "sumo_speed",
+                 "lane",
+                 "cmd_x",
+                 "cmd_y",
+                 "cmd_angle",
+                 "cmd_a_s",
+                 "cmd_a_d",
+                 "gap_ahead",
+                 "leader_speed",
+                 "gap_behind",
+                 "follower_speed",
+                 "follower_accel",
+                 "plan",
+                 "solver_status",
+                 "hypotheses"});
+  snaps_.header({"t", "why", "id", "s", "d", "length", "width", "is_ego"});
+}
+
+void EpisodeRecorder::replan(double t, const RecedingHorizonSolver::Attempt& attempt,
+                             PlanSource plan, size_t players, double latency_ms) {
+  const planner::SolveResult& res = attempt.result;
+  const std::string status = planner::to_string(res.status);
+  if (attempt.warm) ++warm_starts_;
+  if (attempt.retried) ++retries_;
+  if (attempt.retried && res.status == planner::SolveStatus::Converged) ++retries_converged_;
+  lq_solves_not_taken_ += attempt.other_lq_solves;
+  ++status_counts_[status];
+  if (plan != PlanSource::Solve) ++fallbacks_;
+  if (plan == PlanSource::Previous) ++kept_previous_;
+  if (plan == PlanSource::Brake) ++braking_;
+  latency_ms_.push_back(latency_ms);
+  latency_by_players_[static_cast<int>(players)].push_back(latency_ms);
+  // The message in one cell that needs no quoting, as replans.csv has always had it.
+  std::string message = res.message;
+  for (char& ch : message)
+    if (ch == ',' || ch == '\n' || ch == '"') ch = ';';
+  replans_csv_.cell(t).cell(status).cell(toString(plan)).cell(players).cell(attempt.warm ? 1 : 0);
+  replans_csv_.cell(res.stats.outer_iterations).cell(res.stats.lq_solves);
+  replans_csv_.cell(res.stats.active_constraints).cell(res.stats.kkt_residual).cell(latency_ms);
+  replans_csv_.cell(message).endRow();
+}
+
+void EpisodeRecorder::scene(double t, const PlannerScene& ps) {
+  if (!scenes_) return;
+  nlohmann::json line{{"t", t}, {"key", ps.key}, {"scene", sceneToJson(ps.scene)}};
+  *scenes_ << line.dump() << '\n';
+}
+
+void EpisodeRecorder::step(const StepRow& row) {
+  const StepRecord& r = row.record;
+  const LaneGaps& lt = row.gaps;
+  records_.push_back(r);
+  steps_.cell(r.t).cell(r.s).cell(r.d).cell(r.vs).cell(r.vd);
+  steps_.cell(row.world.x).cell(row.world.y).cell(navigationDegFromHeading(row.world.heading));
+  steps_.cell(row.world.speed).cell(row.sumo_speed).cell(r.laneIndex);
+  steps_.cell(row.command.x).cell(row.command.y).cell(row.command.angleDeg);
+  steps_.cell(row.accel[1]).cell(row.accel[0]);
+  steps_.cell(optionalNumber(lt.gapAhead))
+      .cell(lt.leaderId.empty() ? "" : optionalNumber(lt.leaderSpeed))
+      .cell(optionalNumber(lt.gapBehind))
+      .cell(lt.followerSpeed)
+      .cell(lt.followerId.empty() ? "" : optionalNumber(lt.followerAccel));
+  steps_.cell(toString(row.plan)).cell(row.solver_status).cell(row.hypotheses).endRow();
+}
+
+void EpisodeRecorder::snapshot(double t, const std::string& why, const VehicleInfo& ego,
+                               const std::vector<VehicleInfo>& all) {
+  auto row = [&](const VehicleInfo& v, int is_ego) {
+    snaps_.cell(t).cell(why).cell(v.id).cell(v.road.s).cell(v.road.d).cell(v.length);
+    snaps_.cell(v.width).cell(is_ego).endRow();
+  };
+  row(ego, 1);
+  for (const auto& v : all)
+    if (std::abs(v.road.s - ego.road.s) < 80 && std::abs(v.road.d - ego.road.d) < 12) row(v, 0);
+}
+
+void EpisodeRecorder::collision(bool ours, const std::string& other) {
+  if (ours)
+    ++collisions_ours_;
+  else
+    ++collisions_sumo_;
+  if (collided_with_.insert(other).second) ++collisions_;
+}
+
+void EpisodeRecorder::flush() {
+  steps_file_.flush();
+  snaps_file_.flush();
+  replans_file_.flush();
+  if (scenes_) scenes_->flush();
+}
+
+nlohmann::json EpisodeRecorder::metricsJson(const ScenarioConfig& cfg) const {
+  MetricsConfig mc;
+  mc.headwayThreshold = cfg.metrics.headway_threshold_s;
+  mc.hardBrakeDecel = cfg.metrics.hard_brake_decel_mps2;
+  mc.freeFlowSpeed = cfg.ego.desired_speed;  // each record has its own (StepRow)
+  nlohmann::json metrics = toJson(computeMetrics(records_, mc));
+  metrics["collisions"] = collisions_;
+  metrics["collisions_ours"] = collisions_ours_;
+  metrics["collisions_sumo"] = collisions_sumo_;
+  metrics["replans"] = replans_;
+  metrics["fallbacks"] = fallbacks_;
+  metrics["fallbacks_kept_previous"] = kept_previous_;
+  metrics["retries"] = retries_;
+  metrics["retries_converged"] = retries_converged_;
+  // With planner.solver_threads 2 this count depends on when each solve stopped the other.
+  metrics["lq_solves_not_taken"] = lq_solves_not_taken_;
+  metrics["fallbacks_braking"] = braking_;
+  metrics["warm_starts"] = warm_starts_;
+  metrics["replan_latency_p50_ms"] = numberOrNull(percentile(latency_ms_, 0.5));
+  metrics["replan_latency_p95_ms"] = numberOrNull(percentile(latency_ms_, 0.95));
+  metrics["replan_latency_max_ms"] =
+      numberOrNull(latency_ms_.empty() ? std::nan("")
+                                       : *std::max_element(latency_ms_.begin(), latency_ms_.end()));
+  // The latency grows with the game's size: the same percentiles per number of players.
+  nlohmann::json by_players = nlohmann::json::object();
+  for (const auto& [n, v] : latency_by_players_)
+    by_players[std::to_string(n)] = {
+        {"replans", v.size()},
+        {"p50_ms", numberOrNull(percentile(v, 0.5))},
+        {"p95_ms", numberOrNull(percentile(v, 0.95))},
+        {"max_ms", numberOrNull(*std::max_element(v.begin(), v.end()))}};
+  metrics["replan_latency_by_players"] = by_players;
+  return metrics;
+}
+
+void EpisodeRecorder::writeSummary(EpisodeResult& r, const ScenarioConfig& cfg, int seed,
+                                   double t_ego_start) {
+  r.latency_ms_by_players = latency_by_players_;
+  nlohmann::json statuses = nlohmann::json::object();
+  for (const auto& [k, v] : status_counts_) statuses[k] = v;
+  nlohmann::json s;
+  s["end_reason"] = r.end_reason;
+  if (!r.message.empty()) s["message"] = r.message;
+  s["seed"] = seed;
+  s["variant"] = variantName(cfg.planner.variant);
+  s["scenario"] = cfg.name;
+  s["metrics"] = metricsJson(cfg);
+  s["solver_status_counts"] = statuses;
+  s["ego_start_time_s"] = t_ego_start;
+  s["versions"] = {{"mhgame", version()}, {"sumo", sumoVersion()}};
+  s["config"] = nlohmann::json::parse(config::yamlToJsonText(scenarioToYaml(cfg)));
+  std::ofstream f(out_ + "/summary.json");
+  f << std::setw(2) << s << '\n';
+  r.summary = s;
+}
+
+}  // namespace mhgame::sim

@@ -1,0 +1,102 @@
+#pragma once
+// The outputs of one closed-loop episode (sim/closed_loop.hpp) in its run folder, and the
+// counters behind its summary:
+// - steps.csv: one row per SUMO step (the ego's road and world state, its command, the gaps
+//   around it, the plan it follows, the last solver status and the hypotheses);
+// - replans.csv: one row per replan (solver status, plan source, players, warm start, iterations,
+//   active constraints, KKT residual, latency, the solver's message);
+// - snapshots.csv: the cars around the ego at key moments, for the plot;
+// - scenes.jsonl (episode.record_scenes): every replan's planner scene and its shape key;
+// - summary.json: metrics (sim/metrics.hpp) and the counters, end reason, seed, effective
+//   config, versions.
+// Numbers in the CSVs have 9 significant digits; the optional gaps of steps.csv are written as
+// std::to_string (6 decimals) and left empty when there is none.
+#include <array>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <set>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "common/csv.hpp"
+#include "sim/ego_plan.hpp"
+#include "sim/geometry.hpp"
+#include "sim/hypotheses.hpp"
+#include "sim/metrics.hpp"
+#include "sim/receding_solver.hpp"
+#include "sim/scenario_config.hpp"
+#include "sim/scene.hpp"
+
+namespace mhgame::sim {
+
+struct EpisodeResult;
+
+/// One row of steps.csv: the ego after a SUMO step and what it was last told.
+struct StepRow {
+  StepRecord record;                  ///< for the metrics; its t, s, d, v_s, v_d, lane
+  LaneGaps gaps;                      ///< the gaps in the ego's lane (the record's come from them)
+  WorldState world;                   ///< the ego's centre, heading and speed as the loop uses them
+  double sumo_speed = 0;              ///< SUMO's getSpeed of the ego
+  SumoPose command;                   ///< the pose last commanded through moveToXY
+  std::array<double, 2> accel{0, 0};  ///< [a_d, a_s] of the plan at the command
+  PlanSource plan = PlanSource::None;
+  std::string solver_status;  ///< the last replan's
+  std::string hypotheses;     ///< the last replan's agents, "car:kind:p " each
+};
+
+class EpisodeRecorder {
+ public:
+  /// Opens steps.csv, snapshots.csv, replans.csv and, with `record_scenes`, scenes.jsonl in
+  /// `out_dir` (an existing folder) and writes the CSV headers. Throws SimError(kInput) when one
+  /// cannot be opened.
+  EpisodeRecorder(const std::string& out_dir, bool record_scenes);
+  // The CSV writers refer to the recorder's own streams: it stays where it was built.
+  EpisodeRecorder(const EpisodeRecorder&) = delete;
+  EpisodeRecorder& operator=(const EpisodeRecorder&) = delete;
+
+  /// Counts a replan as it starts (a replan that throws still counts).
+  void replanStarted() { ++replans_; }
+  /// A replan's outcome: its solve, the plan the ego follows from it, the game's players (the
+  /// ego and its replicas) and its latency. Counts and writes a row of replans.csv.
+  void replan(double t, const RecedingHorizonSolver::Attempt& attempt, PlanSource plan,
+              size_t players, double latency_ms);
+  /// A line of scenes.jsonl (when recording scenes).
+  void scene(double t, const PlannerScene& ps);
+  /// A row of steps.csv; keeps the record for the metrics.
+  void step(const StepRow& row);
+  /// Rows of snapshots.csv: the ego, then every car within 80 m along and 12 m across.
+  void snapshot(double t, const std::string& why, const VehicleInfo& ego,
+                const std::vector<VehicleInfo>& all);
+  /// A new collision of the ego with `other`, found by our own check or SUMO's list; `other`
+  /// counts once towards collisions() however often it collides.
+  void collision(bool ours, const std::string& other);
+  /// Cars the ego has collided with.
+  int collisions() const { return collisions_; }
+
+  /// Flushes the streams (before SUMO closes).
+  void flush();
+  /// Computes the metrics and writes summary.json; sets r.summary and r.latency_ms_by_players.
+  void writeSummary(EpisodeResult& r, const ScenarioConfig& cfg, int seed, double t_ego_start);
+
+ private:
+  nlohmann::json metricsJson(const ScenarioConfig& cfg) const;
+
+  std::string out_;
+  std::ofstream steps_file_, snaps_file_, replans_file_;
+  std::unique_ptr<std::ofstream> scenes_;  ///< scenes.jsonl with episode.record_scenes
+  csv::Writer steps_, snaps_, replans_csv_;
+  int replans_ = 0, fallbacks_ = 0, kept_previous_ = 0, braking_ = 0, warm_starts_ = 0;
+  int retries_ = 0, retries_converged_ = 0;  // replans solved again under the retry concept
+  long lq_solves_not_taken_ = 0;  // of solves whose result was not taken (timing-dependent)
+  std::map<std::string, int> status_counts_;
+  std::vector<double> latency_ms_;
+  std::map<int, std::vector<double>> latency_by_players_;  // players (ego + replicas) -> ms
+  std::vector<StepRecord> records_;
+  int collisions_ours_ = 0, collisions_sumo_ = 0, collisions_ = 0;
+  std::set<std::string> collided_with_;
+};
+
+}  // namespace mhgame::sim

@@ -1,0 +1,70 @@
+#pragma once
+// What the ego follows when a replan's solve fails or does not converge: the previous plan while
+// it is collision-free against the cars around the ego (constant-velocity check, every car within
+// 300 m) and does not cut in front of a car closer than that car's braking gap
+// (planCutsInFront), else braking in lane (brakingFallback, brakingPlan). Pure functions of the
+// plan, the ego, the cars and the road: no SUMO.
+#include <array>
+#include <vector>
+
+#include "sim/ego_plan.hpp"
+#include "sim/road_frame.hpp"
+#include "sim/scenario_config.hpp"
+#include "sim/scene.hpp"
+
+namespace mhgame::sim {
+
+/// A braking plan in lane: decelerate at `decel` to a stop, lateral PD to `lane_d`.
+EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, double dt, int knots,
+                    double decel);
+
+/// Deceleration of the braking fallback: `least` (planner.fallback_min_decel), or more if the ego
+/// would not stop `min_gap` behind a leader `gap` ahead at `v_leader` that itself brakes at
+/// `max_decel` from now on: v^2 / (2 (gap - min_gap + v_leader^2 / (2 max_decel))), at most
+/// `max_decel` (also when the gap is already below min_gap). No leader: an infinite gap.
+double fallbackDeceleration(double v_ego, double gap, double v_leader, double min_gap, double least,
+                            double max_decel);
+
+/// The braking fallback: the lane it keeps (its centre's lateral offset) and its deceleration.
+struct BrakingFallback {
+  double lane_d = 0;
+  double decel = 0;
+};
+
+/// Lane: the lane nearest the ego's centre, unless its follower (corridorGaps over `window`
+/// seconds) would be closer than `pc.follow_min_gap_m` behind after `window` seconds at present
+/// speeds; then, of the lanes the ego's body overlaps (two while it straddles a line), the one
+/// where that follower is farthest behind. Steering into the nearest lane alone once finished a
+/// lane change in front of a car closing at 8 m/s (lanedrop seed 4). Deceleration: the most that
+/// stopping behind that lane's leader (a car cutting in counts) or before the end of an ending lane
+/// (a standing leader) requires, from fallbackDeceleration with `pc.follow_min_gap_m` and the limit
+/// -`pc.a_long_min`; at least `pc.fallback_min_decel`.
+BrakingFallback brakingFallback(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                                const RoadFrame& frame, const PlannerSection& pc, double window);
+
+/// Does the plan, over `window` seconds from `t_now`, put the ego in front of a car it is not
+/// in front of now, closer than that car needs not to brake (laneChangeRearGap, Krauss)? The
+/// cars move at their present speed along their present lateral offset (their own lateral
+/// motion is theirs to answer for); "in front of" means ahead with the bodies overlapping
+/// sideways. A kept plan (a failed solve's fallback) that merges in front of a faster car made
+/// SUMO brake that car at its emergency 9 m/s^2 (onramp seed 4).
+bool planCutsInFront(const EgoPlan& plan, double t_now, double window, const VehicleInfo& ego,
+                     const std::vector<VehicleInfo>& cars, const PlannerSection& pc);
+
+/// Does the plan keep clear of every car's constant-velocity prediction over `horizon` seconds
+/// from `t_now` (road-aligned boxes, the ego's grown by `margin` on every side)? Checked once per
+/// knot.
+bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const VehicleInfo& ego,
+                 const std::vector<VehicleInfo>& cars, double margin);
+
+/// The plan after a failed solve at time `t`: `previous` kept (source Previous) while it covers
+/// the checked window (half of planner.horizon_s), is not itself a braking plan, is clear
+/// (planIsClear, 0.2 m margin) of every car within 300 m along the road and, with
+/// planner.kept_plan_rear_gap, does not cut in front of one (planCutsInFront); else a braking
+/// plan (source Brake) from the ego's present state over the horizon at knot_dt, in the lane and
+/// at the deceleration of brakingFallback. `all` are every other vehicle's states.
+EgoPlan fallbackPlan(EgoPlan previous, double t, const VehicleInfo& ego,
+                     const std::vector<VehicleInfo>& all, const RoadFrame& frame,
+                     const PlannerSection& pc);
+
+}  // namespace mhgame::sim
