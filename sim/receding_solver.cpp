@@ -76,6 +76,45 @@ void addStats(planner::SolveStats& to, const planner::SolveStats& from) {
   to.time_lq += from.time_lq;
   to.time_lq_multipliers += from.time_lq_multipliers;
 }
+
+// Of the two solves of a retry (`ok2`: the second ran, did not throw and converged), the result
+// taken into `a` (its stats, the message saying which, the LQ solves of the other): under
+// kFewestLqSolves the one that converged in fewer LQ solves, else the first if it converged, else
+// the second with both solves' stats. Returns whether the second was taken.
+bool takeResult(RecedingHorizonSolver::Attempt& a, planner::SolveResult&& r1,
+                planner::SolveResult&& r2, bool second_ran, bool ok2, bool fewest,
+                const std::string& second_name) {
+  const bool ok1 = converged(r1);
+  const auto retried_after = [&](planner::SolveStatus first_status) {
+    return "retried under " + second_name + " after " + planner::to_string(first_status);
+  };
+  bool taken_second = false;
+  if (fewest) {
+    // (When the first did not converge the second ran, and did not throw: rethrown before.)
+    taken_second = ok2 ? !ok1 || r2.stats.lq_solves < r1.stats.lq_solves : !ok1;
+    // The solve not taken may have been stopped (when, is a matter of timing with two
+    // threads): its LQ solves are counted apart, and the message does not use its status
+    // unless neither converged (then neither was stopped).
+    a.other_lq_solves = taken_second ? r1.stats.lq_solves : r2.stats.lq_solves;
+    const planner::SolveStatus first_status = r1.status;
+    a.result = taken_second ? std::move(r2) : std::move(r1);
+    if (taken_second)
+      a.result.message =
+          (ok2 ? "solved under " + second_name + ", which converged first (fewer LQ solves)"
+               : retried_after(first_status)) +
+          (a.result.message.empty() ? "" : ": " + a.result.message);
+  } else if (ok1) {
+    a.other_lq_solves = second_ran ? r2.stats.lq_solves : 0;  // stopped (two threads)
+    a.result = std::move(r1);
+  } else {
+    taken_second = true;
+    a.result = std::move(r2);
+    addStats(a.result.stats, r1.stats);  // neither solve was stopped
+    a.result.message =
+        retried_after(r1.status) + (a.result.message.empty() ? "" : ": " + a.result.message);
+  }
+  return taken_second;
+}
 }  // namespace
 
 RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
@@ -145,35 +184,9 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
         }
       }
       if (second_error && (fewest || !converged(r1))) std::rethrow_exception(second_error);
-      const bool ok1 = converged(r1), ok2 = second_ran && !second_error && converged(r2);
-      const auto second_name = std::string(planner::to_string(second.stage_equilibrium));
-      const auto retried_after = [&](planner::SolveStatus first_status) {
-        return "retried under " + second_name + " after " + planner::to_string(first_status);
-      };
-      if (fewest) {
-        // (When the first did not converge the second ran, and did not throw: rethrown above.)
-        taken_second = ok2 ? !ok1 || r2.stats.lq_solves < r1.stats.lq_solves : !ok1;
-        // The solve not taken may have been stopped (when, is a matter of timing with two
-        // threads): its LQ solves are counted apart, and the message does not use its status
-        // unless neither converged (then neither was stopped).
-        a.other_lq_solves = taken_second ? r1.stats.lq_solves : r2.stats.lq_solves;
-        const planner::SolveStatus first_status = r1.status;
-        a.result = taken_second ? std::move(r2) : std::move(r1);
-        if (taken_second)
-          a.result.message =
-              (ok2 ? "solved under " + second_name + ", which converged first (fewer LQ solves)"
-                   : retried_after(first_status)) +
-              (a.result.message.empty() ? "" : ": " + a.result.message);
-      } else if (ok1) {
-        a.other_lq_solves = second_ran ? r2.stats.lq_solves : 0;  // stopped (two threads)
-        a.result = std::move(r1);
-      } else {
-        taken_second = true;
-        a.result = std::move(r2);
-        addStats(a.result.stats, r1.stats);  // neither solve was stopped
-        a.result.message =
-            retried_after(r1.status) + (a.result.message.empty() ? "" : ": " + a.result.message);
-      }
+      taken_second = takeResult(a, std::move(r1), std::move(r2), second_ran,
+                                second_ran && !second_error && converged(r2), fewest,
+                                std::string(planner::to_string(second.stage_equilibrium)));
       a.retried = taken_second;
     }
     if (a.retry_first && !taken_second)

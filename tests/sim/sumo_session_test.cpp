@@ -225,7 +225,8 @@ TEST(SumoSession, ForcedSideOverlapIsDetectedByOurCheck) {
   for (const std::string& id : sim.vehicleIds()) everyone.push_back(readVehicle(id, frame));
   const std::vector<std::string> hit = overlappingVehicles(m1, everyone);
   EXPECT_NE(std::find(hit.begin(), hit.end(), victim), hit.end());
-  // SUMO's own list is reported but, per sumo-notes, may miss such a side-swipe; dedup works.
+  // SUMO's own list is reported but may miss such a side-swipe (without the sublane model it
+  // checks a vehicle against its leader in the same lane only); dedup works.
   CollisionDeduplicator dedup;
   const auto fresh = dedup.update(sim.collisionsLastStep());
   const auto again = dedup.update(sim.collisionsLastStep());
