@@ -55,6 +55,13 @@ class Episode {
   void detectCollisions(const std::vector<VehicleInfo>& all);
   /// A row of steps.csv for the ego as it is now; returns the gap to its leader.
   double record(const std::vector<VehicleInfo>& all);
+  /// The steps from the ego's insertion to the end: its duration, or an end condition that
+  /// sets r.end_reason (interrupted, ego_left, collision with episode.stop_on_collision,
+  /// route_end).
+  void drive(EpisodeResult& r);
+  /// snapshots.csv every 5 s, and when the gap ahead falls below 10 m and below all before.
+  void snapshots(const std::vector<VehicleInfo>& all, double gap, double min_gap_seen);
+  /// Flushes the outputs, closes SUMO and writes summary.json.
   void finish(EpisodeResult& r);
 
   const ScenarioConfig& cfg_;
@@ -330,50 +337,8 @@ EpisodeResult Episode::run() {
   start();
   try {
     insertEgo();
-    double min_gap_seen = kInf;
-    const double t_end = t_ego_start_ + cfg_.episode.duration_s;
-    const double route_len = frame_->reference().length();
     r.end_reason = "completed";
-    while (true) {
-      if (stop_ && stop_->load()) {
-        r.end_reason = "interrupted";
-        break;
-      }
-      const double t = session_->time();
-      if (t >= t_end - 1e-9) break;
-      auto all = readAll();
-      if (cfg_.planner.variant != Variant::kSumo) {
-        if (t >= next_replan_ - 1e-9) replan(all);
-        command();
-      }
-      applyEvents();
-      session_->step();
-      if (session_->vehicleStatus(kEgoId) != VehicleStatus::kRunning) {
-        r.end_reason = "ego_left";
-        r.message = "the ego left the simulation at t = " + std::to_string(session_->time()) + " s";
-        break;
-      }
-      readEgo();
-      all = readAll();
-      detectCollisions(all);
-      const double gap = record(all);
-      if (session_->time() >= next_snapshot_ - 1e-9) {
-        recorder_->snapshot(session_->time(), "periodic", ego_, all);
-        next_snapshot_ += 5.0;
-      } else if (gap < min_gap_seen && gap < 10) {
-        recorder_->snapshot(session_->time(), "min_gap", ego_, all);
-      }
-      min_gap_seen = std::min(min_gap_seen, gap);
-      if (recorder_->collisions() > 0 && cfg_.episode.stop_on_collision) {
-        recorder_->snapshot(session_->time(), "collision", ego_, all);
-        r.end_reason = "collision";
-        break;
-      }
-      if (ego_.road.s > route_len - 30.0) {
-        r.end_reason = "route_end";
-        break;
-      }
-    }
+    drive(r);
   } catch (const SimError& e) {
     r.end_reason = e.kind() == SimError::Kind::kInput ? "input_error" : "sumo_error";
     r.message = e.what();
@@ -389,6 +354,56 @@ EpisodeResult Episode::run() {
   }
   finish(r);
   return r;
+}
+
+void Episode::drive(EpisodeResult& r) {
+  double min_gap_seen = kInf;
+  const double t_end = t_ego_start_ + cfg_.episode.duration_s;
+  const double route_len = frame_->reference().length();
+  while (true) {
+    if (stop_ && stop_->load()) {
+      r.end_reason = "interrupted";
+      return;
+    }
+    const double t = session_->time();
+    if (t >= t_end - 1e-9) return;
+    auto all = readAll();
+    if (cfg_.planner.variant != Variant::kSumo) {
+      if (t >= next_replan_ - 1e-9) replan(all);
+      command();
+    }
+    applyEvents();
+    session_->step();
+    if (session_->vehicleStatus(kEgoId) != VehicleStatus::kRunning) {
+      r.end_reason = "ego_left";
+      r.message = "the ego left the simulation at t = " + std::to_string(session_->time()) + " s";
+      return;
+    }
+    readEgo();
+    all = readAll();
+    detectCollisions(all);
+    const double gap = record(all);
+    snapshots(all, gap, min_gap_seen);
+    min_gap_seen = std::min(min_gap_seen, gap);
+    if (recorder_->collisions() > 0 && cfg_.episode.stop_on_collision) {
+      recorder_->snapshot(session_->time(), "collision", ego_, all);
+      r.end_reason = "collision";
+      return;
+    }
+    if (ego_.road.s > route_len - 30.0) {
+      r.end_reason = "route_end";
+      return;
+    }
+  }
+}
+
+void Episode::snapshots(const std::vector<VehicleInfo>& all, double gap, double min_gap_seen) {
+  if (session_->time() >= next_snapshot_ - 1e-9) {
+    recorder_->snapshot(session_->time(), "periodic", ego_, all);
+    next_snapshot_ += 5.0;
+  } else if (gap < min_gap_seen && gap < 10) {
+    recorder_->snapshot(session_->time(), "min_gap", ego_, all);
+  }
 }
 
 void Episode::finish(EpisodeResult& r) {
