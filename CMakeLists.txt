@@ -3,7 +3,9 @@ project(mhgame VERSION 0.1.0 LANGUAGES CXX)
 
 # Multi-hypothesis game-theoretic motion planning in closed loop with SUMO.
 # Libraries: mhgame_common (configs, logging), mhgame_planner (the game solver, no SUMO),
-# mhgame_sim (SUMO co-simulation, metrics, batch). Executable: mhgame.
+# mhgame_sim (SUMO co-simulation, metrics), mhgame_experiments (sweeps, results database, report
+# statistics; neither SUMO nor the planner), mhgame_replay (replay cases and golden records).
+# Executable: mhgame.
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -52,6 +54,8 @@ set(MHGAME_SOURCE_DIR ${CMAKE_CURRENT_SOURCE_DIR})
 add_subdirectory(common)
 add_subdirectory(planner)
 add_subdirectory(sim)
+add_subdirectory(experiments)
+add_subdirectory(replay)
 add_subdirectory(app)
 
 include(CTest)

@@ -14,8 +14,8 @@
 #include "app/cli.hpp"
 #include "app/command.hpp"
 #include "common/config.hpp"
+#include "replay/replay_case.hpp"
 #include "sim/closed_loop.hpp"
-#include "sim/replay_case.hpp"
 #include "sim/scenario_config.hpp"
 #include "sim/sim_error.hpp"
 

@@ -11,9 +11,9 @@
 
 #include "app/cli.hpp"
 #include "app/command.hpp"
-#include "sim/report_stats.hpp"
-#include "sim/results_db.hpp"
-#include "sim/sweep_slurm.hpp"
+#include "experiments/report_stats.hpp"
+#include "experiments/results_db.hpp"
+#include "experiments/sweep_slurm.hpp"
 
 namespace mhgame::app {
 

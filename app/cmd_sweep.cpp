@@ -5,10 +5,10 @@
 
 #include "app/cli.hpp"
 #include "app/command.hpp"
+#include "experiments/sweep_config.hpp"
+#include "experiments/sweep_runner.hpp"
+#include "experiments/sweep_slurm.hpp"
 #include "sim/scenario_config.hpp"
-#include "sim/sweep_config.hpp"
-#include "sim/sweep_runner.hpp"
-#include "sim/sweep_slurm.hpp"
 
 namespace mhgame::app {
 

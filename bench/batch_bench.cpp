@@ -1,4 +1,4 @@
-// Sweep orchestration benchmarks with the fake worker (tests/sim/fake_worker.sh):
+// Sweep orchestration benchmarks with the fake worker (tests/experiments/fake_worker.sh):
 //  - BM_SweepThroughput/jobs: runs per minute of CPU-bound runs (each spins ~0.25 s) with
 //    --jobs 1 and 2 (on 2 cores the ratio should be near 2);
 //  - BM_OrchestrationOverhead: the wall time per run of a sweep of instant runs minus the time
@@ -15,8 +15,8 @@
 #include <fstream>
 #include <ostream>
 
-#include "sim/sweep_config.hpp"
-#include "sim/sweep_runner.hpp"
+#include "experiments/sweep_config.hpp"
+#include "experiments/sweep_runner.hpp"
 
 extern char** environ;
 
@@ -25,8 +25,8 @@ namespace {
 namespace fs = std::filesystem;
 
 const fs::path kRoot = fs::path(__FILE__).parent_path().parent_path();
-const std::string kWorker = (kRoot / "tests/sim/fake_worker.sh").string();
-const std::string kBase = (kRoot / "tests/sim/data/sweep_base.yaml").string();
+const std::string kWorker = (kRoot / "tests/experiments/fake_worker.sh").string();
+const std::string kBase = (kRoot / "tests/experiments/data/sweep_base.yaml").string();
 
 std::string tempDir() {
   std::string tmpl = "/tmp/mhgame-bench-XXXXXX";

@@ -19,6 +19,7 @@ endfunction()
 mhgame_test_suite(common_tests common mhgame_common)
 mhgame_test_suite(planner_tests planner mhgame_planner)
 mhgame_test_suite(sim_tests sim mhgame_sim)
+mhgame_test_suite(experiments_tests experiments mhgame_experiments)
 mhgame_test_suite(app_tests app mhgame_app)
 
 # The replay suite (tests/replay/README.md): fixed traffic seeds against their golden records,

@@ -10,8 +10,8 @@
 #include <string>
 
 #include "common/config.hpp"
-#include "sim/replay_case.hpp"
-#include "sim/replay_trajectory.hpp"
+#include "replay/replay_case.hpp"
+#include "replay/replay_trajectory.hpp"
 #include "tests/app/run_binary.hpp"
 
 namespace mhgame::app {

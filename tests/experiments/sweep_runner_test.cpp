@@ -1,4 +1,5 @@
-// `mhgame sweep` end to end with the fake worker (tests/sim/fake_worker.sh): row counts with
+// `mhgame sweep` end to end with the fake worker (tests/experiments/fake_worker.sh): row counts
+// with
 // --jobs 2, crashes and timeouts recorded, SIGKILL then --resume, no duplicates, and the errors
 // (bad sweep file before any run, foreign database, read-only or full disk).
 #include <gtest/gtest.h>
@@ -14,9 +15,9 @@
 #include <sstream>
 #include <thread>
 
-#include "sim/results_db.hpp"
+#include "experiments/results_db.hpp"
 #include "tests/app/run_binary.hpp"
-#include "tests/sim/batch_test_util.hpp"
+#include "tests/experiments/batch_test_util.hpp"
 
 namespace mhgame::sim {
 namespace {

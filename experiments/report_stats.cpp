@@ -1,6 +1,6 @@
 // Report statistics (Wilson, quantiles, seeded bootstrap, paired bootstrap) and the report's
 // markdown, CSV and plotting script.
-#include "sim/report_stats.hpp"
+#include "experiments/report_stats.hpp"
 
 #include <algorithm>
 #include <cmath>

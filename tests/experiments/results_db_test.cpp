@@ -7,7 +7,7 @@
 #include <fstream>
 #include <sstream>
 
-#include "sim/results_db.hpp"
+#include "experiments/results_db.hpp"
 #include "tests/app/run_binary.hpp"
 
 namespace mhgame::sim {

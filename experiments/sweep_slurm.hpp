@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "sim/sweep_config.hpp"
+#include "experiments/sweep_config.hpp"
 
 namespace mhgame::sim {
 

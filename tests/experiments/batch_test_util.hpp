@@ -7,13 +7,13 @@
 #include <string>
 #include <vector>
 
-#include "sim/results_db.hpp"
+#include "experiments/results_db.hpp"
 
 namespace mhgame::sim {
 namespace {
 
-const std::string kData = std::string(MHGAME_TEST_DATA_DIR) + "/sim/data";
-const std::string kWorker = std::string(MHGAME_TEST_DATA_DIR) + "/sim/fake_worker.sh";
+const std::string kData = std::string(MHGAME_TEST_DATA_DIR) + "/experiments/data";
+const std::string kWorker = std::string(MHGAME_TEST_DATA_DIR) + "/experiments/fake_worker.sh";
 
 inline std::string sweepText(const std::string& worker_opts, const std::string& extra = "") {
   std::ostringstream s;

@@ -1,5 +1,5 @@
 // Replay cases (YAML), golden records (JSON) and their comparison for `mhgame replay`.
-#include "sim/replay_case.hpp"
+#include "replay/replay_case.hpp"
 
 #include <algorithm>
 #include <cmath>

@@ -1,6 +1,6 @@
 // Report statistics against hand-computed small cases (Wilson, quantiles, bootstrap, paired
 // bootstrap), the grouping of runs, and `mhgame report` end to end.
-#include "sim/report_stats.hpp"
+#include "experiments/report_stats.hpp"
 
 #include <gtest/gtest.h>
 
@@ -172,7 +172,7 @@ TEST(ReportStats, GroupsByParameterAndVariantWithPairedComparisons) {
 
 TEST(ReportCommand, WritesMarkdownCsvAndPlots) {
   const std::string dir = testing::makeTempDir("report");
-  const std::string data = std::string(MHGAME_TEST_DATA_DIR) + "/sim/data";
+  const std::string data = std::string(MHGAME_TEST_DATA_DIR) + "/experiments/data";
   auto r = testing::runMhgame("sweep " + data + "/smoke_sweep.yaml --out " + dir + "/out");
   ASSERT_EQ(r.code, 0) << r.err;
   r = testing::runMhgame("report " + dir + "/out/results.sqlite --out " + dir + "/rep");

@@ -1,5 +1,5 @@
 // Canonical ego trajectories for `mhgame replay`: SHA-256, steps.csv parsing, divergence.
-#include "sim/replay_trajectory.hpp"
+#include "replay/replay_trajectory.hpp"
 
 #include <algorithm>
 #include <cstdint>

@@ -1,6 +1,6 @@
 // Local sweep execution: process pool with fork/exec, timeouts, signals via sigtimedwait (no
 // handlers, no global state), result records from summary.json, progress display.
-#include "sim/sweep_runner.hpp"
+#include "experiments/sweep_runner.hpp"
 
 #include <fcntl.h>
 #include <signal.h>

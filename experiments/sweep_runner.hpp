@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "sim/results_db.hpp"
-#include "sim/sweep_config.hpp"
+#include "experiments/results_db.hpp"
+#include "experiments/sweep_config.hpp"
 
 namespace mhgame::sim {
 

@@ -15,7 +15,7 @@
 //   set: [sim.duration_s=60]          # fixed overrides of every run
 //   timeout_s: 600                    # per run
 //   jobs: 2                           # worker processes (--jobs wins)
-//   command: [tests/sim/fake_worker.sh]  # optional worker instead of this mhgame binary
+//   command: [tests/experiments/fake_worker.sh]  # optional worker instead of this mhgame binary
 //   slurm: {shards: 4, time: "01:00:00", partition: "", sbatch_args: []}
 #include <cstdint>
 #include <functional>

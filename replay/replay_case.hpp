@@ -5,8 +5,8 @@
 // planner variant, `--set`-style overrides, a short duration and the checkpoint times. Its golden
 // record is `NAME.golden.json` (end reason, metrics, solver status counts, checkpoints, the
 // SHA-256 of the ego's canonical trajectory, the effective config) plus `NAME.trajectory.csv` (the
-// canonical trajectory itself, see sim/replay_trajectory.hpp), which locates the first step where
-// a new run diverges.
+// canonical trajectory itself, see replay/replay_trajectory.hpp), which locates the first step
+// where a new run diverges.
 #include <map>
 #include <optional>
 #include <string>
@@ -14,7 +14,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "sim/replay_trajectory.hpp"
+#include "replay/replay_trajectory.hpp"
 #include "sim/scenario_config.hpp"
 
 namespace mhgame::sim {

@@ -1,6 +1,6 @@
 // The results database: format checks, schema, dynamic metric/parameter columns, upserts,
 // reading back and merging shards.
-#include "sim/results_db.hpp"
+#include "experiments/results_db.hpp"
 
 #include <sqlite3.h>
 #include <sys/stat.h>

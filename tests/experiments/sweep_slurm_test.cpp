@@ -8,7 +8,7 @@
 #include <filesystem>
 
 #include "tests/app/run_binary.hpp"
-#include "tests/sim/batch_test_util.hpp"
+#include "tests/experiments/batch_test_util.hpp"
 
 #ifndef MHGAME_SOURCE_DIR
 #define MHGAME_SOURCE_DIR MHGAME_TEST_DATA_DIR "/.."

@@ -1,5 +1,5 @@
 // The sweep file: reading, validation before any run, expansion into runs, worker command line.
-#include "sim/sweep_config.hpp"
+#include "experiments/sweep_config.hpp"
 
 #include <limits.h>
 #include <unistd.h>

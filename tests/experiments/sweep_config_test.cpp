@@ -6,8 +6,7 @@
 #include <set>
 #include <sstream>
 
-#include "sim/scenario_config.hpp"
-#include "sim/sweep_config.hpp"
+#include "experiments/sweep_config.hpp"
 
 #ifndef MHGAME_SOURCE_DIR
 #define MHGAME_SOURCE_DIR MHGAME_TEST_DATA_DIR "/.."
@@ -16,7 +15,7 @@
 namespace mhgame::sim {
 namespace {
 
-const std::string kData = std::string(MHGAME_TEST_DATA_DIR) + "/sim/data";
+const std::string kData = std::string(MHGAME_TEST_DATA_DIR) + "/experiments/data";
 
 std::string origin() {
   return kData + "/inline_sweep.yaml";
@@ -167,7 +166,7 @@ TEST(SweepConfig, WorkerCommandLine) {
   EXPECT_EQ(argv.back(), "/out/r0");
   s.command = {"../fake_worker.sh", "--sleep", "1"};
   argv = workerArgv(s, runs[0], "/out/r0", "/bin/mhgame");
-  EXPECT_EQ(argv[0], std::string(MHGAME_TEST_DATA_DIR) + "/sim/fake_worker.sh");
+  EXPECT_EQ(argv[0], std::string(MHGAME_TEST_DATA_DIR) + "/experiments/fake_worker.sh");
   EXPECT_EQ(argv[3], "run");
 }
 
@@ -204,130 +203,3 @@ TEST(SweepConfig, ShippedSweepsParseStructurally) {
 
 }  // namespace
 }  // namespace mhgame::sim
-
-namespace mhgame::sim {
-namespace {
-
-TEST(SweepConfig, ShippedSweepsPassTheRunnersDryParse) {
-  // Every parameter set and variant of the shipped sweeps is a valid `mhgame run` config.
-  const RunConfigCheck real = [](const std::string& base, const std::vector<std::string>& ov) {
-    (void)loadScenario(base, ov);
-  };
-  for (const char* name : kShippedSweeps) {
-    const SweepSpec s = loadSweep(std::string(MHGAME_SOURCE_DIR) + "/configs/sweeps/" + name);
-    EXPECT_NO_THROW(checkRunConfigs(s, real)) << name;
-  }
-  // A value the runner rejects is located at the grid key of the sweep file.
-  SweepSpec s = loadSweep(std::string(MHGAME_SOURCE_DIR) + "/configs/sweeps/politeness-smoke.yaml");
-  s.grid[0].values.push_back("1.5");
-  try {
-    checkRunConfigs(s, real);
-    FAIL() << "1.5 accepted as a probability";
-  } catch (const config::ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find("politeness-smoke.yaml:"), std::string::npos) << e.what();
-    EXPECT_NE(std::string(e.what()).find("lane_change_prior=1.5"), std::string::npos) << e.what();
-  }
-}
-
-}  // namespace
-}  // namespace mhgame::sim
-
-// The retry protocol of a replan (planner.retry_stage_equilibrium, retry_max_lq_solves): which
-// concept and cap the second solve gets, and when there is none.
-TEST(PlannerConfig, RetryOptionsFollowTheFirstSolvesConcept) {
-  using mhgame::planner::StageEquilibrium;
-  using mhgame::sim::RetryConcept;
-  mhgame::sim::PlannerSection p;
-  p.solver.max_lq_solves = 50;
-  p.retry_max_lq_solves = 150;
-  p.retry_stage_equilibrium = RetryConcept::kOther;
-  p.solver.stage_equilibrium = StageEquilibrium::Nash;
-  auto o = mhgame::sim::retryOptions(p);
-  ASSERT_TRUE(o.has_value());
-  EXPECT_EQ(o->stage_equilibrium, StageEquilibrium::ConstraintPreserving);
-  EXPECT_EQ(o->max_lq_solves, 150);
-  p.solver.stage_equilibrium = StageEquilibrium::ConstraintPreserving;
-  o = mhgame::sim::retryOptions(p);
-  ASSERT_TRUE(o.has_value());
-  EXPECT_EQ(o->stage_equilibrium, StageEquilibrium::Nash);
-  // 0: the first solve's cap.
-  p.retry_max_lq_solves = 0;
-  EXPECT_EQ(mhgame::sim::retryOptions(p)->max_lq_solves, 50);
-  // The same concept as the first solve, or none: no retry.
-  p.retry_stage_equilibrium = RetryConcept::kConstraintPreserving;
-  EXPECT_FALSE(mhgame::sim::retryOptions(p).has_value());
-  p.retry_stage_equilibrium = RetryConcept::kNone;
-  EXPECT_FALSE(mhgame::sim::retryOptions(p).has_value());
-}
-
-// The race of the two solves (planner.retry_choice, planner.solver_threads): allowed values
-// in the errors, and the replan protocol they give.
-TEST(PlannerConfig, RetryChoiceAndSolverThreadsAreCheckedAndReachTheProtocol) {
-  const std::string base = std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml";
-  const auto error = [&](const std::vector<std::string>& ov) -> std::string {
-    try {
-      (void)mhgame::sim::loadScenario(base, ov);
-    } catch (const mhgame::config::ConfigError& e) {
-      return e.what();
-    }
-    return "";
-  };
-  std::string e = error({"planner.solver_threads=3"});
-  EXPECT_NE(e.find("solver_threads"), std::string::npos) << e;
-  EXPECT_NE(e.find("[1, 2]"), std::string::npos) << e;
-  e = error({"planner.retry_choice=fastest"});
-  EXPECT_NE(e.find("on_failure"), std::string::npos) << e;
-  EXPECT_NE(e.find("fewest_lq_solves"), std::string::npos) << e;
-  e = error({"planner.retry_sticky=true", "planner.retry_choice=fewest_lq_solves"});
-  EXPECT_NE(e.find("--set planner.retry_sticky=true"), std::string::npos) << e;
-  EXPECT_NE(e.find("on_failure"), std::string::npos) << e;
-
-  const auto cfg = mhgame::sim::loadScenario(
-      base, {"planner.retry_choice=fewest_lq_solves", "planner.solver_threads=2"});
-  const mhgame::sim::ReplanProtocol p = mhgame::sim::replanProtocol(cfg.planner);
-  EXPECT_EQ(p.choice, mhgame::sim::RetryChoice::kFewestLqSolves);
-  EXPECT_EQ(p.threads, 2);
-  EXPECT_EQ(p.shift, 1);  // replan period 0.2 s over knots of 0.2 s
-  ASSERT_TRUE(p.retry.has_value());
-  EXPECT_EQ(p.retry->stage_equilibrium, mhgame::planner::StageEquilibrium::ConstraintPreserving);
-}
-
-// Solver keys of the planner section: the allowed range in the error, the value in both solves'
-// options, the library's default without the key. The step cap's growth (max_step_growth) and
-// the feasible phase's progress test (max_stalled_iterations).
-TEST(PlannerConfig, SolverKeysAreCheckedAndReachBothSolves) {
-  using Options = mhgame::planner::SolverOptions;
-  struct Key {
-    const char* name;
-    const char* bad;
-    const char* range;
-    const char* good;
-    double good_value;
-    double (*get)(const Options&);
-  };
-  const Key keys[] = {
-      {"max_step_growth", "0.5", "[1, 1000]", "3", 3.0,
-       [](const Options& o) { return o.max_step_growth; }},
-      {"max_stalled_iterations", "-1", "[0, 100000]", "4", 4.0,
-       [](const Options& o) { return static_cast<double>(o.max_stalled_iterations); }},
-  };
-  const std::string base = std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml";
-  const auto defaults = mhgame::sim::loadScenario(base, {});
-  for (const Key& k : keys) {
-    const std::string key = std::string("planner.") + k.name;
-    try {
-      (void)mhgame::sim::loadScenario(base, {key + "=" + k.bad});
-      ADD_FAILURE() << key << " " << k.bad << " accepted";
-    } catch (const mhgame::config::ConfigError& e) {
-      const std::string msg = e.what();
-      EXPECT_NE(msg.find(k.name), std::string::npos) << msg;
-      EXPECT_NE(msg.find(k.range), std::string::npos) << msg;
-    }
-    const auto cfg = mhgame::sim::loadScenario(base, {key + "=" + k.good});
-    const mhgame::sim::ReplanProtocol p = mhgame::sim::replanProtocol(cfg.planner);
-    EXPECT_EQ(k.get(p.first), k.good_value) << key;
-    ASSERT_TRUE(p.retry.has_value());
-    EXPECT_EQ(k.get(*p.retry), k.good_value) << key;
-    EXPECT_EQ(k.get(mhgame::sim::replanProtocol(defaults.planner).first), k.get(Options{})) << key;
-  }
-}

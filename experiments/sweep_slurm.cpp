@@ -1,5 +1,5 @@
 // Slurm job-array scripts, their submission through sbatch, and the merge of shard databases.
-#include "sim/sweep_slurm.hpp"
+#include "experiments/sweep_slurm.hpp"
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -12,8 +12,8 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "sim/results_db.hpp"
-#include "sim/sweep_runner.hpp"
+#include "experiments/results_db.hpp"
+#include "experiments/sweep_runner.hpp"
 
 namespace mhgame::sim {
 namespace fs = std::filesystem;

@@ -9,7 +9,7 @@
 #include <utility>
 #include <vector>
 
-#include "sim/results_db.hpp"
+#include "experiments/results_db.hpp"
 
 namespace mhgame::sim {
 
