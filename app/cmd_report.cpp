@@ -13,7 +13,6 @@
 #include "app/command.hpp"
 #include "experiments/report_stats.hpp"
 #include "experiments/results_db.hpp"
-#include "experiments/sweep_slurm.hpp"
 
 namespace mhgame::app {
 
@@ -65,20 +64,11 @@ int runReport(const ReportArgs& a) {
   if (!a.no_plots) {
     const char* env = std::getenv("MHGAME_PYTHON");
     const std::string python = !a.python.empty() ? a.python : env ? env : "/usr/bin/python3";
-    writeFile(out / "plot_report.py", sim::plotScript());
-    const std::string cmd = sim::shellQuote(python) + " " +
-                            sim::shellQuote((out / "plot_report.py").string()) + " " +
-                            sim::shellQuote(out.string()) + " " +
-                            sim::shellQuote(rep.by.empty() ? "parameter" : rep.by) + " >" +
-                            sim::shellQuote((out / "plot.log").string()) + " 2>&1";
-    const int status = std::system(cmd.c_str());
-    if (status == 0) {
-      figures = {"collision_rate.png", "box_min_ttc.png", "box_jerk.png", "safety_efficiency.png"};
-    } else {
-      std::cerr << "mhgame report: warning: the plots failed (" << python
-                << " with matplotlib needed; see " << (out / "plot.log").string()
-                << "); markdown and CSV are written\n";
-    }
+    const sim::PlotResult plots = sim::makePlots(python, sim::plotScriptPath(), out.string(),
+                                                 rep.by.empty() ? "parameter" : rep.by);
+    figures = plots.figures;
+    if (!plots.error.empty())
+      std::cerr << "mhgame report: warning: " << plots.error << "; markdown and CSV are written\n";
   }
   writeFile(out / "report.md", sim::reportMarkdown(rep, a.db, figures));
   std::cout << "report: " << rep.groups.size() << " groups from " << rep.total_runs << " runs -> "

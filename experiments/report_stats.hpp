@@ -2,7 +2,7 @@
 // Statistics of a sweep's results (`mhgame report`): Wilson score intervals for rates,
 // quantiles, percentile-bootstrap intervals of the mean (seeded, so reports are reproducible),
 // paired bootstrap of differences between variants on the same seeds, and the report itself
-// (markdown, CSV, plot data and a matplotlib script).
+// (markdown, CSV, plot data) and the run of its plot script, scripts/plot_report.py.
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -109,7 +109,20 @@ std::string reportCsv(const Report& rep);
 std::string pairedCsv(const Report& rep);
 /// One line per run with the values the plots need.
 std::string runsCsv(const std::vector<RunRecord>& runs, const std::string& by);
-/// The matplotlib script (run with /usr/bin/python3 SCRIPT OUT_DIR).
-const char* plotScript();
+/// The plot script of the source tree this binary was built from: scripts/plot_report.py
+/// (under sourceDir(), the way `mhgame run` finds scripts/plot_run.py).
+std::string plotScriptPath();
+
+/// What makePlots made: the figure files (in OUT_DIR), or none and why.
+struct PlotResult {
+  std::vector<std::string> figures;
+  std::string error;  ///< empty if the plots were made
+};
+
+/// Copies the matplotlib `script` to OUT_DIR/plot_report.py (so the report folder can redraw its
+/// plots) and runs `PYTHON OUT_DIR/plot_report.py OUT_DIR BY > OUT_DIR/plot.log 2>&1`. A missing
+/// script, a failed copy or a failing run give no figures and an `error`; nothing throws.
+PlotResult makePlots(const std::string& python, const std::string& script,
+                     const std::string& out_dir, const std::string& by);
 
 }  // namespace mhgame::sim

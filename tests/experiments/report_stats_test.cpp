@@ -1,5 +1,5 @@
 // Report statistics against hand-computed small cases (Wilson, quantiles, bootstrap, paired
-// bootstrap), the grouping of runs, and `mhgame report` end to end.
+// bootstrap), the grouping of runs, the plot script's run, and `mhgame report` end to end.
 #include "experiments/report_stats.hpp"
 
 #include <gtest/gtest.h>
@@ -170,6 +170,35 @@ TEST(ReportStats, GroupsByParameterAndVariantWithPairedComparisons) {
             std::string::npos);
 }
 
+// The plot script is a file of the source tree, found the way `mhgame run` finds its own.
+TEST(ReportPlots, TheScriptIsTheSourceTreesScriptsPlotReport) {
+  EXPECT_EQ(fs::path(plotScriptPath()), fs::path(MHGAME_SOURCE_DIR) / "scripts/plot_report.py");
+  EXPECT_TRUE(fs::is_regular_file(plotScriptPath())) << plotScriptPath();
+}
+
+TEST(ReportPlots, AMissingScriptGivesNoFiguresAndNamesThePath) {
+  const testing::ScopedTempDir dir("plots-missing");
+  const std::string script = dir.path() + "/no-such-plot-script.py";
+  const PlotResult r = makePlots("/usr/bin/python3", script, dir.path(), "parameter");
+  EXPECT_TRUE(r.figures.empty());
+  EXPECT_NE(r.error.find(script), std::string::npos) << r.error;
+  EXPECT_NE(r.error.find("missing"), std::string::npos) << r.error;
+  EXPECT_FALSE(fs::exists(dir.path() + "/plot_report.py"));
+}
+
+TEST(ReportPlots, AFailingScriptGivesNoFiguresAndPointsAtItsLog) {
+  const testing::ScopedTempDir dir("plots-failing");
+  const std::string script = dir.path() + "/failing.sh";
+  std::ofstream(script) << "echo \"failing with $1 $2\"\nexit 3\n";
+  // The interpreter runs the copy next to the report with OUT_DIR and BY.
+  const PlotResult r = makePlots("/bin/sh", script, dir.path(), "planner.politeness");
+  EXPECT_TRUE(r.figures.empty());
+  EXPECT_NE(r.error.find(dir.path() + "/plot.log"), std::string::npos) << r.error;
+  EXPECT_TRUE(fs::exists(dir.path() + "/plot_report.py"));
+  EXPECT_EQ(testing::readFile(dir.path() + "/plot.log"),
+            "failing with " + dir.path() + " planner.politeness\n");
+}
+
 TEST(ReportCommand, WritesMarkdownCsvAndPlots) {
   const std::string dir = testing::makeTempDir("report");
   const std::string data = std::string(MHGAME_TEST_DATA_DIR) + "/experiments/data";
@@ -189,6 +218,8 @@ TEST(ReportCommand, WritesMarkdownCsvAndPlots) {
          {"collision_rate.png", "box_min_ttc.png", "box_jerk.png", "safety_efficiency.png"})
       EXPECT_TRUE(fs::exists(dir + "/rep/" + f)) << f << "\n"
                                                  << testing::readFile(dir + "/rep/plot.log");
+    EXPECT_EQ(testing::readFile(dir + "/rep/plot_report.py"),
+              testing::readFile(std::string(MHGAME_SOURCE_DIR) + "/scripts/plot_report.py"));
   }
   // Deterministic: a second report is identical.
   const std::string csv = testing::readFile(dir + "/rep/summary.csv");
