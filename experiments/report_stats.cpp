@@ -196,19 +196,35 @@ bool hadCollision(const RunRecord& r) {
   return c && *c > 0;
 }
 
-Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts) {
-  Report rep;
-  std::vector<std::string> keys;  // parameter keys in first-seen order
-  std::vector<std::string> variants;
+namespace {
+
+using GroupKey = std::pair<std::string, std::string>;  // (parameter value, variant)
+using RunGroups = std::map<GroupKey, std::vector<const RunRecord*>>;
+
+// The parameter keys and variants of the runs, in first-seen order.
+struct RunAxes {
+  std::vector<std::string> keys, variants;
+};
+
+RunAxes runAxes(const std::vector<RunRecord>& runs, Report& rep) {
+  RunAxes ax;
   std::set<std::string> sweeps;
   for (const auto& r : runs) {
     sweeps.insert(r.sweep_id);
     for (const auto& [k, v] : r.params)
-      if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
-    if (std::find(variants.begin(), variants.end(), r.variant) == variants.end())
-      variants.push_back(r.variant);
+      if (std::find(ax.keys.begin(), ax.keys.end(), k) == ax.keys.end()) ax.keys.push_back(k);
+    if (std::find(ax.variants.begin(), ax.variants.end(), r.variant) == ax.variants.end())
+      ax.variants.push_back(r.variant);
   }
   rep.sweep_ids.assign(sweeps.begin(), sweeps.end());
+  return ax;
+}
+
+// The grouping key (--by, default the first parameter) and the baseline variant (--baseline,
+// default "game" or the first variant). Throws std::runtime_error for an unknown --by key.
+void chooseByAndBaseline(const RunAxes& ax, const ReportOptions& opts, Report& rep) {
+  const auto& keys = ax.keys;
+  const auto& variants = ax.variants;
   rep.by = opts.by.empty() ? (keys.empty() ? "" : keys.front()) : opts.by;
   if (!rep.by.empty() && std::find(keys.begin(), keys.end(), rep.by) == keys.end()) {
     std::string list;
@@ -221,11 +237,14 @@ Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts
     rep.baseline = std::find(variants.begin(), variants.end(), "game") != variants.end()
                        ? "game"
                        : (variants.empty() ? "" : variants.front());
+}
 
-  // Parameter values: numeric order if all are numbers, else first-seen order.
+// Parameter values: numeric order if all are numbers, else first-seen order.
+std::vector<std::string> parameterValues(const std::vector<RunRecord>& runs,
+                                         const std::string& by) {
   std::vector<std::string> pvalues;
   for (const auto& r : runs) {
-    const std::string v = paramValue(r, rep.by);
+    const std::string v = paramValue(r, by);
     if (std::find(pvalues.begin(), pvalues.end(), v) == pvalues.end()) pvalues.push_back(v);
   }
   const bool numeric = std::all_of(pvalues.begin(), pvalues.end(),
@@ -234,45 +253,77 @@ Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts
     std::stable_sort(
         pvalues.begin(), pvalues.end(),
         [](const std::string& a, const std::string& b) { return *asNumber(a) < *asNumber(b); });
+  return pvalues;
+}
 
-  std::map<std::pair<std::string, std::string>, std::vector<const RunRecord*>> all, ok;
-  for (const auto& r : runs) {
-    const auto key = std::make_pair(paramValue(r, rep.by), r.variant);
-    all[key].push_back(&r);
-    if (r.status == "ok") ok[key].push_back(&r);
-    ++rep.total_runs;
-    if (r.status != "ok") ++rep.failed_runs;
+// The statistics of one group from its runs (`all`) and its finished runs (`fin`).
+GroupStats groupStats(const std::string& pv, const std::string& variant,
+                      const std::vector<const RunRecord*>& all,
+                      const std::vector<const RunRecord*>& fin, const ReportOptions& opts) {
+  GroupStats g;
+  g.param_value = pv;
+  g.variant = variant;
+  g.runs = all.size();
+  g.ok = fin.size();
+  g.failed = g.runs - g.ok;
+  for (const auto* r : fin) g.collisions += hadCollision(*r) ? 1 : 0;
+  g.collision_ci = wilsonInterval(g.collisions, g.ok);
+  for (const auto& def : summarizedMetrics()) {
+    const std::uint64_t s = opts.seed ^ fnv1a(pv + "|" + variant + "|" + def.name);
+    g.*(def.field) = summarize(values(fin, def.name), s, opts.resamples);
   }
-  for (const auto& pv : pvalues) {
-    for (const auto& variant : variants) {
-      const auto key = std::make_pair(pv, variant);
-      if (!all.count(key)) continue;
-      const auto& fin = ok[key];
-      GroupStats g;
-      g.param_value = pv;
-      g.variant = variant;
-      g.runs = all[key].size();
-      g.ok = fin.size();
-      g.failed = g.runs - g.ok;
-      for (const auto* r : fin) g.collisions += hadCollision(*r) ? 1 : 0;
-      g.collision_ci = wilsonInterval(g.collisions, g.ok);
-      for (const auto& def : summarizedMetrics()) {
-        const std::uint64_t s = opts.seed ^ fnv1a(pv + "|" + variant + "|" + def.name);
-        g.*(def.field) = summarize(values(fin, def.name), s, opts.resamples);
-      }
-      double fallbacks = 0, replans = 0;
-      for (const auto* r : fin) {
-        fallbacks += r->metric("fallbacks").value_or(0);
-        replans += r->metric("replans").value_or(0);
-      }
-      g.fallback_rate = replans > 0 ? fallbacks / replans : kNaN;
-      g.latency_p50_ms = quantile(values(fin, "replan_latency_p50_ms"), 0.5);
-      g.latency_p95_ms = quantile(values(fin, "replan_latency_p95_ms"), 0.5);
-      rep.groups.push_back(std::move(g));
-    }
+  double fallbacks = 0, replans = 0;
+  for (const auto* r : fin) {
+    fallbacks += r->metric("fallbacks").value_or(0);
+    replans += r->metric("replans").value_or(0);
   }
+  g.fallback_rate = replans > 0 ? fallbacks / replans : kNaN;
+  g.latency_p50_ms = quantile(values(fin, "replan_latency_p50_ms"), 0.5);
+  g.latency_p95_ms = quantile(values(fin, "replan_latency_p95_ms"), 0.5);
+  return g;
+}
 
-  // Paired comparisons against the baseline on the same seeds (and other parameters).
+// A metric of a run for the paired comparisons ("collision": 1 or 0).
+std::optional<double> pairedValue(const RunRecord& r, const std::string& m) {
+  if (m == "collision") return hadCollision(r) ? 1.0 : 0.0;
+  return r.metric(m);
+}
+
+// The paired difference of one metric between a variant's runs and the baseline's runs with
+// the same pair key; nullopt if no pair has both values finite.
+std::optional<PairedRow> pairedRow(const std::string& pv, const std::string& variant,
+                                   const std::string& m, const std::vector<const RunRecord*>& runs,
+                                   const std::map<std::string, const RunRecord*>& base,
+                                   const Report& rep, const ReportOptions& opts) {
+  std::vector<std::pair<std::string, std::pair<double, double>>> pairs;
+  for (const auto* r : runs) {
+    const auto b = base.find(pairKey(*r, rep.by));
+    if (b == base.end()) continue;
+    const std::optional<double> va = pairedValue(*r, m), vb = pairedValue(*b->second, m);
+    if (va && vb && std::isfinite(*va) && std::isfinite(*vb))
+      pairs.push_back({b->first, {*va, *vb}});
+  }
+  if (pairs.empty()) return std::nullopt;
+  std::sort(pairs.begin(), pairs.end());  // by pair key: independent of storage order
+  std::vector<double> a, b;
+  for (const auto& p : pairs) {
+    a.push_back(p.second.first);
+    b.push_back(p.second.second);
+  }
+  PairedRow row;
+  row.param_value = pv;
+  row.variant = variant;
+  row.baseline = rep.baseline;
+  row.metric = m;
+  row.diff =
+      pairedBootstrap(a, b, opts.seed ^ fnv1a(pv + "|" + variant + "|paired|" + m), opts.resamples);
+  return row;
+}
+
+// Paired comparisons against the baseline on the same seeds (and other parameters).
+void addPairedRows(const std::vector<std::string>& pvalues,
+                   const std::vector<std::string>& variants, const RunGroups& ok,
+                   const ReportOptions& opts, Report& rep) {
   const std::vector<std::string> paired_metrics{"collision",
                                                 "min_ttc_s",
                                                 "min_gap_m",
@@ -290,39 +341,37 @@ Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts
       const auto it = ok.find({pv, variant});
       if (it == ok.end()) continue;
       for (const auto& m : paired_metrics) {
-        std::vector<std::pair<std::string, std::pair<double, double>>> pairs;
-        for (const auto* r : it->second) {
-          const auto b = base.find(pairKey(*r, rep.by));
-          if (b == base.end()) continue;
-          std::optional<double> va, vb;
-          if (m == "collision") {
-            va = hadCollision(*r) ? 1.0 : 0.0;
-            vb = hadCollision(*b->second) ? 1.0 : 0.0;
-          } else {
-            va = r->metric(m);
-            vb = b->second->metric(m);
-          }
-          if (va && vb && std::isfinite(*va) && std::isfinite(*vb))
-            pairs.push_back({b->first, {*va, *vb}});
-        }
-        if (pairs.empty()) continue;
-        std::sort(pairs.begin(), pairs.end());  // by pair key: independent of storage order
-        std::vector<double> a, b;
-        for (const auto& p : pairs) {
-          a.push_back(p.second.first);
-          b.push_back(p.second.second);
-        }
-        PairedRow row;
-        row.param_value = pv;
-        row.variant = variant;
-        row.baseline = rep.baseline;
-        row.metric = m;
-        row.diff = pairedBootstrap(a, b, opts.seed ^ fnv1a(pv + "|" + variant + "|paired|" + m),
-                                   opts.resamples);
-        rep.paired.push_back(std::move(row));
+        auto row = pairedRow(pv, variant, m, it->second, base, rep, opts);
+        if (row) rep.paired.push_back(std::move(*row));
       }
     }
   }
+}
+
+}  // namespace
+
+Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts) {
+  Report rep;
+  const RunAxes ax = runAxes(runs, rep);
+  chooseByAndBaseline(ax, opts, rep);
+  const std::vector<std::string> pvalues = parameterValues(runs, rep.by);
+
+  RunGroups all, ok;
+  for (const auto& r : runs) {
+    const auto key = std::make_pair(paramValue(r, rep.by), r.variant);
+    all[key].push_back(&r);
+    if (r.status == "ok") ok[key].push_back(&r);
+    ++rep.total_runs;
+    if (r.status != "ok") ++rep.failed_runs;
+  }
+  for (const auto& pv : pvalues) {
+    for (const auto& variant : ax.variants) {
+      const auto key = std::make_pair(pv, variant);
+      if (!all.count(key)) continue;
+      rep.groups.push_back(groupStats(pv, variant, all[key], ok[key], opts));
+    }
+  }
+  addPairedRows(pvalues, ax.variants, ok, opts, rep);
   return rep;
 }
 

@@ -137,9 +137,11 @@ const std::string* RunRecord::param(const std::string& key) const {
   return nullptr;
 }
 
-ResultsDb::ResultsDb(const std::string& path, Mode mode, Journal journal) : path_(path) {
-  const bool exists = fs::exists(path);
-  if (mode == Mode::kReadOnly && !exists)
+namespace {
+
+// The file (or, for a new one, its folder) must be usable before SQLite touches it.
+void checkDbPath(const std::string& path, ResultsDb::Mode mode, bool exists) {
+  if (mode == ResultsDb::Mode::kReadOnly && !exists)
     throw ResultsDbError("results database " + path + " does not exist");
   if (exists && !fs::is_regular_file(path))
     throw ResultsDbError("results database " + path + " is not a regular file");
@@ -151,111 +153,136 @@ ResultsDb::ResultsDb(const std::string& path, Mode mode, Journal journal) : path
     if (access(dir.c_str(), W_OK) != 0)
       throw ResultsDbError("cannot create " + path + ": folder " + dir.string() +
                            " is not writable (" + std::strerror(errno) + ")");
-  } else if (mode == Mode::kReadWrite && access(path.c_str(), W_OK) != 0) {
+  } else if (mode == ResultsDb::Mode::kReadWrite && access(path.c_str(), W_OK) != 0) {
     throw ResultsDbError("results database " + path + " is read-only (" + std::strerror(errno) +
                          ")");
   }
-  int flags = mode == Mode::kReadOnly ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE;
-  if (!exists) flags |= SQLITE_OPEN_CREATE;
-  if (sqlite3_open_v2(path.c_str(), &db_, flags, nullptr) != SQLITE_OK) {
-    const std::string msg = db_ ? sqlite3_errmsg(db_) : "out of memory";
-    const int code = db_ ? sqlite3_extended_errcode(db_) : SQLITE_NOMEM;
-    sqlite3_close_v2(db_);
-    db_ = nullptr;
-    throw ResultsDbError("cannot open results database " + path + ": " + msg + explain(code));
-  }
-  sqlite3_busy_timeout(db_, 30000);
-  sqlite3_extended_result_codes(db_, 1);
+}
 
-  // Is it an SQLite database at all, and an intact one? (Reading changes nothing.)
-  std::vector<std::string> tables;
-  {
-    Stmt st(db_, "SELECT name FROM sqlite_master WHERE type='table' ORDER BY name");
-    int rc = st.ok() ? SQLITE_ROW : sqlite3_errcode(db_);
-    while (st.ok() && (rc = sqlite3_step(st.get())) == SQLITE_ROW)
-      tables.push_back(columnText(st.get(), 0));
-    if (!st.ok() || rc != SQLITE_DONE) {
-      const std::string msg = sqlite3_errmsg(db_);
-      const int code = sqlite3_extended_errcode(db_);
-      sqlite3_close_v2(db_);
-      db_ = nullptr;
-      throw ResultsDbError(path + " is not a usable SQLite database: " + msg + explain(code) +
-                           "; it was left untouched (move it away or choose another --out)");
-    }
-  }
-  auto refuse = [&](const std::string& why) {
-    sqlite3_close_v2(db_);
-    db_ = nullptr;
-    throw ResultsDbError(path + " " + why +
-                         "; it was left untouched (move it away or choose another --out)");
-  };
+}  // namespace
+
+ResultsDb::ResultsDb(const std::string& path, Mode mode, Journal journal) : path_(path) {
+  const bool exists = fs::exists(path);
+  checkDbPath(path, mode, exists);
+  openFile(mode, exists);
+  const std::vector<std::string> tables = readTables();
   if (tables.empty()) {
     if (mode == Mode::kReadOnly) refuse("is an empty SQLite database, not mhgame results");
-    exec("BEGIN IMMEDIATE");
-    try {
-      exec("CREATE TABLE mhgame_meta(key TEXT PRIMARY KEY, value TEXT NOT NULL)");
-      exec(std::string("INSERT INTO mhgame_meta VALUES('format','") + kFormat +
-           "'),('schema_version','" + kSchemaVersion + "')");
-      exec("CREATE TABLE sweeps(sweep_id TEXT PRIMARY KEY, file TEXT, spec TEXT)");
-      std::string sql = "CREATE TABLE runs(";
-      for (const auto& [name, type] : fixedColumns()) sql += std::string(name) + " " + type + ", ";
-      sql += "PRIMARY KEY(sweep_id, run_key))";
-      exec(sql);
-      exec("PRAGMA application_id = " + std::to_string(kApplicationId));
-      exec("COMMIT");
-    } catch (...) {
-      sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
-      sqlite3_close_v2(db_);
-      db_ = nullptr;
-      throw;
-    }
+    createSchema();
   } else {
-    if (std::find(tables.begin(), tables.end(), "mhgame_meta") == tables.end() ||
-        std::find(tables.begin(), tables.end(), "runs") == tables.end()) {
-      std::string list;
-      for (size_t i = 0; i < tables.size() && i < 8; ++i) list += (i ? ", " : "") + tables[i];
-      refuse("is an SQLite database but not an mhgame results database (its tables: " + list + ")");
-    }
-    {
-      Stmt check(db_, "PRAGMA quick_check");
-      if (!check.ok() || sqlite3_step(check.get()) != SQLITE_ROW)
-        refuse(std::string("is corrupt: ") + sqlite3_errmsg(db_));
-      const std::string res = columnText(check.get(), 0);
-      if (res != "ok") refuse("is corrupt (quick_check: " + res + ")");
-    }
-    std::string format, version;
-    {
-      Stmt st(db_, "SELECT key, value FROM mhgame_meta");
-      int rc = st.ok() ? SQLITE_ROW : SQLITE_ERROR;
-      while (st.ok() && (rc = sqlite3_step(st.get())) == SQLITE_ROW) {
-        const std::string k = columnText(st.get(), 0);
-        if (k == "format") format = columnText(st.get(), 1);
-        if (k == "schema_version") version = columnText(st.get(), 1);
-      }
-      if (rc != SQLITE_DONE) refuse(std::string("is corrupt: ") + sqlite3_errmsg(db_));
-    }
-    if (format != kFormat) refuse("is not an mhgame results database (format '" + format + "')");
-    if (version != kSchemaVersion)
-      refuse("has results schema version " + version + "; this mhgame reads version " +
-             kSchemaVersion);
+    checkSchema(tables);
   }
-  if (mode == Mode::kReadWrite) {
-    // WAL with synchronous=NORMAL: a commit costs no fsync (about 30 ms less per run), survives
-    // a killed process and never corrupts; a power loss may lose the last commits, which
-    // --resume runs again. Rollback journal for folders that may be on a network file system.
-    try {
-      exec(journal == Journal::kWal ? "PRAGMA journal_mode=WAL" : "PRAGMA journal_mode=DELETE");
-      exec("PRAGMA synchronous=NORMAL");
-    } catch (...) {
-      sqlite3_close_v2(db_);
-      db_ = nullptr;
-      throw;
-    }
-    wal_ = journal == Journal::kWal;
-  }
+  if (mode == Mode::kReadWrite) setJournal(journal);
   Stmt info(db_, "PRAGMA table_info(runs)");
   while (info.ok() && sqlite3_step(info.get()) == SQLITE_ROW)
     columns_.insert(columnText(info.get(), 1));
+}
+
+void ResultsDb::closeHandle() {
+  sqlite3_close_v2(db_);
+  db_ = nullptr;
+}
+
+void ResultsDb::refuse(const std::string& why) {
+  closeHandle();
+  throw ResultsDbError(path_ + " " + why +
+                       "; it was left untouched (move it away or choose another --out)");
+}
+
+void ResultsDb::openFile(Mode mode, bool exists) {
+  int flags = mode == Mode::kReadOnly ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE;
+  if (!exists) flags |= SQLITE_OPEN_CREATE;
+  if (sqlite3_open_v2(path_.c_str(), &db_, flags, nullptr) != SQLITE_OK) {
+    const std::string msg = db_ ? sqlite3_errmsg(db_) : "out of memory";
+    const int code = db_ ? sqlite3_extended_errcode(db_) : SQLITE_NOMEM;
+    closeHandle();
+    throw ResultsDbError("cannot open results database " + path_ + ": " + msg + explain(code));
+  }
+  sqlite3_busy_timeout(db_, 30000);
+  sqlite3_extended_result_codes(db_, 1);
+}
+
+// Is it an SQLite database at all, and an intact one? (Reading changes nothing.)
+std::vector<std::string> ResultsDb::readTables() {
+  std::vector<std::string> tables;
+  Stmt st(db_, "SELECT name FROM sqlite_master WHERE type='table' ORDER BY name");
+  int rc = st.ok() ? SQLITE_ROW : sqlite3_errcode(db_);
+  while (st.ok() && (rc = sqlite3_step(st.get())) == SQLITE_ROW)
+    tables.push_back(columnText(st.get(), 0));
+  if (!st.ok() || rc != SQLITE_DONE) {
+    const std::string msg = sqlite3_errmsg(db_);
+    const int code = sqlite3_extended_errcode(db_);
+    closeHandle();
+    throw ResultsDbError(path_ + " is not a usable SQLite database: " + msg + explain(code) +
+                         "; it was left untouched (move it away or choose another --out)");
+  }
+  return tables;
+}
+
+void ResultsDb::createSchema() {
+  exec("BEGIN IMMEDIATE");
+  try {
+    exec("CREATE TABLE mhgame_meta(key TEXT PRIMARY KEY, value TEXT NOT NULL)");
+    exec(std::string("INSERT INTO mhgame_meta VALUES('format','") + kFormat +
+         "'),('schema_version','" + kSchemaVersion + "')");
+    exec("CREATE TABLE sweeps(sweep_id TEXT PRIMARY KEY, file TEXT, spec TEXT)");
+    std::string sql = "CREATE TABLE runs(";
+    for (const auto& [name, type] : fixedColumns()) sql += std::string(name) + " " + type + ", ";
+    sql += "PRIMARY KEY(sweep_id, run_key))";
+    exec(sql);
+    exec("PRAGMA application_id = " + std::to_string(kApplicationId));
+    exec("COMMIT");
+  } catch (...) {
+    sqlite3_exec(db_, "ROLLBACK", nullptr, nullptr, nullptr);
+    closeHandle();
+    throw;
+  }
+}
+
+// An existing database must be an intact mhgame results database of this schema version.
+void ResultsDb::checkSchema(const std::vector<std::string>& tables) {
+  if (std::find(tables.begin(), tables.end(), "mhgame_meta") == tables.end() ||
+      std::find(tables.begin(), tables.end(), "runs") == tables.end()) {
+    std::string list;
+    for (size_t i = 0; i < tables.size() && i < 8; ++i) list += (i ? ", " : "") + tables[i];
+    refuse("is an SQLite database but not an mhgame results database (its tables: " + list + ")");
+  }
+  {
+    Stmt check(db_, "PRAGMA quick_check");
+    if (!check.ok() || sqlite3_step(check.get()) != SQLITE_ROW)
+      refuse(std::string("is corrupt: ") + sqlite3_errmsg(db_));
+    const std::string res = columnText(check.get(), 0);
+    if (res != "ok") refuse("is corrupt (quick_check: " + res + ")");
+  }
+  std::string format, version;
+  {
+    Stmt st(db_, "SELECT key, value FROM mhgame_meta");
+    int rc = st.ok() ? SQLITE_ROW : SQLITE_ERROR;
+    while (st.ok() && (rc = sqlite3_step(st.get())) == SQLITE_ROW) {
+      const std::string k = columnText(st.get(), 0);
+      if (k == "format") format = columnText(st.get(), 1);
+      if (k == "schema_version") version = columnText(st.get(), 1);
+    }
+    if (rc != SQLITE_DONE) refuse(std::string("is corrupt: ") + sqlite3_errmsg(db_));
+  }
+  if (format != kFormat) refuse("is not an mhgame results database (format '" + format + "')");
+  if (version != kSchemaVersion)
+    refuse("has results schema version " + version + "; this mhgame reads version " +
+           kSchemaVersion);
+}
+
+// WAL with synchronous=NORMAL: a commit costs no fsync (about 30 ms less per run), survives a
+// killed process and never corrupts; a power loss may lose the last commits, which --resume runs
+// again. Rollback journal for folders that may be on a network file system.
+void ResultsDb::setJournal(Journal journal) {
+  try {
+    exec(journal == Journal::kWal ? "PRAGMA journal_mode=WAL" : "PRAGMA journal_mode=DELETE");
+    exec("PRAGMA synchronous=NORMAL");
+  } catch (...) {
+    closeHandle();
+    throw;
+  }
+  wal_ = journal == Journal::kWal;
 }
 
 ResultsDb::~ResultsDb() {

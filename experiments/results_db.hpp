@@ -91,6 +91,15 @@ class ResultsDb {
   std::size_t mergeFrom(const std::string& other_path);
 
  private:
+  // The steps of the constructor (each closes the handle before it throws).
+  void openFile(Mode mode, bool exists);
+  std::vector<std::string> readTables();
+  void createSchema();
+  void checkSchema(const std::vector<std::string>& tables);
+  void setJournal(Journal journal);
+  void closeHandle();
+  [[noreturn]] void refuse(const std::string& why);
+
   void exec(const std::string& sql) const;
   void ensureColumn(const std::string& column, const char* type);
   void upsertLocked(const RunRecord& r);

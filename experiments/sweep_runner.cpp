@@ -384,44 +384,45 @@ RunRecord recordFromRun(const SweepSpec& spec, const RunSpec& run, const std::st
   return r;
 }
 
-SweepOutcome runLocal(const SweepSpec& spec, const LocalRunOptions& opts, std::ostream& log) {
+namespace {
+
+void checkOutputAndShard(const LocalRunOptions& opts) {
   if (opts.out_dir.empty()) throw std::runtime_error("no output folder given (--out)");
   if (opts.shard_count < 1 || opts.shard_index < 0 || opts.shard_index >= opts.shard_count)
     throw std::runtime_error("bad shard " + std::to_string(opts.shard_index) + "/" +
                              std::to_string(opts.shard_count));
-  const std::string self = opts.self_exe.empty() ? selfExecutable() : opts.self_exe;
-  // The worker must exist before anything starts.
-  {
-    RunSpec probe;
-    const auto argv = workerArgv(spec, probe, "", self);
-    if (findProgram(argv[0]).empty())
-      throw config::ConfigError(spec.file, "command",
-                                "the worker '" + argv[0] + "' is not an executable program");
-  }
-  std::vector<RunSpec> all = expandRuns(spec);
-  prepareOutputDir(opts.out_dir);
-  const std::string db_path =
-      opts.db_path.empty() ? (fs::path(opts.out_dir) / "results.sqlite").string() : opts.db_path;
-  if (!opts.db_path.empty()) {
-    std::error_code ec;
-    const fs::path parent = fs::absolute(opts.db_path).parent_path();
-    fs::create_directories(parent, ec);
-    if (ec) throw std::runtime_error("cannot create " + parent.string() + ": " + ec.message());
-  }
-  // Shards (Slurm) may live on a network file system: no WAL there.
-  ResultsDb db(db_path, ResultsDb::Mode::kReadWrite,
-               opts.shard_count > 1 || !opts.db_path.empty() ? ResultsDb::Journal::kRollback
-                                                             : ResultsDb::Journal::kWal);
-  {
-    std::ifstream in(spec.file);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    db.recordSweep(spec.name, spec.file, ss.str());
-  }
+}
 
-  std::map<std::string, ResultsDb::StoredRun> stored;
-  for (auto& s : db.finishedRuns(spec.name)) stored[s.run_key] = s;
-  SweepOutcome outcome;
+// The worker must exist before anything starts.
+void checkWorker(const SweepSpec& spec, const std::string& self) {
+  RunSpec probe;
+  const auto argv = workerArgv(spec, probe, "", self);
+  if (findProgram(argv[0]).empty())
+    throw config::ConfigError(spec.file, "command",
+                              "the worker '" + argv[0] + "' is not an executable program");
+}
+
+// The database path (OUT/results.sqlite unless given; its folder is made if given).
+std::string localDbPath(const LocalRunOptions& opts) {
+  if (opts.db_path.empty()) return (fs::path(opts.out_dir) / "results.sqlite").string();
+  std::error_code ec;
+  const fs::path parent = fs::absolute(opts.db_path).parent_path();
+  fs::create_directories(parent, ec);
+  if (ec) throw std::runtime_error("cannot create " + parent.string() + ": " + ec.message());
+  return opts.db_path;
+}
+
+void recordSweepFile(ResultsDb& db, const SweepSpec& spec) {
+  std::ifstream in(spec.file);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  db.recordSweep(spec.name, spec.file, ss.str());
+}
+
+// The runs of this shard still to do; counts the shard's runs and the finished ones skipped.
+std::vector<const RunSpec*> runsToDo(const std::vector<RunSpec>& all,
+                                     const std::map<std::string, ResultsDb::StoredRun>& stored,
+                                     const LocalRunOptions& opts, SweepOutcome& outcome) {
   std::vector<const RunSpec*> todo;
   for (const auto& r : all) {
     if (static_cast<int>(r.index % static_cast<std::size_t>(opts.shard_count)) != opts.shard_index)
@@ -436,15 +437,210 @@ SweepOutcome runLocal(const SweepSpec& spec, const LocalRunOptions& opts, std::o
     }
     todo.push_back(&r);
   }
-  {
-    std::set<std::string> current;
-    for (const auto& r : all) current.insert(r.run_key);
-    std::size_t stale = 0;
-    for (const auto& [key, s] : stored) stale += current.count(key) ? 0 : 1;
-    if (stale > 0 && opts.shard_count == 1)
-      log << "sweep " << spec.name << ": note: " << db_path << " holds " << stale
-          << " run(s) of this sweep id that the sweep file no longer has (kept)\n";
+  return todo;
+}
+
+// Stored runs of this sweep id that the sweep file no longer has are kept, with a note.
+void noteStaleRuns(const std::vector<RunSpec>& all,
+                   const std::map<std::string, ResultsDb::StoredRun>& stored, const SweepSpec& spec,
+                   const LocalRunOptions& opts, const std::string& db_path, std::ostream& log) {
+  std::set<std::string> current;
+  for (const auto& r : all) current.insert(r.run_key);
+  std::size_t stale = 0;
+  for (const auto& [key, s] : stored) stale += current.count(key) ? 0 : 1;
+  if (stale > 0 && opts.shard_count == 1)
+    log << "sweep " << spec.name << ": note: " << db_path << " holds " << stale
+        << " run(s) of this sweep id that the sweep file no longer has (kept)\n";
+}
+
+Clock::duration toDuration(double s) {
+  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s));
+}
+
+// The worker processes of a local sweep: starts runs up to `jobs`, waits for a child, a signal
+// or a deadline, stops timed-out or interrupted workers, and records every finished run.
+class WorkerPool {
+ public:
+  WorkerPool(const SweepSpec& spec, const LocalRunOptions& opts, std::string self, int jobs,
+             bool bar, const SignalBlock& signals, ResultsDb& db, Progress& progress,
+             SweepOutcome& outcome, std::ostream& log)
+      : spec_(spec),
+        opts_(opts),
+        self_(std::move(self)),
+        jobs_(jobs),
+        bar_(bar),
+        grace_(toDuration(opts.kill_grace_s)),
+        timeout_(toDuration(spec.timeout_s)),
+        signals_(signals),
+        db_(db),
+        progress_(progress),
+        outcome_(outcome),
+        log_(log) {}
+
+  // Runs every run of `todo` (until interrupted). On an orchestration fault every worker is
+  // killed and reaped before the exception goes on.
+  void run(const std::vector<const RunSpec*>& todo);
+
+ private:
+  void start(const RunSpec& run);
+
+  // Sleeps until a child exits, a signal arrives, a deadline passes or (bar) 1 s. SIGINT,
+  // SIGTERM and SIGHUP stop the sweep: every worker gets SIGTERM, SIGKILL after the grace.
+  void waitForEvent();
+
+  void stopAll(int sig) {
+    for (auto& a : active_) {
+      kill(-a.pid, sig);
+      if (!a.kill_at) a.kill_at = Clock::now() + grace_;
+    }
   }
+
+  // A run past its timeout gets SIGTERM, then SIGKILL after the grace.
+  void enforceDeadlines();
+
+  void reapFinished();
+
+  void record(const Active& a, int status);
+
+  void abortAll() {
+    for (auto& a : active_) kill(-a.pid, SIGKILL);
+    for (auto& a : active_) waitpid(a.pid, nullptr, 0);
+    active_.clear();
+  }
+
+  const SweepSpec& spec_;
+  const LocalRunOptions& opts_;
+  const std::string self_;
+  const int jobs_;
+  const bool bar_;
+  const Clock::duration grace_, timeout_;
+  const SignalBlock& signals_;
+  ResultsDb& db_;
+  Progress& progress_;
+  SweepOutcome& outcome_;
+  std::ostream& log_;
+  std::vector<Active> active_;
+  bool stop_ = false;
+};
+
+void WorkerPool::run(const std::vector<const RunSpec*>& todo) {
+  try {
+    std::size_t next = 0;
+    while (true) {
+      while (!stop_ && static_cast<int>(active_.size()) < jobs_ && next < todo.size())
+        start(*todo[next++]);
+      if (active_.empty()) break;
+      progress_.draw(active_.size());
+      waitForEvent();
+      enforceDeadlines();
+      reapFinished();
+    }
+  } catch (...) {
+    abortAll();
+    throw;
+  }
+}
+
+void WorkerPool::start(const RunSpec& run) {
+  Active a;
+  a.run = &run;
+  a.dir = (fs::path(opts_.out_dir) / "runs" / run.dir_name).string();
+  std::error_code ec;
+  fs::remove_all(a.dir, ec);  // a stale attempt (killed sweep) must not leak in
+  fs::create_directories(a.dir, ec);
+  if (ec) throw std::runtime_error("cannot create the run folder " + a.dir + ": " + ec.message());
+  a.log_path = (fs::path(a.dir) / "run.log").string();
+  a.start = Clock::now();
+  a.deadline = a.start + timeout_;
+  a.pid = launch(workerArgv(spec_, run, a.dir, self_), a.log_path, signals_.old());
+  active_.push_back(std::move(a));
+}
+
+void WorkerPool::waitForEvent() {
+  auto wake = Clock::now() + std::chrono::seconds(1);
+  for (const auto& a : active_) wake = std::min(wake, a.kill_at ? *a.kill_at : a.deadline);
+  const double wait_s = std::max(0.0, std::chrono::duration<double>(wake - Clock::now()).count());
+  timespec ts;
+  ts.tv_sec = static_cast<time_t>(wait_s);
+  ts.tv_nsec = static_cast<long>((wait_s - static_cast<double>(ts.tv_sec)) * 1e9);
+  const int sig = sigtimedwait(&signals_.set(), nullptr, &ts);
+  if (sig == SIGINT || sig == SIGTERM || sig == SIGHUP) {
+    if (!stop_) {
+      log_ << (bar_ ? "\n" : "") << "sweep " << spec_.name << ": interrupted (" << signalName(sig)
+           << "); stopping " << active_.size() << " running worker(s)\n"
+           << std::flush;
+    }
+    stop_ = true;
+    outcome_.interrupted = true;
+    stopAll(SIGTERM);
+  }
+}
+
+void WorkerPool::enforceDeadlines() {
+  const auto now = Clock::now();
+  for (auto& a : active_) {
+    if (a.kill_at && now >= *a.kill_at) {
+      kill(-a.pid, SIGKILL);
+    } else if (!a.timed_out && !stop_ && now >= a.deadline) {
+      a.timed_out = true;
+      kill(-a.pid, SIGTERM);
+      a.kill_at = now + grace_;
+    }
+  }
+}
+
+void WorkerPool::reapFinished() {
+  for (std::size_t i = 0; i < active_.size();) {
+    int status = 0;
+    const pid_t r = waitpid(active_[i].pid, &status, WNOHANG);
+    if (r == 0) {
+      ++i;
+      continue;
+    }
+    Active a = std::move(active_[i]);
+    active_.erase(active_.begin() + static_cast<std::ptrdiff_t>(i));
+    kill(-a.pid, SIGKILL);                // leftovers of the worker's process group
+    if (stop_ && !a.timed_out) continue;  // interrupted: not finished, runs again on resume
+    record(a, r < 0 ? 0 : status);
+  }
+}
+
+void WorkerPool::record(const Active& a, int status) {
+  const double wall = std::chrono::duration<double>(Clock::now() - a.start).count();
+  RunRecord rec =
+      recordFromRun(spec_, *a.run, a.dir, "runs/" + a.run->dir_name, status, a.timed_out, wall);
+  db_.upsert(rec);
+  ++outcome_.ran;
+  if (rec.status == "ok") {
+    ++outcome_.ok;
+  } else if (rec.status == "timeout") {
+    ++outcome_.timed_out;
+  } else {
+    ++outcome_.failed;
+  }
+  progress_.finished(*a.run, rec, a.log_path, active_.size());
+}
+
+}  // namespace
+
+SweepOutcome runLocal(const SweepSpec& spec, const LocalRunOptions& opts, std::ostream& log) {
+  checkOutputAndShard(opts);
+  const std::string self = opts.self_exe.empty() ? selfExecutable() : opts.self_exe;
+  checkWorker(spec, self);
+  const std::vector<RunSpec> all = expandRuns(spec);
+  prepareOutputDir(opts.out_dir);
+  const std::string db_path = localDbPath(opts);
+  // Shards (Slurm) may live on a network file system: no WAL there.
+  ResultsDb db(db_path, ResultsDb::Mode::kReadWrite,
+               opts.shard_count > 1 || !opts.db_path.empty() ? ResultsDb::Journal::kRollback
+                                                             : ResultsDb::Journal::kWal);
+  recordSweepFile(db, spec);
+
+  std::map<std::string, ResultsDb::StoredRun> stored;
+  for (auto& s : db.finishedRuns(spec.name)) stored[s.run_key] = s;
+  SweepOutcome outcome;
+  const std::vector<const RunSpec*> todo = runsToDo(all, stored, opts, outcome);
+  noteStaleRuns(all, stored, spec, opts, db_path, log);
   const int jobs = std::max(1, opts.jobs > 0 ? opts.jobs : spec.jobs);
   const bool bar = opts.progress >= 0 ? opts.progress == 1 : isatty(STDERR_FILENO) == 1;
   log << "sweep " << spec.name << ": " << outcome.total << " runs, " << outcome.skipped
@@ -453,109 +649,8 @@ SweepOutcome runLocal(const SweepSpec& spec, const LocalRunOptions& opts, std::o
       << std::flush;
   Progress progress(log, bar, spec.name, outcome.total, outcome.skipped);
   const auto t0 = Clock::now();
-
   SignalBlock signals;
-  std::vector<Active> active;
-  std::size_t next = 0;
-  bool stop = false;
-  const auto grace =
-      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opts.kill_grace_s));
-  const auto timeout =
-      std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(spec.timeout_s));
-
-  auto stopAll = [&](int sig) {
-    for (auto& a : active) {
-      kill(-a.pid, sig);
-      if (!a.kill_at) a.kill_at = Clock::now() + grace;
-    }
-  };
-  auto abortAll = [&]() {
-    for (auto& a : active) kill(-a.pid, SIGKILL);
-    for (auto& a : active) waitpid(a.pid, nullptr, 0);
-    active.clear();
-  };
-
-  try {
-    while (true) {
-      while (!stop && static_cast<int>(active.size()) < jobs && next < todo.size()) {
-        const RunSpec& run = *todo[next++];
-        Active a;
-        a.run = &run;
-        a.dir = (fs::path(opts.out_dir) / "runs" / run.dir_name).string();
-        std::error_code ec;
-        fs::remove_all(a.dir, ec);  // a stale attempt (killed sweep) must not leak in
-        fs::create_directories(a.dir, ec);
-        if (ec)
-          throw std::runtime_error("cannot create the run folder " + a.dir + ": " + ec.message());
-        a.log_path = (fs::path(a.dir) / "run.log").string();
-        a.start = Clock::now();
-        a.deadline = a.start + timeout;
-        a.pid = launch(workerArgv(spec, run, a.dir, self), a.log_path, signals.old());
-        active.push_back(std::move(a));
-      }
-      if (active.empty()) break;
-      progress.draw(active.size());
-
-      // Sleep until a child exits, a signal arrives, a deadline passes or (bar) 1 s.
-      auto wake = Clock::now() + std::chrono::seconds(1);
-      for (const auto& a : active) wake = std::min(wake, a.kill_at ? *a.kill_at : a.deadline);
-      const double wait_s =
-          std::max(0.0, std::chrono::duration<double>(wake - Clock::now()).count());
-      timespec ts;
-      ts.tv_sec = static_cast<time_t>(wait_s);
-      ts.tv_nsec = static_cast<long>((wait_s - static_cast<double>(ts.tv_sec)) * 1e9);
-      const int sig = sigtimedwait(&signals.set(), nullptr, &ts);
-      if (sig == SIGINT || sig == SIGTERM || sig == SIGHUP) {
-        if (!stop) {
-          log << (bar ? "\n" : "") << "sweep " << spec.name << ": interrupted (" << signalName(sig)
-              << "); stopping " << active.size() << " running worker(s)\n"
-              << std::flush;
-        }
-        stop = true;
-        outcome.interrupted = true;
-        stopAll(SIGTERM);
-      }
-      const auto now = Clock::now();
-      for (auto& a : active) {
-        if (a.kill_at && now >= *a.kill_at) {
-          kill(-a.pid, SIGKILL);
-        } else if (!a.timed_out && !stop && now >= a.deadline) {
-          a.timed_out = true;
-          kill(-a.pid, SIGTERM);
-          a.kill_at = now + grace;
-        }
-      }
-      // Reap.
-      for (std::size_t i = 0; i < active.size();) {
-        int status = 0;
-        const pid_t r = waitpid(active[i].pid, &status, WNOHANG);
-        if (r == 0) {
-          ++i;
-          continue;
-        }
-        Active a = std::move(active[i]);
-        active.erase(active.begin() + static_cast<std::ptrdiff_t>(i));
-        kill(-a.pid, SIGKILL);               // leftovers of the worker's process group
-        if (stop && !a.timed_out) continue;  // interrupted: not finished, runs again on resume
-        const double wall = std::chrono::duration<double>(Clock::now() - a.start).count();
-        RunRecord rec = recordFromRun(spec, *a.run, a.dir, "runs/" + a.run->dir_name,
-                                      r < 0 ? 0 : status, a.timed_out, wall);
-        db.upsert(rec);
-        ++outcome.ran;
-        if (rec.status == "ok") {
-          ++outcome.ok;
-        } else if (rec.status == "timeout") {
-          ++outcome.timed_out;
-        } else {
-          ++outcome.failed;
-        }
-        progress.finished(*a.run, rec, a.log_path, active.size());
-      }
-    }
-  } catch (...) {
-    abortAll();
-    throw;
-  }
+  WorkerPool(spec, opts, self, jobs, bar, signals, db, progress, outcome, log).run(todo);
   outcome.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
   progress.end();
   return outcome;

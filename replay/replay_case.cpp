@@ -307,142 +307,155 @@ nlohmann::json makeGoldenRecord(const ReplayCase& c, const ScenarioConfig& cfg,
   return g;
 }
 
+namespace {
+
+void addFailure(ReplayComparison& r, const std::string& s) {
+  r.pass = false;
+  r.failures.push_back(s);
+}
+
+// One failure (or note) listing `lines` under `title`, if there are any.
+void addFailureList(ReplayComparison& r, const std::string& title,
+                    const std::vector<std::string>& lines) {
+  if (lines.empty()) return;
+  std::string s = title;
+  for (const auto& d : lines) s += "\n  " + d;
+  addFailure(r, s);
+}
+
+void addNoteList(ReplayComparison& r, const std::string& title,
+                 const std::vector<std::string>& lines) {
+  if (lines.empty()) return;
+  std::string s = title;
+  for (const auto& d : lines) s += "\n  " + d;
+  r.notes.push_back(s);
+}
+
+// The trajectory: hash, and the first diverging step from the stored rows. A different hash
+// fails in hash mode and is a note in tolerance mode.
+void compareTrajectory(const nlohmann::json& golden, const std::vector<TrajectoryRow>& golden_rows,
+                       const nlohmann::json& now, const std::vector<TrajectoryRow>& now_rows,
+                       bool hash_mode, ReplayComparison& r) {
+  const nlohmann::json none = nlohmann::json::object();
+  const std::string gh = golden.value("trajectory", none).value("sha256", "");
+  const std::string nh = now.value("trajectory", none).value("sha256", "");
+  r.hash_match = gh == nh;
+  if (r.hash_match) return;
+  std::string line =
+      "trajectory hash differs: golden " + gh.substr(0, 16) + ", now " + nh.substr(0, 16);
+  r.divergence = firstDivergence(golden_rows, now_rows);
+  if (r.divergence) {
+    line += "\n" + describeDivergence(*r.divergence, golden_rows, now_rows,
+                                      golden.value("ego_start_time_s", 0.0));
+  } else {
+    line += " (the stored trajectory.csv matches the new run: the golden record's hash is stale)";
+  }
+  if (hash_mode) {
+    addFailure(r, line);
+  } else {
+    r.notes.push_back(line);
+  }
+}
+
+// Hash mode: metrics and solver status counts identical.
+void compareExactly(const nlohmann::json& golden, const nlohmann::json& now, ReplayComparison& r) {
+  addFailureList(r, "metrics differ:",
+                 differences(golden.value("metrics", nlohmann::json::object()),
+                             now.value("metrics", nlohmann::json::object())));
+  addFailureList(r, "solver status counts differ:",
+                 differences(golden.value("solver_status_counts", nlohmann::json::object()),
+                             now.value("solver_status_counts", nlohmann::json::object())));
+}
+
+// Tolerance mode: every golden metric within its tolerance (a note lists those that moved).
+void compareMetricsWithin(const nlohmann::json& gm, const nlohmann::json& nm,
+                          const ReplayTolerance& tol, ReplayComparison& r) {
+  std::vector<std::string> bad, within;
+  for (auto it = gm.begin(); it != gm.end(); ++it) {
+    const std::string& k = it.key();
+    const nlohmann::json& gv = it.value();
+    const nlohmann::json nv = nm.contains(k) ? nm[k] : nlohmann::json();
+    if (gv.is_number() && nv.is_number()) {
+      const double a = gv.get<double>(), b = nv.get<double>();
+      const double lim = metricTolerance(k, a, tol);
+      const std::string line = k + ": " + fmtJson(gv) + " -> " + fmtJson(nv) + " (|diff| " +
+                               fmtJson(nlohmann::json(std::abs(b - a))) + ", tolerance " +
+                               fmtJson(nlohmann::json(lim)) + ")";
+      if (std::abs(b - a) > lim) {
+        bad.push_back(line);
+      } else if (a != b) {
+        within.push_back(line);
+      }
+    } else if (!sameValue(gv, nv)) {
+      bad.push_back(k + ": " + fmtJson(gv) + " -> " + fmtJson(nv));
+    }
+  }
+  addFailureList(r, "metrics outside the tolerances:", bad);
+  addNoteList(r, "metrics within the tolerances:", within);
+}
+
+// Tolerance mode: the same checkpoints, reached alike, positions and speeds within tolerance.
+void compareCheckpoints(const nlohmann::json& gc, const nlohmann::json& nc,
+                        const ReplayTolerance& tol, ReplayComparison& r) {
+  if (gc.size() != nc.size()) {
+    addFailure(r, "checkpoints: golden has " + std::to_string(gc.size()) + ", the case now " +
+                      std::to_string(nc.size()) + " (re-bless with --update)");
+    return;
+  }
+  for (std::size_t i = 0; i < gc.size(); ++i) {
+    const std::string at =
+        "checkpoint at +" + fmtJson(gc[i].value("t_rel", nlohmann::json())) + " s: ";
+    const bool g_in = gc[i].value("reached", true), n_in = nc[i].value("reached", true);
+    if (g_in != n_in) {
+      addFailure(r, at + (g_in ? "reached in the golden run, not now"
+                               : "not reached in the golden "
+                                 "run, reached now"));
+      continue;
+    }
+    if (!g_in) continue;
+    std::string out;
+    for (const char* k : {"s", "d", "v_s", "v_d"}) {
+      const double a = gc[i].value(k, 0.0), b = nc[i].value(k, 0.0);
+      const double lim = (k[0] == 'v') ? tol.speed_mps : tol.position_m;
+      if (std::abs(b - a) > lim)
+        out += std::string(" ") + k + " " + fmt(a) + " -> " + fmt(b) + " (tolerance " +
+               fmtJson(nlohmann::json(lim)) + ")";
+    }
+    if (!out.empty()) addFailure(r, at + out.substr(1));
+  }
+}
+
+}  // namespace
+
 ReplayComparison compareWithGolden(const nlohmann::json& golden,
                                    const std::vector<TrajectoryRow>& golden_rows,
                                    const nlohmann::json& now,
                                    const std::vector<TrajectoryRow>& now_rows, ReplayMode mode,
                                    const ReplayTolerance& tol) {
   ReplayComparison r;
-  auto fail = [&](const std::string& s) {
-    r.pass = false;
-    r.failures.push_back(s);
-  };
-  auto note = [&](const std::string& s) { r.notes.push_back(s); };
   const bool hash_mode = mode == ReplayMode::kHash;
-
   if (golden.value("format", 0) != kGoldenFormat)
-    fail("the golden record has format " + golden.value("format", nlohmann::json()).dump() +
-         ", this mhgame writes " + std::to_string(kGoldenFormat) + " (re-bless with --update)");
-
-  // The trajectory: hash, and the first diverging step from the stored rows.
-  const nlohmann::json none = nlohmann::json::object();
-  const std::string gh = golden.value("trajectory", none).value("sha256", "");
-  const std::string nh = now.value("trajectory", none).value("sha256", "");
-  r.hash_match = gh == nh;
-  if (!r.hash_match) {
-    std::string line =
-        "trajectory hash differs: golden " + gh.substr(0, 16) + ", now " + nh.substr(0, 16);
-    r.divergence = firstDivergence(golden_rows, now_rows);
-    if (r.divergence) {
-      line += "\n" + describeDivergence(*r.divergence, golden_rows, now_rows,
-                                        golden.value("ego_start_time_s", 0.0));
-    } else {
-      line += " (the stored trajectory.csv matches the new run: the golden record's hash is stale)";
-    }
-    if (hash_mode) {
-      fail(line);
-    } else {
-      note(line);
-    }
-  }
-
+    addFailure(r, "the golden record has format " +
+                      golden.value("format", nlohmann::json()).dump() + ", this mhgame writes " +
+                      std::to_string(kGoldenFormat) + " (re-bless with --update)");
+  compareTrajectory(golden, golden_rows, now, now_rows, hash_mode, r);
   const std::string ge = golden.value("end_reason", ""), ne = now.value("end_reason", "");
-  if (ge != ne) fail("end reason: golden " + ge + ", now " + ne);
-
-  // Metrics.
-  const nlohmann::json gm = golden.value("metrics", nlohmann::json::object());
-  const nlohmann::json nm = now.value("metrics", nlohmann::json::object());
+  if (ge != ne) addFailure(r, "end reason: golden " + ge + ", now " + ne);
   if (hash_mode) {
-    const auto diffs = differences(gm, nm);
-    if (!diffs.empty()) {
-      std::string s = "metrics differ:";
-      for (const auto& d : diffs) s += "\n  " + d;
-      fail(s);
-    }
-    const auto sdiffs = differences(golden.value("solver_status_counts", nlohmann::json::object()),
-                                    now.value("solver_status_counts", nlohmann::json::object()));
-    if (!sdiffs.empty()) {
-      std::string s = "solver status counts differ:";
-      for (const auto& d : sdiffs) s += "\n  " + d;
-      fail(s);
-    }
+    compareExactly(golden, now, r);
   } else {
-    std::vector<std::string> bad, within;
-    for (auto it = gm.begin(); it != gm.end(); ++it) {
-      const std::string& k = it.key();
-      const nlohmann::json& gv = it.value();
-      const nlohmann::json nv = nm.contains(k) ? nm[k] : nlohmann::json();
-      if (gv.is_number() && nv.is_number()) {
-        const double a = gv.get<double>(), b = nv.get<double>();
-        const double lim = metricTolerance(k, a, tol);
-        const std::string line = k + ": " + fmtJson(gv) + " -> " + fmtJson(nv) + " (|diff| " +
-                                 fmtJson(nlohmann::json(std::abs(b - a))) + ", tolerance " +
-                                 fmtJson(nlohmann::json(lim)) + ")";
-        if (std::abs(b - a) > lim) {
-          bad.push_back(line);
-        } else if (a != b) {
-          within.push_back(line);
-        }
-      } else if (!sameValue(gv, nv)) {
-        bad.push_back(k + ": " + fmtJson(gv) + " -> " + fmtJson(nv));
-      }
-    }
-    if (!bad.empty()) {
-      std::string s = "metrics outside the tolerances:";
-      for (const auto& d : bad) s += "\n  " + d;
-      fail(s);
-    }
-    if (!within.empty()) {
-      std::string s = "metrics within the tolerances:";
-      for (const auto& d : within) s += "\n  " + d;
-      note(s);
-    }
-    // Checkpoints.
-    const nlohmann::json gc = golden.value("checkpoints", nlohmann::json::array());
-    const nlohmann::json nc = now.value("checkpoints", nlohmann::json::array());
-    if (gc.size() != nc.size()) {
-      fail("checkpoints: golden has " + std::to_string(gc.size()) + ", the case now " +
-           std::to_string(nc.size()) + " (re-bless with --update)");
-    } else {
-      for (std::size_t i = 0; i < gc.size(); ++i) {
-        const std::string at =
-            "checkpoint at +" + fmtJson(gc[i].value("t_rel", nlohmann::json())) + " s: ";
-        const bool g_in = gc[i].value("reached", true), n_in = nc[i].value("reached", true);
-        if (g_in != n_in) {
-          fail(at + (g_in ? "reached in the golden run, not now"
-                          : "not reached in the golden "
-                            "run, reached now"));
-          continue;
-        }
-        if (!g_in) continue;
-        std::string out;
-        for (const char* k : {"s", "d", "v_s", "v_d"}) {
-          const double a = gc[i].value(k, 0.0), b = nc[i].value(k, 0.0);
-          const double lim = (k[0] == 'v') ? tol.speed_mps : tol.position_m;
-          if (std::abs(b - a) > lim)
-            out += std::string(" ") + k + " " + fmt(a) + " -> " + fmt(b) + " (tolerance " +
-                   fmtJson(nlohmann::json(lim)) + ")";
-        }
-        if (!out.empty()) fail(at + out.substr(1));
-      }
-    }
+    compareMetricsWithin(golden.value("metrics", nlohmann::json::object()),
+                         now.value("metrics", nlohmann::json::object()), tol, r);
+    compareCheckpoints(golden.value("checkpoints", nlohmann::json::array()),
+                       now.value("checkpoints", nlohmann::json::array()), tol, r);
   }
-
   // Information only: the effective config and the versions.
-  const auto cdiffs = differences(golden.value("config", nlohmann::json::object()),
-                                  now.value("config", nlohmann::json::object()));
-  if (!cdiffs.empty()) {
-    std::string s = "the effective config differs from the golden run's:";
-    for (const auto& d : cdiffs) s += "\n  " + d;
-    note(s);
-  }
-  const auto vdiffs = differences(golden.value("blessed_with", nlohmann::json::object()),
-                                  now.value("blessed_with", nlohmann::json::object()));
-  if (!vdiffs.empty()) {
-    std::string s = "blessed with other versions:";
-    for (const auto& d : vdiffs) s += "\n  " + d;
-    note(s);
-  }
+  addNoteList(r, "the effective config differs from the golden run's:",
+              differences(golden.value("config", nlohmann::json::object()),
+                          now.value("config", nlohmann::json::object())));
+  addNoteList(r, "blessed with other versions:",
+              differences(golden.value("blessed_with", nlohmann::json::object()),
+                          now.value("blessed_with", nlohmann::json::object())));
   return r;
 }
 
