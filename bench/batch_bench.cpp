@@ -15,6 +15,7 @@
 #include <fstream>
 #include <ostream>
 
+#include "common/version.hpp"
 #include "experiments/sweep_config.hpp"
 #include "experiments/sweep_runner.hpp"
 
@@ -24,7 +25,8 @@ namespace mhgame::sim {
 namespace {
 namespace fs = std::filesystem;
 
-const fs::path kRoot = fs::path(__FILE__).parent_path().parent_path();
+// The source tree (not __FILE__, which the compiler cache makes relative to the build folder).
+const fs::path kRoot = fs::path(sourceDir());
 const std::string kWorker = (kRoot / "tests/experiments/fake_worker.sh").string();
 const std::string kBase = (kRoot / "tests/experiments/data/sweep_base.yaml").string();
 
