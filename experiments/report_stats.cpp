@@ -1,19 +1,25 @@
-// Report statistics (Wilson, quantiles, seeded bootstrap, paired bootstrap) and the report's
-// markdown, CSV and plotting script.
-#include "sim/report_stats.hpp"
+// Report statistics (Wilson, quantiles, seeded bootstrap, paired bootstrap), the report's
+// markdown and CSV, and the run of its plot script (scripts/plot_report.py).
+#include "experiments/report_stats.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <set>
 #include <sstream>
 #include <stdexcept>
 
+#include "common/version.hpp"
+#include "experiments/sweep_slurm.hpp"
+
 namespace mhgame::sim {
 namespace {
+
+namespace fs = std::filesystem;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -190,19 +196,35 @@ bool hadCollision(const RunRecord& r) {
   return c && *c > 0;
 }
 
-Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts) {
-  Report rep;
-  std::vector<std::string> keys;  // parameter keys in first-seen order
-  std::vector<std::string> variants;
+namespace {
+
+using GroupKey = std::pair<std::string, std::string>;  // (parameter value, variant)
+using RunGroups = std::map<GroupKey, std::vector<const RunRecord*>>;
+
+// The parameter keys and variants of the runs, in first-seen order.
+struct RunAxes {
+  std::vector<std::string> keys, variants;
+};
+
+RunAxes runAxes(const std::vector<RunRecord>& runs, Report& rep) {
+  RunAxes ax;
   std::set<std::string> sweeps;
   for (const auto& r : runs) {
     sweeps.insert(r.sweep_id);
     for (const auto& [k, v] : r.params)
-      if (std::find(keys.begin(), keys.end(), k) == keys.end()) keys.push_back(k);
-    if (std::find(variants.begin(), variants.end(), r.variant) == variants.end())
-      variants.push_back(r.variant);
+      if (std::find(ax.keys.begin(), ax.keys.end(), k) == ax.keys.end()) ax.keys.push_back(k);
+    if (std::find(ax.variants.begin(), ax.variants.end(), r.variant) == ax.variants.end())
+      ax.variants.push_back(r.variant);
   }
   rep.sweep_ids.assign(sweeps.begin(), sweeps.end());
+  return ax;
+}
+
+// The grouping key (--by, default the first parameter) and the baseline variant (--baseline,
+// default "game" or the first variant). Throws std::runtime_error for an unknown --by key.
+void chooseByAndBaseline(const RunAxes& ax, const ReportOptions& opts, Report& rep) {
+  const auto& keys = ax.keys;
+  const auto& variants = ax.variants;
   rep.by = opts.by.empty() ? (keys.empty() ? "" : keys.front()) : opts.by;
   if (!rep.by.empty() && std::find(keys.begin(), keys.end(), rep.by) == keys.end()) {
     std::string list;
@@ -215,11 +237,14 @@ Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts
     rep.baseline = std::find(variants.begin(), variants.end(), "game") != variants.end()
                        ? "game"
                        : (variants.empty() ? "" : variants.front());
+}
 
-  // Parameter values: numeric order if all are numbers, else first-seen order.
+// Parameter values: numeric order if all are numbers, else first-seen order.
+std::vector<std::string> parameterValues(const std::vector<RunRecord>& runs,
+                                         const std::string& by) {
   std::vector<std::string> pvalues;
   for (const auto& r : runs) {
-    const std::string v = paramValue(r, rep.by);
+    const std::string v = paramValue(r, by);
     if (std::find(pvalues.begin(), pvalues.end(), v) == pvalues.end()) pvalues.push_back(v);
   }
   const bool numeric = std::all_of(pvalues.begin(), pvalues.end(),
@@ -228,45 +253,77 @@ Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts
     std::stable_sort(
         pvalues.begin(), pvalues.end(),
         [](const std::string& a, const std::string& b) { return *asNumber(a) < *asNumber(b); });
+  return pvalues;
+}
 
-  std::map<std::pair<std::string, std::string>, std::vector<const RunRecord*>> all, ok;
-  for (const auto& r : runs) {
-    const auto key = std::make_pair(paramValue(r, rep.by), r.variant);
-    all[key].push_back(&r);
-    if (r.status == "ok") ok[key].push_back(&r);
-    ++rep.total_runs;
-    if (r.status != "ok") ++rep.failed_runs;
+// The statistics of one group from its runs (`all`) and its finished runs (`fin`).
+GroupStats groupStats(const std::string& pv, const std::string& variant,
+                      const std::vector<const RunRecord*>& all,
+                      const std::vector<const RunRecord*>& fin, const ReportOptions& opts) {
+  GroupStats g;
+  g.param_value = pv;
+  g.variant = variant;
+  g.runs = all.size();
+  g.ok = fin.size();
+  g.failed = g.runs - g.ok;
+  for (const auto* r : fin) g.collisions += hadCollision(*r) ? 1 : 0;
+  g.collision_ci = wilsonInterval(g.collisions, g.ok);
+  for (const auto& def : summarizedMetrics()) {
+    const std::uint64_t s = opts.seed ^ fnv1a(pv + "|" + variant + "|" + def.name);
+    g.*(def.field) = summarize(values(fin, def.name), s, opts.resamples);
   }
-  for (const auto& pv : pvalues) {
-    for (const auto& variant : variants) {
-      const auto key = std::make_pair(pv, variant);
-      if (!all.count(key)) continue;
-      const auto& fin = ok[key];
-      GroupStats g;
-      g.param_value = pv;
-      g.variant = variant;
-      g.runs = all[key].size();
-      g.ok = fin.size();
-      g.failed = g.runs - g.ok;
-      for (const auto* r : fin) g.collisions += hadCollision(*r) ? 1 : 0;
-      g.collision_ci = wilsonInterval(g.collisions, g.ok);
-      for (const auto& def : summarizedMetrics()) {
-        const std::uint64_t s = opts.seed ^ fnv1a(pv + "|" + variant + "|" + def.name);
-        g.*(def.field) = summarize(values(fin, def.name), s, opts.resamples);
-      }
-      double fallbacks = 0, replans = 0;
-      for (const auto* r : fin) {
-        fallbacks += r->metric("fallbacks").value_or(0);
-        replans += r->metric("replans").value_or(0);
-      }
-      g.fallback_rate = replans > 0 ? fallbacks / replans : kNaN;
-      g.latency_p50_ms = quantile(values(fin, "replan_latency_p50_ms"), 0.5);
-      g.latency_p95_ms = quantile(values(fin, "replan_latency_p95_ms"), 0.5);
-      rep.groups.push_back(std::move(g));
-    }
+  double fallbacks = 0, replans = 0;
+  for (const auto* r : fin) {
+    fallbacks += r->metric("fallbacks").value_or(0);
+    replans += r->metric("replans").value_or(0);
   }
+  g.fallback_rate = replans > 0 ? fallbacks / replans : kNaN;
+  g.latency_p50_ms = quantile(values(fin, "replan_latency_p50_ms"), 0.5);
+  g.latency_p95_ms = quantile(values(fin, "replan_latency_p95_ms"), 0.5);
+  return g;
+}
 
-  // Paired comparisons against the baseline on the same seeds (and other parameters).
+// A metric of a run for the paired comparisons ("collision": 1 or 0).
+std::optional<double> pairedValue(const RunRecord& r, const std::string& m) {
+  if (m == "collision") return hadCollision(r) ? 1.0 : 0.0;
+  return r.metric(m);
+}
+
+// The paired difference of one metric between a variant's runs and the baseline's runs with
+// the same pair key; nullopt if no pair has both values finite.
+std::optional<PairedRow> pairedRow(const std::string& pv, const std::string& variant,
+                                   const std::string& m, const std::vector<const RunRecord*>& runs,
+                                   const std::map<std::string, const RunRecord*>& base,
+                                   const Report& rep, const ReportOptions& opts) {
+  std::vector<std::pair<std::string, std::pair<double, double>>> pairs;
+  for (const auto* r : runs) {
+    const auto b = base.find(pairKey(*r, rep.by));
+    if (b == base.end()) continue;
+    const std::optional<double> va = pairedValue(*r, m), vb = pairedValue(*b->second, m);
+    if (va && vb && std::isfinite(*va) && std::isfinite(*vb))
+      pairs.push_back({b->first, {*va, *vb}});
+  }
+  if (pairs.empty()) return std::nullopt;
+  std::sort(pairs.begin(), pairs.end());  // by pair key: independent of storage order
+  std::vector<double> a, b;
+  for (const auto& p : pairs) {
+    a.push_back(p.second.first);
+    b.push_back(p.second.second);
+  }
+  PairedRow row;
+  row.param_value = pv;
+  row.variant = variant;
+  row.baseline = rep.baseline;
+  row.metric = m;
+  row.diff =
+      pairedBootstrap(a, b, opts.seed ^ fnv1a(pv + "|" + variant + "|paired|" + m), opts.resamples);
+  return row;
+}
+
+// Paired comparisons against the baseline on the same seeds (and other parameters).
+void addPairedRows(const std::vector<std::string>& pvalues,
+                   const std::vector<std::string>& variants, const RunGroups& ok,
+                   const ReportOptions& opts, Report& rep) {
   const std::vector<std::string> paired_metrics{"collision",
                                                 "min_ttc_s",
                                                 "min_gap_m",
@@ -284,39 +341,37 @@ Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts
       const auto it = ok.find({pv, variant});
       if (it == ok.end()) continue;
       for (const auto& m : paired_metrics) {
-        std::vector<std::pair<std::string, std::pair<double, double>>> pairs;
-        for (const auto* r : it->second) {
-          const auto b = base.find(pairKey(*r, rep.by));
-          if (b == base.end()) continue;
-          std::optional<double> va, vb;
-          if (m == "collision") {
-            va = hadCollision(*r) ? 1.0 : 0.0;
-            vb = hadCollision(*b->second) ? 1.0 : 0.0;
-          } else {
-            va = r->metric(m);
-            vb = b->second->metric(m);
-          }
-          if (va && vb && std::isfinite(*va) && std::isfinite(*vb))
-            pairs.push_back({b->first, {*va, *vb}});
-        }
-        if (pairs.empty()) continue;
-        std::sort(pairs.begin(), pairs.end());  // by pair key: independent of storage order
-        std::vector<double> a, b;
-        for (const auto& p : pairs) {
-          a.push_back(p.second.first);
-          b.push_back(p.second.second);
-        }
-        PairedRow row;
-        row.param_value = pv;
-        row.variant = variant;
-        row.baseline = rep.baseline;
-        row.metric = m;
-        row.diff = pairedBootstrap(a, b, opts.seed ^ fnv1a(pv + "|" + variant + "|paired|" + m),
-                                   opts.resamples);
-        rep.paired.push_back(std::move(row));
+        auto row = pairedRow(pv, variant, m, it->second, base, rep, opts);
+        if (row) rep.paired.push_back(std::move(*row));
       }
     }
   }
+}
+
+}  // namespace
+
+Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts) {
+  Report rep;
+  const RunAxes ax = runAxes(runs, rep);
+  chooseByAndBaseline(ax, opts, rep);
+  const std::vector<std::string> pvalues = parameterValues(runs, rep.by);
+
+  RunGroups all, ok;
+  for (const auto& r : runs) {
+    const auto key = std::make_pair(paramValue(r, rep.by), r.variant);
+    all[key].push_back(&r);
+    if (r.status == "ok") ok[key].push_back(&r);
+    ++rep.total_runs;
+    if (r.status != "ok") ++rep.failed_runs;
+  }
+  for (const auto& pv : pvalues) {
+    for (const auto& variant : ax.variants) {
+      const auto key = std::make_pair(pv, variant);
+      if (!all.count(key)) continue;
+      rep.groups.push_back(groupStats(pv, variant, all[key], ok[key], opts));
+    }
+  }
+  addPairedRows(pvalues, ax.variants, ok, opts, rep);
   return rep;
 }
 
@@ -448,127 +503,37 @@ std::string runsCsv(const std::vector<RunRecord>& runs, const std::string& by) {
   return out.str();
 }
 
-const char* plotScript() {
-  return R"PY(# Plots of an mhgame sweep report; written by `mhgame report`, run with /usr/bin/python3.
-# Usage: plot_report.py OUT_DIR   (reads summary.csv and runs.csv there, writes *.png)
-import csv
-import os
-import sys
+std::string plotScriptPath() {
+  return (fs::path(sourceDir()) / "scripts" / "plot_report.py").string();
+}
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-
-out = sys.argv[1]
-by = sys.argv[2] if len(sys.argv) > 2 else "parameter"
-
-
-def read(name):
-    with open(os.path.join(out, name), newline="") as f:
-        return list(csv.DictReader(f))
-
-
-def num(s):
-    try:
-        return float(s)
-    except (TypeError, ValueError):
-        return None
-
-
-summary = read("summary.csv")
-runs = [r for r in read("runs.csv") if r["status"] == "ok"]
-variants = []
-for r in summary:
-    if r["variant"] not in variants:
-        variants.append(r["variant"])
-pvalues = []
-for r in summary:
-    if r["param_value"] not in pvalues:
-        pvalues.append(r["param_value"])
-numeric = all(num(p) is not None for p in pvalues) and len(pvalues) > 0
-xpos = {p: (num(p) if numeric else i) for i, p in enumerate(pvalues)}
-colors = {v: plt.cm.tab10(i % 10) for i, v in enumerate(variants)}
-
-# Collision rate against the parameter, Wilson 95 % interval bars.
-fig, ax = plt.subplots(figsize=(7, 4.5))
-for v in variants:
-    rows = [r for r in summary if r["variant"] == v and num(r["collision_rate"]) is not None]
-    xs = [xpos[r["param_value"]] for r in rows]
-    ys = [num(r["collision_rate"]) for r in rows]
-    lo = [y - num(r["collision_lo"]) for y, r in zip(ys, rows)]
-    hi = [num(r["collision_hi"]) - y for y, r in zip(ys, rows)]
-    ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=v, color=colors[v])
-ax.set_xlabel(by)
-ax.set_ylabel("collision rate (Wilson 95% CI)")
-ax.set_ylim(-0.02, 1.02)
-if not numeric:
-    ax.set_xticks(range(len(pvalues)), pvalues)
-ax.grid(alpha=0.3)
-ax.legend()
-fig.tight_layout()
-fig.savefig(os.path.join(out, "collision_rate.png"), dpi=120)
-plt.close(fig)
-
-
-def boxes(metric, ylabel, fname):
-    fig, ax = plt.subplots(figsize=(max(6, 1.2 * len(pvalues) * max(1, len(variants)) / 2), 4.5))
-    width = 0.8 / max(1, len(variants))
-    handles = []
-    for j, v in enumerate(variants):
-        data, pos = [], []
-        for i, p in enumerate(pvalues):
-            vals = [num(r[metric]) for r in runs
-                    if r["variant"] == v and r["param_value"] == p and num(r[metric]) is not None]
-            if vals:
-                data.append(vals)
-                pos.append(i - 0.4 + width * (j + 0.5))
-        if data:
-            b = ax.boxplot(data, positions=pos, widths=width * 0.9, patch_artist=True,
-                           manage_ticks=False)
-            for patch in b["boxes"]:
-                patch.set_facecolor(colors[v])
-                patch.set_alpha(0.6)
-            handles.append(plt.Rectangle((0, 0), 1, 1, color=colors[v], alpha=0.6, label=v))
-    ax.set_xticks(range(len(pvalues)), pvalues)
-    ax.set_xlabel(by)
-    ax.set_ylabel(ylabel)
-    ax.grid(alpha=0.3, axis="y")
-    if handles:
-        ax.legend(handles=handles)
-    fig.tight_layout()
-    fig.savefig(os.path.join(out, fname), dpi=120)
-    plt.close(fig)
-
-
-boxes("min_ttc_s", "minimum TTC (s)", "box_min_ttc.png")
-boxes("jerk_long_rms", "longitudinal jerk RMS (m/s^3)", "box_jerk.png")
-
-# Safety against efficiency, one colour per variant (small: runs, large: group means).
-fig, ax = plt.subplots(figsize=(7, 4.5))
-ykey = "min_ttc_s" if any(num(r["min_ttc_s"]) is not None for r in runs) else "min_gap_m"
-for v in variants:
-    pts = [(num(r["time_loss_s"]), num(r[ykey])) for r in runs if r["variant"] == v]
-    pts = [p for p in pts if p[0] is not None and p[1] is not None]
-    if pts:
-        ax.scatter([p[0] for p in pts], [p[1] for p in pts], s=12, alpha=0.4, color=colors[v])
-    rows = [r for r in summary if r["variant"] == v]
-    mx = [num(r["time_loss_s_mean"]) for r in rows]
-    my = [num(r[ykey + "_mean"]) for r in rows]
-    mm = [(a, b) for a, b in zip(mx, my) if a is not None and b is not None]
-    if mm:
-        ax.scatter([p[0] for p in mm], [p[1] for p in mm], s=70, marker="D", color=colors[v],
-                   edgecolor="black", label=v)
-ax.set_xlabel("time loss (s)  [efficiency: lower is better]")
-ax.set_ylabel(("minimum TTC (s)" if ykey == "min_ttc_s" else "minimum gap (m)")
-              + "  [safety: higher is better]")
-ax.grid(alpha=0.3)
-ax.legend()
-fig.tight_layout()
-fig.savefig(os.path.join(out, "safety_efficiency.png"), dpi=120)
-plt.close(fig)
-print("plots written to", out)
-)PY";
+PlotResult makePlots(const std::string& python, const std::string& script,
+                     const std::string& out_dir, const std::string& by) {
+  PlotResult res;
+  const fs::path out(out_dir);
+  std::error_code ec;
+  if (!fs::is_regular_file(script, ec)) {
+    res.error = "the plot script " + script + " is missing";
+    return res;
+  }
+  const fs::path copy = out / "plot_report.py";
+  fs::copy_file(script, copy, fs::copy_options::overwrite_existing, ec);
+  if (ec) {
+    res.error = "cannot copy the plot script to " + copy.string() + ": " + ec.message();
+    return res;
+  }
+  const fs::path log = out / "plot.log";
+  const std::string cmd = shellQuote(python) + " " + shellQuote(copy.string()) + " " +
+                          shellQuote(out.string()) + " " + shellQuote(by) + " >" +
+                          shellQuote(log.string()) + " 2>&1";
+  if (std::system(cmd.c_str()) == 0) {
+    res.figures = {"collision_rate.png", "box_min_ttc.png", "box_jerk.png",
+                   "safety_efficiency.png"};
+  } else {
+    res.error =
+        "the plots failed (" + python + " with matplotlib needed; see " + log.string() + ")";
+  }
+  return res;
 }
 
 }  // namespace mhgame::sim
