@@ -40,3 +40,9 @@ add_test(NAME paper_c_search_quick
                  --bin $<TARGET_FILE:mhgame> --out ${CMAKE_CURRENT_BINARY_DIR}/paper-c-search-out)
 set_tests_properties(paper_c_search_quick PROPERTIES LABELS scripts TIMEOUT 300
                      PASS_REGULAR_EXPRESSION "4 settings x 3 cases")
+
+# The redesign's size targets: no function over 120 lines, no source file over 800, in the
+# solver and the co-simulation and their tooling (scripts/check-code-size).
+add_test(NAME code_size COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check-code-size
+                                planner sim experiments replay)
+set_tests_properties(code_size PROPERTIES LABELS scripts TIMEOUT 60)
