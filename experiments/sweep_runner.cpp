@@ -24,6 +24,8 @@
 #include <set>
 #include <sstream>
 
+#include "experiments/folder_lock.hpp"
+
 namespace mhgame::sim {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
@@ -630,6 +632,7 @@ SweepOutcome runLocal(const SweepSpec& spec, const LocalRunOptions& opts, std::o
   const std::vector<RunSpec> all = expandRuns(spec);
   prepareOutputDir(opts.out_dir);
   const std::string db_path = localDbPath(opts);
+  const FolderLock lock(db_path);
   // Shards (Slurm) may live on a network file system: no WAL there.
   ResultsDb db(db_path, ResultsDb::Mode::kReadWrite,
                opts.shard_count > 1 || !opts.db_path.empty() ? ResultsDb::Journal::kRollback

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "experiments/folder_lock.hpp"
 #include "experiments/results_db.hpp"
 #include "experiments/sweep_runner.hpp"
 
@@ -162,8 +163,9 @@ std::size_t mergeShards(const std::string& out_dir, std::ostream& log) {
   }
   std::sort(files.begin(), files.end());
   if (files.empty()) throw std::runtime_error("no shard databases in " + shards.string());
-  ResultsDb db((fs::path(out_dir) / "results.sqlite").string(), ResultsDb::Mode::kReadWrite,
-               ResultsDb::Journal::kRollback);
+  const std::string db_path = (fs::path(out_dir) / "results.sqlite").string();
+  const FolderLock lock(db_path);
+  ResultsDb db(db_path, ResultsDb::Mode::kReadWrite, ResultsDb::Journal::kRollback);
   std::size_t total = 0;
   for (const auto& f : files) {
     const std::size_t n = db.mergeFrom(f.string());

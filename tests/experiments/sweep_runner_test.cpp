@@ -15,6 +15,7 @@
 #include <sstream>
 #include <thread>
 
+#include "experiments/folder_lock.hpp"
 #include "experiments/results_db.hpp"
 #include "tests/app/run_binary.hpp"
 #include "tests/experiments/batch_test_util.hpp"
@@ -186,6 +187,26 @@ TEST_F(SweepRunnerTest, BadSweepFilesFailBeforeAnyRun) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.err.find("not an executable"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(out + "/results.sqlite"));
+}
+
+TEST_F(SweepRunnerTest, ASecondSweepOnTheSameFolderIsRefusedNamingTheHolder) {
+  const std::string out = dir_ + "/out";
+  fs::create_directories(out);
+  std::string err;
+  {
+    // This process holds the folder, as a running sweep would.
+    const FolderLock held(out + "/results.sqlite");
+    const auto r = runMhgame("sweep " + writeSweep(dir_, sweepText("")) + " --out " + out);
+    EXPECT_EQ(r.code, 2) << r.err;
+    err = r.err;
+    EXPECT_TRUE(fs::is_empty(out + "/runs") || !fs::exists(out + "/runs")) << "it ran anyway";
+  }
+  EXPECT_NE(err.find("in use by another sweep (pid " + std::to_string(getpid()) + ")"),
+            std::string::npos)
+      << err;
+  // Released with its holder: the same sweep then runs.
+  EXPECT_EQ(runMhgame("sweep " + writeSweep(dir_, sweepText("")) + " --out " + out).code, 0);
+  EXPECT_EQ(rows(out).size(), 8u);
 }
 
 TEST_F(SweepRunnerTest, AForeignDatabaseIsNotOverwritten) {
