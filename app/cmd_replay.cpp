@@ -60,14 +60,21 @@ std::string seconds(double s) {
   return o.str();
 }
 
+// A golden record: a JSON object (anything else is named as a broken record, not a raw
+// JSON exception).
 nlohmann::json readJson(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw std::runtime_error("cannot read " + path);
+  nlohmann::json j;
   try {
-    return nlohmann::json::parse(in);
+    j = nlohmann::json::parse(in);
   } catch (const nlohmann::json::exception& e) {
     throw std::runtime_error(path + ": not valid JSON: " + e.what());
   }
+  if (!j.is_object())
+    throw std::runtime_error(path + ": not a golden record (a JSON object expected, found " +
+                             std::string(j.type_name()) + "); re-bless with --update");
+  return j;
 }
 
 void writeText(const std::string& path, const std::string& text) {
@@ -180,7 +187,14 @@ int runReplay(const ReplayArgs& a) {
                 << "\n";
       continue;
     }
-    const nlohmann::json golden = readJson(golden_path);
+    nlohmann::json golden;
+    try {
+      golden = readJson(golden_path);
+    } catch (const std::runtime_error& e) {
+      ++failed;
+      std::cout << tag << ": FAIL: " << e.what() << result_info << "\n";
+      continue;
+    }
     std::vector<sim::TrajectoryRow> golden_rows;
     try {
       golden_rows = sim::readCanonicalTrajectory(traj_path);

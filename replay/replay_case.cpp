@@ -337,18 +337,32 @@ void compareTrajectory(const nlohmann::json& golden, const std::vector<Trajector
                        const nlohmann::json& now, const std::vector<TrajectoryRow>& now_rows,
                        bool hash_mode, ReplayComparison& r) {
   const nlohmann::json none = nlohmann::json::object();
-  const std::string gh = golden.value("trajectory", none).value("sha256", "");
+  const nlohmann::json gt = golden.value("trajectory", none);
+  const std::string gh = gt.is_object() && gt.value("sha256", nlohmann::json()).is_string()
+                             ? gt["sha256"].get<std::string>()
+                             : "";
   const std::string nh = now.value("trajectory", none).value("sha256", "");
+  if (gh.empty()) {
+    addFailure(r,
+               "the golden record has no trajectory hash (trajectory.sha256): re-bless with "
+               "--update");
+    return;
+  }
+  // The stored rows must be the ones the golden hash was made of: an edited or corrupt
+  // trajectory.csv would otherwise mislead the step-by-step comparison below.
+  if (!golden_rows.empty() && sha256Hex(canonicalText(golden_rows)) != gh) {
+    addFailure(r, "the stored trajectory.csv does not match the hash of its golden record (" + gh +
+                      "): edited or corrupt; re-bless with --update");
+  }
   r.hash_match = gh == nh;
   if (r.hash_match) return;
-  std::string line =
-      "trajectory hash differs: golden " + gh.substr(0, 16) + ", now " + nh.substr(0, 16);
+  std::string line = "trajectory hash differs: golden " + gh + ", now " + nh;
   r.divergence = firstDivergence(golden_rows, now_rows);
   if (r.divergence) {
     line += "\n" + describeDivergence(*r.divergence, golden_rows, now_rows,
                                       golden.value("ego_start_time_s", 0.0));
-  } else {
-    line += " (the stored trajectory.csv matches the new run: the golden record's hash is stale)";
+  } else if (!golden_rows.empty()) {
+    line += " (the stored trajectory.csv matches the new run)";
   }
   if (hash_mode) {
     addFailure(r, line);

@@ -81,7 +81,7 @@ TEST(ReplayCompare, HashModeNeedsTheSameTrajectoryToleranceModeTheMetrics) {
                                           sim::canonicalRow({1.2, 2, 0, 20, 0})};
   auto n = g;
   n[1] = sim::canonicalRow({1.2, 2.01, 0, 20.1, 0});
-  const auto golden = syntheticRecord("aaaa", 25.0, 0, 100.0);
+  const auto golden = syntheticRecord(sim::sha256Hex(sim::canonicalText(g)), 25.0, 0, 100.0);
   const sim::ReplayTolerance tol;
 
   auto same = sim::compareWithGolden(golden, g, golden, g, sim::ReplayMode::kHash, tol);
@@ -106,6 +106,38 @@ TEST(ReplayCompare, HashModeNeedsTheSameTrajectoryToleranceModeTheMetrics) {
     auto r = sim::compareWithGolden(golden, g, bad, n, sim::ReplayMode::kTolerance, tol);
     EXPECT_FALSE(r.pass) << bad.dump();
   }
+}
+
+TEST(ReplayCompare, ATamperedTrajectoryOrAMissingHashFailsAndHashesAreShownWhole) {
+  const std::vector<sim::TrajectoryRow> g{sim::canonicalRow({1.1, 0, 0, 20, 0}),
+                                          sim::canonicalRow({1.2, 2, 0, 20, 0})};
+  const std::string gh = sim::sha256Hex(sim::canonicalText(g));
+  const auto golden = syntheticRecord(gh, 25.0, 0, 100.0);
+  const sim::ReplayTolerance tol;
+  // The stored rows edited (one value): the record's own hash no longer describes them.
+  auto edited = g;
+  edited[1] = sim::canonicalRow({1.2, 2.5, 0, 20, 0});
+  for (auto mode : {sim::ReplayMode::kHash, sim::ReplayMode::kTolerance}) {
+    const auto r = sim::compareWithGolden(golden, edited, golden, g, mode, tol);
+    EXPECT_FALSE(r.pass);
+    ASSERT_FALSE(r.failures.empty());
+    EXPECT_NE(r.failures[0].find("does not match the hash of its golden record"), std::string::npos)
+        << r.failures[0];
+  }
+  // No hash at all: a broken record, not a "stale" one.
+  auto no_hash = golden;
+  no_hash.erase("trajectory");
+  const auto r = sim::compareWithGolden(no_hash, g, golden, g, sim::ReplayMode::kHash, tol);
+  EXPECT_FALSE(r.pass);
+  ASSERT_FALSE(r.failures.empty());
+  EXPECT_NE(r.failures[0].find("no trajectory hash"), std::string::npos) << r.failures[0];
+  // Two hashes that share their first 16 characters are told apart.
+  const std::string other = gh.substr(0, 16) + std::string(gh.size() - 16, '0');
+  const auto d = sim::compareWithGolden(golden, g, syntheticRecord(other, 25.0, 0, 100.0), g,
+                                        sim::ReplayMode::kHash, tol);
+  ASSERT_FALSE(d.failures.empty());
+  EXPECT_NE(d.failures[0].find("golden " + gh + ", now " + other), std::string::npos)
+      << d.failures[0];
 }
 
 TEST(ReplaySuite, EveryCaseLoadsIsDeterministicAndHasAGoldenRecord) {
@@ -198,6 +230,32 @@ TEST(ReplayCli, AWallClockBudgetIsRefusedWithExitCode2) {
   EXPECT_NE(r.err.find("replay case 'cut-in'"), std::string::npos) << r.err;
   EXPECT_NE(r.err.find("planner.time_budget_s"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(dir + "/out/cut-in/steps.csv")) << "nothing may run";
+  fs::remove_all(dir);
+}
+
+TEST(ReplayCli, ABrokenGoldenRecordOrTrajectoryFailsNamingTheFile) {
+  const std::string dir = copyCutInCase("replay-broken", {});
+  const std::string out = dir + "/out";
+  ASSERT_EQ(runMhgame("replay " + dir + " --update --out " + out).code, 0);
+  // One digit of the stored trajectory changed.
+  const std::string traj = readFile(dir + "/cut-in.trajectory.csv");
+  const auto pos = traj.find_first_of("123456789", traj.size() / 2);
+  ASSERT_NE(pos, std::string::npos);
+  std::string tampered = traj;
+  tampered[pos] = tampered[pos] == '9' ? '8' : static_cast<char>(tampered[pos] + 1);
+  std::ofstream(dir + "/cut-in.trajectory.csv", std::ios::binary) << tampered;
+  auto r = runMhgame("replay " + dir + " --out " + out);
+  EXPECT_EQ(r.code, 1) << r.out << r.err;
+  EXPECT_NE(r.out.find("does not match the hash of its golden record"), std::string::npos) << r.out;
+  std::ofstream(dir + "/cut-in.trajectory.csv", std::ios::binary) << traj;
+  // A golden record that is a JSON array.
+  std::ofstream(dir + "/cut-in.golden.json") << "[1, 2, 3]\n";
+  r = runMhgame("replay " + dir + " --out " + out);
+  EXPECT_EQ(r.code, 1) << r.out << r.err;
+  EXPECT_NE(r.out.find("cut-in.golden.json: not a golden record (a JSON object expected, found "
+                       "array)"),
+            std::string::npos)
+      << r.out << r.err;
   fs::remove_all(dir);
 }
 
