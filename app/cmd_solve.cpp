@@ -46,7 +46,7 @@ void printSummary(const SolveJob& job, const std::string& label) {
 }
 
 int runSolveCommand(const SolveArgs& a, const CommonOptions& opts) {
-  const SceneConfig base = loadScene(a.config, opts.overrides);
+  const SolveScene base = loadScene(a.config, opts.overrides);
   bool all_converged = true;
   if (a.compare.empty()) {
     SolveJob job = runSolve(base);
@@ -67,7 +67,7 @@ int runSolveCommand(const SolveArgs& a, const CommonOptions& opts) {
     for (const auto& v : values) {
       std::vector<std::string> ov = opts.overrides;
       ov.push_back("p." + name + "=" + v);
-      const SceneConfig c = loadScene(a.config, ov);
+      const SolveScene c = loadScene(a.config, ov);
       SolveJob job = runSolve(c);
       const std::string dir = a.out + "/p_" + name + "-" + v;
       writeSolveOutputs(job, dir);

@@ -139,7 +139,7 @@ double resolveProbability(const std::string& expr, const std::map<std::string, d
 namespace {
 
 // Checks across fields, reported at the key they concern.
-void validate(const config::Reader& r, const SceneConfig& c) {
+void validate(const config::Reader& r, const SolveScene& c) {
   for (const auto& [name, value] : c.p) {
     if (!(value > 0.0 && value < 1.0))
       r.failAt("p." + name, "a probability strictly inside (0, 1) is required, got " +
@@ -219,7 +219,7 @@ void validate(const config::Reader& r, const SceneConfig& c) {
 }  // namespace
 
 template <class V>
-void describe(V& v, SceneConfig& c) {
+void describe(V& v, SolveScene& c) {
   v("name", c.name);
   v("description", c.description);
   v("p", c.p, Range<double>{-1e12, 1e12});
@@ -250,20 +250,20 @@ void describe(V& v, SceneConfig& c) {
   if constexpr (std::is_same_v<V, config::Reader>) validate(v, c);
 }
 
-SceneConfig parseScene(const std::string& text, const std::string& origin,
-                       const std::vector<std::string>& overrides) {
+SolveScene parseScene(const std::string& text, const std::string& origin,
+                      const std::vector<std::string>& overrides) {
   config::Document doc = config::Document::fromString(text, origin);
   for (const auto& o : overrides) doc.applyOverride(o);
-  SceneConfig c;
+  SolveScene c;
   config::read(doc, c);
   return c;
 }
 
-SceneConfig loadScene(const std::string& path, const std::vector<std::string>& overrides) {
-  return config::load<SceneConfig>(path, overrides);
+SolveScene loadScene(const std::string& path, const std::vector<std::string>& overrides) {
+  return config::load<SolveScene>(path, overrides);
 }
 
-std::string sceneToYaml(const SceneConfig& c) {
+std::string sceneToYaml(const SolveScene& c) {
   return config::toYaml(c);
 }
 
@@ -297,7 +297,7 @@ planner::AgentSpec toSpec(const AgentConfig& a) {
 
 }  // namespace
 
-planner::MultiHypothesisScene toScene(const SceneConfig& c) {
+planner::MultiHypothesisScene toScene(const SolveScene& c) {
   planner::MultiHypothesisScene s;
   s.knots = c.horizon.knots;
   s.dt = c.horizon.dt;
@@ -331,7 +331,7 @@ planner::MultiHypothesisScene toScene(const SceneConfig& c) {
   return s;
 }
 
-std::vector<std::string> agentNames(const SceneConfig& c) {
+std::vector<std::string> agentNames(const SolveScene& c) {
   const auto s = toScene(c);
   std::vector<std::string> names{"ego"};
   for (const auto& o : s.others) names.push_back(o.agent);

@@ -80,7 +80,7 @@ struct LanesConfig {
   double width = 4;
 };
 
-struct SceneConfig {
+struct SolveScene {
   std::string name = "scene";
   std::string description;
   std::map<std::string, double> p;
@@ -95,19 +95,19 @@ struct SceneConfig {
 };
 
 /// Loads and validates a scene file with `--set` overrides. Throws config::ConfigError.
-SceneConfig loadScene(const std::string& path, const std::vector<std::string>& overrides);
+SolveScene loadScene(const std::string& path, const std::vector<std::string>& overrides);
 /// The same from YAML text (`origin` names it in messages).
-SceneConfig parseScene(const std::string& text, const std::string& origin,
-                       const std::vector<std::string>& overrides = {});
+SolveScene parseScene(const std::string& text, const std::string& origin,
+                      const std::vector<std::string>& overrides = {});
 /// The effective config as YAML.
-std::string sceneToYaml(const SceneConfig& c);
+std::string sceneToYaml(const SolveScene& c);
 
 /// The probability a hypothesis' `p` expression resolves to (throws std::invalid_argument).
 double resolveProbability(const std::string& expr, const std::map<std::string, double>& p);
 
 /// The planner's scene: "ego", then each car in file order (a car with hypotheses as its replicas).
-planner::MultiHypothesisScene toScene(const SceneConfig& c);
+planner::MultiHypothesisScene toScene(const SolveScene& c);
 /// Every agent name of the scene, in the order toScene() lays them out (ego first).
-std::vector<std::string> agentNames(const SceneConfig& c);
+std::vector<std::string> agentNames(const SolveScene& c);
 
 }  // namespace mhgame::app

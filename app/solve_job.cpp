@@ -1,6 +1,6 @@
 // `mhgame solve`'s job: scene config -> game -> solve -> files.
-#include "common/version.hpp"
 #include "app/solve_job.hpp"
+#include "common/version.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -16,7 +16,7 @@ namespace mhgame::app {
 namespace fs = std::filesystem;
 using planner::Index;
 
-SolveJob runSolve(const SceneConfig& config) {
+SolveJob runSolve(const SolveScene& config) {
   SolveJob job{config, planner::buildGame(toScene(config)), {}};
   planner::GameSolver solver(job.game.problem, sim::toSolverOptions(config.solver));
   job.result = solver.solve(job.game.problem);
@@ -152,7 +152,7 @@ void writeSolveOutputs(const SolveJob& job, const std::string& dir) {
   }
 }
 
-bool plotTrajectories(const std::vector<std::string>& runs, const SceneConfig& config,
+bool plotTrajectories(const std::vector<std::string>& runs, const SolveScene& config,
                       const std::string& out_png, const std::string& title) {
   const std::string script = sourceDir() + "/scripts/plot_solve.py";
   const char* py_env = std::getenv("MHGAME_PYTHON");

@@ -12,14 +12,14 @@
 namespace mhgame::app {
 
 struct SolveJob {
-  SceneConfig config;
+  SolveScene config;
   planner::MultiHypothesisGame game;
   planner::SolveResult result;
 };
 
 /// Builds the game of the scene and solves it (cold start). Throws planner::InvalidProblem for a
 /// bad scene; a solver failure is a status in the result, not an exception.
-SolveJob runSolve(const SceneConfig& config);
+SolveJob runSolve(const SolveScene& config);
 
 /// stats.json content: status, residuals, counts, timings, and per-agent summaries
 /// (min/max/final longitudinal speed, final position).
@@ -31,7 +31,7 @@ void writeSolveOutputs(const SolveJob& job, const std::string& dir);
 
 /// Runs scripts/plot_solve.py on one or more trajectory files (label@path). Returns false (and
 /// logs why) if the plot could not be made; the data files stay valid either way.
-bool plotTrajectories(const std::vector<std::string>& runs, const SceneConfig& config,
+bool plotTrajectories(const std::vector<std::string>& runs, const SolveScene& config,
                       const std::string& out_png, const std::string& title);
 
 }  // namespace mhgame::app

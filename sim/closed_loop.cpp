@@ -369,7 +369,7 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   const double t = session_->time();
   const auto wall0 = std::chrono::steady_clock::now();
   ++replans_;
-  SceneConfig sc;
+  SceneSelection sc;
   sc.rangeAhead = cfg_.scene.range_ahead_m;
   sc.rangeBehind = cfg_.scene.range_behind_m;
   sc.maxCars = cfg_.scene.max_cars;

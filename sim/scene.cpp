@@ -14,7 +14,7 @@ int relativeLane(double d, double laneCenterD, double laneWidth) {
 
 std::vector<SceneCar> selectCars(const VehicleInfo& ego, const std::vector<VehicleInfo>& others,
                                  double egoLaneCenterD, double egoLaneWidth,
-                                 const SceneConfig& cfg) {
+                                 const SceneSelection& cfg) {
   std::vector<SceneCar> cand;
   for (const VehicleInfo& v : others) {
     if (v.id == ego.id) continue;

@@ -41,7 +41,7 @@ struct VehicleInfo {
   double leaderSpeed = std::numeric_limits<double>::quiet_NaN();  // NaN if no leader
 };
 
-struct SceneConfig {
+struct SceneSelection {
   double rangeAhead = 100.0;       // m
   double rangeBehind = 50.0;       // m
   int maxCars = 3;                 // K
@@ -70,7 +70,7 @@ int relativeLane(double d, double laneCenterD, double laneWidth);
 /// The selection rule above on plain structs. `others` may contain the ego (skipped by id).
 std::vector<SceneCar> selectCars(const VehicleInfo& ego, const std::vector<VehicleInfo>& others,
                                  double egoLaneCenterD, double egoLaneWidth,
-                                 const SceneConfig& cfg);
+                                 const SceneSelection& cfg);
 
 /// Lane number in the road frame: round(d / laneWidth). 0 is the reference lane (the rightmost
 /// lane of the route's last edge and its continuation), +1 the lane to its left. Unlike SUMO's lane
@@ -114,6 +114,6 @@ void readLeader(VehicleInfo& v, double lookAhead);
 
 /// Reads the ego and every other vehicle, selects the scene, reads the selected cars' leaders.
 /// The ego's lane centre comes from the frame's section at the ego's s.
-Scene extractScene(const std::string& egoId, const RoadFrame& frame, const SceneConfig& cfg);
+Scene extractScene(const std::string& egoId, const RoadFrame& frame, const SceneSelection& cfg);
 
 }  // namespace mhgame::sim

@@ -60,7 +60,7 @@ void readLeader(VehicleInfo& v, double lookAhead) {
   });
 }
 
-Scene extractScene(const std::string& egoId, const RoadFrame& frame, const SceneConfig& cfg) {
+Scene extractScene(const std::string& egoId, const RoadFrame& frame, const SceneSelection& cfg) {
   Scene sc;
   sc.time = sumoCall("reading the time", [] { return libsumo::Simulation::getTime(); });
   sc.ego = readVehicle(egoId, frame);

@@ -190,7 +190,7 @@ TEST(RoadFrameSumo, SceneOnTheHighway) {
   sim.addVehicle("ego", "ego_route", "ego", "1", "base", "0");
   sim.waitForInsertion("ego", 60.0);
   sim.stepUntil(sim.time() + 10.0);  // SUMO drives the ego for a while
-  SceneConfig cfg;
+  SceneSelection cfg;
   cfg.rangeAhead = 150.0;
   cfg.rangeBehind = 80.0;
   const Scene sc = extractScene("ego", f, cfg);
@@ -227,7 +227,7 @@ TEST(RoadFrameSumo, OnRampSceneSeesTheHighwayAsTheAdjacentLane) {
   sim.takeControl("ego");
   const double length = libsumo::Vehicle::getLength("ego");
   const RoadSection& merge = f.sections()[1];
-  SceneConfig cfg;
+  SceneSelection cfg;
   cfg.maxCars = 10;
   cfg.rangeAhead = 60.0;
   cfg.rangeBehind = 60.0;

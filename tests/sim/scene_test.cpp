@@ -44,7 +44,7 @@ TEST(Scene, SelectsNearestWithinRangeAndAdjacentLanes) {
       car("ego", 100.0, 0.1),           // the ego itself: skipped
       car("edge_ahead", 200.0, 0.0),    // exactly at the range: included
   };
-  SceneConfig cfg;  // 100 ahead, 50 behind, K = 3, +-1 lane
+  SceneSelection cfg;  // 100 ahead, 50 behind, K = 3, +-1 lane
   auto sel = selectCars(ego, others, 0.0, 3.5, cfg);
   EXPECT_EQ(ids(sel), (std::vector<std::string>{"ahead_right", "behind_left", "ahead_same"}));
   EXPECT_EQ(sel[0].relativeLane, -1);
@@ -61,7 +61,7 @@ TEST(Scene, SelectsNearestWithinRangeAndAdjacentLanes) {
   cfg.maxLaneOffset = 2;
   sel = selectCars(ego, others, 0.0, 3.5, cfg);
   EXPECT_EQ(ids(sel).at(0), "two_left");
-  cfg = SceneConfig{};
+  cfg = SceneSelection{};
   cfg.maxCars = 0;
   EXPECT_TRUE(selectCars(ego, others, 0.0, 3.5, cfg).empty());
 }
@@ -74,7 +74,7 @@ TEST(Scene, TheCarAheadInTheEgosLaneIsAlwaysSelected) {
   const std::vector<VehicleInfo> others = {
       car("left_a", 104.0, 3.5), car("left_b", 92.0, 3.5), car("right_c", 109.0, -3.5),
       car("stopped_ahead", 150.0, 0.0), car("behind_same", 70.0, 0.0)};
-  SceneConfig cfg;  // K = 3
+  SceneSelection cfg;  // K = 3
   EXPECT_EQ(ids(selectCars(ego, others, 0.0, 3.5, cfg)),
             (std::vector<std::string>{"left_a", "left_b", "stopped_ahead"}));
   cfg.maxCars = 1;
@@ -90,7 +90,7 @@ TEST(Scene, TheCarAheadInTheEgosLaneIsAlwaysSelected) {
 
 TEST(Scene, TiesAreOrderedById) {
   const VehicleInfo ego = car("ego", 0.0, 0.0);
-  SceneConfig cfg;
+  SceneSelection cfg;
   cfg.maxCars = 2;
   auto sel = selectCars(ego, {car("b", 10.0, 3.5), car("c", -10.0, 0.0), car("a", 10.0, -3.5)}, 0.0,
                         3.5, cfg);
@@ -133,7 +133,7 @@ TEST(Scene, CorridorGapsIncludeCarsMovingIntoTheLane) {
 
 TEST(Scene, TruckLengthEntersTheGap) {
   const VehicleInfo ego = car("ego", 0.0, 0.0);
-  auto sel = selectCars(ego, {car("truck", 20.0, 0.0, 12.0)}, 0.0, 3.5, SceneConfig{});
+  auto sel = selectCars(ego, {car("truck", 20.0, 0.0, 12.0)}, 0.0, 3.5, SceneSelection{});
   ASSERT_EQ(sel.size(), 1u);
   EXPECT_DOUBLE_EQ(sel[0].gap, 20.0 - 0.5 * (12.0 + 4.5));
 }

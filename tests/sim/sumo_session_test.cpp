@@ -150,7 +150,7 @@ TEST(SumoSession, CommandedEgoLoopAndItsCost) {
     const WorldState w = frame.toWorld({s, laneD, v, 0.0});
     sim.moveTo("ego", {w.x, w.y, w.heading}, length, v);
     sim.step();
-    const Scene sc = extractScene("ego", frame, SceneConfig{});
+    const Scene sc = extractScene("ego", frame, SceneSelection{});
     carsSeen += sc.cars.size();
     maxDErr = std::max(maxDErr, std::abs(sc.ego.road.d - laneD));
     if (k > 1) maxSpeedErr = std::max(maxSpeedErr, std::abs(sc.ego.world.speed - v));
