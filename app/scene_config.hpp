@@ -69,8 +69,6 @@ struct HypothesisConfig {
   AgentConfig model;
 };
 
-using SolverConfig = sim::SolverSection;  ///< the `solver:` section
-
 struct HorizonConfig {
   int knots = 50;
   double dt = 0.5;
@@ -88,7 +86,7 @@ struct SolveScene {
   planner::Integrator integrator = planner::Integrator::ExplicitEuler;
   double collision_distance = 3.354102;
   LanesConfig lanes;
-  SolverConfig solver;
+  planner::SolverOptions solver;  ///< the `solver:` section (sim/solver_section.hpp)
   AgentConfig ego;
   std::vector<CarConfig> cars;
   std::vector<HypothesisConfig> hypotheses;

@@ -18,7 +18,7 @@ using planner::Index;
 
 SolveJob runSolve(const SolveScene& config) {
   SolveJob job{config, planner::buildGame(toScene(config)), {}};
-  planner::GameSolver solver(job.game.problem, sim::toSolverOptions(config.solver));
+  planner::GameSolver solver(job.game.problem, config.solver);
   job.result = solver.solve(job.game.problem);
   return job;
 }

@@ -32,24 +32,6 @@ void trace_working_set(const std::vector<std::vector<char>>& W) {
 #endif
 }  // namespace
 
-void SolverOptions::validate() const {
-  auto bad = [](const char* what) { throw InvalidProblem(std::string("SolverOptions: ") + what); };
-  if (max_outer_iterations < 1) bad("max_outer_iterations must be >= 1");
-  if (max_lq_solves < 1) bad("max_lq_solves must be >= 1");
-  if (max_active_set_iterations < 1) bad("max_active_set_iterations must be >= 1");
-  if (max_phase1_exclusions < 0) bad("max_phase1_exclusions must be >= 0 (0: no cap)");
-  if (max_line_search_steps < 1) bad("max_line_search_steps must be >= 1");
-  if (!std::isfinite(time_budget_seconds)) bad("time_budget_seconds must be finite");
-  if (!std::isfinite(max_step)) bad("max_step must be finite");
-  if (!(max_step_growth >= 1.0) || !std::isfinite(max_step_growth))
-    bad("max_step_growth must be finite and >= 1 (1: a fixed cap)");
-  if (primal_dual_iterations < 0) bad("primal_dual_iterations must be >= 0");
-  if (max_dual_infeasible_iterations < 1) bad("max_dual_infeasible_iterations must be >= 1");
-  if (max_stalled_iterations < 0) bad("max_stalled_iterations must be >= 0 (0: off)");
-  for (double tol : {tol_step, tol_feasibility, tol_complementarity, tol_dual})
-    if (!(tol > 0) || !std::isfinite(tol)) bad("tolerances must be positive and finite");
-}
-
 Matrix SolveResult::player_gain(const GameProblem& p, Index player, Index t) const {
   return K.at(static_cast<size_t>(t)).middleRows(p.control_offset(player), p.control_dim(player));
 }

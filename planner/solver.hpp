@@ -24,91 +24,9 @@
 
 #include "planner/game.hpp"
 #include "planner/lq_game.hpp"
+#include "planner/solver_options.hpp"
 
 namespace mhgame::planner {
-
-// The violated inequality rows that a primal-dual working-set update adds.
-enum class PrimalDualAdds {
-  // Every violated (constraint, knot).
-  AllViolated,
-  // Per constraint, the most violated knot of each run of consecutive violated knots (a
-  // working-set knot ends a run); rows without a state part (control bounds) all. A row that
-  // depends on the state moves with every earlier control, so the rows of one constraint at
-  // neighbouring knots are nearly parallel: holding the worst knot of a run usually lifts the
-  // others, and holding the whole run over-constrains the step (negative multipliers on all
-  // but a few of its knots, which the next update drops again; the paper's Example A at
-  // p = 0.01 went 0, 31, 49, 51, 53, 35, ... rows without settling in 20 updates).
-  MostViolatedPerRun,
-};
-
-struct SolverOptions {
-  StageEquilibrium stage_equilibrium = StageEquilibrium::Nash;
-  Index max_outer_iterations = 100;
-  Index max_lq_solves = 2000;             // over the whole solve, active-set iterations included
-  Index max_active_set_iterations = 200;  // per outer iteration
-  double time_budget_seconds = 0.0;       // <= 0: off (default; results machine-independent)
-  double tol_step = 1e-6;                 // inf-norm of the LQ step (stationarity)
-  double tol_feasibility = 1e-6;          // constraint violation (inf-norm)
-  double tol_complementarity = 1e-6;      // max |mu * g| over inequalities
-  double tol_dual = 1e-8;                 // inequality multipliers >= -tol_dual
-  Index max_line_search_steps = 12;
-  // Cap on the inf-norm of an outer step (state and control, problem units): a crude trust
-  // region on top of the line search. Full LQ steps from a poor initial guess can land in a
-  // basin without a dual-feasible working set (Example A at p = 0.5 did with no cap when it
-  // was added; with the present working-set rules it converges without one). <= 0: off.
-  double max_step = 5.0;
-  // A trust-region radius's update of that cap: after an outer step that the cap shortened,
-  // taken whole from a dual-feasible working set, and that removed at least 3/4 of the
-  // constraint violation the linearisation predicted it to, the cap for the next step is
-  // this many times longer; after any other step it is max_step again (a feasible point
-  // gives no evidence: its violation cannot fall). 1: a fixed cap. From a far initial guess
-  // on a nearly linear problem a fixed cap walks max_step per outer iteration (the paper's
-  // Example B: 10 and 15 capped steps at p = 0.01 and 0.99).
-  double max_step_growth = 2.0;
-  // Active set: first drop every negative multiplier at once after a full step; on a repeated
-  // working set fall back to dropping the most negative one (classic primal active set).
-  bool batch_drops = false;
-  // Start each active-set solve with primal-dual working-set updates (violated rows in, chosen
-  // by primal_dual_adds; all negative multipliers out; one per LQ solve), then the primal
-  // method if that cycles.
-  Index primal_dual_iterations = 20;  // 0: primal method only
-  PrimalDualAdds primal_dual_adds = PrimalDualAdds::MostViolatedPerRun;
-  // Phase 1 adds every violated row at once; a batch that makes the linearised rows
-  // inconsistent is halved (most violated first) until it is not. With this on, a batch that
-  // makes the stage system singular is halved too, and while halving, a part whose pivot
-  // ratio is below 1e-10 counts as singular. Off, a singular batch is excluded whole for the
-  // outer iteration (the step then ignores those rows). On helps the closed loop (a lane
-  // drop: 37 -> 17 fallbacks) and costs the paper's Example B LQ solves (22 -> 137 at p = 0.01).
-  bool bisect_singular_batches = false;
-  // Phase 1 (the current point infeasible): stop with Infeasible once this many violated rows
-  // have been excluded because the linearised constraints could not take them (a single row
-  // that still fails after halving). When the linearisation is out of reach from x0 (a speed
-  // or gap that the acceleration bounds cannot reach in time) rows are excluded one by one
-  // until an iteration cap; each costs an LQ solve (after a halving, the next batch is twice
-  // the part taken, and one row after an exclusion). 0: no cap.
-  Index max_phase1_exclusions = 0;
-  // Quadraticise each player's Lagrangian with the multiplier-weighted curvature of its
-  // non-linear constraints (the default, solver-notes section 4). Off: cost curvature only (a
-  // Gauss-Newton model of the constraints). The KKT conditions checked for convergence are the
-  // same, but the feedback gains, and so the feedback equilibrium found, depend on the model.
-  bool constraint_curvature = true;
-  // Stop with DualInfeasible after this many consecutive outer iterations whose active set
-  // found no working set with non-negative multipliers.
-  Index max_dual_infeasible_iterations = 10;
-  // Progress in the feasible phase, where the l1-violation line search measures none. From a
-  // feasible iterate with LQ step length d (stationarity, inf-norm), a step of length s is
-  // predicted by the linearisation to leave d - s; progress is a later feasible iterate whose
-  // step is at most max(d / 2, d - S / 2), S the length of the steps taken since (a walk under
-  // the step cap toward a far solution counts as progress). The solve stops after this many
-  // consecutive outer iterations without progress (an infeasible iterate starts the count
-  // again): status DualInfeasible if the last iterate's active set found no dual-feasible
-  // working set, NoProgress otherwise. 0: off (the outer-iteration cap only). Example B of the
-  // paper at p = 0.66 under constraint_preserving wandered among feasible points (steps of 2
-  // to 20) until the cap: 910 LQ solves; with 10 it stops after 182.
-  Index max_stalled_iterations = 10;
-  LqSolverOptions lq;
-  void validate() const;
-};
 
 struct SolveStats {
   Index outer_iterations = 0;

@@ -219,11 +219,11 @@ ScenarioConfig loadReplayScenario(const ReplayCase& c) {
   ScenarioConfig cfg = loadScenario(replayScenarioPath(c), replayOverrides(c));
   cfg.sumo.seed = c.seed;
   const std::string where = "replay case '" + c.name + "' (scenario " + c.scenario + "): ";
-  if (cfg.planner.solver.time_budget_s > 0)
+  if (cfg.planner.solver.time_budget_seconds > 0)
     throw config::ConfigError(
         c.file, "planner.time_budget_s",
-        where +
-            "planner.time_budget_s = " + fmtJson(nlohmann::json(cfg.planner.solver.time_budget_s)) +
+        where + "planner.time_budget_s = " +
+            fmtJson(nlohmann::json(cfg.planner.solver.time_budget_seconds)) +
             " turns on a wall-clock solver budget, so the run would depend on the machine's "
             "speed and load; a replay case must keep it 0 (off)");
   for (const auto& a : cfg.sumo.extra_args)

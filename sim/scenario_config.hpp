@@ -85,15 +85,15 @@ enum class Variant { kGame, kIgnore, kCautious, kPredictThenPlan, kSumo };
 enum class RetryConcept { kNone, kOther, kNash, kConstraintPreserving };
 enum class Responsibility { kTrafficRules, kReplicas };
 
-inline SolverSection closedLoopSolverDefaults() {
-  SolverSection s;
+inline planner::SolverOptions closedLoopSolverDefaults() {
+  planner::SolverOptions s;
   s.max_outer_iterations = 20;
   // A first solve that has not converged after 50 LQ solves is retried under the other stage
   // concept (PlannerSection::retry_stage_equilibrium) with 150 more: on highway seeds 1-20,
   // 251 fallbacks in 6000 replans at 4.3x real time (170 at 6.2x with planner.follow_guess),
   // against 791 at 2.0x with one solve of at most 400 (README, closed-loop bench).
   s.max_lq_solves = 50;
-  s.tolerance = 1e-4;
+  s.tol_step = s.tol_feasibility = s.tol_complementarity = 1e-4;  // the key `tolerance`
   s.bisect_singular_batches = true;
   s.max_phase1_exclusions = 24;
   // Gauss-Newton model of the collision constraints: on the scenes of 17 recorded runs
@@ -110,7 +110,7 @@ struct PlannerSection {
   /// Solver settings (keys planner.stage_equilibrium, max_outer_iterations, max_lq_solves,
   /// tolerance, time_budget_s, ...), with caps suited to replanning at 5 Hz and singular
   /// phase-1 batches halved (planner.bisect_singular_batches).
-  SolverSection solver = closedLoopSolverDefaults();
+  planner::SolverOptions solver = closedLoopSolverDefaults();
   /// A replan whose solve does not converge is solved again under this stage concept (from
   /// the same start) before a fallback; kOther: the concept the first solve did not use;
   /// kNone: no second solve.
@@ -194,7 +194,7 @@ struct PlannerSection {
 /// planner.retry_max_lq_solves on top of the first solve's), if any: none when the retry's
 /// concept is the first solve's (it would repeat the same iterates from the same start).
 inline std::optional<planner::SolverOptions> retryOptions(const PlannerSection& p) {
-  planner::SolverOptions o = toSolverOptions(p.solver);
+  planner::SolverOptions o = p.solver;
   switch (p.retry_stage_equilibrium) {
     case RetryConcept::kOther:
       o.stage_equilibrium = p.solver.stage_equilibrium == planner::StageEquilibrium::Nash
@@ -219,7 +219,7 @@ inline std::optional<planner::SolverOptions> retryOptions(const PlannerSection& 
 /// start's shift (replan period over knot dt), the choice between the two results, threads.
 inline ReplanProtocol replanProtocol(const PlannerSection& p) {
   ReplanProtocol r;
-  r.first = toSolverOptions(p.solver);
+  r.first = p.solver;
   r.retry = retryOptions(p);
   r.shift = static_cast<planner::Index>(std::lround(p.replan_period_s / p.knot_dt));
   r.sticky = p.retry_sticky;

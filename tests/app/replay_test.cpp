@@ -115,7 +115,7 @@ TEST(ReplaySuite, EveryCaseLoadsIsDeterministicAndHasAGoldenRecord) {
   for (const auto& f : files) {
     const sim::ReplayCase c = sim::loadReplayCase(f);
     const sim::ScenarioConfig cfg = sim::loadReplayScenario(c);
-    EXPECT_EQ(cfg.planner.solver.time_budget_s, 0.0) << f;
+    EXPECT_EQ(cfg.planner.solver.time_budget_seconds, 0.0) << f;
     EXPECT_LE(cfg.episode.duration_s, 30.0) << f << ": keep replay cases short";
     EXPECT_TRUE(fs::exists(sim::goldenJsonPath(c))) << f;
     EXPECT_TRUE(fs::exists(sim::goldenTrajectoryPath(c))) << f;

@@ -81,7 +81,7 @@ TEST_F(PlannerSceneTest, ACarAlongsideInTheTargetLaneIsAvoidedNotFollowed) {
                                    [](const auto& o) { return o.agent != "truck:keep"; }),
                     keep.others.end());
   ASSERT_EQ(keep.others.size(), 1u);
-  RecedingHorizonSolver solver(toSolverOptions(cfg.planner.solver), 1, retryOptions(cfg.planner));
+  RecedingHorizonSolver solver(cfg.planner.solver, 1, retryOptions(cfg.planner));
   const planner::SolveResult r = solver.solve(keep, "truck:keep-;").result;
   ASSERT_EQ(r.status, planner::SolveStatus::Converged) << r.message;
   const auto g = planner::buildGame(keep);
@@ -141,7 +141,7 @@ TEST_F(PlannerSceneTest, OverlappingCirclesAtTheStartRecoverTheirFullRadiiInTheR
   const auto g = planner::buildGame(sc);
   const planner::Index xt = g.problem.dynamics.state_offset(1);
   ASSERT_LT(hullGap(g.problem.x0, 0, sc.ego, xt, truck_full), 0.0);  // overlapping now
-  RecedingHorizonSolver solver(toSolverOptions(cfg.planner.solver), 1, retryOptions(cfg.planner));
+  RecedingHorizonSolver solver(cfg.planner.solver, 1, retryOptions(cfg.planner));
   const planner::SolveResult r = solver.solve(sc, "truck:keep-;").result;
   ASSERT_EQ(r.status, planner::SolveStatus::Converged) << r.message;
   const auto k_full =

@@ -136,7 +136,7 @@ std::vector<std::pair<std::string, planner::MultiHypothesisScene>> recordedScene
 // The closed loop's first and retry options (planner section defaults).
 ReplanProtocol closedLoopProtocol(RetryChoice choice, int threads) {
   ReplanProtocol p;
-  p.first = toSolverOptions(closedLoopSolverDefaults());
+  p.first = closedLoopSolverDefaults();
   p.retry = p.first;
   p.retry->stage_equilibrium = planner::StageEquilibrium::ConstraintPreserving;
   p.retry->max_lq_solves = 150;
