@@ -6,63 +6,15 @@
 
 #include <memory>
 
+#include "planner/paper_examples.hpp"
 #include "planner/solver.hpp"
 
 namespace mhgame::planner {
 namespace {
 
+// Example A of the paper (planner/paper_examples.hpp), T = 50, dt = 0.5, explicit Euler.
 GameProblem example_a(double p) {
-  GameProblem g;
-  auto di = std::make_shared<DoubleIntegrator>(Integrator::ExplicitEuler);
-  g.dynamics = JointDynamics({di, di, di, di});
-  g.horizon = 50;
-  g.dt = 0.5;
-  const double init[4][4] = {{-2, -15, 0, 2.05}, {2, 0, 0, 1}, {2, 0, 0, 1}, {2, 13, 0, 1}};
-  const double rl[4] = {100, 1, 1, 1}, rg[4] = {100, 10, 10, 1}, vt[4] = {2.05, 1, 1, 1};
-  g.x0 = Vector::Zero(16);
-  std::vector<PlayerCost> own(4);
-  for (Index i = 0; i < 4; ++i) {
-    const auto s = static_cast<size_t>(i);
-    g.x0.segment(4 * i, 4) << init[s][0], init[s][1], init[s][2], init[s][3];
-    Matrix R = Matrix::Zero(2, 2);
-    R(0, 0) = rl[s];
-    R(1, 1) = rg[s];
-    own[s].add_running(1.0, make_control_cost(2 * i, R));
-    own[s].add_running(1.0, make_speed_tracking(4 * i + 3, vt[s]));
-  }
-  for (Index i = 0; i < 4; ++i)
-    g.players.push_back({"p" + std::to_string(i), i, own[static_cast<size_t>(i)]});
-  g.players[0].cost.add_scaled(own[2], p / (1 - p), false);
-  g.players[0].cost.add_scaled(own[1], (1 - p) / p, false);
-  auto coll = [&](Index owner, Index other) {
-    Constraint c;
-    c.function = std::make_shared<CollisionAvoidance>(4 * owner, 4 * owner + 1, 4 * other,
-                                                      4 * other + 1, 3.354102);
-    c.owner = owner;
-    g.constraints.push_back(c);
-  };
-  coll(1, 3);
-  coll(2, 0);
-  coll(3, 0);
-  Constraint b;
-  b.function = make_state_lower_bound(8, -2.1);
-  b.owner = 2;
-  g.constraints.push_back(b);
-  const double lanes[4] = {-2, 2, -2, 2};
-  for (Index i = 0; i < 4; ++i) {
-    Constraint c;
-    c.function = make_state_equality(4 * i, lanes[i]);
-    c.owner = i;
-    c.kind = ConstraintKind::Equality;
-    c.first_knot = c.last_knot = 50;
-    g.constraints.push_back(c);
-  }
-  g.guess.kind = InitialGuess::Kind::RolloutState;
-  g.guess.state = g.x0;
-  g.guess.state(3) = 1.0;
-  g.guess.state(10) = -0.1;
-  g.guess.state(11) = 2.0;
-  return g;
+  return paper_example_a(p);
 }
 
 void BM_LqGameSolve(benchmark::State& state) {
