@@ -46,7 +46,7 @@ void printSummary(const SolveJob& job, const std::string& label) {
 }
 
 int runSolveCommand(const SolveArgs& a, const CommonOptions& opts) {
-  const SceneConfig base = loadScene(a.config, opts.overrides);
+  const SolveScene base = loadScene(a.config, opts.overrides);
   bool all_converged = true;
   if (a.compare.empty()) {
     SolveJob job = runSolve(base);
@@ -64,7 +64,7 @@ int runSolveCommand(const SolveArgs& a, const CommonOptions& opts) {
                                 "not a probability of this scene (p: " + names + ")");
     }
     // Every value is checked before the first solve: a bad third value must not cost two.
-    std::vector<SceneConfig> scenes;
+    std::vector<SolveScene> scenes;
     for (const auto& v : values) {
       std::vector<std::string> ov = opts.overrides;
       ov.push_back("p." + name + "=" + v);
