@@ -345,7 +345,7 @@ int benchScenes(const BenchArgs& a, const CommonOptions& opts) {
 
 void addBenchCommand(CLI::App& app, CommonOptions& opts, Action& action) {
   auto args = std::make_shared<BenchArgs>();
-  CLI::App* bench = app.add_subcommand("bench", "Benchmarks reported in the README");
+  CLI::App* bench = app.add_subcommand("bench", "Benchmarks (figures in docs/benchmarks.md)");
   bench->require_subcommand(1);
   CLI::App* paper =
       bench->add_subcommand("paper", "Solve the paper's nine Table I cases and compare timings");

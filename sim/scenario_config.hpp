@@ -91,7 +91,7 @@ inline planner::SolverOptions closedLoopSolverDefaults() {
   // A first solve that has not converged after 50 LQ solves is retried under the other stage
   // concept (PlannerSection::retry_stage_equilibrium) with 150 more: on highway seeds 1-20,
   // 251 fallbacks in 6000 replans at 4.3x real time (170 at 6.2x with planner.follow_guess),
-  // against 791 at 2.0x with one solve of at most 400 (README, closed-loop bench).
+  // against 791 at 2.0x with one solve of at most 400 (docs/benchmarks.md, closed-loop bench).
   s.max_lq_solves = 50;
   s.tol_step = s.tol_feasibility = s.tol_complementarity = 1e-4;  // the key `tolerance`
   s.bisect_singular_batches = true;
@@ -127,7 +127,7 @@ struct PlannerSection {
   /// (both solve; the converged one with fewer LQ solves, the first on a tie). On highway
   /// seeds 1-20 with two threads, fewest_lq_solves takes the replan p95 from 53 to 20 ms (7
   /// players: 51 to 12 ms) with 85 fallbacks against 98; over 120 episodes of the three
-  /// networks 849 against 824 (README, closed-loop bench).
+  /// networks 849 against 824 (docs/benchmarks.md, closed-loop bench).
   RetryChoice retry_choice = RetryChoice::kFewestLqSolves;
   /// 2: the second solve runs alongside the first in another thread, and each stops the other
   /// once its result cannot be taken; the results are those of 1, which solves one after
@@ -155,7 +155,7 @@ struct PlannerSection {
   double lane_change_rear_standstill_m = 2.5;
   double lane_change_rear_gap_min_m = 10.0;
   /// A failed solve keeps the previous plan only if the plan does not cut in front of a car
-  /// closer than laneChangeRearGap (sim/closed_loop.hpp planCutsInFront); else it brakes in lane.
+  /// closer than laneChangeRearGap (sim/fallback_policy.hpp planCutsInFront); else it brakes in lane.
   bool kept_plan_rear_gap = true;
   /// When the ego is closer than the headway gap (a cut-in, a merge), the gap it must keep is
   /// relaxed to the present one and must grow back at this rate (m per s of the horizon).

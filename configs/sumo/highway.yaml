@@ -28,13 +28,13 @@ planner:
   # A solve that has not converged after 50 LQ solves is solved again under the other stage
   # concept (here constraint_preserving, the authors') with at most 150 more: on highway
   # seeds 1-20 a third of the fallbacks of one nash solve capped at 400, at twice its speed
-  # (README, closed-loop bench). none: no second solve.
+  # (docs/benchmarks.md, closed-loop bench). none: no second solve.
   retry_stage_equilibrium: other
   retry_max_lq_solves: 150
   # Both concepts solve every replan, in two threads: the replan takes the converged result
   # with fewer LQ solves (nash on a tie), so a nash solve that will not converge no longer
   # delays the retry. Replan p95 53 -> 20 ms, 7 players 51 -> 12 ms on highway seeds 1-20
-  # (README, closed-loop bench). The results do not depend on the threads: with
+  # (docs/benchmarks.md, closed-loop bench). The results do not depend on the threads: with
   # solver_threads 1 the two solve one after the other (for sweeps with a run per core).
   retry_choice: fewest_lq_solves
   solver_threads: 2
