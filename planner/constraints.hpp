@@ -2,7 +2,10 @@
 // Scalar constraint functions c(x, u) with analytic derivatives, and the Constraint record that
 // assigns one to exactly one player over a knot range. Inequalities mean c >= 0, equalities
 // c = 0. A constraint may depend on the joint state but only on its owner's control.
+#include <algorithm>
 #include <array>
+#include <cmath>
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -143,6 +146,15 @@ struct Constraint {
     return knot_offset.empty() ? 0.0 : knot_offset[static_cast<size_t>(t)];
   }
   bool active(Index t, Index horizon) const { return t >= first_knot && t <= last(horizon); }
+  // How far the nonlinear constraint is from holding at knot t for (x, u) (u: zero at the
+  // terminal knot): |c + offset| for an equality, max(0, -(c + offset)) for an inequality,
+  // infinite where the value is not finite (a NaN state violates every constraint).
+  double violation(Index t, const Eigen::Ref<const Vector>& x,
+                   const Eigen::Ref<const Vector>& u) const {
+    const double g = function->value(x, u) + offset(t);
+    if (!std::isfinite(g)) return std::numeric_limits<double>::infinity();
+    return kind == ConstraintKind::Equality ? std::abs(g) : std::max(0.0, -g);
+  }
 };
 
 }  // namespace mhgame::planner

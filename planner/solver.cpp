@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <utility>
 
@@ -98,6 +99,13 @@ GameSolver::GameSolver(const GameProblem& shape, SolverOptions options) : opt_(o
   Gu_.assign(static_cast<size_t>(C_), Matrix::Zero(nu_, T_ + 1));
   gval_.assign(static_cast<size_t>(C_), Vector::Zero(T_ + 1));
   recover_mask_.assign(static_cast<size_t>(N_), 0);
+  best_.xs = xbar_;
+  best_.us = ubar_;
+  best_.k = ubar_;
+  best_.K.assign(T, Matrix::Zero(nu_, nx_));
+  best_.mu = mu_;
+  best_.lambda = lambda_;
+  best_.W = W_;
   hashes_.reserve(static_cast<size_t>(opt_.max_active_set_iterations + 2));
   added_.reserve(static_cast<size_t>(C_ * (T_ + 1) + 1));
 }
@@ -197,8 +205,11 @@ void GameSolver::initialise(const GameProblem& p, const WarmStart& warm) {
       for (Index t = 0; t + s < T_; ++t)
         lambda_[static_cast<size_t>(i)][static_cast<size_t>(t)] =
             prev.costates[static_cast<size_t>(i)][static_cast<size_t>(t + s)];
+    start_from_x0_ = true;
     return;
   }
+  start_from_x0_ = p.guess.kind == InitialGuess::Kind::None ||
+                   (p.guess.kind == InitialGuess::Kind::RolloutState && p.guess.state == p.x0);
   switch (p.guess.kind) {
     case InitialGuess::Kind::Trajectory:
       for (Index t = 0; t <= T_; ++t)
@@ -408,12 +419,16 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
     r = make_result();
   t_start_ = now_seconds();
   stats_ = SolveStats{};
+  best_.have = false;
+  at_best_ = false;
+  from_best_ = false;
   r.message.clear();
   initialise(p, warm);
   if (trace_) trace_constraints(p);
   r.status = outer_loop(p, r.message);
   stats_.time_total = now_seconds() - t_start_;
   write_result(p, r);
+  write_verdict(p, r);
 }
 
 void GameSolver::trace_constraints(const GameProblem& p) const {
@@ -432,11 +447,13 @@ SolveStatus GameSolver::outer_loop(const GameProblem& p, std::string& msg) {
   SolveStatus status = SolveStatus::MaxIterations;
   outer_ = OuterLoop{};
   outer_.step_cap = opt_.max_step;
+  outer_.from_x0 = start_from_x0_;
   for (Index iter = 0; iter < opt_.max_outer_iterations; ++iter) {
     outer_.iteration = iter;
     stats_.outer_iterations = iter + 1;
     if (time_exceeded()) {
       msg = "time budget exceeded";
+      restore_best(p, kInf, msg);
       return SolveStatus::TimeBudgetExceeded;
     }
     const double td = now_seconds();
@@ -446,16 +463,24 @@ SolveStatus GameSolver::outer_loop(const GameProblem& p, std::string& msg) {
     const bool dual_infeasible = as == SolveStatus::DualInfeasible;
     if (as != SolveStatus::Converged && !dual_infeasible) {
       measure(p);
+      restore_best(p, kInf, msg);  // this point's active set did not finish: no KKT measures
       return as;
     }
     const double dv = stats_.dual_violation;  // of the best working set, if cycling
     take_multipliers(p);
     measure(p);
     if (trace_) trace_->on_outer_iteration({iter, as, stats_, dv, sol_.max_regularisation});
-    if (stop_after_iterate(dual_infeasible, dv, status, msg)) return status;
+    const bool stop = stop_after_iterate(dual_infeasible, dv, status, msg);
+    keep_if_best();
+    if (stop) {
+      if (status != SolveStatus::Converged) restore_best(p, stats_.kkt_residual, msg);
+      return status;
+    }
     line_search(p, dual_infeasible);
     std::swap(xbar_, xtrial_);
     std::swap(ubar_, utrial_);
+    at_best_ = false;
+    outer_.from_x0 = true;
   }
   if (status != SolveStatus::DualInfeasible) {
     status = SolveStatus::MaxIterations;
@@ -465,6 +490,7 @@ SolveStatus GameSolver::outer_loop(const GameProblem& p, std::string& msg) {
   }
   // Report the KKT measures of the final point with the last LQ step.
   stats_.feasibility = violation(p, xbar_, ubar_, nullptr);
+  restore_best(p, kInf, msg);  // the final point was not linearised: no KKT measures
   return status;
 }
 
@@ -582,16 +608,111 @@ void GameSolver::line_search(const GameProblem& p, bool dual_infeasible) {
   if (trace_) trace_->on_line_search({outer_.iteration, phi0, alpha, accepted});
 }
 
+namespace {
+bool all_finite(const std::vector<Vector>& vs) {
+  for (const auto& v : vs)
+    if (!v.allFinite()) return false;
+  return true;
+}
+// The violation the best-iterate order compares: all within the tolerance count as none.
+double order_violation(double v, double tol) {
+  return v <= tol ? 0.0 : v;
+}
+}  // namespace
+
+bool GameSolver::better_than_best(double violation, double kkt) const {
+  if (!best_.have) return true;
+  const double a = order_violation(violation, opt_.tol_feasibility);
+  const double b = order_violation(best_.violation, opt_.tol_feasibility);
+  return a < b || (a == b && kkt < best_.kkt_residual);
+}
+
+void GameSolver::keep_if_best() {
+  at_best_ = false;
+  if (!outer_.from_x0) return;
+  if (!all_finite(xbar_) || !all_finite(ubar_) || !std::isfinite(stats_.kkt_residual)) return;
+  if (!better_than_best(stats_.feasibility, stats_.kkt_residual)) return;
+  BestIterate& b = best_;
+  b.have = true;
+  b.iteration = outer_.iteration;
+  b.violation = stats_.feasibility;
+  b.kkt_residual = stats_.kkt_residual;
+  for (Index t = 0; t <= T_; ++t) {
+    const auto ts = static_cast<size_t>(t);
+    b.xs[ts] = xbar_[ts];
+    if (t == T_) break;
+    b.us[ts] = ubar_[ts];
+    b.K[ts] = sol_.K[ts];
+    b.k[ts] = sol_.k[ts];
+  }
+  for (Index c = 0; c < C_; ++c) {
+    b.mu[static_cast<size_t>(c)] = mu_[static_cast<size_t>(c)];
+    b.W[static_cast<size_t>(c)] = W_[static_cast<size_t>(c)];
+  }
+  for (Index i = 0; i < N_; ++i)
+    for (Index t = 0; t < T_; ++t)
+      b.lambda[static_cast<size_t>(i)][static_cast<size_t>(t)] =
+          lambda_[static_cast<size_t>(i)][static_cast<size_t>(t)];
+  b.stats = stats_;
+  at_best_ = true;
+}
+
+void GameSolver::restore_best(const GameProblem& p, double kkt, std::string& msg) {
+  if (!best_.have || at_best_) return;
+  const bool finite = all_finite(xbar_) && all_finite(ubar_);
+  const double v = finite ? violation(p, xbar_, ubar_, nullptr) : kInf;
+  // The stopping point stays unless the kept one is strictly better (a tie keeps the last).
+  if (finite && !std::isnan(kkt)) {
+    const double a = order_violation(best_.violation, opt_.tol_feasibility);
+    const double b = order_violation(v, opt_.tol_feasibility);
+    if (!(a < b || (a == b && best_.kkt_residual < kkt))) return;
+  }
+  const BestIterate& b = best_;
+  for (Index t = 0; t <= T_; ++t) {
+    const auto ts = static_cast<size_t>(t);
+    xbar_[ts] = b.xs[ts];
+    if (t < T_) ubar_[ts] = b.us[ts];
+  }
+  for (Index c = 0; c < C_; ++c) {
+    mu_[static_cast<size_t>(c)] = b.mu[static_cast<size_t>(c)];
+    W_[static_cast<size_t>(c)] = b.W[static_cast<size_t>(c)];
+  }
+  for (Index i = 0; i < N_; ++i)
+    for (Index t = 0; t < T_; ++t)
+      lambda_[static_cast<size_t>(i)][static_cast<size_t>(t)] =
+          b.lambda[static_cast<size_t>(i)][static_cast<size_t>(t)];
+  // The measures are the kept iterate's; the counts and times stay the whole solve's.
+  stats_.active_constraints = b.stats.active_constraints;
+  stats_.kkt_residual = b.stats.kkt_residual;
+  stats_.stationarity = b.stats.stationarity;
+  stats_.feasibility = b.stats.feasibility;
+  stats_.complementarity = b.stats.complementarity;
+  stats_.dual_violation = b.stats.dual_violation;
+  stats_.lq_residual = b.stats.lq_residual;
+  from_best_ = true;
+  at_best_ = true;
+  char buf[160];
+  std::snprintf(buf, sizeof buf,
+                "returned the best iterate, outer iteration %ld (violation %.3g, KKT residual "
+                "%.3g), not the last (violation %.3g)",
+                static_cast<long>(b.iteration), b.violation, b.kkt_residual, v);
+  msg += msg.empty() ? "" : "; ";
+  msg += buf;
+}
+
 void GameSolver::write_result(const GameProblem& p, SolveResult& r) const {
   (void)p;
+  // The policy of the returned point: the LQ solution there (the kept one if restored).
+  const std::vector<Matrix>& K = from_best_ ? best_.K : sol_.K;
+  const std::vector<Vector>& kd = from_best_ ? best_.k : sol_.k;
   for (Index t = 0; t <= T_; ++t) r.xs[static_cast<size_t>(t)] = xbar_[static_cast<size_t>(t)];
   for (Index t = 0; t < T_; ++t) {
     const auto ts = static_cast<size_t>(t);
     r.us[ts] = ubar_[ts];
-    r.K[ts] = sol_.K[ts];
+    r.K[ts] = K[ts];
     // u = ubar + K (x - xbar) + k_delta  =>  k = ubar + k_delta - K xbar.
-    r.k[ts] = ubar_[ts] + sol_.k[ts];
-    r.k[ts].noalias() -= sol_.K[ts] * xbar_[ts];
+    r.k[ts] = ubar_[ts] + kd[ts];
+    r.k[ts].noalias() -= K[ts] * xbar_[ts];
   }
   for (Index c = 0; c < C_; ++c) {
     r.multipliers[static_cast<size_t>(c)] = mu_[static_cast<size_t>(c)];
@@ -602,6 +723,35 @@ void GameSolver::write_result(const GameProblem& p, SolveResult& r) const {
       r.costates[static_cast<size_t>(i)][static_cast<size_t>(t)] =
           lambda_[static_cast<size_t>(i)][static_cast<size_t>(t)];
   r.stats = stats_;
+}
+
+void GameSolver::write_verdict(const GameProblem& p, SolveResult& r) {
+  PlanVerdict& v = r.verdict;
+  v = PlanVerdict{};
+  double dyn = (r.xs[0] - p.x0).cwiseAbs().maxCoeff();
+  for (Index t = 0; t < T_; ++t) {
+    const auto ts = static_cast<size_t>(t);
+    p.dynamics.step(r.xs[ts], r.us[ts], p.dt, tmpx_);
+    tmpx_ -= r.xs[ts + 1];
+    dyn = std::max(dyn, tmpx_.cwiseAbs().maxCoeff());
+  }
+  if (!all_finite(r.xs) || !all_finite(r.us) || !std::isfinite(dyn)) dyn = kInf;
+  v.dynamics_violation = dyn;
+  for (Index c = 0; c < C_; ++c) {
+    const Constraint& con = p.constraints[static_cast<size_t>(c)];
+    for (Index t = con.first_knot; t <= con.last(T_); ++t) {
+      const auto ts = static_cast<size_t>(t);
+      const double e = con.violation(t, r.xs[ts], t < T_ ? r.us[ts] : uzero_);
+      if (e > v.max_violation) {
+        v.max_violation = e;
+        v.worst_constraint = c;
+        v.worst_knot = t;
+      }
+    }
+  }
+  v.primal_feasible =
+      v.max_violation <= opt_.tol_feasibility && v.dynamics_violation <= opt_.tol_feasibility;
+  v.equilibrium = r.status == SolveStatus::Converged;
 }
 
 }  // namespace mhgame::planner

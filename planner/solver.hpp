@@ -130,8 +130,32 @@ struct SolveStats {
   double time_lq_multipliers = 0.0;  // part of time_lq: the LQ solves' multiplier recovery
 };
 
+// What the returned trajectory is good for, apart from the equilibrium status: the plan's
+// constraints evaluated on the returned xs/us by the nonlinear constraint functions (not their
+// linearisation), every constraint of every player (the ego's and each replica's).
+struct PlanVerdict {
+  // max_violation and dynamics_violation <= SolverOptions::tol_feasibility: the plan starts at
+  // x0, follows the dynamics and satisfies every constraint.
+  bool primal_feasible = false;
+  // Largest violation: |c| of an equality, max(0, -c) of an inequality (problem units).
+  double max_violation = 0.0;
+  // Where it is: index into GameProblem::constraints and knot (-1, -1: no constraint violated).
+  Index worst_constraint = -1, worst_knot = -1;
+  // Inf-norm of x0 - xs[0] and of f(xs[t], us[t]) - xs[t+1]: 0 for every iterate the solver
+  // rolls out; a solve that stops before its first step returns its initial guess, which may
+  // not start at x0 or follow the dynamics. Part of primal_feasible (<= tol_feasibility).
+  double dynamics_violation = 0.0;
+  // status == Converged: the plan is an equilibrium (every convergence condition holds).
+  bool equilibrium = false;
+};
+
 struct SolveResult {
   SolveStatus status = SolveStatus::NumericalFailure;
+  // Of the returned iterate. A solve that does not converge returns the best iterate its
+  // outer loop saw (least constraint violation, then least KKT residual; docs/solver.md, "Plan
+  // verdict and best iterate"), with its policy, multipliers, working set and measures in
+  // stats; the message says so when that is not the last one.
+  PlanVerdict verdict;
   std::string message;
   std::vector<Vector> xs;  // T+1 joint states
   std::vector<Vector> us;  // T joint controls
@@ -220,6 +244,23 @@ class GameSolver {
     // the steps taken since.
     double stall_step = -1.0, stall_travel = 0.0;
     Index stall_iter = 0;
+    // The iterate is a rollout from x0 (every one after a step; the first when it is a warm
+    // start's or a rollout from x0): only such an iterate is kept as the best.
+    bool from_x0 = false;
+  };
+  // The best iterate the outer loop has measured (GameSolver::keep_if_best): its point, the
+  // LQ solution's policy there (step coordinates), multipliers, working set and measures.
+  // Sized in the constructor: keeping one copies into it.
+  struct BestIterate {
+    bool have = false;
+    Index iteration = -1;
+    double violation = 0.0, kkt_residual = 0.0;
+    std::vector<Vector> xs, us, k;
+    std::vector<Matrix> K;
+    std::vector<Vector> mu;                   // [c]
+    std::vector<std::vector<Vector>> lambda;  // [i][t]
+    std::vector<std::vector<char>> W;         // [c][t]
+    SolveStats stats;
   };
   // How the primal method goes on after a failed LQ solve.
   enum class AfterFailure { Retry, Proceed, Stop };
@@ -286,7 +327,17 @@ class GameSolver {
   void rollout(const GameProblem& p, double alpha);
   void take_multipliers(const GameProblem& p);
   void measure(const GameProblem& p);
+  // The best-iterate order: less violation (all within tol_feasibility count as none), then a
+  // lower KKT residual; true when (violation, kkt) is strictly better than the kept iterate.
+  bool better_than_best(double violation, double kkt) const;
+  // After an iterate's measures and stopping tests: keeps it if it is the best so far.
+  void keep_if_best();
+  // A solve ending without convergence returns the best iterate when it is better than the
+  // point the solve stopped at, whose KKT residual is `kkt` (infinite: not measured there); the
+  // outer loop's state is restored to it and msg says so.
+  void restore_best(const GameProblem& p, double kkt, std::string& msg);
   void write_result(const GameProblem& p, SolveResult& r) const;
+  void write_verdict(const GameProblem& p, SolveResult& r);
   bool time_exceeded() const;
   // The LQ-solve cap reached: the options' or the caller's (SolveControl); sets msg.
   bool lq_cap_reached(std::string& msg) const;
@@ -312,6 +363,10 @@ class GameSolver {
   std::vector<std::pair<Index, Index>> added_;
   ActiveSetRun as_;
   OuterLoop outer_;
+  BestIterate best_;
+  bool at_best_ = false;        // the outer loop's state is the kept best iterate (no step since)
+  bool from_best_ = false;      // restore_best restored it: the policy to write is best_.K, best_.k
+  bool start_from_x0_ = false;  // initialise's point is a rollout from x0
   double t_start_ = 0.0;
   const SolveControl* control_ = nullptr;  // the running solve's caller cap, if any
   SolverTrace* trace_ = nullptr;
