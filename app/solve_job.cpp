@@ -1,6 +1,6 @@
 // `mhgame solve`'s job: scene config -> game -> solve -> files.
-#include "common/version.hpp"
 #include "app/solve_job.hpp"
+#include "common/version.hpp"
 
 #include <spdlog/spdlog.h>
 
@@ -47,6 +47,15 @@ nlohmann::json solveStats(const SolveJob& job) {
   j["status"] = planner::to_string(r.status);
   j["message"] = r.message;
   j["converged"] = r.status == planner::SolveStatus::Converged;
+  // The returned plan's verdict (planner::PlanVerdict): feasible or not, apart from whether it
+  // is an equilibrium (docs/solver.md, "Plan verdict and best iterate").
+  const auto& v = r.verdict;
+  j["plan_feasible"] = v.primal_feasible;
+  j["max_violation"] = v.max_violation;
+  j["worst_constraint"] = v.worst_constraint;
+  j["worst_knot"] = v.worst_knot;
+  j["dynamics_violation"] = v.dynamics_violation;
+  j["equilibrium"] = v.equilibrium;
   j["stage_equilibrium"] = planner::to_string(job.config.solver.stage_equilibrium);
   j["kkt_residual"] = s.kkt_residual;
   j["stationarity"] = s.stationarity;
