@@ -321,6 +321,94 @@ TEST(Verdict, AnLqCappedSolveReturnsTheBestMeasuredIterate) {
   EXPECT_GT(restored, 0);
 }
 
+// For a solve that stops without converging: the returned point is the best traced iterate
+// from iteration 1 on (the first is the scenes' initial guess, not a rollout from x0) when the
+// message says so, and otherwise no traced iterate is strictly better. Returns whether an
+// earlier iterate was returned.
+bool expect_best_of_trace(const GameProblem& g, const SolverOptions& o, SolveStatus expected) {
+  GameSolver solver(g, o);
+  IterateTrace trace;
+  solver.set_trace(&trace);
+  const SolveResult r = solver.solve(g);
+  EXPECT_EQ(r.status, expected) << to_string(r.status) << ": " << r.message;
+  expect_verdict_matches(g, r, o);
+  EXPECT_FALSE(r.verdict.equilibrium);
+  const double tol = o.tol_feasibility;
+  auto key = [tol](double v) { return v <= tol ? 0.0 : v; };
+  const Violation v = evaluate(g, r.xs, r.us);
+  const Index b = best_of(trace.iterates, tol, 1);
+  const bool restored = r.message.find("best iterate") != std::string::npos;
+  if (b < 0) {
+    EXPECT_FALSE(restored) << r.message;
+    return false;
+  }
+  const auto& best = trace.iterates[static_cast<size_t>(b)];
+  if (restored) {
+    EXPECT_NE(r.message.find("outer iteration " + std::to_string(b) + " "), std::string::npos)
+        << r.message;
+    EXPECT_EQ(v.max, best.feasibility);
+    EXPECT_EQ(r.stats.stationarity, best.stationarity);
+    EXPECT_EQ(r.stats.kkt_residual, best.kkt);
+  } else {
+    // The last point: the best itself (measured) or strictly less violated (not measured).
+    EXPECT_LE(key(v.max), key(best.feasibility));
+    if (key(v.max) == key(best.feasibility)) {
+      EXPECT_EQ(b + 1, static_cast<Index>(trace.iterates.size()));
+      EXPECT_EQ(r.stats.kkt_residual, best.kkt);
+    }
+  }
+  return restored;
+}
+
+// Example B at p = 0.66 under constraint_preserving wanders among feasible iterates until the
+// stall test stops it with DualInfeasible: the plan returned is the feasible iterate nearest to
+// an equilibrium, not the last one.
+TEST(Verdict, AStalledSolveReturnsItsBestFeasibleIterate) {
+  const GameProblem g = testing::example_b(0.66);
+  SolverOptions o;
+  o.stage_equilibrium = StageEquilibrium::ConstraintPreserving;
+  EXPECT_TRUE(expect_best_of_trace(g, o, SolveStatus::DualInfeasible));
+  GameSolver solver(g, o);
+  const SolveResult r = solver.solve(g);
+  EXPECT_TRUE(r.verdict.primal_feasible);
+  EXPECT_FALSE(r.verdict.equilibrium);
+}
+
+// A solve that ends Infeasible (phase 1 excluded max_phase1_exclusions rows: a speed that the
+// acceleration bound cannot reach in time) returns the least violated iterate it measured.
+TEST(Verdict, AnInfeasibleSolveReturnsItsLeastViolatedIterate) {
+  GameProblem g;
+  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
+  g.horizon = 30;
+  g.dt = 0.5;
+  g.x0 = Vector::Zero(4);
+  Player pl;
+  pl.agent = 0;
+  pl.cost.add_running(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
+  pl.cost.add_running(10.0, make_speed_tracking(3, 30.0));
+  g.players.push_back(pl);
+  Constraint v;  // v_long >= 12 at knots 1..30: out of reach before knot 24 (v_long <= 0.5 t)
+  v.function = make_state_lower_bound(3, 12.0);
+  v.owner = 0;
+  v.first_knot = 1;
+  v.last_knot = 30;
+  Constraint a;  // a_long <= 1
+  a.function = make_control_upper_bound(1, 1.0);
+  a.owner = 0;
+  a.last_knot = 29;
+  g.constraints = {v, a};
+  for (Index cap : {3, 13}) {
+    SolverOptions o;
+    o.max_phase1_exclusions = cap;
+    expect_best_of_trace(g, o, SolveStatus::Infeasible);
+    GameSolver solver(g, o);
+    const SolveResult r = solver.solve(g);
+    // Whatever point it returns, knot 1 misses the bound by at least 12 - 0.5.
+    EXPECT_GE(r.verdict.max_violation, 11.5);
+    EXPECT_FALSE(r.verdict.primal_feasible);
+  }
+}
+
 // A converged solve returns its converged point: the same bit for bit with and without a
 // trace, and a warm start from it converges in one outer iteration at that point.
 TEST(Verdict, AConvergedSolveReturnsItsConvergedPoint) {
