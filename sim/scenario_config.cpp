@@ -1,7 +1,9 @@
 // YAML binding and validation of closed-loop scenarios.
 #include "sim/scenario_config.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <type_traits>
 
 #include "common/config.hpp"
@@ -192,6 +194,17 @@ void describe(V& v, ScenarioConfig& c) {
   v.section("scene", c.scene);
   v.section("hypotheses", c.hypotheses);
   v.section("metrics", c.metrics);
+  if constexpr (std::is_same_v<V, config::Reader>) {
+    // Replans happen at SUMO steps: a period below one step, or between two multiples of it,
+    // would silently become another period.
+    const double steps = c.planner.replan_period_s / c.sumo.step_length;
+    if (steps < 1.0 - 1e-9 || std::abs(steps - std::round(steps)) > 1e-6 * std::max(1.0, steps)) {
+      std::ostringstream m;
+      m << "must be a whole multiple of sumo.step_length (" << c.sumo.step_length
+        << " s), at least one step; got " << c.planner.replan_period_s << " s";
+      v.failAt("planner.replan_period_s", m.str());
+    }
+  }
 }
 
 std::string ScenarioConfig::resolve(const std::string& path) const {

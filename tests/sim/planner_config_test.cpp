@@ -107,3 +107,26 @@ TEST(PlannerConfig, SolverKeysAreCheckedAndReachBothSolves) {
     EXPECT_EQ(k.get(mhgame::sim::replanProtocol(defaults.planner).first), k.get(Options{})) << key;
   }
 }
+
+// planner.replan_period_s: replans happen at SUMO steps, so the period is a whole number of
+// steps, at least one.
+TEST(PlannerConfig, ReplanPeriodIsAWholeNumberOfSumoSteps) {
+  const std::string cfg = std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml";
+  const auto error = [&](const std::vector<std::string>& set) -> std::string {
+    try {
+      mhgame::sim::loadScenario(cfg, set);
+    } catch (const mhgame::config::ConfigError& e) {
+      EXPECT_EQ(e.keyPath(), "planner.replan_period_s") << e.what();
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_NE(error({"planner.replan_period_s=1e-300"}).find("at least one step"), std::string::npos);
+  EXPECT_NE(error({"planner.replan_period_s=0.25"}).find("whole multiple of sumo.step_length"),
+            std::string::npos);
+  EXPECT_NE(error({"planner.replan_period_s=0.05"}).find("--set planner.replan_period_s=0.05"),
+            std::string::npos);
+  EXPECT_EQ(error({"planner.replan_period_s=0.3"}), "");
+  EXPECT_EQ(error({"planner.replan_period_s=0.1"}), "");
+  EXPECT_EQ(error({"sumo.step_length=0.05", "planner.replan_period_s=0.25"}), "");
+}
