@@ -84,6 +84,20 @@ SumoSession::SumoSession(const SumoOptions& opts) {
     throw SimError(SimError::Kind::kInput,
                    "step length must be positive, got " + fmt(opts.stepLength));
   }
+  // SUMO reads its file options as comma-separated lists: a comma inside a path would split it.
+  const auto noComma = [](const std::string& path, const char* what) {
+    if (path.find(',') != std::string::npos)
+      throw SimError(SimError::Kind::kInput,
+                     std::string(what) + " '" + path +
+                         "' has a comma, which SUMO takes as a separator between file names: "
+                         "rename the file or folder");
+  };
+  noComma(opts.netFile, "network file");
+  for (const std::string& r : opts.routeFiles) noComma(r, "route file");
+  for (const std::string& a : opts.additionalFiles) noComma(a, "additional file");
+  noComma(opts.fcdOutput, "fcd output");
+  noComma(opts.collisionOutput, "collision output");
+  noComma(opts.logFile, "SUMO log file");
   requireFile(opts.netFile, "network file");
   for (const std::string& r : opts.routeFiles) requireFile(r, "route file");
   for (const std::string& a : opts.additionalFiles) requireFile(a, "additional file");

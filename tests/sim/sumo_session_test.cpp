@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <map>
 
@@ -281,6 +282,30 @@ TEST(SumoSession, MissingFilesGiveClearInputErrors) {
   o = options("highway3", 1);
   o.fcdOutput = "/nonexistent/dir/fcd.xml";
   EXPECT_THROW(SumoSession{o}, SimError);
+}
+
+TEST(SumoSession, APathWithACommaIsAnInputErrorNamingIt) {
+  // SUMO would read "a,b.net.xml" as the two files "a" and "b.net.xml".
+  const std::string dir = ::testing::TempDir() + "/mhgame,comma";
+  std::filesystem::create_directories(dir);
+  std::filesystem::copy_file(net("highway3"), dir + "/net.xml",
+                             std::filesystem::copy_options::overwrite_existing);
+  SumoOptions o = options("highway3", 1);
+  o.netFile = dir + "/net.xml";
+  try {
+    SumoSession sim(o);
+    FAIL() << "no error";
+  } catch (const SimError& e) {
+    EXPECT_EQ(e.exitCode(), 2);
+    EXPECT_NE(std::string(e.what()).find("network file '" + dir + "/net.xml' has a comma"),
+              std::string::npos)
+        << e.what();
+  }
+  o = options("highway3", 1);
+  o.fcdOutput = dir + "/fcd.xml";
+  EXPECT_THROW(SumoSession{o}, SimError);
+  EXPECT_FALSE(SumoSession::active());
+  std::filesystem::remove_all(dir);
 }
 
 TEST(SumoSession, InvalidNetworkFileGivesAnErrorNotACrash) {
