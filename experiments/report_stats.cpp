@@ -233,6 +233,14 @@ void chooseByAndBaseline(const RunAxes& ax, const ReportOptions& opts, Report& r
                              (list.empty() ? "none" : list) + ")");
   }
   rep.baseline = opts.baseline;
+  if (!rep.baseline.empty() &&
+      std::find(variants.begin(), variants.end(), rep.baseline) == variants.end()) {
+    std::string list;
+    for (const auto& v : variants) list += (list.empty() ? "" : ", ") + v;
+    throw std::runtime_error(
+        "--baseline " + rep.baseline +
+        ": no run has this variant (variants: " + (list.empty() ? "none" : list) + ")");
+  }
   if (rep.baseline.empty())
     rep.baseline = std::find(variants.begin(), variants.end(), "game") != variants.end()
                        ? "game"

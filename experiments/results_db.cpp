@@ -437,11 +437,16 @@ std::vector<RunRecord> ResultsDb::readRuns(const std::string& sweep_id) const {
       else if (name == "variant")
         r.variant = text;
       else if (name == "params") {
+        // A run without its parameters would land silently in a blank group of every report.
         const auto j = nlohmann::json::parse(text, nullptr, false);
-        if (j.is_array())
-          for (const auto& kv : j)
-            if (kv.is_array() && kv.size() == 2)
-              r.params.emplace_back(kv[0].get<std::string>(), kv[1].get<std::string>());
+        const auto pair = [](const nlohmann::json& kv) {
+          return kv.is_array() && kv.size() == 2 && kv[0].is_string() && kv[1].is_string();
+        };
+        if (!j.is_array() || !std::all_of(j.begin(), j.end(), pair))
+          throw ResultsDbError(
+              path_ + ": run '" + r.run_key +
+              "': the params column is not a list of [key, value] strings: " + text.substr(0, 200));
+        for (const auto& kv : j) r.params.emplace_back(kv[0], kv[1]);
       } else if (name == "status")
         r.status = text;
       else if (name == "end_reason")

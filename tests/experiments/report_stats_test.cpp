@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 
@@ -232,6 +233,27 @@ TEST(ReportCommand, WritesMarkdownCsvAndPlots) {
   r = testing::runMhgame("report " + dir + "/out/results.sqlite --by nope --out " + dir + "/x");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("--by nope"), std::string::npos) << r.err;
+  // An unknown baseline variant (the paired section would be dropped without a word).
+  r = testing::runMhgame("report " + dir + "/out/results.sqlite --baseline nosuch --out " + dir +
+                         "/x");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.err.find("--baseline nosuch: no run has this variant (variants: "), std::string::npos)
+      << r.err;
+  // A row whose params are not [key, value] pairs is named, not reported as a blank group.
+  {
+    const std::string bad = dir + "/bad.sqlite";
+    fs::copy_file(dir + "/out/results.sqlite", bad);
+    ASSERT_EQ(std::system(("sqlite3 " + bad +
+                           " \"UPDATE runs SET params = '[1, 2]' WHERE rowid = "
+                           "(SELECT min(rowid) FROM runs)\"")
+                              .c_str()),
+              0);
+    r = testing::runMhgame("report " + bad + " --no-plots --out " + dir + "/y");
+    EXPECT_EQ(r.code, 1);
+    EXPECT_NE(r.err.find("the params column is not a list of [key, value] strings"),
+              std::string::npos)
+        << r.err;
+  }
   r = testing::runMhgame("report " + data + "/sweep_base.yaml");
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.err.find("not a usable SQLite database"), std::string::npos) << r.err;
