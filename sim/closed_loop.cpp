@@ -36,6 +36,19 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 const char* kEgoId = "ego";
 
+// SUMO only warns about a departure position past the end of the first edge (and moves the
+// vehicle): an input error here, naming the key.
+void requireDepartOnEdge(const std::string& key, double pos,
+                         const std::vector<std::string>& route) {
+  if (route.empty()) return;
+  const double length = sumoCall("length of edge " + route.front(),
+                                 [&] { return libsumo::Lane::getLength(route.front() + "_0"); });
+  if (pos > length)
+    throw SimError(SimError::Kind::kInput,
+                   key + ": " + std::to_string(pos) + " m is past the end of the first edge '" +
+                       route.front() + "' (" + std::to_string(length) + " m long)");
+}
+
 class Episode {
  public:
   Episode(const ScenarioConfig& cfg, int seed, std::string out, const std::atomic<bool>* stop)
@@ -117,6 +130,12 @@ void Episode::start() {
     if (std::find(edges.begin(), edges.end(), e) == edges.end())
       throw SimError(SimError::Kind::kInput,
                      "ego.route: edge '" + e + "' is not on the network " + o.netFile);
+  }
+  requireDepartOnEdge("ego.depart_pos", cfg_.ego.depart_pos, cfg_.ego.route);
+  for (std::size_t i = 0; i < cfg_.episode.vehicles.size(); ++i) {
+    const auto& v = cfg_.episode.vehicles[i];
+    requireDepartOnEdge("episode.vehicles[" + std::to_string(i) + "].depart_pos", v.depart_pos,
+                        v.route);
   }
   session_->addRoute("mhgame_ego_route", cfg_.ego.route);
   frame_ = roadFrameFromSumo(cfg_.ego.route);

@@ -1,6 +1,7 @@
-// `mhgame run` ends on SIGINT and SIGTERM alike: the episode stops at the next step, every
-// output is written whole (summary.json with its end_reason, CSVs that end with a full line),
-// and the exit code is the shell's 128 + the signal's number.
+// `mhgame run` as a user meets it: SIGINT and SIGTERM alike stop the episode at the next step
+// with every output written whole (summary.json with its end_reason, CSVs that end with a full
+// line) and the shell's exit code 128 + the signal's number; a reused output folder keeps none
+// of an earlier run's outputs; input SUMO would only warn about is an error naming the key.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -81,6 +82,17 @@ TEST(RunOutputs, ADirectoryWhereAnOutputGoesIsAnErrorNamingIt) {
                                     "/configs/sumo/highway.yaml --no-plot --out " + tmp.path());
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find(tmp.path() + "/summary.json is a directory"), std::string::npos) << r.err;
+}
+
+TEST(RunInput, ADeparturePastTheFirstEdgesEndIsAnInputError) {
+  const ScopedTempDir tmp("depart-pos");
+  const auto r = testing::runMhgame("run " + std::string(MHGAME_SOURCE_DIR) +
+                                    "/configs/sumo/highway.yaml --no-plot --out " + tmp.path() +
+                                    " --set ego.depart_pos=1e5");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("ego.depart_pos: 100000.000000 m is past the end of the first edge"),
+            std::string::npos)
+      << r.err;
 }
 
 }  // namespace
