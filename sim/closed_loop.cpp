@@ -426,7 +426,12 @@ void Episode::snapshots(const std::vector<VehicleInfo>& all, double gap, double 
 }
 
 void Episode::finish(EpisodeResult& r) {
-  recorder_->flush();
+  const std::string failed = recorder_->close();
+  if (!failed.empty() && r.exit_code == 0) {
+    r.end_reason = "io_error";
+    r.message = failed;
+    r.exit_code = 1;
+  }
   if (session_) session_->close();
   recorder_->writeSummary(r, cfg_, seed_, t_ego_start_);
 }

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <filesystem>
 #include <iomanip>
 
 #include "common/config.hpp"
@@ -136,11 +137,21 @@ void EpisodeRecorder::collision(bool ours, const std::string& other) {
   if (collided_with_.insert(other).second) ++collisions_;
 }
 
-void EpisodeRecorder::flush() {
-  steps_file_.flush();
-  snaps_file_.flush();
-  replans_file_.flush();
-  if (scenes_) scenes_->flush();
+std::string EpisodeRecorder::close() {
+  std::string failed;
+  const auto closeOne = [&](std::ofstream& f, const char* name) {
+    if (!f.is_open()) return;
+    f.flush();
+    const bool written = static_cast<bool>(f);
+    f.close();
+    if ((!written || !f) && failed.empty())
+      failed = "cannot write " + out_ + "/" + name + " (is the disk full?)";
+  };
+  closeOne(steps_file_, "steps.csv");
+  closeOne(snaps_file_, "snapshots.csv");
+  closeOne(replans_file_, "replans.csv");
+  if (scenes_) closeOne(*scenes_, "scenes.jsonl");
+  return failed;
 }
 
 nlohmann::json EpisodeRecorder::metricsJson(const ScenarioConfig& cfg) const {
@@ -194,9 +205,19 @@ void EpisodeRecorder::writeSummary(EpisodeResult& r, const ScenarioConfig& cfg, 
   s["ego_start_time_s"] = t_ego_start;
   s["versions"] = {{"mhgame", version()}, {"sumo", sumoVersion()}};
   s["config"] = nlohmann::json::parse(config::yamlToJsonText(scenarioToYaml(cfg)));
-  std::ofstream f(out_ + "/summary.json");
-  f << std::setw(2) << s << '\n';
   r.summary = s;
+  const std::string path = out_ + "/summary.json", tmp = path + ".tmp";
+  std::ofstream f(tmp);
+  f << std::setw(2) << s << '\n';
+  f.close();
+  std::error_code ec;
+  if (f) std::filesystem::rename(tmp, path, ec);
+  if (!f || ec) {
+    std::filesystem::remove(tmp, ec);
+    throw SimError(
+        SimError::Kind::kRuntime,
+        "cannot write " + path + " (is the disk full?); the episode ended: " + r.end_reason);
+  }
 }
 
 }  // namespace mhgame::sim

@@ -76,9 +76,12 @@ class EpisodeRecorder {
   /// Cars the ego has collided with.
   int collisions() const { return collisions_; }
 
-  /// Flushes the streams (before SUMO closes).
-  void flush();
-  /// Computes the metrics and writes summary.json; sets r.summary and r.latency_ms_by_players.
+  /// Flushes and closes the CSV and JSONL files (before SUMO closes). Returns "" or, when a
+  /// write or the close failed (a full disk), a message naming the file.
+  std::string close();
+  /// Computes the metrics and writes summary.json (through a temporary file renamed into place,
+  /// so a reader never sees half of one); sets r.summary and r.latency_ms_by_players. Throws
+  /// SimError(kRuntime) naming the file when it cannot be written.
   void writeSummary(EpisodeResult& r, const ScenarioConfig& cfg, int seed, double t_ego_start);
 
  private:

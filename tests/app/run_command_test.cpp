@@ -4,6 +4,7 @@
 // of an earlier run's outputs; input SUMO would only warn about is an error naming the key.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sys/mount.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -82,6 +83,29 @@ TEST(RunOutputs, ADirectoryWhereAnOutputGoesIsAnErrorNamingIt) {
                                     "/configs/sumo/highway.yaml --no-plot --out " + tmp.path());
   EXPECT_EQ(r.code, 2) << r.err;
   EXPECT_NE(r.err.find(tmp.path() + "/summary.json is a directory"), std::string::npos) << r.err;
+}
+
+TEST(RunOutputs, AFullDiskEndsTheRunWithExitOneNamingTheFile) {
+  const ScopedTempDir tmp("full-disk");
+  const std::string small = tmp.path() + "/small";
+  std::filesystem::create_directories(small);
+  // Room for the config and the first rows, not for a 30 s episode's steps.csv.
+  if (mount("tmpfs", small.c_str(), "tmpfs", 0, "size=48k") != 0)
+    GTEST_SKIP() << "cannot mount a small tmpfs here (needs root)";
+  const auto r = testing::runMhgame("run " + std::string(MHGAME_SOURCE_DIR) +
+                                    "/configs/sumo/highway.yaml --no-plot --out " + small +
+                                    "/out --set episode.duration_s=30 --set sumo.fcd_output=false");
+  const std::string summary = readFile(small + "/out/summary.json");
+  umount2(small.c_str(), MNT_DETACH);
+  EXPECT_EQ(r.code, 1) << r.out << r.err;
+  const bool named = r.err.find("cannot write " + small + "/out/") != std::string::npos ||
+                     r.out.find("cannot write " + small + "/out/") != std::string::npos;
+  EXPECT_TRUE(named) << r.out << r.err;
+  EXPECT_EQ(r.out.find(": completed"), std::string::npos) << r.out;
+  // A summary is either whole (saying io_error) or absent: never cut.
+  if (!summary.empty()) {
+    EXPECT_FALSE(nlohmann::json::parse(summary, nullptr, false).is_discarded()) << summary;
+  }
 }
 
 TEST(RunInput, ADeparturePastTheFirstEdgesEndIsAnInputError) {

@@ -78,7 +78,7 @@ TEST(EpisodeRecorder, WritesTheHeadersAndOneRowPerStepReplanAndSnapshotCar) {
 
     rec.snapshot(12.5, "periodic", vehicle("ego", 1000.0, 0.0),
                  {vehicle("near", 1050.0, 3.5), vehicle("far", 1100.0, 0.0)});
-    rec.flush();
+    EXPECT_EQ(rec.close(), "");
   }
   const auto steps = lines(tmp.path() + "/steps.csv");
   ASSERT_EQ(steps.size(), 2u);
