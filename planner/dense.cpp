@@ -193,113 +193,20 @@ bool lu_full_solve(Eigen::Ref<Matrix> A, Eigen::Ref<Matrix> B, double rel_tol, I
   return true;
 }
 
-namespace {
-// acc(i, j) = sum_p A(i, p) B(p, j) for rows [i0, i0 + 8) and columns [j0, j0 + 4): 16
-// accumulators of two rows each, every one summing its entries' terms in order p = 0..k-1
-// from +0 (plain mul and add, no reassociation). Stored to C (assign) or added, times alpha.
+bool any_nonzero(const double* h, Index n) {
+  Index r = 0;
 #ifdef __SSE2__
-template <bool Add>
-inline void tile_8x4(const double* A, Index lda, const double* B, Index ldb, Index k, Index i0,
-                     Index j0, double alpha, double* C, Index ldc) {
-  __m128d c[4][4];
-  for (auto& col : c)
-    for (auto& v : col) v = _mm_setzero_pd();
-  for (Index p = 0; p < k; ++p) {
-    const double* a = A + p * lda + i0;
-    const __m128d a0 = _mm_loadu_pd(a), a1 = _mm_loadu_pd(a + 2), a2 = _mm_loadu_pd(a + 4),
-                  a3 = _mm_loadu_pd(a + 6);
-    for (int q = 0; q < 4; ++q) {
-      const __m128d b = _mm_set1_pd(B[p + (j0 + q) * ldb]);
-      c[q][0] = _mm_add_pd(c[q][0], _mm_mul_pd(a0, b));
-      c[q][1] = _mm_add_pd(c[q][1], _mm_mul_pd(a1, b));
-      c[q][2] = _mm_add_pd(c[q][2], _mm_mul_pd(a2, b));
-      c[q][3] = _mm_add_pd(c[q][3], _mm_mul_pd(a3, b));
-    }
+  const __m128d zero = _mm_setzero_pd();
+  __m128d m0 = zero, m1 = zero;
+  for (; r + 4 <= n; r += 4) {
+    m0 = _mm_or_pd(m0, _mm_cmpneq_pd(_mm_loadu_pd(h + r), zero));
+    m1 = _mm_or_pd(m1, _mm_cmpneq_pd(_mm_loadu_pd(h + r + 2), zero));
   }
-  const __m128d al = _mm_set1_pd(alpha);
-  for (int q = 0; q < 4; ++q) {
-    double* out = C + (j0 + q) * ldc + i0;
-    for (int r = 0; r < 4; ++r) {
-      if (Add)
-        _mm_storeu_pd(out + 2 * r, _mm_add_pd(_mm_loadu_pd(out + 2 * r), _mm_mul_pd(c[q][r], al)));
-      else
-        _mm_storeu_pd(out + 2 * r, c[q][r]);
-    }
-  }
-}
+  if (_mm_movemask_pd(_mm_or_pd(m0, m1)) != 0) return true;
 #endif
-
-// The same for any rows [i0, i1) and columns [j0, j1), one entry at a time.
-template <bool Add>
-void entries(const double* A, Index lda, const double* B, Index ldb, Index k, Index i0, Index i1,
-             Index j0, Index j1, double alpha, double* C, Index ldc) {
-  for (Index j = j0; j < j1; ++j)
-    for (Index i = i0; i < i1; ++i) {
-      double acc = 0.0;
-      for (Index p = 0; p < k; ++p) acc += A[i + p * lda] * B[p + j * ldb];
-      if (Add)
-        C[i + j * ldc] += acc * alpha;
-      else
-        C[i + j * ldc] = acc;
-    }
-}
-
-// Eigen's product (3.4, SSE2) takes rows four at a time with one accumulator per entry; when
-// two rows remain, with columns four at a time, it doubles the accumulators over the first
-// depth - depth % 8 terms (even p in one, odd p in the other, added), then adds the rest in
-// order. These entries do the same.
-template <bool Add>
-void split_entries(const double* A, Index lda, const double* B, Index ldb, Index k, Index i0,
-                   Index i1, Index j0, Index j1, double alpha, double* C, Index ldc) {
-  const Index peeled = k - k % 8;
-  for (Index j = j0; j < j1; ++j)
-    for (Index i = i0; i < i1; ++i) {
-      double even = 0.0, odd = 0.0;
-      for (Index p = 0; p < peeled; p += 2) {
-        even += A[i + p * lda] * B[p + j * ldb];
-        odd += A[i + (p + 1) * lda] * B[p + 1 + j * ldb];
-      }
-      double acc = even + odd;
-      for (Index p = peeled; p < k; ++p) acc += A[i + p * lda] * B[p + j * ldb];
-      if (Add)
-        C[i + j * ldc] += acc * alpha;
-      else
-        C[i + j * ldc] = acc;
-    }
-}
-
-template <bool Add>
-void product(const double* A, Index lda, const double* B, Index ldb, Index m, Index k, Index n,
-             double alpha, double* C, Index ldc) {
-  Index i8 = 0;
-  const Index j4 = n - n % 4, m4 = m - m % 4;
-#ifdef __SSE2__
-  i8 = m - m % 8;
-  for (Index j = 0; j < j4; j += 4)
-    for (Index i = 0; i < i8; i += 8) tile_8x4<Add>(A, lda, B, ldb, k, i, j, alpha, C, ldc);
-#endif
-  // Rows [i8, m4): one accumulator per entry; the pair after m4 (if two rows remain) split
-  // over the columns j < j4; the rest one accumulator per entry again.
-  entries<Add>(A, lda, B, ldb, k, i8, m4, 0, n, alpha, C, ldc);
-  if (m - m4 >= 2) {
-    split_entries<Add>(A, lda, B, ldb, k, m4, m4 + 2, 0, j4, alpha, C, ldc);
-    entries<Add>(A, lda, B, ldb, k, m4, m4 + 2, j4, n, alpha, C, ldc);
-    entries<Add>(A, lda, B, ldb, k, m4 + 2, m, 0, n, alpha, C, ldc);
-  } else {
-    entries<Add>(A, lda, B, ldb, k, m4, m, 0, n, alpha, C, ldc);
-  }
-  if (j4 < n) entries<Add>(A, lda, B, ldb, k, 0, i8, j4, n, alpha, C, ldc);
-}
-}  // namespace
-
-void ordered_product(const double* A, Index lda, const double* B, Index ldb, Index m, Index k,
-                     Index n, double* C, Index ldc) {
-  product<false>(A, lda, B, ldb, m, k, n, 1.0, C, ldc);
-}
-
-void ordered_product_add(const double* A, Index lda, const double* B, Index ldb, Index m, Index k,
-                         Index n, double alpha, double* C, Index ldc) {
-  product<true>(A, lda, B, ldb, m, k, n, alpha, C, ldc);
+  for (; r < n; ++r)
+    if (h[r] != 0.0) return true;
+  return false;
 }
 
 bool is_positive_definite(const Eigen::Ref<const Matrix>& S, double min_pivot, double* work) {

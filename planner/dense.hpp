@@ -1,8 +1,9 @@
 #pragma once
 // Small allocation-free dense kernels on caller-owned storage: Householder row reduction with
 // column pivoting restricted to a candidate column range (rank decisions, constraint
-// compression, least squares) and an LU solve with full pivoting. Used inside the solve loop,
-// where Eigen's decompositions would allocate when problem sizes vary.
+// compression, least squares), an LU solve with full pivoting, a Cholesky test and a zero scan.
+// Used inside the solve loop, where Eigen's decompositions would allocate when problem sizes
+// vary. Products are Eigen's: the LQ solver relies on no particular order of summation.
 #include "planner/types.hpp"
 
 namespace mhgame::planner::dense {
@@ -22,17 +23,10 @@ Index householder_reduce(Eigen::Ref<Matrix> M, Index rows, Index c0, Index nc, d
 bool lu_full_solve(Eigen::Ref<Matrix> A, Eigen::Ref<Matrix> B, double rel_tol, Index* perm,
                    double* pivot_ratio);
 
-// C = A B (assign) or C += alpha (A B) for column-major A (m x k, leading dimension lda), B
-// (k x n, ldb), C (m x n, ldc), in the order of summation of Eigen 3.4's blocked product
-// (SSE2): every entry sums its k terms in order from +0, except, when m % 4 >= 2, rows m - m % 4
-// and the next over the first n - n % 4 columns, which sum even and odd terms apart over the
-// first k - k % 8 and then the rest. C.noalias() = A * B and C.noalias() += alpha * A * B give
-// the same bits whenever Eigen uses that kernel (m + k + n >= EIGEN_GEMM_TO_COEFFBASED_THRESHOLD;
-// tested), without its packing: for the small products of the LQ value update.
-void ordered_product(const double* A, Index lda, const double* B, Index ldb, Index m, Index k,
-                     Index n, double* C, Index ldc);
-void ordered_product_add(const double* A, Index lda, const double* B, Index ldb, Index m, Index k,
-                         Index n, double alpha, double* C, Index ldc);
+// Whether any of h[0..n) is non-zero: NaN counts as non-zero (it compares unequal to 0), +0 and
+// -0 do not. With SSE2, two compares of two doubles per step OR-ed into masks (a few
+// instructions per four entries); elsewhere the plain loop.
+bool any_nonzero(const double* h, Index n);
 
 // Cholesky test of a symmetric n x n matrix (copy made in `work`, n*n doubles): true if PD with
 // every pivot >= min_pivot.

@@ -8,8 +8,11 @@
 // be non-zero on player i's control columns. Dynamics x_{t+1} = A x_t + B u_t + c.
 // Lagrangian of player i: J^i + sum_t lambda_t'(f_t - x_{t+1}) - sum mu'(constraint rows);
 // inequality multipliers (when the row is an active c >= 0) must be >= 0.
+#include <algorithm>
+#include <cstdint>
 #include <vector>
 
+#include "planner/lq_workspace.hpp"
 #include "planner/types.hpp"
 
 namespace mhgame::planner {
@@ -45,6 +48,29 @@ struct LqGame {
   std::vector<std::vector<Index>> nrows;
   Vector x0;
   void clear_rows();
+  // Whoever changes the data other than the rows (A, B, c, H, q, HT, qT, x0) of a game that
+  // was solved calls data_changed(): LqGameSolver::resolve() reuses a previous solve only for
+  // the same game object at the same revision (and can verify that the data is unchanged,
+  // LqGameSolver::check_resolve). Assigning a game counts as a change.
+  void data_changed() { revision_.bump(); }
+  std::uint64_t revision() const { return revision_.value(); }
+
+ private:
+  class Revision {
+   public:
+    Revision() = default;
+    Revision(const Revision&) = default;
+    Revision& operator=(const Revision& o) {
+      value_ = std::max(value_, o.value_) + 1;
+      return *this;
+    }
+    void bump() { ++value_; }
+    std::uint64_t value() const { return value_; }
+
+   private:
+    std::uint64_t value_ = 0;
+  };
+  Revision revision_;
 };
 
 enum class LqStatus { Ok, Infeasible, Singular };
@@ -124,12 +150,18 @@ class LqGameSolver {
                  LqSolution& sol, LqRecovery recovery = LqRecovery::All);
   // The same solve, for a game that differs from the one of this solver's previous solve (or
   // resolve) only in its constraint rows (rows, nrows), as in an active-set method's working
-  // set changes; A, B, c, H, q, HT, qT and x0 must be unchanged (the caller's promise: they
-  // are not compared). The backward pass restarts at the last knot whose rows changed, from
-  // the value functions kept from the previous solve; the result is bit-identical to solve().
-  // Without a usable previous solve (none, another concept or other options) it is solve().
+  // set changes. The backward pass restarts at the last knot whose rows changed, from the value
+  // functions kept from the previous solve; the result is bit-identical to solve(). Anything
+  // else is a full solve: no usable previous solve (none, another concept or other options),
+  // another game object, or the same one after LqGame::data_changed(). With check_resolve on
+  // (the default in builds without NDEBUG), a game whose data changed without data_changed()
+  // throws std::logic_error.
   LqStatus resolve(const LqGame& game, StageEquilibrium concept_kind, const LqSolverOptions& opt,
                    LqSolution& sol, LqRecovery recovery = LqRecovery::All);
+  // Whether solve() fingerprints the game's data (other than the rows) and resolve() verifies
+  // it: a pass over every matrix of the game, off by default in release builds.
+  void set_check_resolve(bool on) { check_resolve_ = on; }
+  bool check_resolve() const { return check_resolve_; }
   // Recovers the costates and multipliers of the players of a successful solution that are not
   // yet (those with players[i] != 0; nullptr: every player): the values solve() would have
   // given, bit for bit. `sol` must come from a solve or resolve of `game` by this solver, in
@@ -138,105 +170,105 @@ class LqGameSolver {
   // it took.
   double recover(const LqGame& game, LqSolution& sol, const std::vector<char>* players = nullptr);
   // Backward-pass stages the last solve or resolve computed (the rest were reused).
-  Index last_stages_computed() const { return last_stages_computed_; }
+  Index last_stages_computed() const { return stats_.stages_computed; }
   // Player-stages of the last solve or resolve whose value update stayed in the player's agent
   // block (LqSolverOptions::exploit_local_players).
-  Index last_local_updates() const { return last_local_updates_; }
+  Index last_local_updates() const { return stats_.local_updates; }
   // Wall-clock seconds of the last solve or resolve by phase (reported, never used).
   struct PhaseTimes {
     double backward = 0.0;     // value functions, constraint-to-go, policies
     double rollout = 0.0;      // forward pass
     double multipliers = 0.0;  // costates and multipliers (least squares per player)
   };
-  const PhaseTimes& last_phase_times() const { return phase_times_; }
+  const PhaseTimes& last_phase_times() const { return stats_.times; }
   const LqGameDims& dims() const { return dims_; }
+  // The products the last full solve chose for this problem shape.
+  LqProducts products() const { return cache_.products; }
 
  private:
-  // solve_from, then keeps the rows, concept and options for the next resolve().
+  struct Stats {
+    Index stages_computed = 0, local_updates = 0;
+    PhaseTimes times;
+  };
+  // A backward-pass failure: its status, stage and player (-1: the stage system).
+  struct Failure {
+    LqStatus status = LqStatus::Ok;
+    Index stage = -1, player = -1;
+  };
+
+  // lq_game.cpp: solve_from, then keeps the rows, concept and options for the next resolve().
   LqStatus run(const LqGame& game, StageEquilibrium concept_kind, const LqSolverOptions& opt,
                LqSolution& sol, Index start, LqRecovery recovery);
+  void save_rows(const LqGame& game);
+  Index first_changed_knot(const LqGame& game) const;  // the last knot whose rows changed
+  std::uint64_t fingerprint(const LqGame& game) const;
+
+  // lq_backward.cpp: the backward pass from stage `start` in stages, the rollout, then the
+  // recovery (LqRecovery::All).
   LqStatus solve_from(const LqGame& game, StageEquilibrium concept_kind, const LqSolverOptions& opt,
                       LqSolution& sol, Index start, LqRecovery recovery);
-  // Acl_[t] = A + B K (the recovery's closed loop without double-integrator blocks).
-  void closed_loop(const LqGame& game, Index t, const Matrix& K);
-  void save_rows(const LqGame& game);
-  void recover_multipliers(const LqGame& game, Index player, LqSolution& sol);
-  bool constraint_preserving_stage(const LqSolverOptions& opt, double* ratio);
-
-  LqGameDims dims_;
-  // Per player: constraint-to-go (up to nx + cap rows before compression); the value
-  // functions of every stage are Ps_, ps_ below.
-  std::vector<Matrix> F_;
-  std::vector<Index> nF_;
-  std::vector<Matrix> M_;  // per player, (cap + nx) x (nx + nu + 1)
-  std::vector<Index> nM_, rank_;
-  std::vector<Matrix> BiP_;  // per player m_i x nx
-  // Block path, per player: PB = P B, G = B'P A, E = B'P B, v = P c + p (P, p of stage t+1).
-  std::vector<Matrix> PA_, PB_, Gb_, Eb_;
-  std::vector<Vector> vb_;
-  Vector Btv_;
-  bool uniform42_ = false;  // every agent block 4 states x 2 controls (fixed-size kernels)
+  LqProducts choose_products(const LqGame& g, const LqSolverOptions& opt) const;
   bool blocks_valid(const LqGame& g) const;
   bool double_integrator_blocks(const LqGame& g) const;  // every agent block, every stage
-  // Which columns of each player's stage Hessian H are not all zero (a cost touches only some
-  // agents), found by a full solve and reused by resolve() (H is unchanged there): the
-  // multiplier recovery's gradient H [x; u] runs over them only. Per player, stage t's
-  // columns are hcols_[i][t * (nx + nu) + k] for k < hncols_[i][t], the first hncols_x_[i][t]
-  // of them state columns; hcross_[i][t]: H_ux != 0 (the value update's cross terms).
-  void scan_hessians(const LqGame& g);
-  void stage_gradient(const LqGame& g, Index player, Index t, const LqSolution& sol);
-  std::vector<std::vector<Index>> hcols_, hncols_, hncols_x_;
-  std::vector<std::vector<char>> hcross_;
-  // Player i's own agent block (its control block is that agent's; -1: none) and, per stage,
-  // whether H_t^i is zero outside that agent's state and control blocks (hlocal_).
-  std::vector<Index> own_agent_;
-  std::vector<std::vector<char>> hlocal_;
+  void scan_hessians(const LqGame& g);                   // cache_.hessians
+  template <class Path>
+  Failure backward_pass(const LqGame& g, bool cp, const LqSolverOptions& opt, LqSolution& sol,
+                        Index start);
+  Failure terminal_stage(const LqGame& g, const LqSolverOptions& opt);
+  void restore_cached_stages(const LqGame& g, LqSolution& sol, Index start);
+  template <class Path>
+  Failure backward_stage(const LqGame& g, bool cp, const LqSolverOptions& opt, LqSolution& sol,
+                         Index t);
+  template <class Path>
+  bool stage_rows(const LqGame& g, const LqSolverOptions& opt, Index t, Index i);
+  template <class Path>
+  void stationarity_rows(const LqGame& g, bool cp, Index t, Index i);
+  bool regularise(const LqSolverOptions& opt, Index i, double* reg);
+  void add_multiplier_rows(Index i, Index nmu);
+  bool compress_constraint_to_go(const LqSolverOptions& opt, Index i);
+  bool constraint_to_go(const LqSolverOptions& opt, Index i, const Matrix& K, const Vector& k);
+  template <class Path>
+  void value_update(const LqGame& g, Index t, Index i, const LqSolution& sol);
+  template <class Path>
+  void block_value_update(const LqGame& g, Index t, Index i, bool cross, const Matrix& Hs,
+                          const Matrix& K, const Vector& k);
+  void dense_value_update(Index t, Index i, bool cross, const Matrix& Hs, const Matrix& K,
+                          const Vector& k);
+  // The value update's P_t = Hxx + K'Y + Y'K (lower triangle, before A'PA) for a player whose
+  // P_{t+1} and H_t are local to its own agent block and whose policy rows are too: only the
+  // block is computed.
+  bool local_value_update(Index i, bool cross, const Matrix& Hs, const Matrix& K, Matrix& Pt);
   // True if P (nx x nx) is zero outside the square block [x0, x0 + n).
   static bool zero_outside_block(const Matrix& P, Index x0, Index n);
-  // The value update's P_t = Hxx + K'Y + Y'K (lower triangle, before A'PA) for a player whose
-  // P_{t+1} and H_t are local to its own agent block a and whose policy rows are too: every
-  // product outside the block is a sum of zeros, so only the block is computed (the same bits).
-  bool local_value_update(Index i, bool cross, const Matrix& Hs, const Matrix& K, Matrix& Pt);
-  std::vector<char> local_;  // per player, this stage: local_value_update may apply
-  Vector gacc_;              // scratch of stage_gradient (nx + nu)
-  // Per stage, the closed loop A + B K (not with double-integrator blocks, whose multiplier
-  // recovery uses B'E and B'v instead: BtE_, btv_).
-  std::vector<Matrix> Acl_;
-  bool acl_stale_ = false;   // recover() set Acl_ from a solution's K: not the cached stages'
-  std::vector<Vector> ccl_;  // c + B k (dense products only)
-  Matrix BtE_;
-  Vector btv_;
-  Matrix S_, R_, Hreg_, W1_, Kt_, tmpnn_, Pnew_;  // Kt_: the stage's K' (block value update)
-  Vector pnew_, tmpn_, tmpn2_, grad_;
-  std::vector<double> work_;
-  std::vector<Index> iwork_;
-  // Multiplier recovery workspace.
-  Matrix E_, E2_, Wls_, G_;
-  // Constraint-preserving concept workspace.
-  std::vector<Matrix> Qu_, Nn_;
-  std::vector<Index> nfree_;
-  Matrix BP_, Wcp_, Ycp_, WYcp_, Gcp_, Pcp_, Dcp_;
-  Vector a_, a2_;
-  std::vector<Index> col_knot_, col_row_;
-  // Every player's value function and constraint-to-go after stage t (V_t; t = T: terminal),
-  // the policy, regularisation and pivot ratio of stage t, and the constraint rows the solve
-  // saw: the backward pass works in them, and resolve() reuses them. Stages >= cached_low_
-  // hold results of the previous solve (T + 1: none).
-  std::vector<std::vector<Matrix>> Ps_, Fs_;  // [i][t]
-  std::vector<std::vector<Vector>> ps_;
-  std::vector<std::vector<Index>> nFs_;
-  std::vector<Matrix> Ks_;
-  std::vector<Vector> ks_;
-  std::vector<double> ratio_;
-  std::vector<std::vector<double>> regs_;       // [i][t]
-  std::vector<std::vector<Matrix>> rows_seen_;  // [i][t]
-  std::vector<std::vector<Index>> nrows_seen_;
-  Index cached_low_ = 0;
-  bool have_cache_ = false, blk_ = false, di_ = false;
-  StageEquilibrium cached_concept_ = StageEquilibrium::Nash;
-  LqSolverOptions cached_opt_;
-  Index last_stages_computed_ = 0, last_local_updates_ = 0;
-  PhaseTimes phase_times_;
+  void save_stage(Index t);
+  Failure initial_rows_hold(const LqGame& g, const LqSolverOptions& opt) const;
+  void rollout(const LqGame& g, LqSolution& sol) const;
+  // The current player's pivots of its stage rows (after the LU permutation storage).
+  Index* own_pivots() { return ws_.iwork.data() + 2 * dims_.nu + 2; }
+
+  // lq_constraint_preserving.cpp: the constraint-preserving stage system.
+  bool constraint_preserving_stage(const LqSolverOptions& opt, double* ratio);
+
+  // lq_recovery.cpp: costates and multipliers.
+  void recover_multipliers(const LqGame& game, Index player, LqSolution& sol);
+  Index multiplier_system(const LqGame& g, Index player, LqSolution& sol);
+  void solve_multipliers(Index player, Index nc_total, LqSolution& sol);
+  void costates(const LqGame& g, Index player, LqSolution& sol);
+  void stage_gradient(const LqGame& g, Index player, Index t, const LqSolution& sol);
+
+  LqGameDims dims_;
+  bool uniform42_ = false;  // every agent block 4 states x 2 controls (fixed-size kernels)
+  // Player i's own agent block (its control block is that agent's; -1: none).
+  std::vector<Index> own_agent_;
+  lq_detail::LqWorkspace ws_;
+  lq_detail::LqResolveCache cache_;
+  LqSolverOptions cached_opt_;  // the options of cache_
+#ifdef NDEBUG
+  bool check_resolve_ = false;
+#else
+  bool check_resolve_ = true;
+#endif
+  Stats stats_;
 };
 
 }  // namespace mhgame::planner

@@ -296,6 +296,7 @@ void GameSolver::evaluate_derivatives(const GameProblem& p) {
       H.block(0, nx, nx, nu) = H.block(nx, 0, nu, nx).transpose();
     }
   lq_.x0 = p.x0 - xbar_[0];
+  lq_.data_changed();  // a new linearisation: resolve() may not reuse the last solve's stages
 }
 
 void GameSolver::build_rows(const GameProblem& p) {

@@ -1,11 +1,13 @@
 // Dense kernels: householder_reduce against a plain textbook loop (same arithmetic in the same
 // order, so the same bits) and against what a Householder reduction must preserve (M'M = R'R on
-// the reduced columns, the rank of a matrix built with a known rank).
+// the reduced columns, the rank of a matrix built with a known rank); the zero scan against the
+// plain loop; the LU solve against Eigen's full-pivoting LU to a tolerance.
 #include "planner/dense.hpp"
 
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <cstring>
@@ -117,50 +119,53 @@ TEST(Dense, HouseholderReducePreservesGramMatrixAndFindsTheRank) {
   }
 }
 
-// The ordered products give the bits of Eigen's products, C = A' B and C += alpha A B, on the
-// shapes the LQ solver's value update uses (K'Y: 16 x 8 times 8 x 16; E K: 8 x 8 times 8 x 16;
-// those of 3 to 14 double integrators, odd counts included) and on odd ones, with exact zeros
-// among the entries (the value update's sparse K and E): every product Eigen sends to its
-// blocked kernel (m + k + n at least EIGEN_GEMM_TO_COEFFBASED_THRESHOLD).
-TEST(Dense, OrderedProductsGiveTheBitsOfEigensProducts) {
-  std::mt19937 rng(7);
-  std::uniform_real_distribution<double> unif(-2.0, 2.0);
-  auto random = [&](Index r, Index c) {
-    Matrix M(r, c);
-    for (Index j = 0; j < c; ++j)
-      for (Index i = 0; i < r; ++i) M(i, j) = unif(rng) < -1.2 ? 0.0 : unif(rng);
-    return M;
-  };
-  auto same_bits = [](const Matrix& a, const Matrix& b) {
-    return a.size() == b.size() &&
-           std::memcmp(a.data(), b.data(), sizeof(double) * static_cast<size_t>(a.size())) == 0;
-  };
-  const std::vector<std::array<Index, 3>> shapes = {
-      {16, 8, 16},  {8, 8, 16},   {36, 18, 36}, {18, 18, 36}, {6, 6, 12}, {10, 10, 20},
-      {14, 14, 28}, {20, 10, 20}, {24, 12, 24}, {28, 14, 28}, {8, 4, 8},  {7, 13, 2},
-      {18, 19, 37}, {2, 17, 4},   {3, 9, 8},    {5, 3, 12}};
-  for (const auto& [m, k, n] : shapes) {
-    // Smaller products Eigen computes coefficient by coefficient (another order); the solver
-    // uses its own expression there.
-    ASSERT_GE(m + k + n, EIGEN_GEMM_TO_COEFFBASED_THRESHOLD);
-    const std::string tag =
-        std::to_string(m) + " x " + std::to_string(k) + " x " + std::to_string(n);
-    // C = A' B (At holds A' column-major: the solver passes the stage's K').
-    const Matrix A = random(k, m), B = random(k, n);
-    const Matrix At = A.transpose();
-    Matrix ref(m, n), got(m, n);
-    ref.noalias() = A.transpose() * B;
-    got.setConstant(std::nan(""));
-    dense::ordered_product(At.data(), m, B.data(), k, m, k, n, got.data(), m);
-    EXPECT_TRUE(same_bits(ref, got)) << tag << ": max diff " << (ref - got).cwiseAbs().maxCoeff();
-    // C += alpha A B.
-    const Matrix E = random(m, k), K = random(k, n), C0 = random(m, n);
-    Matrix ref2 = C0, got2 = C0;
-    ref2.noalias() += 0.5 * E * K;
-    dense::ordered_product_add(E.data(), m, K.data(), k, m, k, n, 0.5, got2.data(), m);
-    EXPECT_TRUE(same_bits(ref2, got2))
-        << tag << ": max diff " << (ref2 - got2).cwiseAbs().maxCoeff();
+// The zero scan against the plain loop: every length up to 13 (the vector body and the tail),
+// a single non-zero at every position, and the special values (-0 is zero; NaN and infinities
+// are not).
+TEST(Dense, AnyNonzeroMatchesThePlainLoop) {
+  const std::array<double, 5> specials = {-0.0, 1e-300, std::nan(""), -INFINITY, 3.0};
+  for (Index n = 0; n <= 13; ++n) {
+    std::vector<double> h(static_cast<size_t>(n) + 1, 0.0);
+    EXPECT_FALSE(dense::any_nonzero(h.data(), n)) << n;
+    h[static_cast<size_t>(n)] = 1.0;  // just past the end: never read as part of the range
+    EXPECT_FALSE(dense::any_nonzero(h.data(), n)) << n;
+    for (Index pos = 0; pos < n; ++pos)
+      for (double v : specials) {
+        std::fill(h.begin(), h.begin() + n, 0.0);
+        h[static_cast<size_t>(pos)] = v;
+        bool plain = false;
+        for (Index r = 0; r < n; ++r) plain = plain || h[static_cast<size_t>(r)] != 0.0;
+        EXPECT_EQ(dense::any_nonzero(h.data(), n), plain) << n << " " << pos << " " << v;
+      }
   }
+}
+
+// The LU solve with full pivoting against Eigen's own full-pivoting LU (an independent
+// implementation) to a tolerance, on random well-conditioned systems of several sizes and
+// right-hand-side counts; a rank-deficient system is reported singular.
+TEST(Dense, LuFullSolveMatchesEigensFullPivLu) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> unif(-1.0, 1.0);
+  std::vector<Index> perm(64);
+  for (const auto& [n, k] : std::vector<std::array<Index, 2>>{{1, 1}, {3, 2}, {8, 17}, {16, 5}}) {
+    Matrix A(n, n), B(n, k);
+    for (Index j = 0; j < n; ++j)
+      for (Index i = 0; i < n; ++i) A(i, j) = unif(rng) + (i == j ? 2.0 * n : 0.0);
+    for (Index j = 0; j < k; ++j)
+      for (Index i = 0; i < n; ++i) B(i, j) = unif(rng);
+    const Matrix ref = A.fullPivLu().solve(B);
+    Matrix LU = A, X = B;
+    double ratio = 0.0;
+    ASSERT_TRUE(dense::lu_full_solve(LU, X, 1e-12, perm.data(), &ratio)) << n;
+    EXPECT_GT(ratio, 0.0);
+    EXPECT_LT((X - ref).cwiseAbs().maxCoeff(), 1e-12 * (1.0 + ref.cwiseAbs().maxCoeff())) << n;
+    EXPECT_LT((A * X - B).cwiseAbs().maxCoeff(), 1e-12 * (1.0 + B.cwiseAbs().maxCoeff())) << n;
+  }
+  Matrix S(3, 3), rhs = Matrix::Ones(3, 1);
+  S << 1, 2, 3, 2, 4, 6, 0, 1, 1;  // second row twice the first
+  double ratio = 1.0;
+  EXPECT_FALSE(dense::lu_full_solve(S, rhs, 1e-12, perm.data(), &ratio));
+  EXPECT_LE(ratio, 1e-12);
 }
 
 }  // namespace

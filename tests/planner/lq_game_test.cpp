@@ -6,7 +6,11 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <cstdint>
+#include <functional>
 #include <random>
+#include <stdexcept>
+#include <string>
 
 #include "lq_test_util.hpp"
 
@@ -768,6 +772,159 @@ TEST(LqGame, ResolveAfterRowChangesIsBitIdenticalToAFullSolve) {
       }
     }
   }
+}
+
+// A game with block-diagonal 4 x 2 agents, a few rows, for the resolve() API tests.
+LqGame resolve_test_game(std::mt19937& rng, LqGameDims& d) {
+  RandomGameSpec sp;
+  sp.nx = 12;
+  sp.m = {2, 2, 2};
+  sp.horizon = 10;
+  d = make_dims(sp, {3, 3, 3});
+  for (Index a = 0; a < 3; ++a) d.agents.push_back({4 * a, 4, 2 * a, 2});
+  LqGame g(d);
+  testing::fill_random_game(rng, sp, g);
+  make_block_diagonal(g, d.agents);
+  testing::add_random_row(rng, g, 0, 3);
+  testing::add_random_row(rng, g, 2, 6);
+  return g;
+}
+
+// resolve() reuses a previous solve only for the same game object at the same data revision:
+// after LqGame::data_changed() (here a changed cost and initial state), for another game object
+// with the same rows, and after an assignment of the game, it is a full solve, equal to a fresh
+// solver's solve of the changed game (the reuse would have given the old game's policies).
+TEST(LqGame, ResolveAfterDataChangedIsAFullSolve) {
+  for (StageEquilibrium concept_kind :
+       {StageEquilibrium::Nash, StageEquilibrium::ConstraintPreserving}) {
+    std::mt19937 rng(410);
+    LqGameDims d;
+    LqGame g = resolve_test_game(rng, d);
+    const Index T = d.horizon;
+    const std::string tag = to_string(concept_kind);
+    LqGameSolver inc(d);
+    LqSolution si(d), sf(d);
+    ASSERT_EQ(inc.solve(g, concept_kind, {}, si), LqStatus::Ok) << tag;
+    // Only a row at knot 4 changes: the pass restarts there.
+    testing::add_random_row(rng, g, 1, 4);
+    ASSERT_EQ(inc.resolve(g, concept_kind, {}, si), LqStatus::Ok) << tag;
+    EXPECT_EQ(inc.last_stages_computed(), 5) << tag;
+    // A cost at stage 7 and x0 change, announced: every stage again.
+    g.H[1][7].diagonal().array() += 0.5;
+    g.x0(0) += 0.25;
+    g.data_changed();
+    ASSERT_EQ(inc.resolve(g, concept_kind, {}, si), LqStatus::Ok) << tag;
+    EXPECT_EQ(inc.last_stages_computed(), T) << tag;
+    LqGameSolver fresh(d);
+    ASSERT_EQ(fresh.solve(g, concept_kind, {}, sf), LqStatus::Ok) << tag;
+    expect_identical(si, sf, tag + " after data_changed");
+    // Another game object (a copy with the same data and rows): a full solve.
+    const LqGame copy = g;
+    ASSERT_EQ(inc.resolve(copy, concept_kind, {}, si), LqStatus::Ok) << tag;
+    EXPECT_EQ(inc.last_stages_computed(), T) << tag;
+    expect_identical(si, sf, tag + " another object");
+    // Back to g: another object than the last solve's, so again a full solve; then a resolve
+    // without changes reuses everything.
+    ASSERT_EQ(inc.resolve(g, concept_kind, {}, si), LqStatus::Ok) << tag;
+    EXPECT_EQ(inc.last_stages_computed(), T) << tag;
+    ASSERT_EQ(inc.resolve(g, concept_kind, {}, si), LqStatus::Ok) << tag;
+    EXPECT_EQ(inc.last_stages_computed(), 0) << tag;
+    // Assigning another game's data to g is a change of g's data.
+    const std::uint64_t before = g.revision();
+    LqGame other = g;
+    other.A[2](0, 0) += 0.1;
+    g = other;
+    EXPECT_NE(g.revision(), before) << tag;
+    ASSERT_EQ(inc.resolve(g, concept_kind, {}, si), LqStatus::Ok) << tag;
+    EXPECT_EQ(inc.last_stages_computed(), T) << tag;
+    ASSERT_EQ(fresh.solve(g, concept_kind, {}, sf), LqStatus::Ok) << tag;
+    expect_identical(si, sf, tag + " after an assignment");
+  }
+}
+
+// With check_resolve on, a resolve() of a game whose data changed without data_changed()
+// throws instead of reusing value functions of other data; rows-only changes and announced
+// changes pass. Off (the release default) the check costs nothing and is not made.
+TEST(LqGame, ResolveChecksThatOnlyTheRowsChanged) {
+  std::mt19937 rng(420);
+  LqGameDims d;
+  LqGame g = resolve_test_game(rng, d);
+  LqGameSolver solver(d);
+  solver.set_check_resolve(true);
+  EXPECT_TRUE(solver.check_resolve());
+  LqSolution sol(d);
+  ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok);
+  testing::add_random_row(rng, g, 0, 5);
+  ASSERT_EQ(solver.resolve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok);
+  // Each kind of data, changed silently, is caught (and the same change announced is not).
+  const std::vector<std::function<void(LqGame&)>> edits = {
+      [](LqGame& h) { h.A[3](1, 1) += 1e-3; }, [](LqGame& h) { h.B[0](2, 0) += 1e-3; },
+      [](LqGame& h) { h.c[9](0) += 1e-3; },    [](LqGame& h) { h.H[2][4](0, 0) += 1e-3; },
+      [](LqGame& h) { h.q[1][0](5) += 1e-3; }, [](LqGame& h) { h.HT[0](3, 3) += 1e-3; },
+      [](LqGame& h) { h.qT[2](1) += 1e-3; },   [](LqGame& h) { h.x0(7) += 1e-3; }};
+  for (size_t e = 0; e < edits.size(); ++e) {
+    edits[e](g);
+    EXPECT_THROW(solver.resolve(g, StageEquilibrium::Nash, {}, sol), std::logic_error) << e;
+    g.data_changed();
+    EXPECT_EQ(solver.resolve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok) << e;
+    EXPECT_EQ(solver.last_stages_computed(), d.horizon) << e;
+  }
+  // Turned on after a solve that kept no fingerprint: nothing to compare, no false alarm.
+  LqGameSolver late(d);
+  late.set_check_resolve(false);
+  ASSERT_EQ(late.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok);
+  late.set_check_resolve(true);
+  EXPECT_EQ(late.resolve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok);
+  EXPECT_EQ(late.last_stages_computed(), 0);
+}
+
+// The product path is chosen per problem shape (and options): dense dynamics or the option off
+// -> Dense; block-diagonal agents of mixed sizes -> AgentBlocks; 4 x 2 agents -> Blocks4x2,
+// and DoubleIntegrator when every block has the double-integrator zeros (unless
+// exploit_block_sparsity is off). Every path gives the dense products' policies to rounding.
+TEST(LqGame, ProductPathFollowsTheProblemShape) {
+  std::mt19937 rng(430);
+  LqGameDims d;
+  LqGame g = resolve_test_game(rng, d);
+  LqGameSolver solver(d);
+  LqSolution ref(d), sol(d);
+  LqSolverOptions dense_opt, no_sparsity;
+  dense_opt.exploit_block_structure = false;
+  no_sparsity.exploit_block_sparsity = false;
+  ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, dense_opt, ref), LqStatus::Ok);
+  EXPECT_EQ(solver.products(), LqProducts::Dense);
+  ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok);
+  EXPECT_EQ(solver.products(), LqProducts::Blocks4x2);
+  for (size_t t = 0; t < sol.K.size(); ++t) EXPECT_LT(rel(sol.K[t], ref.K[t]), 1e-10) << t;
+  testing::fill_double_integrator_dynamics(rng, g, /*euler=*/false, /*perturb=*/true);
+  g.data_changed();
+  ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, dense_opt, ref), LqStatus::Ok);
+  ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok);
+  EXPECT_EQ(solver.products(), LqProducts::DoubleIntegrator);
+  for (size_t t = 0; t < sol.K.size(); ++t) EXPECT_LT(rel(sol.K[t], ref.K[t]), 1e-10) << t;
+  ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, no_sparsity, sol), LqStatus::Ok);
+  EXPECT_EQ(solver.products(), LqProducts::Blocks4x2);
+  // Mixed agent sizes: the dynamic-size block kernels.
+  RandomGameSpec sp;
+  sp.nx = 9;
+  sp.m = {1, 2};
+  sp.horizon = 5;
+  LqGameDims dm = make_dims(sp, {1, 1});
+  dm.agents = {{0, 4, 0, 1}, {4, 5, 1, 2}};
+  LqGame gm(dm);
+  testing::fill_random_game(rng, sp, gm);
+  make_block_diagonal(gm, dm.agents);
+  LqGameSolver mixed(dm);
+  LqSolution a(dm), b(dm);
+  ASSERT_EQ(mixed.solve(gm, StageEquilibrium::Nash, dense_opt, b), LqStatus::Ok);
+  ASSERT_EQ(mixed.solve(gm, StageEquilibrium::Nash, {}, a), LqStatus::Ok);
+  EXPECT_EQ(mixed.products(), LqProducts::AgentBlocks);
+  for (size_t t = 0; t < a.K.size(); ++t) EXPECT_LT(rel(a.K[t], b.K[t]), 1e-10) << t;
+  // Coupled dynamics despite declared agents: dense.
+  gm.A[2](0, 6) = 0.3;
+  gm.data_changed();
+  ASSERT_EQ(mixed.solve(gm, StageEquilibrium::Nash, {}, a), LqStatus::Ok);
+  EXPECT_EQ(mixed.products(), LqProducts::Dense);
 }
 
 // The backward pass and rollout bit for bit; costates and multipliers to rounding (the
