@@ -193,20 +193,104 @@ bool lu_full_solve(Eigen::Ref<Matrix> A, Eigen::Ref<Matrix> B, double rel_tol, I
   return true;
 }
 
-bool any_nonzero(const double* h, Index n) {
-  Index r = 0;
-#ifdef __SSE2__
-  const __m128d zero = _mm_setzero_pd();
-  __m128d m0 = zero, m1 = zero;
-  for (; r + 4 <= n; r += 4) {
-    m0 = _mm_or_pd(m0, _mm_cmpneq_pd(_mm_loadu_pd(h + r), zero));
-    m1 = _mm_or_pd(m1, _mm_cmpneq_pd(_mm_loadu_pd(h + r + 2), zero));
+namespace {
+// C[i0..i0+R) x [j0..j0+Q) of the product, R <= 8 rows and Q <= 4 columns: one accumulator
+// per entry summing p = 0..k-1 in order from +0.
+template <bool Add, Index R, Index Q>
+inline void tile(const double* A, Index lda, const double* B, Index ldb, Index k, Index i0,
+                 Index j0, double alpha, double* C, Index ldc) {
+  double acc[Q][R] = {};
+  for (Index p = 0; p < k; ++p) {
+    const double* a = A + p * lda + i0;
+    for (Index q = 0; q < Q; ++q) {
+      const double b = B[p + (j0 + q) * ldb];
+      for (Index r = 0; r < R; ++r) acc[q][r] += a[r] * b;
+    }
   }
-  if (_mm_movemask_pd(_mm_or_pd(m0, m1)) != 0) return true;
+  for (Index q = 0; q < Q; ++q) {
+    double* c = C + (j0 + q) * ldc + i0;
+    for (Index r = 0; r < R; ++r) {
+      if (Add)
+        c[r] += acc[q][r] * alpha;
+      else
+        c[r] = acc[q][r];
+    }
+  }
+}
+
+// The same for any rows [i0, i1) and columns [j0, j1), one entry at a time.
+template <bool Add>
+void entries(const double* A, Index lda, const double* B, Index ldb, Index k, Index i0, Index i1,
+             Index j0, Index j1, double alpha, double* C, Index ldc) {
+  for (Index j = j0; j < j1; ++j)
+    for (Index i = i0; i < i1; ++i) {
+      double acc = 0.0;
+      for (Index p = 0; p < k; ++p) acc += A[i + p * lda] * B[p + j * ldb];
+      if (Add)
+        C[i + j * ldc] += acc * alpha;
+      else
+        C[i + j * ldc] = acc;
+    }
+}
+
+#ifdef __SSE2__
+// tile<Add, 8, 4> in SSE2 registers: 16 accumulators of two rows each, the same sums.
+template <bool Add>
+inline void tile_sse2(const double* A, Index lda, const double* B, Index ldb, Index k, Index i0,
+                      Index j0, double alpha, double* C, Index ldc) {
+  __m128d c[4][4];
+  for (auto& col : c)
+    for (auto& v : col) v = _mm_setzero_pd();
+  for (Index p = 0; p < k; ++p) {
+    const double* a = A + p * lda + i0;
+    const __m128d a0 = _mm_loadu_pd(a), a1 = _mm_loadu_pd(a + 2), a2 = _mm_loadu_pd(a + 4),
+                  a3 = _mm_loadu_pd(a + 6);
+    for (int q = 0; q < 4; ++q) {
+      const __m128d b = _mm_set1_pd(B[p + (j0 + q) * ldb]);
+      c[q][0] = _mm_add_pd(c[q][0], _mm_mul_pd(a0, b));
+      c[q][1] = _mm_add_pd(c[q][1], _mm_mul_pd(a1, b));
+      c[q][2] = _mm_add_pd(c[q][2], _mm_mul_pd(a2, b));
+      c[q][3] = _mm_add_pd(c[q][3], _mm_mul_pd(a3, b));
+    }
+  }
+  const __m128d al = _mm_set1_pd(alpha);
+  for (int q = 0; q < 4; ++q) {
+    double* out = C + (j0 + q) * ldc + i0;
+    for (int r = 0; r < 4; ++r) {
+      if (Add)
+        _mm_storeu_pd(out + 2 * r, _mm_add_pd(_mm_loadu_pd(out + 2 * r), _mm_mul_pd(c[q][r], al)));
+      else
+        _mm_storeu_pd(out + 2 * r, c[q][r]);
+    }
+  }
+}
 #endif
-  for (; r < n; ++r)
-    if (h[r] != 0.0) return true;
-  return false;
+
+template <bool Add>
+void product(const double* A, Index lda, const double* B, Index ldb, Index m, Index k, Index n,
+             double alpha, double* C, Index ldc) {
+  const Index i8 = m - m % 8, j4 = n - n % 4;
+  for (Index j = 0; j < j4; j += 4)
+    for (Index i = 0; i < i8; i += 8) {
+#ifdef __SSE2__
+      tile_sse2<Add>(A, lda, B, ldb, k, i, j, alpha, C, ldc);
+#else
+      tile<Add, 8, 4>(A, lda, B, ldb, k, i, j, alpha, C, ldc);
+#endif
+    }
+  entries<Add>(A, lda, B, ldb, k, i8, m, 0, n, alpha, C, ldc);   // the last m % 8 rows
+  entries<Add>(A, lda, B, ldb, k, 0, i8, j4, n, alpha, C, ldc);  // the last n % 4 columns
+}
+}  // namespace
+
+void small_product(const double* A, Index lda, const double* B, Index ldb, Index m, Index k,
+                   Index n, double* C, Index ldc) {
+  product<false>(A, lda, B, ldb, m, k, n, 1.0, C, ldc);
+}
+
+void small_product_add(const double* A, Index lda, const double* B, Index ldb, Index m, Index k,
+                       Index n, double alpha, double* C, Index ldc) {
+  product<true>(A, lda, B, ldb, m, k, n, alpha, C, ldc);
 }
 
 bool is_positive_definite(const Eigen::Ref<const Matrix>& S, double min_pivot, double* work) {

@@ -207,9 +207,9 @@ bool LqGameSolver::zero_outside_block(const Matrix& P, Index x0, Index n) {
 // With P_{t+1}, H_t and the player's policy rows K_i local to its agent block (state columns
 // [x0, x0 + xd), controls [o, o + mi)), Y = G + H_ux + 1/2 E K is zero outside rows o..o+mi and
 // the block's columns, and K'Y outside the block's rows and columns is a sum of zero terms.
-// Inside, each entry sums its non-zero terms in order (k ascending, from +0): the full update's
-// result at a fraction of its flops, bit for bit wherever Eigen's product sums each entry in
-// order too (its SSE2 kernels on these shapes; tested), to rounding otherwise.
+// Inside, each entry sums its non-zero terms in order (k ascending, from +0), as
+// dense::small_product does in the full update: the full update's result bit for bit, at a
+// fraction of its flops.
 bool LqGameSolver::local_value_update(Index i, bool cross, const Matrix& Hs, const Matrix& K,
                                       Matrix& Pt) {
   const auto s = static_cast<size_t>(i);
@@ -436,6 +436,7 @@ LqGameSolver::Failure LqGameSolver::backward_stage(const LqGame& g, bool cp,
   k = ws_.R.col(nx).head(nu);
   cache_.K[ts] = K;
   cache_.k[ts] = k;
+  if (Path::kBlocks) ws_.Kt = K.transpose();  // for the block value updates' K'Y
   // The closed loop for the multiplier recovery (and the dense value update).
   if (!std::is_same_v<Path, DiPath>)
     lq_detail::closed_loop(cache_.products, dims_.agents, g.A[ts], g.B[ts], K, cache_.Acl[ts]);
@@ -656,11 +657,11 @@ void LqGameSolver::block_value_update(const LqGame& g, Index t, Index i, bool cr
   if (ws_.local[s] && local_value_update(i, cross, Hs, K, Pt)) {
     ++stats_.local_updates;
   } else {
-    // W1 = G + Hux + 1/2 E K, tmpnn = K'W1.
+    // W1 = G + Hux + 1/2 E K, tmpnn = K'W1 (Kt: this stage's K', backward_stage).
     ws_.W1 = ws_.G[s];
     if (cross) ws_.W1 += Hux;
-    ws_.W1.noalias() += 0.5 * E * K;
-    ws_.tmpnn.noalias() = K.transpose() * ws_.W1;
+    dense::small_product_add(E.data(), nu, K.data(), nu, nu, nu, nx, 0.5, ws_.W1.data(), nu);
+    dense::small_product(ws_.Kt.data(), nx, ws_.W1.data(), nu, nx, nu, nx, ws_.tmpnn.data(), nx);
     for (Index col = 0; col < nx; ++col)
       for (Index r = col; r < nx; ++r)
         Pt(r, col) = (Hxx(r, col) + ws_.tmpnn(r, col)) + ws_.tmpnn(col, r);

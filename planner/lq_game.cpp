@@ -102,6 +102,7 @@ lq_detail::LqWorkspace make_workspace(const LqGameDims& d) {
   w.R = Matrix::Zero(2 * nu, nx + 1);
   w.Hreg = Matrix::Zero(nx + nu, nx + nu);
   w.W1 = Matrix::Zero(nu, nx);
+  w.Kt = Matrix::Zero(nx, nu);
   w.tmpnn = Matrix::Zero(nx, nx);
   w.Pnew = Matrix::Zero(nx, nx);
   w.pnew = Vector::Zero(nx);

@@ -31,8 +31,9 @@ struct LqWorkspace {
   Vector Btv;
   // Per player, this stage: the block-only value update may apply (local_value_update).
   std::vector<char> local;
-  // The stage system [S | R] (size nu + satisfiable rows, padded to 2 nu) and value update.
-  Matrix S, R, Hreg, W1, tmpnn, Pnew;
+  // The stage system [S | R] (size nu + satisfiable rows, padded to 2 nu) and value update
+  // (Kt: the stage's K').
+  Matrix S, R, Hreg, W1, tmpnn, Pnew, Kt;
   Vector pnew, tmpn, tmpn2, grad, gacc;
   std::vector<Vector> ccl;  // [t] c + B k (dense value update)
   // Constraint-preserving stage system: every player's control rows of its Q-function, the

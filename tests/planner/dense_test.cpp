@@ -1,7 +1,8 @@
 // Dense kernels: householder_reduce against a plain textbook loop (same arithmetic in the same
 // order, so the same bits) and against what a Householder reduction must preserve (M'M = R'R on
-// the reduced columns, the rank of a matrix built with a known rank); the zero scan against the
-// plain loop; the LU solve against Eigen's full-pivoting LU to a tolerance.
+// the reduced columns, the rank of a matrix built with a known rank); the small products
+// against a triple loop and the LU solve against Eigen's full-pivoting LU, to tolerances; the
+// zero scan against the plain loop.
 #include "planner/dense.hpp"
 
 #include <gtest/gtest.h>
@@ -116,6 +117,53 @@ TEST(Dense, HouseholderReducePreservesGramMatrixAndFindsTheRank) {
     // An orthogonal transformation of the rows: M'M is unchanged, and rows r.. are zero.
     EXPECT_LT((R.transpose() * R - M.transpose() * M).norm(), 1e-9 * (1.0 + M.squaredNorm()));
     EXPECT_EQ(R.bottomRows(rows - r).norm(), 0.0);
+  }
+}
+
+// The small products against a plain triple loop (long double accumulation, an independent
+// reference) to a tolerance: C = A B and C += alpha A B on the value update's shapes (16 x 8 x 16,
+// 8 x 8 x 16, those of 3 to 9 agents) and on odd ones (remainder rows and columns, k = 1),
+// with leading dimensions larger than the rows and exact zeros among the entries; entries of C
+// outside the product are left alone.
+TEST(Dense, SmallProductsMatchATripleLoop) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> unif(-2.0, 2.0);
+  const std::vector<std::array<Index, 3>> shapes = {
+      {16, 8, 16}, {8, 8, 16}, {12, 6, 12}, {36, 18, 36}, {18, 18, 36}, {7, 13, 2},
+      {2, 17, 4},  {3, 9, 8},  {5, 3, 12},  {9, 1, 5},    {1, 1, 1},    {8, 4, 4}};
+  for (const auto& [m, k, n] : shapes) {
+    const Index lda = m + 3, ldb = k + 1, ldc = m + 2;
+    std::vector<double> A(static_cast<size_t>(lda * k)), B(static_cast<size_t>(ldb * n));
+    for (double& a : A) a = unif(rng) < -1.2 ? 0.0 : unif(rng);
+    for (double& b : B) b = unif(rng) < -1.2 ? 0.0 : unif(rng);
+    std::vector<double> C0(static_cast<size_t>(ldc * n));
+    for (double& c : C0) c = unif(rng);
+    std::vector<double> got = C0, got_add = C0;
+    dense::small_product(A.data(), lda, B.data(), ldb, m, k, n, got.data(), ldc);
+    dense::small_product_add(A.data(), lda, B.data(), ldb, m, k, n, 0.5, got_add.data(), ldc);
+    const std::string tag =
+        std::to_string(m) + " x " + std::to_string(k) + " x " + std::to_string(n);
+    for (Index j = 0; j < n; ++j)
+      for (Index i = 0; i < ldc; ++i) {
+        const auto c = static_cast<size_t>(i + j * ldc);
+        if (i >= m) {  // padding rows: untouched
+          EXPECT_EQ(got[c], C0[c]) << tag;
+          EXPECT_EQ(got_add[c], C0[c]) << tag;
+          continue;
+        }
+        long double ref = 0.0L, mag = 0.0L;
+        for (Index p = 0; p < k; ++p) {
+          const long double term = static_cast<long double>(A[static_cast<size_t>(i + p * lda)]) *
+                                   B[static_cast<size_t>(p + j * ldb)];
+          ref += term;
+          mag += term < 0 ? -term : term;
+        }
+        const double tol = 4.0 * k * 1.1e-16 * static_cast<double>(mag) + 1e-300;
+        EXPECT_NEAR(got[c], static_cast<double>(ref), tol) << tag << " (" << i << ", " << j << ")";
+        EXPECT_NEAR(got_add[c], static_cast<double>(C0[c] + 0.5L * ref),
+                    tol + 4e-16 * std::abs(C0[c]))
+            << tag << " add (" << i << ", " << j << ")";
+      }
   }
 }
 
