@@ -8,6 +8,11 @@
 // be non-zero on player i's control columns. Dynamics x_{t+1} = A x_t + B u_t + c.
 // Lagrangian of player i: J^i + sum_t lambda_t'(f_t - x_{t+1}) - sum mu'(constraint rows);
 // inequality multipliers (when the row is an active c >= 0) must be >= 0.
+//
+// The solver's code: lq_game.cpp (construction, solve / resolve), lq_backward.cpp (the backward
+// pass in stages and the rollout), lq_products.* (the products per problem shape),
+// lq_constraint_preserving.cpp, lq_recovery.cpp (costates and multipliers); its state in
+// lq_workspace.hpp (scratch, the resolve cache).
 #include <algorithm>
 #include <cstdint>
 #include <vector>
@@ -252,6 +257,7 @@ class LqGameSolver {
   // lq_recovery.cpp: costates and multipliers.
   void recover_multipliers(const LqGame& game, Index player, LqSolution& sol);
   Index multiplier_system(const LqGame& g, Index player, LqSolution& sol);
+  void costate_step(const LqGame& g, Index player, Index t, const LqSolution& sol, Index nc);
   void solve_multipliers(Index player, Index nc_total, LqSolution& sol);
   void costates(const LqGame& g, Index player, LqSolution& sol);
   void stage_gradient(const LqGame& g, Index player, Index t, const LqSolution& sol);

@@ -101,7 +101,7 @@ void LqGameSolver::recover_multipliers(const LqGame& g, Index i, LqSolution& sol
 // multiplier j (knot col_knot[j], row col_row[j]). The costate recursion runs backwards with
 // lambda_t = a + Emu mu; ws_.Gx keeps gx_t. Returns the number of multipliers.
 Index LqGameSolver::multiplier_system(const LqGame& g, Index i, LqSolution& sol) {
-  const Index T = dims_.horizon, nx = dims_.nx, nu = dims_.nu;
+  const Index T = dims_.horizon, nx = dims_.nx;
   const auto s = static_cast<size_t>(i);
   const Index o = dims_.u_off[s], mi = dims_.u_dim[s];
   Index nc_total = 0;
@@ -160,46 +160,64 @@ Index LqGameSolver::multiplier_system(const LqGame& g, Index i, LqSolution& sol)
     for (Index r = 0; r < ns; ++r)
       for (Index a = 0; a < mi; ++a) W(rb + a, 1 + nc + r) = -rows(r, nx + o + a);
     if (t >= 1) {
-      // gx_t = grad_x + K_{-i}' grad_{u^-i}, then lambda_{t-1} = gx_t + Abar' lambda_t.
-      const Matrix& K = sol.K[ts];
-      Vector& gx = ws_.tmpn2;
-      gx = grad.head(nx);
-      if (di) {
-        add_others_t(K, o, mi, grad.tail(nu), gx);
-      } else {
-        gx.noalias() += K.transpose() * grad.tail(nu);
-        gx.noalias() -= K.middleRows(o, mi).transpose() * grad.segment(nx + o, mi);
-      }
-      ws_.Gx.col(t) = gx;
-      if (di) {
-        // a_{t-1} = gx + A'a + K_{-i}' (B'a)_{-i}; Emu_{t-1} = A'Emu + K_{-i}' (B'Emu)_{-i}.
-        lq_detail::di_At(dims_.agents, A, B, ws_.a.data(), 1, ws_.a2.data());
-        ws_.a2 += gx;
-        add_others_t(K, o, mi, ws_.btv, ws_.a2);
-        if (nc > 0) {
-          lq_detail::di_At(dims_.agents, A, B, ws_.Emu.data(), nc, ws_.Emu2.data());
-          add_others_t(K, o, mi, ws_.BtE.leftCols(nc), ws_.Emu2.leftCols(nc));
-        }
-      } else {
-        const Matrix& Acl = cache_.Acl[ts];
-        const auto Ki = K.middleRows(o, mi);
-        ws_.a2 = gx;
-        ws_.a2.noalias() += Acl.transpose() * ws_.a;
-        auto Bia = ws_.tmpn.head(mi);  // scratch: B_i' a
-        Bia = W.block(rb, 0, mi, 1) - grad.segment(nx + o, mi);
-        ws_.a2.noalias() -= Ki.transpose() * Bia;
-        if (nc > 0) {
-          ws_.Emu2.leftCols(nc).noalias() = Acl.transpose() * ws_.Emu.leftCols(nc);
-          ws_.Emu2.leftCols(nc).noalias() -= Ki.transpose() * W.block(rb, 1, mi, nc);
-        }
-      }
-      std::swap(ws_.a, ws_.a2);
-      std::swap(ws_.Emu, ws_.Emu2);
+      costate_step(g, i, t, sol, nc);
       if (costates_here) sol.lambda[s][ts - 1] = ws_.a;
     }
     add_rows(t);
   }
   return nc_total;
+}
+
+// One step of the costate recursion with the multipliers' columns: from lambda_t = a + Emu mu
+// to lambda_{t-1} = gx_t + Abar_t' lambda_t (its rows' -C_t' columns are added by the caller);
+// keeps gx_t in ws_.Gx. Uses the stage gradient (ws_.grad) and, on the double-integrator path,
+// B'a and B'Emu (ws_.btv, ws_.BtE) of stage t; otherwise W's row block t (B_i'a, B_i'Emu).
+void LqGameSolver::costate_step(const LqGame& g, Index i, Index t, const LqSolution& sol,
+                                Index nc) {
+  const Index nx = dims_.nx, nu = dims_.nu;
+  const auto s = static_cast<size_t>(i);
+  const auto ts = static_cast<size_t>(t);
+  const Index o = dims_.u_off[s], mi = dims_.u_dim[s], rb = t * mi;
+  const bool di = cache_.products == LqProducts::DoubleIntegrator;
+  const Matrix& A = g.A[ts];
+  const Matrix& B = g.B[ts];
+  const Vector& grad = ws_.grad;
+  const auto W = ws_.Wls.topRows(dims_.horizon * mi);
+  // gx_t = grad_x + K_{-i}' grad_{u^-i}, then lambda_{t-1} = gx_t + Abar' lambda_t.
+  const Matrix& K = sol.K[ts];
+  Vector& gx = ws_.tmpn2;
+  gx = grad.head(nx);
+  if (di) {
+    add_others_t(K, o, mi, grad.tail(nu), gx);
+  } else {
+    gx.noalias() += K.transpose() * grad.tail(nu);
+    gx.noalias() -= K.middleRows(o, mi).transpose() * grad.segment(nx + o, mi);
+  }
+  ws_.Gx.col(t) = gx;
+  if (di) {
+    // a_{t-1} = gx + A'a + K_{-i}' (B'a)_{-i}; Emu_{t-1} = A'Emu + K_{-i}' (B'Emu)_{-i}.
+    lq_detail::di_At(dims_.agents, A, B, ws_.a.data(), 1, ws_.a2.data());
+    ws_.a2 += gx;
+    add_others_t(K, o, mi, ws_.btv, ws_.a2);
+    if (nc > 0) {
+      lq_detail::di_At(dims_.agents, A, B, ws_.Emu.data(), nc, ws_.Emu2.data());
+      add_others_t(K, o, mi, ws_.BtE.leftCols(nc), ws_.Emu2.leftCols(nc));
+    }
+  } else {
+    const Matrix& Acl = cache_.Acl[ts];
+    const auto Ki = K.middleRows(o, mi);
+    ws_.a2 = gx;
+    ws_.a2.noalias() += Acl.transpose() * ws_.a;
+    auto Bia = ws_.tmpn.head(mi);  // scratch: B_i' a
+    Bia = W.block(rb, 0, mi, 1) - grad.segment(nx + o, mi);
+    ws_.a2.noalias() -= Ki.transpose() * Bia;
+    if (nc > 0) {
+      ws_.Emu2.leftCols(nc).noalias() = Acl.transpose() * ws_.Emu.leftCols(nc);
+      ws_.Emu2.leftCols(nc).noalias() -= Ki.transpose() * W.block(rb, 1, mi, nc);
+    }
+  }
+  std::swap(ws_.a, ws_.a2);
+  std::swap(ws_.Emu, ws_.Emu2);
 }
 
 // Least squares W_mu mu = -w by Householder with column pivoting; the residual goes into the

@@ -1,10 +1,14 @@
 // Checks that GameSolver::solve(problem, result) does not touch the heap once the solver and
-// the result are constructed. Counts calls to malloc/calloc/realloc (operator new and Eigen go
-// through malloc) on the calling thread only, by interposing the C allocation functions.
+// the result are constructed, nor LqGameSolver's solve, resolve and recover. Counts calls to
+// malloc/calloc/realloc (operator new and Eigen go through malloc) on the calling thread only, by
+// interposing the C allocation functions.
 #include <gtest/gtest.h>
 
 #include <cstddef>
+#include <random>
+#include <vector>
 
+#include "lq_test_util.hpp"
 #include "planner/solver.hpp"
 #include "scenarios.hpp"
 
@@ -109,6 +113,53 @@ TEST(NoMalloc, ConstraintPreservingSolveDoesNotAllocate) {
   }
   EXPECT_GT(result.stats.lq_solves, 1);
   EXPECT_EQ(n, 0);
+}
+
+// The LQ solver on its own, on every product path (dense, 4 x 2 blocks, double integrators):
+// solve, resolve after a row change, deferred recovery of some players then the rest, with the
+// resolve check on (its fingerprint allocates nothing either).
+TEST(NoMalloc, LqSolveResolveAndRecoverDoNotAllocate) {
+  MHGAME_SKIP_WITHOUT_INTERPOSER();
+  testing::RandomGameSpec sp;
+  sp.nx = 12;
+  sp.m = {2, 2, 2};
+  sp.horizon = 10;
+  LqGameDims d = testing::make_dims(sp, {3, 3, 3});
+  for (Index a = 0; a < 3; ++a) d.agents.push_back({4 * a, 4, 2 * a, 2});
+  for (int path = 0; path < 3; ++path) {
+    std::mt19937 rng(900 + static_cast<unsigned>(path));
+    LqGame g(d);
+    testing::fill_random_game(rng, sp, g);
+    testing::fill_double_integrator_dynamics(rng, g, /*euler=*/false, /*perturb=*/true);
+    testing::add_random_row(rng, g, 0, 3);
+    testing::add_random_row(rng, g, 2, 7);
+    testing::add_random_row(rng, g, 1, 5);
+    --g.nrows[1][5];  // the row stays in the buffer; the count below adds it back
+    LqSolverOptions opt;
+    opt.exploit_block_structure = path != 0;
+    opt.exploit_block_sparsity = path == 2;
+    const LqProducts expected[] = {LqProducts::Dense, LqProducts::Blocks4x2,
+                                   LqProducts::DoubleIntegrator};
+    LqGameSolver solver(d);
+    solver.set_check_resolve(true);
+    LqSolution sol(d);
+    const std::vector<char> some = {1, 0, 1};
+    long n = -1;
+    {
+      CountAllocations c;
+      solver.solve(g, StageEquilibrium::Nash, opt, sol);
+      ++g.nrows[1][5];
+      solver.resolve(g, StageEquilibrium::Nash, opt, sol, LqRecovery::Deferred);
+      solver.recover(g, sol, &some);
+      solver.recover(g, sol);
+      --g.nrows[1][5];
+      solver.resolve(g, StageEquilibrium::ConstraintPreserving, opt, sol);
+      n = c.count();
+    }
+    EXPECT_EQ(sol.status, LqStatus::Ok) << path;
+    EXPECT_EQ(solver.products(), expected[path]);
+    EXPECT_EQ(n, 0) << "heap allocations in the LQ solver, path " << path;
+  }
 }
 
 }  // namespace
