@@ -194,13 +194,50 @@ bool lu_full_solve(Eigen::Ref<Matrix> A, Eigen::Ref<Matrix> B, double rel_tol, I
 }
 
 namespace {
-// acc(i, j) = sum_p A(i, p) B(p, j) for rows [i0, i0 + 8) and columns [j0, j0 + 4): 16
-// accumulators of two rows each, every one summing its entries' terms in order p = 0..k-1
-// from +0 (plain mul and add, no reassociation). Stored to C (assign) or added, times alpha.
-#ifdef __SSE2__
+// C[i0..i0+R) x [j0..j0+Q) of the product, R <= 8 rows and Q <= 4 columns: one accumulator
+// per entry summing p = 0..k-1 in order from +0.
+template <bool Add, Index R, Index Q>
+inline void tile(const double* A, Index lda, const double* B, Index ldb, Index k, Index i0,
+                 Index j0, double alpha, double* C, Index ldc) {
+  double acc[Q][R] = {};
+  for (Index p = 0; p < k; ++p) {
+    const double* a = A + p * lda + i0;
+    for (Index q = 0; q < Q; ++q) {
+      const double b = B[p + (j0 + q) * ldb];
+      for (Index r = 0; r < R; ++r) acc[q][r] += a[r] * b;
+    }
+  }
+  for (Index q = 0; q < Q; ++q) {
+    double* c = C + (j0 + q) * ldc + i0;
+    for (Index r = 0; r < R; ++r) {
+      if (Add)
+        c[r] += acc[q][r] * alpha;
+      else
+        c[r] = acc[q][r];
+    }
+  }
+}
+
+// The same for any rows [i0, i1) and columns [j0, j1), one entry at a time.
 template <bool Add>
-inline void tile_8x4(const double* A, Index lda, const double* B, Index ldb, Index k, Index i0,
-                     Index j0, double alpha, double* C, Index ldc) {
+void entries(const double* A, Index lda, const double* B, Index ldb, Index k, Index i0, Index i1,
+             Index j0, Index j1, double alpha, double* C, Index ldc) {
+  for (Index j = j0; j < j1; ++j)
+    for (Index i = i0; i < i1; ++i) {
+      double acc = 0.0;
+      for (Index p = 0; p < k; ++p) acc += A[i + p * lda] * B[p + j * ldb];
+      if (Add)
+        C[i + j * ldc] += acc * alpha;
+      else
+        C[i + j * ldc] = acc;
+    }
+}
+
+#ifdef __SSE2__
+// tile<Add, 8, 4> in SSE2 registers: 16 accumulators of two rows each, the same sums.
+template <bool Add>
+inline void tile_sse2(const double* A, Index lda, const double* B, Index ldb, Index k, Index i0,
+                      Index j0, double alpha, double* C, Index ldc) {
   __m128d c[4][4];
   for (auto& col : c)
     for (auto& v : col) v = _mm_setzero_pd();
@@ -229,76 +266,30 @@ inline void tile_8x4(const double* A, Index lda, const double* B, Index ldb, Ind
 }
 #endif
 
-// The same for any rows [i0, i1) and columns [j0, j1), one entry at a time.
-template <bool Add>
-void entries(const double* A, Index lda, const double* B, Index ldb, Index k, Index i0, Index i1,
-             Index j0, Index j1, double alpha, double* C, Index ldc) {
-  for (Index j = j0; j < j1; ++j)
-    for (Index i = i0; i < i1; ++i) {
-      double acc = 0.0;
-      for (Index p = 0; p < k; ++p) acc += A[i + p * lda] * B[p + j * ldb];
-      if (Add)
-        C[i + j * ldc] += acc * alpha;
-      else
-        C[i + j * ldc] = acc;
-    }
-}
-
-// Eigen's product (3.4, SSE2) takes rows four at a time with one accumulator per entry; when
-// two rows remain, with columns four at a time, it doubles the accumulators over the first
-// depth - depth % 8 terms (even p in one, odd p in the other, added), then adds the rest in
-// order. These entries do the same.
-template <bool Add>
-void split_entries(const double* A, Index lda, const double* B, Index ldb, Index k, Index i0,
-                   Index i1, Index j0, Index j1, double alpha, double* C, Index ldc) {
-  const Index peeled = k - k % 8;
-  for (Index j = j0; j < j1; ++j)
-    for (Index i = i0; i < i1; ++i) {
-      double even = 0.0, odd = 0.0;
-      for (Index p = 0; p < peeled; p += 2) {
-        even += A[i + p * lda] * B[p + j * ldb];
-        odd += A[i + (p + 1) * lda] * B[p + 1 + j * ldb];
-      }
-      double acc = even + odd;
-      for (Index p = peeled; p < k; ++p) acc += A[i + p * lda] * B[p + j * ldb];
-      if (Add)
-        C[i + j * ldc] += acc * alpha;
-      else
-        C[i + j * ldc] = acc;
-    }
-}
-
 template <bool Add>
 void product(const double* A, Index lda, const double* B, Index ldb, Index m, Index k, Index n,
              double alpha, double* C, Index ldc) {
-  Index i8 = 0;
-  const Index j4 = n - n % 4, m4 = m - m % 4;
-#ifdef __SSE2__
-  i8 = m - m % 8;
+  const Index i8 = m - m % 8, j4 = n - n % 4;
   for (Index j = 0; j < j4; j += 4)
-    for (Index i = 0; i < i8; i += 8) tile_8x4<Add>(A, lda, B, ldb, k, i, j, alpha, C, ldc);
+    for (Index i = 0; i < i8; i += 8) {
+#ifdef __SSE2__
+      tile_sse2<Add>(A, lda, B, ldb, k, i, j, alpha, C, ldc);
+#else
+      tile<Add, 8, 4>(A, lda, B, ldb, k, i, j, alpha, C, ldc);
 #endif
-  // Rows [i8, m4): one accumulator per entry; the pair after m4 (if two rows remain) split
-  // over the columns j < j4; the rest one accumulator per entry again.
-  entries<Add>(A, lda, B, ldb, k, i8, m4, 0, n, alpha, C, ldc);
-  if (m - m4 >= 2) {
-    split_entries<Add>(A, lda, B, ldb, k, m4, m4 + 2, 0, j4, alpha, C, ldc);
-    entries<Add>(A, lda, B, ldb, k, m4, m4 + 2, j4, n, alpha, C, ldc);
-    entries<Add>(A, lda, B, ldb, k, m4 + 2, m, 0, n, alpha, C, ldc);
-  } else {
-    entries<Add>(A, lda, B, ldb, k, m4, m, 0, n, alpha, C, ldc);
-  }
-  if (j4 < n) entries<Add>(A, lda, B, ldb, k, 0, i8, j4, n, alpha, C, ldc);
+    }
+  entries<Add>(A, lda, B, ldb, k, i8, m, 0, n, alpha, C, ldc);   // the last m % 8 rows
+  entries<Add>(A, lda, B, ldb, k, 0, i8, j4, n, alpha, C, ldc);  // the last n % 4 columns
 }
 }  // namespace
 
-void ordered_product(const double* A, Index lda, const double* B, Index ldb, Index m, Index k,
-                     Index n, double* C, Index ldc) {
+void small_product(const double* A, Index lda, const double* B, Index ldb, Index m, Index k,
+                   Index n, double* C, Index ldc) {
   product<false>(A, lda, B, ldb, m, k, n, 1.0, C, ldc);
 }
 
-void ordered_product_add(const double* A, Index lda, const double* B, Index ldb, Index m, Index k,
-                         Index n, double alpha, double* C, Index ldc) {
+void small_product_add(const double* A, Index lda, const double* B, Index ldb, Index m, Index k,
+                       Index n, double alpha, double* C, Index ldc) {
   product<true>(A, lda, B, ldb, m, k, n, alpha, C, ldc);
 }
 
