@@ -4,13 +4,14 @@
 
 namespace mhgame::planner {
 
-// Constraint-preserving stage system (solver-notes section 6). W stacks every player's
+// Constraint-preserving stage system (docs/solver.md, "Stage concepts"): a player's deviation
+// at a stage is admissible only if, with the others' controls adjusting along their own
+// constraint rows, every player's stage constraints still hold. W stacks every player's
 // satisfiable rows (control part), Y their range-space columns (player j's row k acts along
 // its own control block), P = I - Y (W Y)^{-1} W. Player i's admissible deviations are
 // P E_i N_i (N_i: nullspace of its own satisfiable rows); its stationarity is
 // (P E_i N_i)' grad_u Q^i = 0. With all satisfiable rows this is square in u. Writes the
-// solution [K | k] into ws_.R.topRows(nu).
-// Writes the solution [K | k] into the workspace's R.topRows(nu).
+// solution [K | k] into the workspace's R.topRows(nu).
 bool LqGameSolver::constraint_preserving_stage(const LqSolverOptions& opt, double* ratio) {
   const Index nx = dims_.nx, nu = dims_.nu, N = dims_.num_players();
   Index rtot = 0;
