@@ -72,6 +72,7 @@ nlohmann::json solveStats(const SolveJob& job) {
   j["lq_stages"] = s.lq_stages;
   j["active_constraints"] = s.active_constraints;
   j["time_total_s"] = s.time_total;
+  j["time_over_budget_s"] = s.time_over_budget;
   j["time_data_s"] = s.time_data;
   j["time_lq_s"] = s.time_lq;
   j["time_lq_multipliers_s"] = s.time_lq_multipliers;

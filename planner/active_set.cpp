@@ -269,6 +269,11 @@ bool GameSolver::primal_dual_updates(const GameProblem& p, std::string& msg, Sol
       status = SolveStatus::MaxIterations;
       return true;
     }
+    if (time_exceeded()) {  // up to primal_dual_iterations LQ solves: the budget holds here too
+      msg = "time budget exceeded in the active set's primal-dual updates";
+      status = SolveStatus::TimeBudgetExceeded;
+      return true;
+    }
     build_rows(p);
     const LqStatus st = counted_lq_solve();
     if (trace_) trace_lq_solve(true, it, st);

@@ -410,6 +410,9 @@ void GameSolver::solve(const GameProblem& p, SolveResult& r, const WarmStart& wa
   if (trace_) trace_constraints(p);
   r.status = outer_loop(p, r.message);
   stats_.time_total = now_seconds() - t_start_;
+  stats_.time_over_budget = opt_.time_budget_seconds > 0
+                                ? std::max(0.0, stats_.time_total - opt_.time_budget_seconds)
+                                : 0.0;
   write_result(p, r);
   write_verdict(p, r);
 }

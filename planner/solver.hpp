@@ -46,6 +46,9 @@ struct SolveStats {
   double min_step_length = 1.0;     // smallest accepted line-search step
   double time_total = 0.0, time_data = 0.0, time_lq = 0.0;  // seconds
   double time_lq_multipliers = 0.0;  // part of time_lq: the LQ solves' multiplier recovery
+  // With a time budget: how far the solve ran past it (the budget is checked before every LQ
+  // solve and outer iteration, so by up to one LQ solve and one linearisation). 0: within it.
+  double time_over_budget = 0.0;
 };
 
 // What the returned trajectory is good for, apart from the equilibrium status: the plan's
