@@ -106,6 +106,17 @@ TEST(SweepConfig, EmptyGridIsAnError) {
   EXPECT_NE(e.find(":2:"), std::string::npos) << e;
 }
 
+TEST(SweepConfig, AGridKeyWrittenTwiceIsAnErrorNotALostAxis) {
+  // Kept silently, the second axis would vanish: one run planned instead of two.
+  const std::string e = errorOf(
+      "name: t\nbase: sweep_base.yaml\ngrid:\n  hypotheses.lane_change_prior: [0.1, 0.9]\n"
+      "  hypotheses.lane_change_prior: [0.5]\nseeds: {first: 1, count: 1}\n");
+  EXPECT_NE(e.find("inline_sweep.yaml:5:3: grid.hypotheses.lane_change_prior: duplicate key"),
+            std::string::npos)
+      << e;
+  EXPECT_NE(e.find("line 4"), std::string::npos) << e;
+}
+
 TEST(SweepConfig, EmptySeedRangeIsAnError) {
   const std::string g = "base: sweep_base.yaml\ngrid: {planner.politeness: [1]}\n";
   EXPECT_NE(errorOf(g + "seeds: {first: 5, count: 0}\n").find("seed range is empty"),
