@@ -1,5 +1,6 @@
 // The closed-loop episode runner: SUMO <-> scene -> hypotheses -> game -> ego command; the
-// fallback policy (sim/fallback_policy.hpp) and the outputs (sim/episode_recorder.hpp) apart.
+// choice of plan (sim/plan_check.hpp), the fallback policy (sim/fallback_policy.hpp) and the
+// outputs (sim/episode_recorder.hpp) apart.
 #include "sim/closed_loop.hpp"
 
 #include <libsumo/libsumo.h>
@@ -20,6 +21,7 @@
 #include "sim/episode_recorder.hpp"
 #include "sim/fallback_policy.hpp"
 #include "sim/hypotheses.hpp"
+#include "sim/plan_check.hpp"
 #include "sim/receding_solver.hpp"
 #include "sim/road_frame_sumo.hpp"
 #include "sim/scene.hpp"
@@ -231,18 +233,11 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
                   t, last_status_, res.message, res.stats.outer_iterations, res.stats.lq_solves,
                   res.stats.kkt_residual, res.stats.feasibility, res.stats.dual_violation,
                   attempt.warm);
-  // (A problem the builder or solver rejected comes back as NumericalFailure.)
-  if (res.status == planner::SolveStatus::Converged) {
-    EgoPlan p;
-    p.t0 = t;
-    p.dt = cfg_.planner.knot_dt;
-    p.source = PlanSource::Solve;
-    for (const auto& x : res.xs) p.x.push_back({x(0), x(1) + s_origin_, x(2), x(3)});
-    for (const auto& u : res.us) p.u.push_back({u(0), u(1)});
-    plan_ = std::move(p);
-  } else {
-    plan_ = fallbackPlan(std::move(plan_), t, ego_, all, *frame_, cfg_.planner);
-  }
+  // The equilibrium, else the best feasible plan the independent check accepts, else the
+  // previous plan or braking (sim/plan_check.hpp). A problem the builder or solver rejected
+  // comes back as NumericalFailure, without a plan.
+  plan_ =
+      choosePlan(res, ps.agents, s_origin_, std::move(plan_), t, ego_, all, *frame_, cfg_.planner);
   const double latency_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall0).count();
   // One row per replan: what the solver did and what the ego follows. The scene is recorded

@@ -3,9 +3,10 @@
 // extracted, hypotheses generated (sim/hypotheses.hpp), the game solved in receding horizon
 // (sim/receding_solver.hpp: warm-started from the previous solution shifted in time, with its
 // working set), and between replans the ego follows its plan (sim/ego_plan.hpp) at the SUMO
-// step rate through moveToXY. A failed or non-converged solve hands over to the fallback policy
-// (sim/fallback_policy.hpp): the previous plan kept while it is safe, else braking in lane;
-// every fallback is counted.
+// step rate through moveToXY. The ego takes the solve's equilibrium; a solve that does not
+// converge gives its best feasible plan if the independent check accepts it (sim/plan_check.hpp);
+// otherwise the fallback policy (sim/fallback_policy.hpp) keeps the previous plan while it is
+// safe, else brakes in lane. Every plan's source is counted.
 //
 // The episode loop (closed_loop.cpp) starts SUMO, inserts the ego, and each step replans when
 // due, commands the ego, steps SUMO, reads the cars back and detects collisions; what it sees

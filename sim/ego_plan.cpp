@@ -10,8 +10,10 @@ const char* toString(PlanSource source) {
   switch (source) {
     case PlanSource::None:
       return "";
-    case PlanSource::Solve:
-      return "solve";
+    case PlanSource::Equilibrium:
+      return "equilibrium";
+    case PlanSource::Feasible:
+      return "feasible";
     case PlanSource::Previous:
       return "previous";
     case PlanSource::Brake:

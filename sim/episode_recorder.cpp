@@ -79,9 +79,13 @@ void EpisodeRecorder::replan(double t, const RecedingHorizonSolver::Attempt& att
   if (attempt.retried && res.status == planner::SolveStatus::Converged) ++retries_converged_;
   lq_solves_not_taken_ += attempt.other_lq_solves;
   ++status_counts_[status];
-  if (plan != PlanSource::Solve) ++fallbacks_;
-  if (plan == PlanSource::Previous) ++kept_previous_;
-  if (plan == PlanSource::Brake) ++braking_;
+  ++plan_counts_[plan];
+  // A replan without a solver plan (the previous one kept, or braking) is a fallback; an
+  // equilibrium or an accepted feasible plan is not.
+  const bool no_plan = plan == PlanSource::Previous || plan == PlanSource::Brake;
+  if (no_plan) ++fallbacks_;
+  no_plan_streak_ = no_plan ? no_plan_streak_ + 1 : 0;
+  no_plan_longest_streak_ = std::max(no_plan_longest_streak_, no_plan_streak_);
   latency_ms_.push_back(latency_ms);
   latency_by_players_[static_cast<int>(players)].push_back(latency_ms);
   // The message in one cell that needs no quoting, as replans.csv has always had it.
@@ -153,13 +157,27 @@ nlohmann::json EpisodeRecorder::metricsJson(const ScenarioConfig& cfg) const {
   metrics["collisions_ours"] = collisions_ours_;
   metrics["collisions_sumo"] = collisions_sumo_;
   metrics["replans"] = replans_;
+  // Where each replan's plan came from (sim/plan_check.hpp); they add up to the replans.
+  auto plans = [&](PlanSource p) {
+    const auto it = plan_counts_.find(p);
+    return it == plan_counts_.end() ? 0 : it->second;
+  };
+  metrics["plans_equilibrium"] = plans(PlanSource::Equilibrium);
+  metrics["plans_feasible"] = plans(PlanSource::Feasible);
+  metrics["plans_previous"] = plans(PlanSource::Previous);
+  metrics["plans_brake"] = plans(PlanSource::Brake);
+  // Replans without a solver plan: their share, and the most in a row.
+  metrics["no_plan_share"] =
+      numberOrNull(replans_ > 0 ? static_cast<double>(fallbacks_) / replans_ : std::nan(""));
+  metrics["no_plan_longest_streak"] = no_plan_longest_streak_;
+  // fallbacks = plans_previous + plans_brake (kept under their earlier names).
   metrics["fallbacks"] = fallbacks_;
-  metrics["fallbacks_kept_previous"] = kept_previous_;
+  metrics["fallbacks_kept_previous"] = plans(PlanSource::Previous);
   metrics["retries"] = retries_;
   metrics["retries_converged"] = retries_converged_;
   // With planner.solver_threads 2 this count depends on when each solve stopped the other.
   metrics["lq_solves_not_taken"] = lq_solves_not_taken_;
-  metrics["fallbacks_braking"] = braking_;
+  metrics["fallbacks_braking"] = plans(PlanSource::Brake);
   metrics["warm_starts"] = warm_starts_;
   metrics["replan_latency_p50_ms"] = numberOrNull(percentile(latency_ms_, 0.5));
   metrics["replan_latency_p95_ms"] = numberOrNull(percentile(latency_ms_, 0.95));

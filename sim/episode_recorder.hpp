@@ -3,12 +3,14 @@
 // counters behind its summary:
 // - steps.csv: one row per SUMO step (the ego's road and world state, its command, the gaps
 //   around it, the plan it follows, the last solver status and the hypotheses);
-// - replans.csv: one row per replan (solver status, plan source, players, warm start, iterations,
-//   active constraints, KKT residual, latency, the solver's message);
+// - replans.csv: one row per replan (solver status, plan source (equilibrium, feasible, previous,
+//   brake), players, warm start, iterations, active constraints, KKT residual, latency, the
+//   solver's message);
 // - snapshots.csv: the cars around the ego at key moments, for the plot;
 // - scenes.jsonl (episode.record_scenes): every replan's planner scene and its shape key;
-// - summary.json: metrics (sim/metrics.hpp) and the counters, end reason, seed, effective
-//   config, versions.
+// - summary.json: metrics (sim/metrics.hpp) and the counters (plans_* by plan source,
+//   no_plan_share and no_plan_longest_streak over the replans without a solver plan; fallbacks =
+//   plans_previous + plans_brake), end reason, seed, effective config, versions.
 // Numbers in the CSVs have 9 significant digits; the optional gaps of steps.csv are written as
 // std::to_string (6 decimals) and left empty when there is none.
 #include <array>
@@ -88,7 +90,9 @@ class EpisodeRecorder {
   std::ofstream steps_file_, snaps_file_, replans_file_;
   std::unique_ptr<std::ofstream> scenes_;  ///< scenes.jsonl with episode.record_scenes
   csv::Writer steps_, snaps_, replans_csv_;
-  int replans_ = 0, fallbacks_ = 0, kept_previous_ = 0, braking_ = 0, warm_starts_ = 0;
+  int replans_ = 0, fallbacks_ = 0, warm_starts_ = 0;
+  std::map<PlanSource, int> plan_counts_;                // replans by the source of the plan taken
+  int no_plan_streak_ = 0, no_plan_longest_streak_ = 0;  // replans in a row without a solver plan
   int retries_ = 0, retries_converged_ = 0;  // replans solved again under the retry concept
   long lq_solves_not_taken_ = 0;  // of solves whose result was not taken (timing-dependent)
   std::map<std::string, int> status_counts_;

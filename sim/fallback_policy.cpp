@@ -1,4 +1,4 @@
-// The fallback policy after a failed solve (sim/fallback_policy.hpp).
+// The fallback policy after a solve without a plan to take (sim/fallback_policy.hpp).
 #include "sim/fallback_policy.hpp"
 
 #include <algorithm>
@@ -103,6 +103,14 @@ bool planCutsInFront(const EgoPlan& plan, double t_now, double window, const Veh
   return false;
 }
 
+std::vector<VehicleInfo> carsNear(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                                  double range) {
+  std::vector<VehicleInfo> near;
+  for (const auto& c : all)
+    if (c.id != ego.id && std::abs(c.road.s - ego.road.s) < range) near.push_back(c);
+  return near;
+}
+
 bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const VehicleInfo& ego,
                  const std::vector<VehicleInfo>& cars, double margin) {
   for (double tau = 0; tau <= horizon + 1e-9; tau += plan.dt) {
@@ -120,11 +128,7 @@ bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const Vehicl
 EgoPlan fallbackPlan(EgoPlan previous, double t, const VehicleInfo& ego,
                      const std::vector<VehicleInfo>& all, const RoadFrame& frame,
                      const PlannerSection& pc) {
-  // Checked against every car within 300 m, not only the scene's K: a car closing in from
-  // behind the scene's range once met a kept plan's lane change (lanedrop seed 4).
-  std::vector<VehicleInfo> near;
-  for (const auto& c : all)
-    if (c.id != ego.id && std::abs(c.road.s - ego.road.s) < 300.0) near.push_back(c);
+  const std::vector<VehicleInfo> near = carsNear(ego, all);  // every car within 300 m
   // The previous plan is kept only while it still covers the checked window (half the
   // horizon) and is clear over it: an old plan is not followed past its end.
   const double window = pc.horizon_s * 0.5;

@@ -1,6 +1,7 @@
 #pragma once
-// What the ego follows when a replan's solve fails or does not converge: the previous plan while
-// it is collision-free against the cars around the ego (constant-velocity check, every car within
+// What the ego follows when a replan's solve gives no plan it may take (neither an equilibrium
+// nor an accepted feasible plan, sim/plan_check.hpp): the previous plan while it is
+// collision-free against the cars around the ego (constant-velocity check, every car within
 // 300 m) and does not cut in front of a car closer than that car's braking gap
 // (planCutsInFront), else braking in lane (brakingFallback, brakingPlan). Pure functions of the
 // plan, the ego, the cars and the road: no SUMO.
@@ -51,18 +52,25 @@ BrakingFallback brakingFallback(const VehicleInfo& ego, const std::vector<Vehicl
 bool planCutsInFront(const EgoPlan& plan, double t_now, double window, const VehicleInfo& ego,
                      const std::vector<VehicleInfo>& cars, const PlannerSection& pc);
 
+/// The cars of `all` (not the ego, by id) within `range` metres of the ego along the road: those
+/// a kept or feasible plan is checked against. Not only the scene's K: a car closing in from
+/// behind the scene's range once met a kept plan's lane change (lanedrop seed 4).
+std::vector<VehicleInfo> carsNear(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                                  double range = 300.0);
+
 /// Does the plan keep clear of every car's constant-velocity prediction over `horizon` seconds
 /// from `t_now` (road-aligned boxes, the ego's grown by `margin` on every side)? Checked once per
 /// knot.
 bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const VehicleInfo& ego,
                  const std::vector<VehicleInfo>& cars, double margin);
 
-/// The plan after a failed solve at time `t`: `previous` kept (source Previous) while it covers
-/// the checked window (half of planner.horizon_s), is not itself a braking plan, is clear
-/// (planIsClear, 0.2 m margin) of every car within 300 m along the road and, with
-/// planner.kept_plan_rear_gap, does not cut in front of one (planCutsInFront); else a braking
-/// plan (source Brake) from the ego's present state over the horizon at knot_dt, in the lane and
-/// at the deceleration of brakingFallback. `all` are every other vehicle's states.
+/// The plan after a solve at time `t` that gave none the ego may take (sim/plan_check.hpp):
+/// `previous` kept (source Previous) while it covers the checked window (half of
+/// planner.horizon_s), is not itself a braking plan, is clear (planIsClear, 0.2 m margin) of
+/// every car within 300 m along the road and, with planner.kept_plan_rear_gap, does not cut in
+/// front of one (planCutsInFront); else a braking plan (source Brake) from the ego's present
+/// state over the horizon at knot_dt, in the lane and at the deceleration of brakingFallback.
+/// `all` are every other vehicle's states.
 EgoPlan fallbackPlan(EgoPlan previous, double t, const VehicleInfo& ego,
                      const std::vector<VehicleInfo>& all, const RoadFrame& frame,
                      const PlannerSection& pc);

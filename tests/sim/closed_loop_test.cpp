@@ -269,7 +269,7 @@ TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
             "t,status,plan,players,warm,outer_iterations,lq_solves,active_constraints,"
             "kkt_residual,latency_ms,message");
   std::map<std::string, int> statuses;
-  std::map<std::string, int> by_players;
+  std::map<std::string, int> by_players, plans;
   int rows = 0, fallbacks = 0, with_replicas = 0;
   double last_t = -1;
   while (std::getline(csv, line)) {
@@ -282,9 +282,14 @@ TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
     ++statuses[c[1]];
     EXPECT_GT(std::stod(c[0]), last_t);
     last_t = std::stod(c[0]);
-    EXPECT_EQ(c[2] == "solve", c[1] == "Converged") << line;
-    EXPECT_TRUE(c[2] == "solve" || c[2] == "previous" || c[2] == "brake") << line;
-    if (c[2] != "solve") ++fallbacks;
+    // An equilibrium is a converged solve's plan; a feasible plan one of a solve that did not
+    // converge; previous and brake are the fallbacks.
+    EXPECT_EQ(c[2] == "equilibrium", c[1] == "Converged") << line;
+    EXPECT_TRUE(c[2] == "equilibrium" || c[2] == "feasible" || c[2] == "previous" ||
+                c[2] == "brake")
+        << line;
+    ++plans[c[2]];
+    if (c[2] == "previous" || c[2] == "brake") ++fallbacks;
     EXPECT_GE(std::stoi(c[3]), 1) << line;  // the ego (and a replica per hypothesis)
     if (std::stoi(c[3]) >= 2) ++with_replicas;
     ++by_players[c[3]];
@@ -304,6 +309,8 @@ TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
   EXPECT_GT(with_replicas, rows / 2);  // the cutter is modelled until the ego leaves it behind
   EXPECT_EQ(rows, metric(r, "replans"));
   EXPECT_EQ(fallbacks, metric(r, "fallbacks"));
+  for (const char* p : {"equilibrium", "feasible", "previous", "brake"})
+    EXPECT_EQ(plans[p], metric(r, (std::string("plans_") + p).c_str())) << p;
   std::map<std::string, int> expected;
   for (const auto& [k, v] : r.summary["solver_status_counts"].items()) expected[k] = v.get<int>();
   EXPECT_EQ(statuses, expected);
@@ -433,6 +440,49 @@ TEST(ClosedLoop, AFailedSolveRetriedUnderTheOtherConceptConvergesAndCountsBothSo
   ASSERT_EQ(same.size(), 6u);
   EXPECT_EQ(std::vector<std::string>(same.begin(), same.end() - 1),
             std::vector<std::string>(plain.begin(), plain.end() - 1));  // all but the time
+}
+
+// A solve that stops at its cap with a plan that satisfies every constraint gives the ego that
+// plan once the independent check accepts it (sim/plan_check.hpp): on the on-ramp with seed 10
+// and lane_change_prior 0.99 the solves on the ramp stop at their LQ-solve cap from 14 s after
+// the ego's start, and most leave such a plan. Every replan's plan source is counted once.
+TEST(ClosedLoop, AFeasiblePlanOfASolveThatDidNotConvergeIsTakenAndCounted) {
+  const EpisodeRun r =
+      runConfig(std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/onramp.yaml", "onramp-feasible",
+                "--seed 10 --set hypotheses.lane_change_prior=0.99 --set episode.duration_s=16");
+  ASSERT_EQ(r.code, 0) << r.err;
+  std::stringstream csv(readFile(r.dir + "/replans.csv"));
+  std::string line;
+  ASSERT_TRUE(std::getline(csv, line));
+  std::map<std::string, int> plans;
+  int rows = 0, streak = 0, longest = 0;
+  while (std::getline(csv, line)) {
+    std::vector<std::string> c;
+    std::stringstream ls(line);
+    std::string cell;
+    while (std::getline(ls, cell, ',')) c.push_back(cell);
+    ASSERT_GE(c.size(), 3u) << line;
+    ++rows;
+    ++plans[c[2]];
+    if (c[2] == "feasible") {
+      EXPECT_NE(c[1], "Converged") << line;
+    }
+    const bool no_plan = c[2] == "previous" || c[2] == "brake";
+    streak = no_plan ? streak + 1 : 0;
+    longest = std::max(longest, streak);
+  }
+  EXPECT_GE(plans["feasible"], 1) << "the case no longer has a feasible, non-converged plan";
+  EXPECT_EQ(rows, metric(r, "replans"));
+  int sum = 0;
+  for (const char* p : {"equilibrium", "feasible", "previous", "brake"}) {
+    EXPECT_EQ(plans[p], metric(r, (std::string("plans_") + p).c_str())) << p;
+    sum += plans[p];
+  }
+  EXPECT_EQ(sum, rows);
+  EXPECT_EQ(plans["previous"] + plans["brake"], metric(r, "fallbacks"));
+  EXPECT_DOUBLE_EQ(metric(r, "no_plan_share"),
+                   static_cast<double>(plans["previous"] + plans["brake"]) / rows);
+  EXPECT_EQ(longest, metric(r, "no_plan_longest_streak"));
 }
 
 TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {

@@ -116,6 +116,43 @@ TEST(EpisodeRecorder, CountsEveryCollisionButEachCarOnce) {
   EXPECT_EQ(rec.collisions(), 2);
 }
 
+// Each plan source is counted; a feasible plan is not a fallback; the share and the longest run
+// of replans without a solver plan (previous or brake), counted by hand from the sequence.
+TEST(EpisodeRecorder, TheSummaryCountsEachPlanSourceAndTheLongestRunWithoutASolverPlan) {
+  ScopedTempDir tmp("recorder-plan-sources");
+  EpisodeRecorder rec(tmp.path(), false);
+  RecedingHorizonSolver::Attempt solved, capped;
+  solved.result.status = planner::SolveStatus::Converged;
+  capped.result.status = planner::SolveStatus::MaxIterations;
+  using P = PlanSource;
+  const std::vector<P> plans{P::Equilibrium, P::Previous, P::Brake,    P::Feasible,
+                             P::Brake,       P::Previous, P::Previous, P::Equilibrium};
+  for (size_t i = 0; i < plans.size(); ++i) {
+    rec.replanStarted();
+    rec.replan(0.2 * static_cast<double>(i), plans[i] == P::Equilibrium ? solved : capped, plans[i],
+               2, 1.0);
+  }
+  rec.flush();
+  EpisodeResult r;
+  rec.writeSummary(r, ScenarioConfig{}, 1, 0.0);
+  const auto& m = r.summary["metrics"];
+  EXPECT_EQ(m["replans"], 8);
+  EXPECT_EQ(m["plans_equilibrium"], 2);
+  EXPECT_EQ(m["plans_feasible"], 1);
+  EXPECT_EQ(m["plans_previous"], 3);
+  EXPECT_EQ(m["plans_brake"], 2);
+  EXPECT_EQ(m["fallbacks"], 5);
+  EXPECT_EQ(m["fallbacks_kept_previous"], 3);
+  EXPECT_EQ(m["fallbacks_braking"], 2);
+  EXPECT_DOUBLE_EQ(m["no_plan_share"].get<double>(), 5.0 / 8.0);
+  EXPECT_EQ(m["no_plan_longest_streak"], 3);  // brake, previous, previous after the feasible one
+  // The replans.csv rows name the sources.
+  const auto rows = lines(tmp.path() + "/replans.csv");
+  ASSERT_EQ(rows.size(), 9u);
+  EXPECT_EQ(rows[1].rfind("0,Converged,equilibrium,2,", 0), 0u) << rows[1];
+  EXPECT_NE(rows[4].find(",MaxIterations,feasible,"), std::string::npos) << rows[4];
+}
+
 TEST(EpisodeRecorder, TheSummaryCountsReplansFallbacksRetriesAndCollisions) {
   ScopedTempDir tmp("recorder-summary");
   EpisodeRecorder rec(tmp.path(), false);
@@ -127,10 +164,10 @@ TEST(EpisodeRecorder, TheSummaryCountsReplansFallbacksRetriesAndCollisions) {
   retried.retried = true;
   retried.other_lq_solves = 5;
   const std::vector<std::pair<const RecedingHorizonSolver::Attempt*, PlanSource>> replans{
-      {&solved, PlanSource::Solve},
+      {&solved, PlanSource::Equilibrium},
       {&failed, PlanSource::Previous},
       {&failed, PlanSource::Brake},
-      {&retried, PlanSource::Solve},
+      {&retried, PlanSource::Equilibrium},
       {&failed, PlanSource::Brake}};
   for (size_t i = 0; i < replans.size(); ++i) {
     rec.replanStarted();
@@ -154,6 +191,10 @@ TEST(EpisodeRecorder, TheSummaryCountsReplansFallbacksRetriesAndCollisions) {
   EXPECT_EQ(m["fallbacks"], 3);
   EXPECT_EQ(m["fallbacks_kept_previous"], 1);
   EXPECT_EQ(m["fallbacks_braking"], 2);
+  EXPECT_EQ(m["plans_equilibrium"], 2);
+  EXPECT_EQ(m["plans_feasible"], 0);
+  EXPECT_EQ(m["plans_previous"], 1);
+  EXPECT_EQ(m["plans_brake"], 2);
   EXPECT_EQ(m["warm_starts"], 1);
   EXPECT_EQ(m["retries"], 1);
   EXPECT_EQ(m["retries_converged"], 1);

@@ -31,7 +31,7 @@ VehicleInfo vehicle(const std::string& id, double s, double d, double vs) {
 EgoPlan cruise(double t0, double s0, double d, double v, double seconds) {
   EgoPlan p;
   p.t0 = t0;
-  p.source = PlanSource::Solve;
+  p.source = PlanSource::Equilibrium;
   const int n = static_cast<int>(std::lround(seconds / p.dt));
   for (int k = 0; k <= n; ++k) p.x.push_back({d, s0 + v * p.dt * k, 0.0, v});
   for (int k = 0; k < n; ++k) p.u.push_back({0.0, 0.0});
@@ -110,7 +110,8 @@ TEST_F(FallbackPlanTest, AKeptPlanMayNotCutInFrontOfAFasterCarUnlessThatCheckIsO
 }
 
 TEST(PlanSource, HasTheTextOfThePlanColumns) {
-  EXPECT_STREQ(toString(PlanSource::Solve), "solve");
+  EXPECT_STREQ(toString(PlanSource::Equilibrium), "equilibrium");
+  EXPECT_STREQ(toString(PlanSource::Feasible), "feasible");
   EXPECT_STREQ(toString(PlanSource::Previous), "previous");
   EXPECT_STREQ(toString(PlanSource::Brake), "brake");
   EXPECT_STREQ(toString(PlanSource::None), "");

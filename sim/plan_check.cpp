@@ -1,0 +1,122 @@
+// The replan's choice of plan and the check of a feasible plan (sim/plan_check.hpp).
+#include "sim/plan_check.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "sim/collision.hpp"
+#include "sim/fallback_policy.hpp"
+
+namespace mhgame::sim {
+
+namespace {
+
+bool allFinite(const std::vector<planner::Vector>& vs) {
+  return std::all_of(vs.begin(), vs.end(), [](const planner::Vector& v) { return v.allFinite(); });
+}
+
+template <size_t N>
+bool allFinite(const std::vector<std::array<double, N>>& vs) {
+  for (const auto& v : vs)
+    for (double e : v)
+      if (!std::isfinite(e)) return false;
+  return true;
+}
+
+}  // namespace
+
+EgoPlan egoPlanFromResult(const planner::SolveResult& res, double t0, double dt, double s_origin,
+                          PlanSource source) {
+  EgoPlan p;
+  p.t0 = t0;
+  p.dt = dt;
+  p.source = source;
+  for (const auto& x : res.xs) p.x.push_back({x(0), x(1) + s_origin, x(2), x(3)});
+  for (const auto& u : res.us) p.u.push_back({u(0), u(1)});
+  return p;
+}
+
+double committedWindow(const EgoPlan& plan, double period, double decel) {
+  const double length = plan.endTime() - plan.t0;
+  if (plan.empty() || !(decel > 0)) return length;
+  const auto x0 = plan.at(plan.t0);
+  const auto xp = plan.at(plan.t0 + period);
+  const double v = std::max(0.0, xp[3]);
+  const double distance = xp[1] - x0[1] + v * v / (2.0 * decel);
+  // The first knot at or past the period by which the plan has covered that distance.
+  for (size_t k = 0; k < plan.x.size(); ++k) {
+    const double tau = plan.dt * static_cast<double>(k);
+    if (tau + 1e-9 < period) continue;
+    if (plan.x[k][1] - x0[1] >= distance) return std::min(tau, length);
+  }
+  return length;
+}
+
+std::vector<AgentBody> agentBodies(const std::vector<HypothesisInfo>& agents,
+                                   const std::vector<VehicleInfo>& all) {
+  constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+  std::vector<AgentBody> bodies;
+  for (const auto& a : agents) {
+    const auto it =
+        std::find_if(all.begin(), all.end(), [&](const VehicleInfo& v) { return v.id == a.car; });
+    bodies.push_back(it == all.end() ? AgentBody{kNaN, kNaN} : AgentBody{it->length, it->width});
+  }
+  return bodies;
+}
+
+bool clearOfReplicas(const EgoPlan& plan, double window, const std::vector<planner::Vector>& xs,
+                     double s_origin, const std::vector<AgentBody>& bodies, double ego_length,
+                     double ego_width) {
+  if (plan.empty() || !std::isfinite(window) || !std::isfinite(s_origin) ||
+      !std::isfinite(ego_length) || !std::isfinite(ego_width) || !allFinite(xs))
+    return false;
+  for (const auto& b : bodies)
+    if (!std::isfinite(b.length) || !std::isfinite(b.width)) return false;
+  const auto last = static_cast<size_t>(std::ceil(std::max(0.0, window) / plan.dt - 1e-9));
+  const auto state_size = static_cast<planner::Index>(4 * (bodies.size() + 1));
+  if (last >= xs.size()) return false;
+  for (size_t k = 0; k <= last; ++k) {
+    if (xs[k].size() < state_size) return false;
+    const auto xe = plan.at(plan.t0 + plan.dt * static_cast<double>(k));
+    const OrientedBox be{{xe[1], xe[0], 0.0}, ego_length, ego_width};
+    for (size_t i = 0; i < bodies.size(); ++i) {
+      const auto b = static_cast<planner::Index>(4 * (i + 1));
+      const OrientedBox bi{
+          {xs[k](b + 1) + s_origin, xs[k](b), 0.0}, bodies[i].length, bodies[i].width};
+      if (overlaps(be, bi)) return false;
+    }
+  }
+  return true;
+}
+
+bool feasiblePlanIsClear(const EgoPlan& plan, const planner::SolveResult& res,
+                         const std::vector<HypothesisInfo>& agents, double s_origin,
+                         const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                         const PlannerSection& pc) {
+  if (plan.empty() || !allFinite(plan.x) || !allFinite(plan.u) || !allFinite(res.xs) ||
+      !allFinite(res.us))
+    return false;
+  const double window = committedWindow(plan, pc.replan_period_s, -pc.a_long_min);
+  if (!clearOfReplicas(plan, window, res.xs, s_origin, agentBodies(agents, all), ego.length,
+                       ego.width))
+    return false;
+  const std::vector<VehicleInfo> near = carsNear(ego, all);
+  return planIsClear(plan, plan.t0, window, ego, near, 0.2) &&
+         !(pc.kept_plan_rear_gap && planCutsInFront(plan, plan.t0, window, ego, near, pc));
+}
+
+EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
+                   double s_origin, EgoPlan previous, double t, const VehicleInfo& ego,
+                   const std::vector<VehicleInfo>& all, const RoadFrame& frame,
+                   const PlannerSection& pc) {
+  if (res.status == planner::SolveStatus::Converged)
+    return egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Equilibrium);
+  if (res.verdict.primal_feasible && !res.xs.empty()) {
+    EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Feasible);
+    if (feasiblePlanIsClear(p, res, agents, s_origin, ego, all, pc)) return p;
+  }
+  return fallbackPlan(std::move(previous), t, ego, all, frame, pc);
+}
+
+}  // namespace mhgame::sim

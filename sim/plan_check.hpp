@@ -1,0 +1,74 @@
+#pragma once
+// Which plan the ego follows after a replan, and the independent check a solver plan that is
+// not an equilibrium must pass first. In order of preference:
+// 1. equilibrium: the solve converged (PlanSource::Equilibrium);
+// 2. feasible: the solve did not converge, but the iterate it returned (its best, least
+//    violation then least KKT residual) satisfies every constraint (verdict.primal_feasible)
+//    and feasiblePlanIsClear accepts it (PlanSource::Feasible);
+// 3. previous / brake: the fallback policy (sim/fallback_policy.hpp, fallbackPlan).
+// Pure functions of the solve result, the scene's agents, the cars and the road: no SUMO.
+#include <string>
+#include <vector>
+
+#include "planner/solver.hpp"
+#include "sim/ego_plan.hpp"
+#include "sim/hypotheses.hpp"
+#include "sim/road_frame.hpp"
+#include "sim/scenario_config.hpp"
+#include "sim/scene.hpp"
+
+namespace mhgame::sim {
+
+/// The ego's plan in a solve result: agent 0's block of xs and us (the game's p_long is
+/// measured from `s_origin`), knots every `dt` from `t0`.
+EgoPlan egoPlanFromResult(const planner::SolveResult& res, double t0, double dt, double s_origin,
+                          PlanSource source);
+
+/// The part of `plan` (from its first knot) the ego is committed to: it follows the plan for
+/// `period` seconds (until the next replan) and then, at the worst, brakes at `decel` from the
+/// speed the plan has then. The time the plan takes to cover that distance, s(period) - s(0) +
+/// v(period)^2 / (2 decel), at least `period` and at most the plan's length.
+double committedWindow(const EgoPlan& plan, double period, double decel);
+
+/// Length and width of the body of each agent of the game after the ego: `agents[i]` (agent i+1)
+/// has its car's size from `all`, found by id. An agent whose car is not in `all` gets a
+/// non-finite size (which the check rejects).
+struct AgentBody {
+  double length = 0;
+  double width = 0;
+};
+std::vector<AgentBody> agentBodies(const std::vector<HypothesisInfo>& agents,
+                                   const std::vector<VehicleInfo>& all);
+
+/// Does the ego's `plan` keep clear of the predicted trajectory of every other agent of the game
+/// in `xs` (agent i's state [p_lat, p_long, v_lat, v_long] is block 4 i of every knot, p_long
+/// measured from `s_origin`, knot k at plan.t0 + k plan.dt) over `window` seconds from the
+/// plan's start? Road-aligned boxes of the real sizes (the ego's `ego_length` x `ego_width`,
+/// the agents' `bodies`) must not overlap at any knot within the window (the first knot at or
+/// past its end included). False on a non-finite value anywhere in xs or the sizes, or when xs
+/// has fewer knots or a shorter state than the window and the bodies need.
+bool clearOfReplicas(const EgoPlan& plan, double window, const std::vector<planner::Vector>& xs,
+                     double s_origin, const std::vector<AgentBody>& bodies, double ego_length,
+                     double ego_width);
+
+/// The independent check of a feasible, non-equilibrium plan `plan` (from `res`, starting now)
+/// over its committed window (committedWindow with planner.replan_period_s and the fallback's
+/// hardest deceleration, -planner.a_long_min): clear of every replica's predicted trajectory in
+/// `res` (clearOfReplicas, `agents` naming their cars) and of every real car within 300 m along
+/// the road under constant velocity (planIsClear, 0.2 m margin), and, with
+/// planner.kept_plan_rear_gap, not cutting in front of one (planCutsInFront), as a kept plan.
+/// False on a non-finite value in the plan or in res.xs / res.us.
+bool feasiblePlanIsClear(const EgoPlan& plan, const planner::SolveResult& res,
+                         const std::vector<HypothesisInfo>& agents, double s_origin,
+                         const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                         const PlannerSection& pc);
+
+/// The plan the ego follows after the replan at time `t` whose solve gave `res` (the file
+/// comment's order): the equilibrium, else the accepted feasible plan, else
+/// fallbackPlan(previous, ...). `agents` and `s_origin` are the planner scene's.
+EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
+                   double s_origin, EgoPlan previous, double t, const VehicleInfo& ego,
+                   const std::vector<VehicleInfo>& all, const RoadFrame& frame,
+                   const PlannerSection& pc);
+
+}  // namespace mhgame::sim
