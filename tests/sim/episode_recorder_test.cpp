@@ -132,7 +132,7 @@ TEST(EpisodeRecorder, TheSummaryCountsEachPlanSourceAndTheLongestRunWithoutASolv
     rec.replan(0.2 * static_cast<double>(i), plans[i] == P::Equilibrium ? solved : capped, plans[i],
                2, 1.0);
   }
-  rec.flush();
+  EXPECT_EQ(rec.close(), "");
   EpisodeResult r;
   rec.writeSummary(r, ScenarioConfig{}, 1, 0.0);
   const auto& m = r.summary["metrics"];
