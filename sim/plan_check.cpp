@@ -112,7 +112,7 @@ EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<Hypothesis
                    const PlannerSection& pc) {
   if (res.status == planner::SolveStatus::Converged)
     return egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Equilibrium);
-  if (res.verdict.primal_feasible && !res.xs.empty()) {
+  if (pc.take_feasible_plans && res.verdict.primal_feasible && !res.xs.empty()) {
     EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Feasible);
     if (feasiblePlanIsClear(p, res, agents, s_origin, ego, all, pc)) return p;
   }

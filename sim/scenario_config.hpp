@@ -155,7 +155,8 @@ struct PlannerSection {
   double lane_change_rear_standstill_m = 2.5;
   double lane_change_rear_gap_min_m = 10.0;
   /// A failed solve keeps the previous plan only if the plan does not cut in front of a car
-  /// closer than laneChangeRearGap (sim/fallback_policy.hpp planCutsInFront); else it brakes in lane.
+  /// closer than laneChangeRearGap (sim/fallback_policy.hpp planCutsInFront); else it brakes in
+  /// lane.
   bool kept_plan_rear_gap = true;
   /// When the ego is closer than the headway gap (a cut-in, a merge), the gap it must keep is
   /// relaxed to the present one and must grow back at this rate (m per s of the horizon).
@@ -171,6 +172,10 @@ struct PlannerSection {
   /// Least deceleration of the braking fallback (m/s^2); it brakes harder when stopping behind
   /// the leader in its lane (or the end of an ending lane) requires it.
   double fallback_min_decel = 0.5;
+  /// A solve that did not converge but returned a feasible plan that the independent check
+  /// accepts (sim/plan_check.hpp) is followed before the previous plan or braking; false: only
+  /// equilibria are followed (for studies that compare the two).
+  bool take_feasible_plans = true;
   double road_edge_margin = 0.2;  ///< m kept between the ego's side and the road edge
   /// An ending lane (lane drop, acceleration lane): the ego's centre must be this far past the
   /// line to the continuing lane when it reaches the lane's end, and the bound opens before the

@@ -150,6 +150,14 @@ TEST_F(ChoosePlanTest, AnAcceptedFeasiblePlanComesBeforeThePreviousOne) {
   EXPECT_DOUBLE_EQ(p.x.back()[1], kOrigin + 120.0);
 }
 
+TEST_F(ChoosePlanTest, WithFeasiblePlansOffOnlyAnEquilibriumIsFollowed) {
+  // planner.take_feasible_plans: false, for studies that compare the two protocols.
+  pc.take_feasible_plans = false;
+  const planner::SolveResult r = twoAgents(20.0, 0.0);  // accepted when the switch is on
+  EXPECT_EQ(choose(r, previous()).source, PlanSource::Previous);
+  EXPECT_EQ(choose(r, EgoPlan{}).source, PlanSource::Brake);
+}
+
 TEST_F(ChoosePlanTest, ARejectedOrInfeasiblePlanLeavesThePreviousPlanElseBraking) {
   // Feasible, but crossing the cut-in replica's path: the previous plan (clear of car "a" as
   // SUMO has it, keeping its lane).
