@@ -1,8 +1,6 @@
 // Closed-loop episodes with real SUMO (headless), run through the `mhgame run` binary as a user
 // would: behaviour on scripted situations, determinism, and the errors of bad inputs.
 #include <gtest/gtest.h>
-#include <signal.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -12,7 +10,6 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <sstream>
-#include <thread>
 
 #include "sim/closed_loop.hpp"
 #include "tests/app/run_binary.hpp"
@@ -646,31 +643,7 @@ TEST(ClosedLoop, EgoNeverInsertedEndsWithARecordedReason) {
   EXPECT_NE(r.summary.value("message", "").find("ego"), std::string::npos) << r.summary.dump();
 }
 
-TEST(ClosedLoop, SigintFlushesOutputsWithEndReason) {
-  const ScopedTempDir tmp("sigint");
-  const std::string& dir = tmp.path();
-  const pid_t pid = fork();
-  ASSERT_GE(pid, 0);
-  if (pid == 0) {
-    const std::string cfg = std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml";
-    execl(MHGAME_BINARY, MHGAME_BINARY, "run", cfg.c_str(), "--no-plot", "--out", dir.c_str(),
-          "--set", "episode.duration_s=600", static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  // Wait until the episode is under way (steps.csv has rows), then interrupt it.
-  for (int i = 0; i < 600; ++i) {
-    if (readFile(dir + "/steps.csv").size() > 2000) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(100));
-  }
-  kill(pid, SIGINT);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  ASSERT_TRUE(WIFEXITED(status));
-  EXPECT_EQ(WEXITSTATUS(status), 130);
-  auto summary = nlohmann::json::parse(readFile(dir + "/summary.json"), nullptr, false);
-  EXPECT_EQ(summary["end_reason"], "interrupted");
-  EXPECT_GT(readFile(dir + "/steps.csv").size(), 2000u);
-}
+// SIGINT and SIGTERM on `mhgame run`: tests/app/run_command_test.cpp (StopSignal).
 
 }  // namespace
 }  // namespace mhgame::sim
