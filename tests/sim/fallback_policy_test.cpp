@@ -1,6 +1,7 @@
 // The fallback policy after a failed solve (sim/fallback_policy.hpp), without SUMO: when the
 // previous plan is kept and what the braking plan that replaces it looks like.
 #include "sim/fallback_policy.hpp"
+#include "tests/sim/road_fixtures.hpp"
 
 #include <gtest/gtest.h>
 
@@ -11,21 +12,8 @@
 namespace mhgame::sim {
 namespace {
 
-// A straight 3-lane road, 3 km long; lane 1's centre is at d = 0 (lanes 3.5 m apart).
-RoadFrame threeLanes() {
-  auto lane = [](const std::string& id, double y) {
-    return LaneGeometry{id, 3.5, {{0, y}, {3000, y}}};
-  };
-  return RoadFrame::fromEdges(
-      {{"e", {lane("e_0", -8.75), lane("e_1", -5.25), lane("e_2", -1.75)}}});
-}
-
-VehicleInfo vehicle(const std::string& id, double s, double d, double vs) {
-  VehicleInfo v;
-  v.id = id;
-  v.road = {s, d, vs, 0.0};
-  return v;
-}
+using testing::threeLanes;
+using testing::vehicle;
 
 // A converged solve's plan from (s0, d) at constant speed v: knots every 0.2 s for `seconds`.
 EgoPlan cruise(double t0, double s0, double d, double v, double seconds) {

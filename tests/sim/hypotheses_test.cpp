@@ -11,19 +11,14 @@
 #include "planner/solver.hpp"
 #include "sim/collision.hpp"
 #include "sim/receding_solver.hpp"
+#include "tests/sim/road_fixtures.hpp"
 
 namespace mhgame::sim {
 namespace {
 
-// A straight 3-lane edge, lanes 3.5 m apart (lane 0 rightmost), 2 km long.
-RoadFrame threeLanes() {
-  auto lane = [](const std::string& id, double y) {
-    return LaneGeometry{id, 3.5, {{0, y}, {2000, y}}};
-  };
-  return RoadFrame::fromEdges(
-      {{"e", {lane("e_0", -8.75), lane("e_1", -5.25), lane("e_2", -1.75)}}});
-}
+using testing::threeLanes;
 
+// A straight 3-lane edge, lanes 3.5 m apart (lane 0 rightmost), 2 km long.
 // The ego at s = 500 m, lateral offset d, 24 m/s along the road, with the config's size.
 VehicleInfo egoAt(double d, const ScenarioConfig& cfg) {
   VehicleInfo ego;
@@ -37,7 +32,7 @@ VehicleInfo egoAt(double d, const ScenarioConfig& cfg) {
 // Every test: the ego on the 3-lane edge, in lane 0 (d0) or moving to lane 1 (d1).
 class PlannerSceneTest : public ::testing::Test {
  protected:
-  const RoadFrame frame = threeLanes();
+  const RoadFrame frame = threeLanes(2000.0);
   const double d0 = frame.sections()[0].lanes[0].dCenter;
   const double d1 = frame.sections()[0].lanes[1].dCenter;
   ScenarioConfig cfg;

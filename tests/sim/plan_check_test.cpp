@@ -1,6 +1,7 @@
 // The closed loop's choice of plan after a replan and the independent check of a feasible plan
 // (sim/plan_check.hpp), without SUMO: hand-built solve results whose geometry the tests work out.
 #include "sim/plan_check.hpp"
+#include "tests/sim/road_fixtures.hpp"
 
 #include <gtest/gtest.h>
 
@@ -13,25 +14,12 @@
 namespace mhgame::sim {
 namespace {
 
+using testing::threeLanes;
+using testing::vehicle;
+
 constexpr double kDt = 0.2;       // PlannerSection's knot_dt
 constexpr int kKnots = 30;        // 6 s, its horizon
 constexpr double kOrigin = 1000;  // the scene's s_origin
-
-// A straight 3-lane road, 3 km long; lane 1's centre is at d = 0 (lanes 3.5 m apart).
-RoadFrame threeLanes() {
-  auto lane = [](const std::string& id, double y) {
-    return LaneGeometry{id, 3.5, {{0, y}, {3000, y}}};
-  };
-  return RoadFrame::fromEdges(
-      {{"e", {lane("e_0", -8.75), lane("e_1", -5.25), lane("e_2", -1.75)}}});
-}
-
-VehicleInfo vehicle(const std::string& id, double s, double d, double vs) {
-  VehicleInfo v;  // 4.5 m x 1.8 m
-  v.id = id;
-  v.road = {s, d, vs, 0.0};
-  return v;
-}
 
 // A two-player game's solution: the ego at 20 m/s in lane 1 (d = 0) from p_long 0, and one
 // replica of car "a" at 10 m/s from p_long `s_a`, in the lane to the left (d = 3.5), moving
