@@ -87,6 +87,10 @@ void EpisodeRecorder::replan(double t, const RecedingHorizonSolver::Attempt& att
   if (no_plan) ++fallbacks_;
   no_plan_streak_ = no_plan ? no_plan_streak_ + 1 : 0;
   no_plan_longest_streak_ = std::max(no_plan_longest_streak_, no_plan_streak_);
+  if (res.stats.time_over_budget > 0) {
+    ++over_budget_;
+    over_budget_max_s_ = std::max(over_budget_max_s_, res.stats.time_over_budget);
+  }
   latency_ms_.push_back(latency_ms);
   latency_by_players_[static_cast<int>(players)].push_back(latency_ms);
   // The message in one cell that needs no quoting, as replans.csv has always had it.
@@ -181,6 +185,11 @@ nlohmann::json EpisodeRecorder::metricsJson(const ScenarioConfig& cfg) const {
   metrics["no_plan_share"] =
       numberOrNull(replans_ > 0 ? static_cast<double>(fallbacks_) / replans_ : std::nan(""));
   metrics["no_plan_longest_streak"] = no_plan_longest_streak_;
+  // With a wall-clock budget (off by default): the replans that overran it, and by how much.
+  if (cfg.planner.solver.time_budget_seconds > 0) {
+    metrics["replans_over_budget"] = over_budget_;
+    metrics["replan_over_budget_max_ms"] = over_budget_max_s_ * 1e3;
+  }
   // fallbacks = plans_previous + plans_brake (kept under their earlier names).
   metrics["fallbacks"] = fallbacks_;
   metrics["fallbacks_kept_previous"] = plans(PlanSource::Previous);

@@ -96,6 +96,8 @@ class EpisodeRecorder {
   int replans_ = 0, fallbacks_ = 0, warm_starts_ = 0;
   std::map<PlanSource, int> plan_counts_;                // replans by the source of the plan taken
   int no_plan_streak_ = 0, no_plan_longest_streak_ = 0;  // replans in a row without a solver plan
+  int over_budget_ = 0;                      // replans whose solve ran past planner.time_budget_s
+  double over_budget_max_s_ = 0.0;           // the most one of them ran past it
   int retries_ = 0, retries_converged_ = 0;  // replans solved again under the retry concept
   long lq_solves_not_taken_ = 0;  // of solves whose result was not taken (timing-dependent)
   std::map<std::string, int> status_counts_;

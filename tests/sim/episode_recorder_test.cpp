@@ -116,6 +116,35 @@ TEST(EpisodeRecorder, CountsEveryCollisionButEachCarOnce) {
   EXPECT_EQ(rec.collisions(), 2);
 }
 
+// With a wall-clock budget the summary counts the replans whose solve overran it and the largest
+// overrun; without one it says nothing of budgets (the records of budget-free runs unchanged).
+TEST(EpisodeRecorder, TheSummaryReportsTimeBudgetOverruns) {
+  for (const double budget : {0.0, 0.05}) {
+    ScopedTempDir tmp("recorder-budget");
+    EpisodeRecorder rec(tmp.path(), false);
+    RecedingHorizonSolver::Attempt within, over, far_over;
+    over.result.stats.time_over_budget = 0.003;
+    far_over.result.stats.time_over_budget = 0.012;
+    for (const auto* a : {&within, &over, &far_over, &within}) {
+      rec.replanStarted();
+      rec.replan(0.0, *a, PlanSource::Brake, 2, 1.0);
+    }
+    EXPECT_EQ(rec.close(), "");
+    ScenarioConfig cfg;
+    cfg.planner.solver.time_budget_seconds = budget;
+    EpisodeResult r;
+    rec.writeSummary(r, cfg, 1, 0.0);
+    const auto& m = r.summary["metrics"];
+    if (budget == 0.0) {
+      EXPECT_FALSE(m.contains("replans_over_budget"));
+      EXPECT_FALSE(m.contains("replan_over_budget_max_ms"));
+    } else {
+      EXPECT_EQ(m["replans_over_budget"], 2);
+      EXPECT_DOUBLE_EQ(m["replan_over_budget_max_ms"].get<double>(), 12.0);
+    }
+  }
+}
+
 // Each plan source is counted; a feasible plan is not a fallback; the share and the longest run
 // of replans without a solver plan (previous or brake), counted by hand from the sequence.
 TEST(EpisodeRecorder, TheSummaryCountsEachPlanSourceAndTheLongestRunWithoutASolverPlan) {
