@@ -107,15 +107,23 @@ void describe(V& v, LanesConfig& c) {
   v("width", c.width, Above<double>{0.0, 1e3});
 }
 
-double resolveProbability(const std::string& expr, const std::map<std::string, double>& p) {
+namespace {
+
+// A hypothesis' probability expression without its spaces and its "1-" prefix (NAME, or a
+// number); `complement` says whether it had the prefix.
+std::string probabilityTerm(const std::string& expr, bool& complement) {
   std::string e;
   for (char ch : expr)
     if (ch != ' ') e += ch;
+  complement = e.rfind("1-", 0) == 0;
+  return complement ? e.substr(2) : e;
+}
+
+}  // namespace
+
+double resolveProbability(const std::string& expr, const std::map<std::string, double>& p) {
   bool complement = false;
-  if (e.rfind("1-", 0) == 0) {
-    complement = true;
-    e = e.substr(2);
-  }
+  const std::string e = probabilityTerm(expr, complement);
   double value = 0;
   if (auto it = p.find(e); it != p.end()) {
     value = it->second;
@@ -144,10 +152,8 @@ template <class Scene>
 void checkProbabilityNamesUsed(const config::Reader& r, const Scene& c) {
   std::set<std::string> used;
   for (const auto& h : c.hypotheses) {
-    std::string e;
-    for (char ch : h.p)
-      if (ch != ' ') e += ch;
-    if (e.rfind("1-", 0) == 0) e = e.substr(2);
+    bool complement = false;
+    const std::string e = probabilityTerm(h.p, complement);
     if (c.p.count(e)) used.insert(e);
   }
   std::string names;

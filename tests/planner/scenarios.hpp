@@ -62,4 +62,45 @@ inline GameProblem example_b(double p, Index horizon = 50, double dt = 0.5) {
   return g;
 }
 
+// One double integrator from rest at the origin, no players yet.
+inline GameProblem integrator_shape(Index horizon, double dt) {
+  GameProblem g;
+  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
+  g.horizon = horizon;
+  g.dt = dt;
+  g.x0 = Vector::Zero(4);
+  return g;
+}
+
+// One double integrator at rest, horizon knots of dt: cost |u|^2 + w (v_long - v*)^2, no
+// constraints yet.
+inline GameProblem one_integrator(Index horizon, double dt, double speed_target,
+                                  double speed_weight) {
+  GameProblem g = integrator_shape(horizon, dt);
+  Player pl;
+  pl.agent = 0;
+  pl.cost.add_running(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
+  pl.cost.add_running(speed_weight, make_speed_tracking(3, speed_target));
+  g.players.push_back(pl);
+  return g;
+}
+
+// One double integrator that must reach v_long 12 from rest at knots 1..30 with a_long <= 1:
+// out of reach before knot 24 (phase 1 excludes rows, the solve ends Infeasible).
+inline GameProblem unreachable_speed() {
+  GameProblem g = one_integrator(30, 0.5, 30.0, 10.0);  // the bound on a_long binds first
+  Constraint v;
+  v.function = make_state_lower_bound(3, 12.0);
+  v.owner = 0;
+  v.first_knot = 1;
+  v.last_knot = 30;
+  Constraint a;
+  a.function = make_control_upper_bound(1, 1.0);
+  a.owner = 0;
+  a.first_knot = 0;
+  a.last_knot = 29;
+  g.constraints = {v, a};
+  return g;
+}
+
 }  // namespace mhgame::planner::testing

@@ -19,15 +19,9 @@
 namespace mhgame::planner {
 namespace {
 
-// One double integrator from rest at the origin, no players yet.
-GameProblem integrator_shape(Index horizon, double dt) {
-  GameProblem g;
-  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
-  g.horizon = horizon;
-  g.dt = dt;
-  g.x0 = Vector::Zero(4);
-  return g;
-}
+using testing::integrator_shape;
+using testing::one_integrator;
+using testing::unreachable_speed;
 
 // One double integrator, one stage: min r u_long^2 + w (v_long(1) - v*)^2, u_long <= b, and an
 // inactive bound u_lat >= -10. Known active set {u_long <= b} and multiplier
@@ -131,18 +125,6 @@ TEST(Solver, ExampleAIntermediateProbability) {
               to_string(res.status), res.message.c_str(),
               static_cast<long>(res.stats.outer_iterations), static_cast<long>(res.stats.lq_solves),
               res.stats.dual_violation);
-}
-
-// One double integrator at rest, horizon knots of dt: cost |u|^2 + w (v_long - v*)^2, no
-// constraints yet.
-GameProblem one_integrator(Index horizon, double dt, double speed_target, double speed_weight) {
-  GameProblem g = integrator_shape(horizon, dt);
-  Player pl;
-  pl.agent = 0;
-  pl.cost.add_running(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
-  pl.cost.add_running(speed_weight, make_speed_tracking(3, speed_target));
-  g.players.push_back(pl);
-  return g;
 }
 
 // A terminal equality far from the initial guess (at rest at the origin) on a linear-quadratic
@@ -425,21 +407,6 @@ TEST(Solver, InconsistentBatchOfViolatedRowsIsBisected) {
 //   names the option; without the cap the solve does not claim convergence either.
 // - After a row is excluded the next batch is one row: each further exclusion costs one LQ
 //   solve, not the log2(batch) of halving the whole set of violated rows again.
-GameProblem unreachable_speed() {
-  GameProblem g = one_integrator(30, 0.5, 30.0, 10.0);  // the bound on a_long binds first
-  Constraint v;
-  v.function = make_state_lower_bound(3, 12.0);
-  v.owner = 0;
-  v.first_knot = 1;
-  v.last_knot = 30;
-  Constraint a;
-  a.function = make_control_upper_bound(1, 1.0);
-  a.owner = 0;
-  a.first_knot = 0;
-  a.last_knot = 29;
-  g.constraints = {v, a};
-  return g;
-}
 
 TEST(Solver, RowsOutOfReachFromTheStartEndPhaseOneAtTheExclusionCap) {
   const GameProblem g = unreachable_speed();

@@ -112,11 +112,7 @@ TEST(Verdict, AConvergedSolveIsAFeasibleEquilibrium) {
 // constraints: u_long <= 1 over the horizon (satisfiable) and p_long >= 1 at knot 0, which the
 // fixed initial state violates by exactly 1 whatever the solver does.
 TEST(Verdict, AnInfeasibleStartReportsItsViolationAndWhere) {
-  GameProblem g;
-  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
-  g.horizon = 6;
-  g.dt = 0.5;
-  g.x0 = Vector::Zero(4);
+  GameProblem g = testing::integrator_shape(6, 0.5);
   Player pl;
   pl.agent = 0;
   pl.cost.add_running(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
@@ -148,17 +144,8 @@ TEST(Verdict, AnInfeasibleStartReportsItsViolationAndWhere) {
 // against x0 and the dynamics: a guess trajectory that starts 0.5 m off in p_long and has one
 // state 0.25 m/s off in v_long, stopped before its first LQ solve by a caller's cap of 0.
 TEST(Verdict, AGuessThatMissesX0OrTheDynamicsIsNotPrimalFeasible) {
-  GameProblem g;
-  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
-  g.horizon = 4;
-  g.dt = 0.5;
-  g.x0 = Vector::Zero(4);
+  GameProblem g = testing::one_integrator(4, 0.5, 2.0, 1.0);
   g.x0(3) = 1.0;  // v_long 1
-  Player pl;
-  pl.agent = 0;
-  pl.cost.add_running(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
-  pl.cost.add_running(1.0, make_speed_tracking(3, 2.0));
-  g.players.push_back(pl);
   Constraint accel;
   accel.function = make_control_upper_bound(1, 1.0);
   accel.owner = 0;
@@ -377,26 +364,7 @@ TEST(Verdict, AStalledSolveReturnsItsBestFeasibleIterate) {
 // A solve that ends Infeasible (phase 1 excluded max_phase1_exclusions rows: a speed that the
 // acceleration bound cannot reach in time) returns the least violated iterate it measured.
 TEST(Verdict, AnInfeasibleSolveReturnsItsLeastViolatedIterate) {
-  GameProblem g;
-  g.dynamics = JointDynamics({std::make_shared<DoubleIntegrator>()});
-  g.horizon = 30;
-  g.dt = 0.5;
-  g.x0 = Vector::Zero(4);
-  Player pl;
-  pl.agent = 0;
-  pl.cost.add_running(1.0, make_control_cost(0, Matrix::Identity(2, 2)));
-  pl.cost.add_running(10.0, make_speed_tracking(3, 30.0));
-  g.players.push_back(pl);
-  Constraint v;  // v_long >= 12 at knots 1..30: out of reach before knot 24 (v_long <= 0.5 t)
-  v.function = make_state_lower_bound(3, 12.0);
-  v.owner = 0;
-  v.first_knot = 1;
-  v.last_knot = 30;
-  Constraint a;  // a_long <= 1
-  a.function = make_control_upper_bound(1, 1.0);
-  a.owner = 0;
-  a.last_knot = 29;
-  g.constraints = {v, a};
+  const GameProblem g = testing::unreachable_speed();
   for (Index cap : {3, 13}) {
     SolverOptions o;
     o.max_phase1_exclusions = cap;
