@@ -84,7 +84,6 @@ void EpisodeRecorder::replan(double t, const RecedingHorizonSolver::Attempt& att
   // A replan without a solver plan (the previous one kept, or braking) is a fallback; an
   // equilibrium or an accepted feasible plan is not.
   const bool no_plan = plan == PlanSource::Previous || plan == PlanSource::Brake;
-  if (no_plan) ++fallbacks_;
   no_plan_streak_ = no_plan ? no_plan_streak_ + 1 : 0;
   no_plan_longest_streak_ = std::max(no_plan_longest_streak_, no_plan_streak_);
   if (res.stats.time_over_budget > 0) {
@@ -181,9 +180,10 @@ nlohmann::json EpisodeRecorder::metricsJson(const ScenarioConfig& cfg) const {
   metrics["plans_feasible"] = plans(PlanSource::Feasible);
   metrics["plans_previous"] = plans(PlanSource::Previous);
   metrics["plans_brake"] = plans(PlanSource::Brake);
-  // Replans without a solver plan: their share, and the most in a row.
+  // Replans without a solver plan (the fallbacks): their share, and the most in a row.
+  const int fallbacks = plans(PlanSource::Previous) + plans(PlanSource::Brake);
   metrics["no_plan_share"] =
-      numberOrNull(replans_ > 0 ? static_cast<double>(fallbacks_) / replans_ : std::nan(""));
+      numberOrNull(replans_ > 0 ? static_cast<double>(fallbacks) / replans_ : std::nan(""));
   metrics["no_plan_longest_streak"] = no_plan_longest_streak_;
   // With a wall-clock budget (off by default): the replans that overran it, and by how much.
   if (cfg.planner.solver.time_budget_seconds > 0) {
@@ -191,7 +191,7 @@ nlohmann::json EpisodeRecorder::metricsJson(const ScenarioConfig& cfg) const {
     metrics["replan_over_budget_max_ms"] = over_budget_max_s_ * 1e3;
   }
   // fallbacks = plans_previous + plans_brake (kept under their earlier names).
-  metrics["fallbacks"] = fallbacks_;
+  metrics["fallbacks"] = fallbacks;
   metrics["fallbacks_kept_previous"] = plans(PlanSource::Previous);
   metrics["retries"] = retries_;
   metrics["retries_converged"] = retries_converged_;

@@ -93,7 +93,7 @@ class EpisodeRecorder {
   std::ofstream steps_file_, snaps_file_, replans_file_;
   std::unique_ptr<std::ofstream> scenes_;  ///< scenes.jsonl with episode.record_scenes
   csv::Writer steps_, snaps_, replans_csv_;
-  int replans_ = 0, fallbacks_ = 0, warm_starts_ = 0;
+  int replans_ = 0, warm_starts_ = 0;
   std::map<PlanSource, int> plan_counts_;                // replans by the source of the plan taken
   int no_plan_streak_ = 0, no_plan_longest_streak_ = 0;  // replans in a row without a solver plan
   int over_budget_ = 0;                      // replans whose solve ran past planner.time_budget_s
