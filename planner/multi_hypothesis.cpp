@@ -225,6 +225,14 @@ struct GameBuild {
   MultiHypothesisGame& g;
   std::vector<const AgentSpec*> specs;
   std::map<std::string, Index> index_of;
+  std::vector<Index> slacks;  // [agent] slack controls of its agent (empty: none)
+  std::vector<Index> soft;    // constraints that elastic_weight > 0 softens
+
+  // Appends c to the problem; `soft`: one of the rows a start state can violate.
+  void add(Constraint c, bool soft_row) {
+    if (soft_row) soft.push_back(static_cast<Index>(g.problem.constraints.size()));
+    g.problem.constraints.push_back(std::move(c));
+  }
 
   GameProblem& prob() { return g.problem; }
   const AgentSpec& spec(Index a) const { return *specs[static_cast<size_t>(a)]; }
@@ -237,6 +245,8 @@ void checkScene(const MultiHypothesisScene& scene) {
   if (!(scene.collision_distance > 0)) fail("collision_distance must be > 0");
   if (!(scene.collision_recovery_s >= 0) || !std::isfinite(scene.collision_recovery_s))
     fail("collision_recovery_s must be finite and >= 0 (0: off)");
+  if (!(scene.elastic_weight >= 0) || !std::isfinite(scene.elastic_weight))
+    fail("elastic_weight must be finite and >= 0 (0: hard constraints)");
 }
 
 // The agents: the ego (weight 1), then each other agent with its weight in the ego's cost
@@ -273,8 +283,10 @@ void addAgents(GameBuild& b) {
 // the initial guess (a rollout from the guess states, the others' initial states elsewhere).
 void setDynamicsAndStart(GameBuild& b) {
   const Index n = static_cast<Index>(b.specs.size());
-  std::vector<std::shared_ptr<const AgentDynamics>> agents(
-      static_cast<size_t>(n), std::make_shared<DoubleIntegrator>(b.scene.integrator));
+  const auto di = std::make_shared<DoubleIntegrator>(b.scene.integrator);
+  std::vector<std::shared_ptr<const AgentDynamics>> agents(static_cast<size_t>(n), di);
+  for (size_t a = 0; a < b.slacks.size(); ++a)
+    if (b.slacks[a] > 0) agents[a] = std::make_shared<SlackedAgent>(di, b.slacks[a]);
   GameProblem& prob = b.prob();
   prob.dynamics = JointDynamics(agents);
   prob.horizon = b.scene.knots;
@@ -396,7 +408,7 @@ void addCollision(GameBuild& b, Index owner, Index other) {
   if (scene.collision_recovery_s > 0)
     relaxCollisionStart(b, owner, other, circles && scene.collision_hull, c);
   b.g.collisions.push_back({static_cast<Index>(prob.constraints.size()), owner, other});
-  prob.constraints.push_back(c);
+  b.add(std::move(c), true);
 }
 
 // Agent a's collision constraints: with the ego (a replica that avoids_ego), then with each
@@ -443,7 +455,7 @@ void addFollowing(GameBuild& b, Index a) {
         c.knot_offset[static_cast<size_t>(t)] = f.gap - std::min(f.gap, r);
       }
     }
-    prob.constraints.push_back(c);
+    b.add(std::move(c), true);
   }
 }
 
@@ -466,7 +478,7 @@ void addLaneEnd(GameBuild& b, Index a) {
                        s.state[DoubleIntegrator::kVLong] * static_cast<double>(t) * b.scene.dt;
     c.knot_offset[static_cast<size_t>(t)] = le.slope * std::max(0.0, le.s_end - s_t);
   }
-  b.prob().constraints.push_back(c);
+  b.add(std::move(c), true);
 }
 
 // Agent a's terminal lateral equality p_lat(T) = value.
@@ -513,20 +525,20 @@ void addBounds(GameBuild& b, Index a) {
       else
         c.function =
             side == 0 ? make_state_lower_bound(xo + k, v) : make_state_upper_bound(xo + k, v);
-      prob.constraints.push_back(c);
+      b.add(c, !is_control);
     }
   }
 }
 
-}  // namespace
-
 // The game of paper section III-B in steps: the agents and their weights, dynamics and start,
 // players and costs, then each agent's constraints on itself (collisions, following, lane end,
 // terminal lateral, bounds, in this order), the cold-start guess.
-MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
-  checkScene(scene);
+// With `slacks` (per agent), the agents carry that many slack controls; `soft` receives the
+// rows elastic_weight would soften.
+MultiHypothesisGame build(const MultiHypothesisScene& scene, std::vector<Index> slacks,
+                          std::vector<Index>& soft) {
   MultiHypothesisGame g;
-  GameBuild b{scene, g, {}, {}};
+  GameBuild b{scene, g, {}, {}, std::move(slacks), {}};
   addAgents(b);
   setDynamicsAndStart(b);
   addPlayers(b);
@@ -541,6 +553,33 @@ MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
   GameProblem& prob = g.problem;
   if (prob.guess.kind == InitialGuess::Kind::None && scene.follow_guess)
     followingGuess(b.specs, b.index_of, scene, prob);
+  prob.validate();
+  soft = std::move(b.soft);
+  return g;
+}
+
+}  // namespace
+
+// The hard game; with elastic_weight > 0 built again with one slack control per soft row of
+// each agent (the first build counts them), whose rows are then softened (planner::soften).
+MultiHypothesisGame buildGame(const MultiHypothesisScene& scene) {
+  checkScene(scene);
+  std::vector<Index> soft;
+  MultiHypothesisGame hard = build(scene, {}, soft);
+  if (scene.elastic_weight == 0.0) return hard;
+  const GameProblem& hp = hard.problem;
+  std::vector<Index> slacks(static_cast<size_t>(hp.num_players()), 0);
+  for (Index c : soft) ++slacks[static_cast<size_t>(hp.constraints[static_cast<size_t>(c)].owner)];
+  MultiHypothesisGame g = build(scene, slacks, soft);
+  GameProblem& prob = g.problem;
+  std::vector<Index> next(slacks.size(), 0);
+  for (Index c : soft) {
+    const Index owner = prob.constraints[static_cast<size_t>(c)].owner;
+    const Index own = prob.dynamics.agent_control_dim(owner) - slacks[static_cast<size_t>(owner)];
+    g.soft_rows.push_back(
+        {c, prob.dynamics.control_offset(owner) + own + next[static_cast<size_t>(owner)]++});
+  }
+  soften(prob, g.soft_rows, {scene.elastic_weight});
   prob.validate();
   return g;
 }

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "planner/dynamics.hpp"
+#include "planner/elastic.hpp"
 #include "planner/game.hpp"
 
 namespace mhgame::planner {
@@ -131,6 +132,12 @@ struct MultiHypothesisScene {
   /// pairs as the cars move past each other). It covers the circles and the gaps between
   /// them: about 0.1 m more clearance for cars side by side in adjacent lanes.
   bool collision_hull = false;
+  /// Elastic constraints (planner/elastic.hpp): > 0 softens every row a start state can
+  /// violate (collisions, following gaps, lane ends, state bounds such as the road edges) with
+  /// a slack per row and knot, penalised by this weight times its square. Control bounds and
+  /// equalities stay hard; a soft row does not constrain the terminal knot. 0: every
+  /// constraint hard (the paper's scenes).
+  double elastic_weight = 0.0;
   AgentSpec ego;                       ///< agent "ego", always agent 0
   std::vector<OtherAgentSpec> others;  ///< agents 1..N-1 in this order
 };
@@ -148,6 +155,9 @@ struct MultiHypothesisGame {
   std::vector<std::string> agent_names;
   std::vector<double> politeness;  ///< [agent] weight of its running cost in the ego's (ego: 1)
   std::vector<CollisionConstraintInfo> collisions;
+  /// With elastic_weight > 0: the softened rows and their slacks (joint control indices, after
+  /// each agent's own two controls), in constraint order.
+  std::vector<SoftRow> soft_rows;
 };
 
 /// Builds the game of paper section III-B: one player per agent; the ego's running cost plus

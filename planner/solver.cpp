@@ -10,6 +10,7 @@
 #include <limits>
 #include <utility>
 
+#include "planner/elastic.hpp"
 #include "planner/solver_trace.hpp"
 
 namespace mhgame::planner {
@@ -725,9 +726,15 @@ void GameSolver::write_verdict(const GameProblem& p, SolveResult& r) {
   v.dynamics_violation = dyn;
   for (Index c = 0; c < C_; ++c) {
     const Constraint& con = p.constraints[static_cast<size_t>(c)];
+    const auto* soft = dynamic_cast<const ElasticRowFunction*>(con.function.get());
     for (Index t = con.first_knot; t <= con.last(T_); ++t) {
       const auto ts = static_cast<size_t>(t);
-      const double e = con.violation(t, r.xs[ts], t < T_ ? r.us[ts] : uzero_);
+      const auto& u = t < T_ ? r.us[ts] : uzero_;
+      const double e = con.violation(t, r.xs[ts], u);
+      if (soft) {
+        const double g = soft->inner().value(r.xs[ts], u) + con.offset(t);
+        v.soft_violation = std::max(v.soft_violation, std::isfinite(g) ? std::max(0.0, -g) : kInf);
+      }
       if (e > v.max_violation) {
         v.max_violation = e;
         v.worst_constraint = c;

@@ -68,6 +68,10 @@ struct PlanVerdict {
   double dynamics_violation = 0.0;
   // status == Converged: the plan is an equilibrium (every convergence condition holds).
   bool equilibrium = false;
+  // Soft rows (planner/elastic.hpp): the largest violation of a softened row without its
+  // slack, i.e. by how much the plan breaks a row the hard game would hold (0: none, or no
+  // soft rows). Not part of primal_feasible, which measures the game as posed.
+  double soft_violation = 0.0;
 };
 
 struct SolveResult {

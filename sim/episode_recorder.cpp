@@ -43,7 +43,8 @@ EpisodeRecorder::EpisodeRecorder(const std::string& out_dir, bool record_scenes)
   if (!steps_file_ || !snaps_file_ || !replans_file_)
     throw SimError(SimError::Kind::kInput, "cannot write into " + out_);
   replans_csv_.header({"t", "status", "plan", "players", "warm", "outer_iterations", "lq_solves",
-                       "active_constraints", "kkt_residual", "latency_ms", "message"});
+                       "active_constraints", "kkt_residual", "latency_ms", "elastic",
+                       "soft_violation", "message"});
   steps_.header({"t",
                  "s",
                  "d",
@@ -78,6 +79,7 @@ void EpisodeRecorder::replan(double t, const RecedingHorizonSolver::Attempt& att
   if (attempt.warm) ++warm_starts_;
   if (attempt.retried) ++retries_;
   if (attempt.retried && res.status == planner::SolveStatus::Converged) ++retries_converged_;
+  if (attempt.elastic) ++elastic_plans_;
   lq_solves_not_taken_ += attempt.other_lq_solves;
   ++status_counts_[status];
   ++plan_counts_[plan];
@@ -99,6 +101,7 @@ void EpisodeRecorder::replan(double t, const RecedingHorizonSolver::Attempt& att
   replans_csv_.cell(t).cell(status).cell(toString(plan)).cell(players).cell(attempt.warm ? 1 : 0);
   replans_csv_.cell(res.stats.outer_iterations).cell(res.stats.lq_solves);
   replans_csv_.cell(res.stats.active_constraints).cell(res.stats.kkt_residual).cell(latency_ms);
+  replans_csv_.cell(attempt.elastic ? 1 : 0).cell(res.verdict.soft_violation);
   replans_csv_.cell(message).endRow();
 }
 
@@ -195,6 +198,7 @@ nlohmann::json EpisodeRecorder::metricsJson(const ScenarioConfig& cfg) const {
   metrics["fallbacks_kept_previous"] = plans(PlanSource::Previous);
   metrics["retries"] = retries_;
   metrics["retries_converged"] = retries_converged_;
+  metrics["elastic_retries_taken"] = elastic_plans_;
   // With planner.solver_threads 2 this count depends on when each solve stopped the other.
   metrics["lq_solves_not_taken"] = lq_solves_not_taken_;
   metrics["fallbacks_braking"] = plans(PlanSource::Brake);

@@ -4,8 +4,8 @@
 // - steps.csv: one row per SUMO step (the ego's road and world state, its command, the gaps
 //   around it, the plan it follows, the last solver status and the hypotheses);
 // - replans.csv: one row per replan (solver status, plan source (equilibrium, feasible, previous,
-//   brake), players, warm start, iterations, active constraints, KKT residual, latency, the
-//   solver's message);
+//   brake), players, warm start, iterations, active constraints, KKT residual, latency, whether
+//   it is the elastic retry's and its soft rows' largest violation, the solver's message);
 // - snapshots.csv: the cars around the ego at key moments, for the plot;
 // - scenes.jsonl (episode.record_scenes): every replan's planner scene and its shape key;
 // - summary.json: metrics (sim/metrics.hpp) and the counters (plans_* by plan source,
@@ -99,6 +99,7 @@ class EpisodeRecorder {
   int over_budget_ = 0;                      // replans whose solve ran past planner.time_budget_s
   double over_budget_max_s_ = 0.0;           // the most one of them ran past it
   int retries_ = 0, retries_converged_ = 0;  // replans solved again under the retry concept
+  int elastic_plans_ = 0;                    // replans that took the elastic retry's result
   long lq_solves_not_taken_ = 0;  // of solves whose result was not taken (timing-dependent)
   std::map<std::string, int> status_counts_;
   std::vector<double> latency_ms_;

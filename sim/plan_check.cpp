@@ -110,7 +110,10 @@ EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<Hypothesis
                    double s_origin, EgoPlan previous, double t, const VehicleInfo& ego,
                    const std::vector<VehicleInfo>& all, const RoadFrame& frame,
                    const PlannerSection& pc) {
-  if (res.status == planner::SolveStatus::Converged)
+  // An equilibrium of an elastic game that breaks a soft row is not one of the hard game: it
+  // is a least-violation plan, taken only if the check accepts it (planner.elastic_weight).
+  const bool soft_rows_hold = res.verdict.soft_violation <= kSoftRowTolerance;
+  if (res.status == planner::SolveStatus::Converged && soft_rows_hold)
     return egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Equilibrium);
   if (pc.take_feasible_plans && res.verdict.primal_feasible && !res.xs.empty()) {
     EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Feasible);

@@ -1,10 +1,11 @@
 #pragma once
 // Which plan the ego follows after a replan, and the independent check a solver plan that is
 // not an equilibrium must pass first. In order of preference:
-// 1. equilibrium: the solve converged (PlanSource::Equilibrium);
-// 2. feasible: the solve did not converge, but the iterate it returned (its best, least
-//    violation then least KKT residual) satisfies every constraint (verdict.primal_feasible)
-//    and feasiblePlanIsClear accepts it (PlanSource::Feasible);
+// 1. equilibrium: the solve converged and breaks no soft row (PlanSource::Equilibrium);
+// 2. feasible: the solve did not converge, or converged to a plan that breaks soft rows (an
+//    elastic game's least-violation plan, verdict.soft_violation), but the iterate it returned
+//    (its best, least violation then least KKT residual) satisfies every constraint as posed
+//    (verdict.primal_feasible) and feasiblePlanIsClear accepts it (PlanSource::Feasible);
 // 3. previous / brake: the fallback policy (sim/fallback_policy.hpp, fallbackPlan).
 // Pure functions of the solve result, the scene's agents, the cars and the road: no SUMO.
 #include <string>
@@ -18,6 +19,10 @@
 #include "sim/scene.hpp"
 
 namespace mhgame::sim {
+
+/// A soft row broken by less than this (m, or m/s for a speed bound) counts as holding: the
+/// quadratic penalty breaks a binding row by its multiplier over twice the weight.
+inline constexpr double kSoftRowTolerance = 0.01;
 
 /// The ego's plan in a solve result: agent 0's block of xs and us (the game's p_long is
 /// measured from `s_origin`), knots every `dt` from `t0`.

@@ -201,7 +201,9 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
     solver_.reset();
     second_solver_.reset();
   }
-  if (converged(a.result)) {
+  const bool usable = converged(a.result) || a.result.verdict.primal_feasible;
+  if (protocol_.elastic_weight > 0 && !usable && !a.threw) elasticRetry(scene, a);
+  if (converged(a.result) && !a.elastic) {
     last_ = a.result;
     last_key_ = key;
     last_by_retry_ = a.retry_first != taken_second;
@@ -210,6 +212,40 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
     last_by_retry_ = false;
   }
   return a;
+}
+
+void RecedingHorizonSolver::elasticRetry(const planner::MultiHypothesisScene& scene, Attempt& a) {
+  planner::MultiHypothesisScene soft = scene;
+  soft.elastic_weight = protocol_.elastic_weight;
+  try {
+    const auto game = planner::buildGame(soft);
+    const planner::GameProblem& p = game.problem;
+    for (int attempt = 0; attempt < 2; ++attempt) {
+      try {
+        if (!elastic_solver_)
+          elastic_solver_ = std::make_unique<planner::GameSolver>(p, protocol_.first);
+        elastic_solver_->set_options(protocol_.first);
+        planner::SolveResult r = elastic_solver_->solve(p);
+        if (!converged(r) && !r.verdict.primal_feasible) {  // the hard result stands
+          a.result.message += std::string("; elastic retry not taken: ") +
+                              planner::to_string(r.status) + " without a feasible plan";
+          return;
+        }
+        addStats(r.stats, a.result.stats);
+        r.message = "elastic retry after " + std::string(planner::to_string(a.result.status)) +
+                    (r.message.empty() ? "" : ": " + r.message);
+        a.result = std::move(r);
+        a.elastic = true;
+        return;
+      } catch (const planner::InvalidProblem&) {
+        if (attempt > 0) throw;
+        elastic_solver_.reset();  // another shape than the cached solver's: build it again
+      }
+    }
+  } catch (const std::exception& ex) {
+    elastic_solver_.reset();  // the hard result stands; say why the retry did not
+    a.result.message += std::string("; elastic retry failed: ") + ex.what();
+  }
 }
 
 }  // namespace mhgame::sim

@@ -18,6 +18,13 @@
 // apart (Attempt::other_lq_solves).
 // With `sticky`, a replan warm-started from a result that needed the second options is solved
 // under them first (and under the first options second).
+//
+// With `elastic_weight` > 0, a replan whose solves give neither an equilibrium nor a plan that
+// satisfies every constraint is solved once more, cold, under the first options, as the elastic
+// game of the same scene (planner/elastic.hpp: the rows a start state can violate softened with
+// that weight), and takes that result when it converged or is primal feasible. (Elastic mode as
+// in SNOPT: entered only where the hard rows fail.) Its result is never a warm start: its shape
+// differs.
 #include <condition_variable>
 #include <exception>
 #include <functional>
@@ -41,7 +48,8 @@ struct ReplanProtocol {
   planner::Index shift = 1;                     ///< stages a warm start is shifted by
   bool sticky = false;
   RetryChoice choice = RetryChoice::kOnFailure;
-  int threads = 1;  ///< 1 or 2
+  int threads = 1;              ///< 1 or 2
+  double elastic_weight = 0.0;  ///< > 0: the elastic retry (see the file comment)
 };
 
 /// One background thread that runs one task at a time (the second solve of a replan).
@@ -87,12 +95,18 @@ class RecedingHorizonSolver {
     /// them: always under kFewestLqSolves, and under kOnFailure the second solve that two
     /// threads started and the first's convergence stopped. Depends on timing with two threads.
     planner::Index other_lq_solves = 0;
+    /// `result` is the elastic retry's (its stats count the hard solves too).
+    bool elastic = false;
   };
   /// Solves the scene's game. On Converged the result is kept for the next warm start.
   Attempt solve(const planner::MultiHypothesisScene& scene, const std::string& key);
 
  private:
+  // The elastic retry of a replan whose hard solves gave no usable plan (see the file comment).
+  void elasticRetry(const planner::MultiHypothesisScene& scene, Attempt& a);
+
   ReplanProtocol protocol_;
+  std::unique_ptr<planner::GameSolver> elastic_solver_;
   std::unique_ptr<planner::GameSolver> solver_, second_solver_;
   std::string solver_key_;
   std::unique_ptr<SolveWorker> worker_;

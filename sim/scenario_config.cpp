@@ -133,6 +133,7 @@ void describe(V& v, PlannerSection& c) {
   v("lane_end_funnel_s", c.lane_end_funnel_s, Above<double>{0.0, 100.0});
   v("safety_margin", c.safety_margin, Range<double>{0.0, 10.0});
   v("collision_recovery_s", c.collision_recovery_s, Range<double>{0.0, 100.0});
+  v("elastic_weight", c.elastic_weight, Range<double>{0.0, 1e9});
   v("follow_guess", c.follow_guess);
   v("collision_hull", c.collision_hull);
   v("circles_per_car", c.circles_per_car, Range<int>{1, 8});

@@ -186,6 +186,13 @@ struct PlannerSection {
   /// s over which a collision constraint violated at the start (circles overlapping, e.g. a
   /// car alongside while the ego straddles a lane line) must recover; 0: required at once
   double collision_recovery_s = 2.0;
+  /// Elastic retry (docs/closed-loop.md, "Elastic retry"): > 0 solves a replan whose solves
+  /// give neither an equilibrium nor a plan satisfying every constraint once more with the rows
+  /// a start state can violate (collisions, following gaps, lane ends, road edges) softened,
+  /// penalised by this weight times the squared violation (per m^2 and knot), for the plan of
+  /// least violation; 0: no retry. Onramp seed 10 at prior 0.99 and lanedrop seed 4: every
+  /// replan the hard rows made Infeasible got an elastic plan (docs/closed-loop.md).
+  double elastic_weight = 1e4;
   int circles_per_car = 2;    ///< at least this many circles per vehicle
   double circle_slack = 0.6;  ///< and enough that radius <= (1 + slack) * width / 2
   bool keep_right = false;    ///< return to a free right lane after passing
@@ -230,6 +237,7 @@ inline ReplanProtocol replanProtocol(const PlannerSection& p) {
   r.sticky = p.retry_sticky;
   r.choice = p.retry_choice;
   r.threads = p.solver_threads;
+  r.elastic_weight = p.elastic_weight;
   return r;
 }
 

@@ -143,6 +143,9 @@ json sceneToJson(const MultiHypothesisScene& s) {
   j["collision_recovery_s"] = s.collision_recovery_s;
   j["follow_guess"] = s.follow_guess;
   j["collision_hull"] = s.collision_hull;
+  if (s.elastic_weight > 0) {  // absent: hard rows (and scenes recorded before it existed)
+    j["elastic_weight"] = s.elastic_weight;
+  }
   j["ego"] = agentToJson(s.ego);
   j["others"] = json::array();
   for (const auto& o : s.others) {
@@ -182,6 +185,13 @@ MultiHypothesisScene sceneFromJson(const json& j) {
     s.follow_guess = get<bool>(j, "follow_guess", "scene");
   if (j.contains("collision_hull"))  // likewise
     s.collision_hull = get<bool>(j, "collision_hull", "scene");
+  if (j.contains("elastic_weight")) {
+    s.elastic_weight = get<double>(j, "elastic_weight", "scene");
+    if (!(s.elastic_weight >= 0.0 && std::isfinite(s.elastic_weight)))
+      throw std::runtime_error(
+          "scene JSON: scene.elastic_weight: expected a finite weight >= 0 (0: hard rows), got " +
+          std::to_string(s.elastic_weight));
+  }
   s.ego = agentFromJson(j.at("ego"), "scene.ego");
   const json& others = j.at("others");
   for (size_t k = 0; k < others.size(); ++k) {

@@ -264,7 +264,7 @@ TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
   ASSERT_TRUE(std::getline(csv, line));
   EXPECT_EQ(line,
             "t,status,plan,players,warm,outer_iterations,lq_solves,active_constraints,"
-            "kkt_residual,latency_ms,message");
+            "kkt_residual,latency_ms,elastic,soft_violation,message");
   std::map<std::string, int> statuses;
   std::map<std::string, int> by_players, plans;
   int rows = 0, fallbacks = 0, with_replicas = 0;
@@ -397,8 +397,10 @@ TEST(ClosedLoop, CarBesideTheEgoWithAMergeHypothesisConvergesUnderConstraintPres
 // is planner.retry_choice=on_failure (the second solve only when the first fails); the
 // default, fewest_lq_solves, is checked at the end.
 TEST(ClosedLoop, AFailedSolveRetriedUnderTheOtherConceptConvergesAndCountsBothSolves) {
+  // (Without the elastic retry, which would take over from the capped solves.)
   const std::string rule =
-      " --set planner.primal_dual_adds=all --set planner.retry_choice=on_failure";
+      " --set planner.primal_dual_adds=all --set planner.retry_choice=on_failure"
+      " --set planner.elastic_weight=0";
   const std::string first =
       rule + " --set planner.max_lq_solves=400 --set planner.retry_max_lq_solves=0";
   const auto plain = solveMergeBesideEgo(first + " --set planner.retry_stage_equilibrium=none");
@@ -573,17 +575,39 @@ TEST(ClosedLoop, LaneDropIsLeftBeforeTheLaneEnds) {
 // once stopped the ego slid off the road sideways. Now it stops behind the leader and drives on.
 // The lane choice's gap behind is set back to the fixed 10 m of before 2026-12-19: with the
 // new follower's Krauss gap (the default) the ego no longer gets into the failing solves here.
+// Without the elastic retry, which gives these replans a plan (the next test).
+const char* kLanedrop4Failing =
+    "--seed 4 --set episode.duration_s=26 --set planner.lane_change_rear_headway_s=0 --set "
+    "planner.lane_change_rear_standstill_m=0 --set planner.lane_change_rear_decel_mps2=20";
 TEST(ClosedLoop, BrakingFallbackStopsBehindALeaderBrakingForALaneDrop) {
-  const EpisodeRun r = runConfig(
-      std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/lanedrop.yaml", "lanedrop-4",
-      "--seed 4 --set episode.duration_s=26 --set planner.lane_change_rear_headway_s=0 --set "
-      "planner.lane_change_rear_standstill_m=0 --set planner.lane_change_rear_decel_mps2=20");
+  const EpisodeRun r =
+      runConfig(std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/lanedrop.yaml", "lanedrop-4",
+                std::string(kLanedrop4Failing) + " --set planner.elastic_weight=0");
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_EQ(r.summary["end_reason"], "completed");
   EXPECT_EQ(metric(r, "collisions"), 0);
   EXPECT_GT(metric(r, "fallbacks_braking"), 0) << "the case no longer exercises the fallback";
   for (size_t i = 1; i < r.steps.size(); ++i)
     EXPECT_GT(r.col(i, "d"), -9.0) << "off the road at t = " << r.col(i, "t");
+}
+
+// The same case with the elastic retry (the default): the replans whose hard solves fail get
+// the elastic game's plan, and none brakes in the fallback; the episode ends as before.
+TEST(ClosedLoop, TheElasticRetryGivesTheFailingLaneDropReplansAPlan) {
+  const EpisodeRun r = runConfig(std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/lanedrop.yaml",
+                                 "lanedrop-4-elastic", kLanedrop4Failing);
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_EQ(r.summary["end_reason"], "completed");
+  EXPECT_EQ(metric(r, "collisions"), 0);
+  EXPECT_GT(metric(r, "elastic_retries_taken"), 0);
+  EXPECT_EQ(metric(r, "fallbacks_braking"), 0);
+  std::stringstream csv(readFile(r.dir + "/replans.csv"));
+  std::string line;
+  std::getline(csv, line);
+  int elastic_rows = 0;
+  while (std::getline(csv, line))
+    if (line.find("elastic retry after") != std::string::npos) ++elastic_rows;
+  EXPECT_EQ(elastic_rows, static_cast<int>(metric(r, "elastic_retries_taken")));
 }
 
 TEST(ClosedLoop, ForcedOverlapIsDetectedByOurCheck) {

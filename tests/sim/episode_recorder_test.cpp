@@ -94,10 +94,10 @@ TEST(EpisodeRecorder, WritesTheHeadersAndOneRowPerStepReplanAndSnapshotCar) {
   ASSERT_EQ(replans.size(), 2u);
   EXPECT_EQ(replans[0],
             "t,status,plan,players,warm,outer_iterations,lq_solves,active_constraints,"
-            "kkt_residual,latency_ms,message");
+            "kkt_residual,latency_ms,elastic,soft_violation,message");
   // The message's commas, quotes and line breaks become ';'.
   EXPECT_EQ(replans[1],
-            "12.5,MaxIterations,previous,3,1,7,31,4,0.0015,2.25,cap hit; ;outer;;again");
+            "12.5,MaxIterations,previous,3,1,7,31,4,0.0015,2.25,0,0,cap hit; ;outer;;again");
   const auto snaps = lines(tmp.path() + "/snapshots.csv");
   ASSERT_EQ(snaps.size(), 3u);  // the ego and the car within 80 m along and 12 m across
   EXPECT_EQ(snaps[0], "t,why,id,s,d,length,width,is_ego");
