@@ -62,9 +62,10 @@ struct RunArgs {
 
 // What a run writes into its folder. A folder used before keeps none of an earlier run's
 // outputs: a run killed early must not leave the old summary.json beside the new config.yaml.
-const char* const kRunOutputs[] = {"config.yaml",   "summary.json", "steps.csv", "replans.csv",
-                                   "snapshots.csv", "scenes.jsonl", "fcd.xml",   "collisions.xml",
-                                   "sumo.log",      "plot.png",     "plot.log"};
+const char* const kRunOutputs[] = {"config.yaml",  "summary.json",  "steps.csv",
+                                   "replans.csv",  "snapshots.csv", "collisions.csv",
+                                   "scenes.jsonl", "fcd.xml",       "collisions.xml",
+                                   "sumo.log",     "plot.png",      "plot.log"};
 
 void prepareOutputFolder(const std::string& out) {
   namespace fs = std::filesystem;

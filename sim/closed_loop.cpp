@@ -302,18 +302,25 @@ void Episode::detectCollisions(const std::vector<VehicleInfo>& all) {
   // Ours: oriented rectangles, every step, de-duplicated by pair while they overlap.
   std::set<std::pair<std::string, std::string>> now;
   for (const auto& id : overlappingVehicles(ego_, all)) now.insert({kEgoId, id});
+  // The other car's state, for the collision's class (null if it is gone).
+  auto find = [&](const std::string& id) -> const VehicleInfo* {
+    const auto it = std::find_if(all.begin(), all.end(), [&](const auto& v) { return v.id == id; });
+    return it == all.end() ? nullptr : &*it;
+  };
+  const double t = session_->time();
   for (const auto& pr : now) {
     if (!ours_active_.count(pr)) {
-      recorder_->collision(true, pr.second);
-      spdlog::warn("t={:.1f} s: collision (own check) between ego and {}", session_->time(),
-                   pr.second);
+      const CollisionClass c = recorder_->collision(t, true, ego_, pr.second, find(pr.second));
+      spdlog::warn("t={:.1f} s: collision (own check) between ego and {} ({})", t, pr.second,
+                   toString(c));
     }
   }
   ours_active_ = now;
   // SUMO's list, de-duplicated; only those involving the ego count for the ego's metrics.
   for (const auto& c : sumo_dedup_.update(session_->collisionsLastStep())) {
     if (c.collider != kEgoId && c.victim != kEgoId) continue;
-    recorder_->collision(false, c.collider == kEgoId ? c.victim : c.collider);
+    const std::string& other = c.collider == kEgoId ? c.victim : c.collider;
+    recorder_->collision(t, false, ego_, other, find(other));
   }
 }
 

@@ -1,4 +1,5 @@
-// Oriented-rectangle overlap (separating axes), rectangle distance, circle covers.
+// Oriented-rectangle overlap (separating axes), rectangle distance, circle covers, collision
+// classes.
 #include "sim/collision.hpp"
 
 #include <algorithm>
@@ -26,7 +27,38 @@ double pointSegmentDistance(Vec2 p, Vec2 a, Vec2 b) {
   return norm(p - (a + t * ab));
 }
 
+// How long ago, under a constant relative velocity, two intervals began to overlap: `depth` of
+// overlap now (>= 0), `closing` the rate at which their centres approach. Never (infinity)
+// when they do not approach.
+double timeSinceOverlap(double depth, double closing) {
+  return closing > 0.0 ? depth / closing : std::numeric_limits<double>::infinity();
+}
+
+double sign(double x) {
+  return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0);
+}
+
 }  // namespace
+
+std::string toString(CollisionClass c) {
+  return c == CollisionClass::RearEnded ? "rear_ended" : "ego_at_fault";
+}
+
+CollisionClass classifyCollision(const RoadBody& ego, const RoadBody& other,
+                                 const CollisionClassRule& rule) {
+  const double ds = other.s - ego.s, dd = other.d - ego.d;
+  const double depth_s = std::max(0.0, 0.5 * (ego.length + other.length) - std::abs(ds));
+  const double depth_d = std::max(0.0, 0.5 * (ego.width + other.width) - std::abs(dd));
+  // The rate at which |ds| (|dd|) shrinks.
+  const double closing_s = -sign(ds) * (other.vs - ego.vs);
+  const double closing_d = -sign(dd) * (other.vd - ego.vd);
+  const bool from_behind = ds < 0.0 && closing_s > 0.0;
+  const bool in_lane_before =
+      timeSinceOverlap(depth_s, closing_s) < timeSinceOverlap(depth_d, closing_d);
+  const bool ego_moves_into_it = sign(dd) * ego.vd > rule.lateralSpeedTol;
+  return from_behind && in_lane_before && !ego_moves_into_it ? CollisionClass::RearEnded
+                                                             : CollisionClass::EgoAtFault;
+}
 
 std::array<Vec2, 4> OrientedBox::corners() const {
   const Vec2 c{pose.x, pose.y};

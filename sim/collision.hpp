@@ -1,8 +1,10 @@
 #pragma once
 // Collision geometry: oriented rectangles (exact overlap test by separating axes, distance
-// between rectangles) and covers of a rectangle by circles for the planner's constraints.
-// No SUMO dependency. Poses are the rectangle's centre and heading (see sim/geometry.hpp).
+// between rectangles), covers of a rectangle by circles for the planner's constraints, and the
+// class of a collision of the ego (hit from behind in its lane, or at fault). No SUMO dependency.
+// Poses are the rectangle's centre and heading (see sim/geometry.hpp).
 #include <array>
+#include <string>
 #include <vector>
 
 #include "sim/geometry.hpp"
@@ -52,5 +54,40 @@ struct Circle {
 
 /// The cover's circles in world coordinates for a box pose.
 std::vector<Circle> placeCover(const CircleCover& cover, const Pose& pose);
+
+/// A vehicle's body in road coordinates (sim/road_frame.hpp): the centre (s along the road, d to
+/// the left), its velocity (v_s, v_d), its length along the road and its width across it.
+struct RoadBody {
+  double s = 0.0, d = 0.0, vs = 0.0, vd = 0.0;
+  double length = 4.5, width = 1.8;
+};
+
+/// Who a collision of the ego is on. `RearEnded`: the ego was hit from behind by a car in its
+/// own lane. `EgoAtFault`: anything else (the ego rear-ending its leader, the ego moving
+/// sideways into a car alongside or in front of a car behind; also a car moving sideways into
+/// the ego, and a contact without geometry: the class is conservative for the ego).
+enum class CollisionClass { RearEnded, EgoAtFault };
+/// "rear_ended" or "ego_at_fault" (the names of collisions.csv and summary.json).
+std::string toString(CollisionClass c);
+
+struct CollisionClassRule {
+  /// m/s: the ego moving sideways towards the other car faster than this moves into its space.
+  double lateralSpeedTol = 0.2;
+};
+
+/// The class of a contact between the ego and `other`, from their bodies at the first step the
+/// contact is seen. Along each road axis (s, d) the bodies' intervals overlap by a depth (0 if
+/// they do not, as with boxes that touch only through their headings); under the present
+/// relative velocity that overlap began depth / closing rate ago (never, when the axis is not
+/// closing: the bodies overlapped along it throughout). `RearEnded` needs all of:
+/// - the other car behind the ego (its centre at a smaller s) and closing on it (faster along s);
+/// - the bodies overlapping sideways before the contact: the overlap along d began before the
+///   overlap along s (the other car came from behind in the ego's lane, not from the side);
+/// - the ego not moving sideways into it: its v_d towards the other's d at most
+///   `rule.lateralSpeedTol`.
+/// How hard the ego brakes does not matter: a car that runs into a braking ego from behind
+/// rear-ended it. Everything else is `EgoAtFault`.
+CollisionClass classifyCollision(const RoadBody& ego, const RoadBody& other,
+                                 const CollisionClassRule& rule = {});
 
 }  // namespace mhgame::sim

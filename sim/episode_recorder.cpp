@@ -33,14 +33,16 @@ EpisodeRecorder::EpisodeRecorder(const std::string& out_dir, bool record_scenes)
       steps_file_(out_dir + "/steps.csv"),
       snaps_file_(out_dir + "/snapshots.csv"),
       replans_file_(out_dir + "/replans.csv"),
+      collisions_file_(out_dir + "/collisions.csv"),
       steps_(steps_file_),
       snaps_(snaps_file_),
-      replans_csv_(replans_file_) {
+      replans_csv_(replans_file_),
+      collisions_csv_(collisions_file_) {
   if (record_scenes) {
     scenes_ = std::make_unique<std::ofstream>(out_ + "/scenes.jsonl");
     if (!*scenes_) throw SimError(SimError::Kind::kInput, "cannot write into " + out_);
   }
-  if (!steps_file_ || !snaps_file_ || !replans_file_)
+  if (!steps_file_ || !snaps_file_ || !replans_file_ || !collisions_file_)
     throw SimError(SimError::Kind::kInput, "cannot write into " + out_);
   replans_csv_.header({"t", "status", "plan", "players", "warm", "outer_iterations", "lq_solves",
                        "active_constraints", "kkt_residual", "latency_ms", "message"});
@@ -69,6 +71,8 @@ EpisodeRecorder::EpisodeRecorder(const std::string& out_dir, bool record_scenes)
                  "solver_status",
                  "hypotheses"});
   snaps_.header({"t", "why", "id", "s", "d", "length", "width", "is_ego"});
+  collisions_csv_.header({"t", "source", "other", "class", "ds", "dd", "ego_v_s", "ego_v_d",
+                          "other_v_s", "other_v_d"});
 }
 
 void EpisodeRecorder::replan(double t, const RecedingHorizonSolver::Attempt& attempt,
@@ -136,12 +140,42 @@ void EpisodeRecorder::snapshot(double t, const std::string& why, const VehicleIn
     if (std::abs(v.road.s - ego.road.s) < 80 && std::abs(v.road.d - ego.road.d) < 12) row(v, 0);
 }
 
-void EpisodeRecorder::collision(bool ours, const std::string& other) {
+CollisionClass EpisodeRecorder::collision(double t, bool ours, const VehicleInfo& ego,
+                                          const std::string& other_id, const VehicleInfo* other) {
   if (ours)
     ++collisions_ours_;
   else
     ++collisions_sumo_;
-  if (collided_with_.insert(other).second) ++collisions_;
+  auto body = [](const VehicleInfo& v) {
+    return RoadBody{v.road.s, v.road.d, v.road.vs, v.road.vd, v.length, v.width};
+  };
+  const CollisionClass now =
+      other ? classifyCollision(body(ego), body(*other)) : CollisionClass::EgoAtFault;
+  const auto [it, first] = collided_with_.emplace(other_id, now);
+  if (first) ++collisions_;
+  // Numbers the record does not have (no geometry) are empty cells.
+  auto number = [&](bool known, double v) {
+    if (known && std::isfinite(v))
+      collisions_csv_.cell(v);
+    else
+      collisions_csv_.cell("");
+  };
+  number(true, t);
+  collisions_csv_.cell(ours ? "ours" : "sumo").cell(other_id).cell(toString(it->second));
+  number(other, other ? other->road.s - ego.road.s : 0.0);
+  number(other, other ? other->road.d - ego.road.d : 0.0);
+  number(true, ego.road.vs);
+  number(true, ego.road.vd);
+  number(other, other ? other->road.vs : 0.0);
+  number(other, other ? other->road.vd : 0.0);
+  collisions_csv_.endRow();
+  return it->second;
+}
+
+void EpisodeRecorder::collision(bool ours, const std::string& other) {
+  VehicleInfo unknown;
+  unknown.road = {std::nan(""), std::nan(""), std::nan(""), std::nan("")};
+  collision(std::nan(""), ours, unknown, other, nullptr);
 }
 
 std::string EpisodeRecorder::close() {
@@ -157,6 +191,7 @@ std::string EpisodeRecorder::close() {
   closeOne(steps_file_, "steps.csv");
   closeOne(snaps_file_, "snapshots.csv");
   closeOne(replans_file_, "replans.csv");
+  closeOne(collisions_file_, "collisions.csv");
   if (scenes_) closeOne(*scenes_, "scenes.jsonl");
   return failed;
 }
@@ -170,6 +205,11 @@ nlohmann::json EpisodeRecorder::metricsJson(const ScenarioConfig& cfg) const {
   metrics["collisions"] = collisions_;
   metrics["collisions_ours"] = collisions_ours_;
   metrics["collisions_sumo"] = collisions_sumo_;
+  // The cars collided with by the class of the contact (sim/collision.hpp classifyCollision).
+  int rear_ended = 0;
+  for (const auto& [id, c] : collided_with_) rear_ended += c == CollisionClass::RearEnded ? 1 : 0;
+  metrics["collisions_rear_ended"] = rear_ended;
+  metrics["collisions_ego_at_fault"] = collisions_ - rear_ended;
   metrics["replans"] = replans_;
   // Where each replan's plan came from (sim/plan_check.hpp); they add up to the replans.
   auto plans = [&](PlanSource p) {

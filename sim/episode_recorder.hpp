@@ -7,10 +7,14 @@
 //   brake), players, warm start, iterations, active constraints, KKT residual, latency, the
 //   solver's message);
 // - snapshots.csv: the cars around the ego at key moments, for the plot;
+// - collisions.csv: one row per collision record of the ego (our check's and SUMO's), with the
+//   class of the contact with that car (sim/collision.hpp classifyCollision: rear_ended or
+//   ego_at_fault, fixed at the car's first record) and the road-frame geometry it came from;
 // - scenes.jsonl (episode.record_scenes): every replan's planner scene and its shape key;
 // - summary.json: metrics (sim/metrics.hpp) and the counters (plans_* by plan source,
 //   no_plan_share and no_plan_longest_streak over the replans without a solver plan; fallbacks =
-//   plans_previous + plans_brake), end reason, seed, effective config, versions.
+//   plans_previous + plans_brake; collisions_rear_ended and collisions_ego_at_fault, the cars
+//   collided with by class), end reason, seed, effective config, versions.
 // Numbers in the CSVs have 9 significant digits; the optional gaps of steps.csv are written as
 // std::to_string (6 decimals) and left empty when there is none.
 #include <array>
@@ -24,6 +28,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/csv.hpp"
+#include "sim/collision.hpp"
 #include "sim/ego_plan.hpp"
 #include "sim/geometry.hpp"
 #include "sim/hypotheses.hpp"
@@ -72,8 +77,14 @@ class EpisodeRecorder {
   /// Rows of snapshots.csv: the ego, then every car within 80 m along and 12 m across.
   void snapshot(double t, const std::string& why, const VehicleInfo& ego,
                 const std::vector<VehicleInfo>& all);
-  /// A new collision of the ego with `other`, found by our own check or SUMO's list; `other`
-  /// counts once towards collisions() however often it collides.
+  /// A new collision of the ego with `other`, found by our own check or SUMO's list at time `t`;
+  /// `other` counts once towards collisions() however often it collides. The contact is
+  /// classified from the two bodies in the road frame (classifyCollision) at the car's first
+  /// record, which fixes its class; without the other car's state (`other` null: SUMO named a
+  /// car that is gone) it is ego_at_fault. Writes a row of collisions.csv and returns the class.
+  CollisionClass collision(double t, bool ours, const VehicleInfo& ego, const std::string& other_id,
+                           const VehicleInfo* other);
+  /// The same without geometry or time (ego_at_fault at a first record).
   void collision(bool ours, const std::string& other);
   /// Cars the ego has collided with.
   int collisions() const { return collisions_; }
@@ -90,9 +101,9 @@ class EpisodeRecorder {
   nlohmann::json metricsJson(const ScenarioConfig& cfg) const;
 
   std::string out_;
-  std::ofstream steps_file_, snaps_file_, replans_file_;
+  std::ofstream steps_file_, snaps_file_, replans_file_, collisions_file_;
   std::unique_ptr<std::ofstream> scenes_;  ///< scenes.jsonl with episode.record_scenes
-  csv::Writer steps_, snaps_, replans_csv_;
+  csv::Writer steps_, snaps_, replans_csv_, collisions_csv_;
   int replans_ = 0, warm_starts_ = 0;
   std::map<PlanSource, int> plan_counts_;                // replans by the source of the plan taken
   int no_plan_streak_ = 0, no_plan_longest_streak_ = 0;  // replans in a row without a solver plan
@@ -105,7 +116,7 @@ class EpisodeRecorder {
   std::map<int, std::vector<double>> latency_by_players_;  // players (ego + replicas) -> ms
   std::vector<StepRecord> records_;
   int collisions_ours_ = 0, collisions_sumo_ = 0, collisions_ = 0;
-  std::set<std::string> collided_with_;
+  std::map<std::string, CollisionClass> collided_with_;  // the cars collided with, by class
 };
 
 }  // namespace mhgame::sim

@@ -1,10 +1,16 @@
-// Oriented-rectangle overlap, rectangle distance and circle covers, without SUMO.
+// Oriented-rectangle overlap, rectangle distance, circle covers and the class of a collision,
+// without SUMO.
 #include "sim/collision.hpp"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <random>
+
+#include "sim/closed_loop.hpp"
+#include "sim/episode_recorder.hpp"
+#include "tests/app/run_binary.hpp"
 
 namespace mhgame::sim {
 namespace {
@@ -123,6 +129,137 @@ TEST(CircleCover, DisjointCoversImplyDisjointBoxes) {
     }
   }
   EXPECT_GT(disjointCovers, 1000);  // the check above was exercised
+}
+
+// Collision classes on constructed road-frame geometry: the ego at s = 100 m on the lane centre
+// d = 0, cars of 4.5 x 1.8 m. Each case is placed at the first step of contact, as the closed
+// loop sees it after a 0.1 s step: the overlap is what the relative motion made in that step.
+RoadBody body(double s, double d, double vs, double vd) {
+  return {s, d, vs, vd, 4.5, 1.8};
+}
+
+TEST(CollisionClass, ACarClosingFromBehindInTheLaneRearEndsTheEgo) {
+  const RoadBody ego = body(100, 0, 25, 0);
+  // 3 m/s faster, 0.2 m into the ego's rear after the step, 0.3 m to the side in the same lane.
+  const RoadBody follower = body(100 - 4.5 + 0.2, 0.3, 28, 0);
+  EXPECT_EQ(classifyCollision(ego, follower), CollisionClass::RearEnded);
+  // The same contact seen from the follower's side: it is the follower that ran into the ego.
+  EXPECT_EQ(classifyCollision(follower, ego), CollisionClass::EgoAtFault);
+}
+
+TEST(CollisionClass, AnEgoHitFromBehindWhileBrakingHardIsStillRearEnded) {
+  // The ego braked from 25 to 15 m/s; the car behind did not brake and closes at 10 m/s.
+  const RoadBody ego = body(100, 0, 15, 0);
+  const RoadBody follower = body(100 - 4.5 + 0.9, -0.2, 25, 0);
+  EXPECT_EQ(classifyCollision(ego, follower), CollisionClass::RearEnded);
+  // Braking to a standstill changes nothing.
+  EXPECT_EQ(classifyCollision(body(100, 0, 0, 0), follower), CollisionClass::RearEnded);
+}
+
+TEST(CollisionClass, TheEgoChangingLaneIntoACarAlongsideIsAtFault) {
+  // The ego moves left at 1 m/s; the car in the left lane is 1 m behind it, alongside, slightly
+  // faster. Their sides overlap by 0.1 m after the step (centres 1.7 m apart).
+  const RoadBody ego = body(100, 1.8, 25, 1.0);
+  const RoadBody alongside = body(99, 3.5, 26, 0);
+  EXPECT_EQ(classifyCollision(ego, alongside), CollisionClass::EgoAtFault);
+  // The same car a metre further back, its front 0.1 m into the ego's rear corner as the ego
+  // moves over: the sides met last, so it is the lane change, not a rear-end.
+  EXPECT_EQ(classifyCollision(ego, body(100 - 4.4, 3.5, 26, 0)), CollisionClass::EgoAtFault);
+}
+
+TEST(CollisionClass, TheEgoRearEndingItsLeaderIsAtFault) {
+  const RoadBody ego = body(100, 0, 25, 0);
+  const RoadBody leader = body(100 + 4.5 - 0.3, 0.1, 20, 0);
+  EXPECT_EQ(classifyCollision(ego, leader), CollisionClass::EgoAtFault);
+}
+
+TEST(CollisionClass, TheEgoCuttingInFrontOfACarIsAtFaultWhileItStillMovesSideways) {
+  // The ego moves right at 0.8 m/s into the lane of a car 3 m/s faster behind it; their sides
+  // already overlap by 0.6 m when the car's front reaches the ego's rear.
+  const RoadBody follower = body(100 - 4.5 + 0.3, -1.2, 28, 0);
+  EXPECT_EQ(classifyCollision(body(100, 0, 25, -0.8), follower), CollisionClass::EgoAtFault);
+  // Moving sideways away from it, or no faster than the tolerance towards it, the ego is hit
+  // from behind.
+  EXPECT_EQ(classifyCollision(body(100, 0, 25, 0.8), follower), CollisionClass::RearEnded);
+  EXPECT_EQ(classifyCollision(body(100, 0, 25, -0.15), follower), CollisionClass::RearEnded);
+  CollisionClassRule strict;
+  strict.lateralSpeedTol = 0.1;
+  EXPECT_EQ(classifyCollision(body(100, 0, 25, -0.15), follower, strict),
+            CollisionClass::EgoAtFault);
+}
+
+TEST(CollisionClass, ACarMovingSidewaysIntoTheEgoCountsAgainstTheEgo) {
+  // A car from the left lane, half a length behind, cuts into the ego's side at 1.5 m/s: not a
+  // rear-end in the ego's lane, so the conservative class.
+  const RoadBody ego = body(100, 0, 25, 0);
+  const RoadBody cutting = body(100 - 2.0, 1.7, 26, -1.5);
+  EXPECT_EQ(classifyCollision(ego, cutting), CollisionClass::EgoAtFault);
+}
+
+TEST(CollisionClass, MirroredAndShiftedCasesKeepTheirClass) {
+  // The classes do not depend on where along the road the contact is, nor on the side (d -> -d).
+  const std::vector<std::pair<RoadBody, RoadBody>> cases{
+      {body(100, 0, 25, 0), body(95.8, 0.3, 28, 0)},       // rear-ended
+      {body(100, 1.8, 25, 1.0), body(99, 3.5, 26, 0)},     // lane change into a car alongside
+      {body(100, 0, 25, 0), body(104.2, 0.1, 20, 0)},      // into the leader
+      {body(100, 0, 25, -0.8), body(95.8, -1.2, 28, 0)}};  // cut-in while moving sideways
+  for (const auto& [ego, other] : cases) {
+    const CollisionClass c = classifyCollision(ego, other);
+    auto mirror = [](RoadBody b) {
+      b.d = -b.d;
+      b.vd = -b.vd;
+      return b;
+    };
+    auto shift = [](RoadBody b) {
+      b.s += 1234.5;
+      b.d += 3.5;
+      return b;
+    };
+    EXPECT_EQ(classifyCollision(mirror(ego), mirror(other)), c);
+    EXPECT_EQ(classifyCollision(shift(ego), shift(other)), c);
+  }
+  EXPECT_EQ(toString(CollisionClass::RearEnded), "rear_ended");
+  EXPECT_EQ(toString(CollisionClass::EgoAtFault), "ego_at_fault");
+}
+
+// The recorder keeps each car's class from its first record, counts the classes in the summary
+// and writes every record to collisions.csv.
+TEST(CollisionClass, TheRecorderCountsTheCarsCollidedWithByClass) {
+  mhgame::testing::ScopedTempDir tmp("recorder-collision-classes");
+  auto car = [](const std::string& id, double s, double d, double vs) {
+    VehicleInfo v;
+    v.id = id;
+    v.road = {s, d, vs, 0.0};
+    return v;
+  };
+  const VehicleInfo ego = car("ego", 100, 0, 20);
+  const VehicleInfo behind = car("behind", 95.75, 0.25, 24), ahead = car("ahead", 104.5, 0, 18);
+  {
+    EpisodeRecorder rec(tmp.path(), false);
+    EXPECT_EQ(rec.collision(50.5, true, ego, "behind", &behind), CollisionClass::RearEnded);
+    // SUMO's record of the same car one step later, without its state: still the first class.
+    EXPECT_EQ(rec.collision(50.6, false, ego, "behind", nullptr), CollisionClass::RearEnded);
+    EXPECT_EQ(rec.collision(51.0, true, ego, "ahead", &ahead), CollisionClass::EgoAtFault);
+    EXPECT_EQ(rec.collision(51.1, false, ego, "gone", nullptr), CollisionClass::EgoAtFault);
+    EXPECT_EQ(rec.collisions(), 3);
+    EXPECT_EQ(rec.close(), "");
+    EpisodeResult r;
+    r.end_reason = "collision";
+    rec.writeSummary(r, ScenarioConfig{}, 1, 40.0);
+    const auto& m = r.summary["metrics"];
+    EXPECT_EQ(m["collisions"], 3);
+    EXPECT_EQ(m["collisions_rear_ended"], 1);
+    EXPECT_EQ(m["collisions_ego_at_fault"], 2);
+  }
+  std::ifstream f(tmp.path() + "/collisions.csv");
+  std::vector<std::string> rows;
+  for (std::string l; std::getline(f, l);) rows.push_back(l);
+  ASSERT_EQ(rows.size(), 5u);
+  EXPECT_EQ(rows[0], "t,source,other,class,ds,dd,ego_v_s,ego_v_d,other_v_s,other_v_d");
+  EXPECT_EQ(rows[1], "50.5,ours,behind,rear_ended,-4.25,0.25,20,0,24,0");
+  EXPECT_EQ(rows[2], "50.6,sumo,behind,rear_ended,,,20,0,,");
+  EXPECT_EQ(rows[3], "51,ours,ahead,ego_at_fault,4.5,0,20,0,18,0");
+  EXPECT_EQ(rows[4], "51.1,sumo,gone,ego_at_fault,,,20,0,,");
 }
 
 }  // namespace
