@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -82,7 +83,9 @@ template <class V>
 void describe(V& v, SweepFile& f) {
   SweepSpec& s = *f.s;
   v("name", s.name);
-  v("base", s.base, config::NoCheck{}, config::Need::kRequired);
+  v("base", s.base);
+  ScenarioMap scenarios{&s.scenarios};
+  v.section("scenarios", scenarios);
   GridMap grid{&s.grid};
   v.section("grid", grid);
   // Each point's keys were read from the document beforehand; copy them into the fresh element.
@@ -142,9 +145,67 @@ std::string safeName(const std::string& s) {
   return out;
 }
 
+// The names of `scenarios:` are data: collected before describe() claims them.
+void collectScenarioNames(const config::Document& doc, SweepSpec& s) {
+  const YAML::Node scenarios = findNode(doc.root(), "scenarios");
+  if (scenarios.IsDefined() && scenarios.IsMap()) {
+    for (const auto& kv : scenarios) s.scenarios.push_back({kv.first.as<std::string>(), "", ""});
+  }
+}
+
+// `base:` or `scenarios:` (exactly one), resolved against the sweep file's folder; every file
+// must exist. Sets s.base_path (the first scenario's with `scenarios:`).
+void resolveScenarios(const config::Document& doc, const fs::path& file, SweepSpec& s) {
+  auto failAt = [&](const std::string& key_path, const std::string& msg) {
+    throw config::ConfigError(doc.locate(findNode(doc.root(), key_path), key_path), key_path, msg);
+  };
+  auto resolve = [&](const std::string& written) {
+    const fs::path p(written);
+    return (p.is_absolute() ? p : (file.parent_path() / p)).lexically_normal().string();
+  };
+  const bool has_map = findNode(doc.root(), "scenarios").IsDefined();
+  if (!s.base.empty() && has_map)
+    failAt("scenarios",
+           "give either `base:` (one scenario) or `scenarios:` (name: file, several), not both");
+  if (s.base.empty() && !has_map)
+    failAt("base",
+           "missing required key: give `base:` (the scenario file) or `scenarios:` "
+           "(name: file, one or more)");
+  if (!s.base.empty()) {
+    s.base_path = resolve(s.base);
+    if (!fs::is_regular_file(s.base_path))
+      failAt("base", "the base scenario '" + s.base_path + "' does not exist");
+    return;
+  }
+  if (s.scenarios.empty())
+    failAt("scenarios", "the map of scenarios is empty: give name: file entries");
+  for (auto& e : s.scenarios) {
+    const std::string key = "scenarios." + e.name;
+    const bool safe = !e.name.empty() && std::all_of(e.name.begin(), e.name.end(), [](char c) {
+      return std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '-' || c == '.';
+    });
+    if (!safe)
+      failAt(key, "the scenario name '" + e.name +
+                      "' must be letters, digits, '_', '-' or '.' (it names run folders)");
+    e.path = resolve(e.file);
+    if (!fs::is_regular_file(e.path))
+      failAt(key, "the scenario '" + e.name + "' file '" + e.path + "' does not exist");
+  }
+  s.base_path = s.scenarios.front().path;
+}
+
+// The scenario files the runs start from: `base`, or each of `scenarios`.
+std::vector<std::string> basePaths(const SweepSpec& s) {
+  if (s.scenarios.empty()) return {s.base_path};
+  std::vector<std::string> out;
+  for (const auto& e : s.scenarios) out.push_back(e.path);
+  return out;
+}
+
 SweepSpec parseDocument(const config::Document& doc, const std::string& origin,
                         const KeyCheck& check) {
   SweepSpec s;
+  collectScenarioNames(doc, s);
   // The grid's and points' keys are data: collect them first so describe() can claim them.
   const YAML::Node grid = findNode(doc.root(), "grid");
   if (grid.IsDefined() && grid.IsMap()) {
@@ -172,11 +233,7 @@ SweepSpec parseDocument(const config::Document& doc, const std::string& origin,
     if (c == '/' || c == '\\' || c == '\0' || c == '\n')
       failAt("name", "the sweep name must not contain '/', '\\' or control characters");
   }
-  fs::path base(s.base);
-  s.base_path =
-      (base.is_absolute() ? base : (file.parent_path() / base)).lexically_normal().string();
-  if (!fs::is_regular_file(s.base_path))
-    failAt("base", "the base scenario '" + s.base_path + "' does not exist");
+  resolveScenarios(doc, file, s);
 
   // The parameter space must not be empty.
   if (s.grid.empty() && s.points.empty()) {
@@ -209,6 +266,10 @@ SweepSpec parseDocument(const config::Document& doc, const std::string& origin,
     }
   }
   for (const auto& k : keys) {
+    if (k == kScenarioParam && !s.scenarios.empty())
+      throw config::ConfigError(s.key_locations.at(k), k,
+                                "`scenario` names the run's scenario in a sweep with `scenarios:`; "
+                                "it cannot also be a grid or point key");
     if (k == "planner.variant")
       throw config::ConfigError(locateKey(doc, "grid", k), "grid." + k,
                                 "planner.variant is swept with `variants:`, not in the grid");
@@ -239,11 +300,11 @@ SweepSpec parseDocument(const config::Document& doc, const std::string& origin,
     if (s.set[i].find('=') == std::string::npos || s.set[i][0] == '=')
       failAt("set[" + std::to_string(i) + "]", "expected key.path=value");
   }
-  // Grid keys against the base scenario (a dry parse), before any run starts.
+  // Grid keys against every base scenario (a dry parse), before any run starts.
   if (check) {
     std::vector<std::string> all(keys.begin(), keys.end());
     try {
-      check(s.base_path, all);
+      for (const auto& path : basePaths(s)) check(path, all);
     } catch (const config::ConfigError& e) {
       // Re-locate the error at the grid key in the sweep file when we can.
       for (const auto& k : all) {
@@ -337,40 +398,18 @@ std::vector<ParamSet> parameterSets(const SweepSpec& spec) {
 }
 }  // namespace
 
-void checkRunConfigs(const SweepSpec& spec, const RunConfigCheck& check) {
-  for (const auto& params : parameterSets(spec)) {
-    for (const auto& variant : spec.variants) {
-      std::vector<std::string> overrides = spec.set;
-      for (const auto& [k, v] : params) overrides.push_back(k + "=" + v);
-      overrides.push_back("planner.variant=" + variant);
-      try {
-        check(spec.base_path, overrides);
-      } catch (const config::ConfigError& e) {
-        for (const auto& [k, v] : params) {
-          const std::string& kp = e.keyPath();
-          if (kp == k || kp.rfind(k + ".", 0) == 0 || k.rfind(kp + ".", 0) == 0) {
-            const auto loc = spec.key_locations.find(k);
-            throw config::ConfigError(loc != spec.key_locations.end() ? loc->second : spec.file, k,
-                                      "invalid for the base scenario " + spec.base_path +
-                                          " (with " + k + "=" + v + "): " + e.what());
-          }
-        }
-        throw config::ConfigError(
-            spec.file, e.keyPath(),
-            "the base scenario " + spec.base_path + " rejects a run's overrides: " + e.what());
-      }
-    }
-  }
-}
+namespace {
 
-std::vector<RunSpec> expandRuns(const SweepSpec& spec) {
-  const std::string base_text = readText(spec.base_path);
-  const std::vector<ParamSet> sets = parameterSets(spec);
+// The runs of one base scenario (`name` empty without `scenarios:`), appended to `runs`.
+void expandScenario(const SweepSpec& spec, const std::string& name, const std::string& base_path,
+                    std::vector<RunSpec>& runs, std::set<std::string>& keys) {
+  const std::string base_text = readText(base_path);
   const std::int64_t count =
       spec.seeds.count ? *spec.seeds.count : (*spec.seeds.last - spec.seeds.first + 1);
-  std::vector<RunSpec> runs;
-  std::set<std::string> keys;
-  for (const auto& params : sets) {
+  for (const auto& grid_params : parameterSets(spec)) {
+    ParamSet params;
+    if (!name.empty()) params.emplace_back(kScenarioParam, name);
+    params.insert(params.end(), grid_params.begin(), grid_params.end());
     for (const auto& variant : spec.variants) {
       for (std::int64_t i = 0; i < count; ++i) {
         RunSpec r;
@@ -378,6 +417,7 @@ std::vector<RunSpec> expandRuns(const SweepSpec& spec) {
         r.variant = variant;
         r.seed = spec.seeds.first + i;
         r.params = params;
+        r.base_path = base_path;
         r.run_key = "variant=" + variant + ";seed=" + std::to_string(r.seed);
         std::string dir = variant;
         for (const auto& [k, v] : params) {
@@ -388,7 +428,7 @@ std::vector<RunSpec> expandRuns(const SweepSpec& spec) {
         r.dir_name = safeName(dir);
         if (r.dir_name.size() > 200) r.dir_name = r.dir_name.substr(0, 180) + "-" + fnv1aHex(dir);
         r.overrides = spec.set;
-        for (const auto& [k, v] : params) r.overrides.push_back(k + "=" + v);
+        for (const auto& [k, v] : grid_params) r.overrides.push_back(k + "=" + v);
         r.overrides.push_back("planner.variant=" + variant);
         std::string hashed = base_text;
         hashed += '\0';
@@ -405,6 +445,52 @@ std::vector<RunSpec> expandRuns(const SweepSpec& spec) {
         runs.push_back(std::move(r));
       }
     }
+  }
+}
+
+// One parameter set and variant of one base scenario through `check`; an error naming a
+// parameter is located at its key in the sweep file.
+void checkOneRun(const SweepSpec& spec, const std::string& base_path, const ParamSet& params,
+                 const std::string& variant, const RunConfigCheck& check) {
+  std::vector<std::string> overrides = spec.set;
+  for (const auto& [k, v] : params) overrides.push_back(k + "=" + v);
+  overrides.push_back("planner.variant=" + variant);
+  try {
+    check(base_path, overrides);
+  } catch (const config::ConfigError& e) {
+    for (const auto& [k, v] : params) {
+      const std::string& kp = e.keyPath();
+      if (kp == k || kp.rfind(k + ".", 0) == 0 || k.rfind(kp + ".", 0) == 0) {
+        const auto loc = spec.key_locations.find(k);
+        throw config::ConfigError(loc != spec.key_locations.end() ? loc->second : spec.file, k,
+                                  "invalid for the base scenario " + base_path + " (with " + k +
+                                      "=" + v + "): " + e.what());
+      }
+    }
+    throw config::ConfigError(
+        spec.file, e.keyPath(),
+        "the base scenario " + base_path + " rejects a run's overrides: " + e.what());
+  }
+}
+
+}  // namespace
+
+void checkRunConfigs(const SweepSpec& spec, const RunConfigCheck& check) {
+  for (const auto& base_path : basePaths(spec)) {
+    for (const auto& params : parameterSets(spec)) {
+      for (const auto& variant : spec.variants)
+        checkOneRun(spec, base_path, params, variant, check);
+    }
+  }
+}
+
+std::vector<RunSpec> expandRuns(const SweepSpec& spec) {
+  std::vector<RunSpec> runs;
+  std::set<std::string> keys;
+  if (spec.scenarios.empty()) {
+    expandScenario(spec, "", spec.base_path, runs, keys);
+  } else {
+    for (const auto& e : spec.scenarios) expandScenario(spec, e.name, e.path, runs, keys);
   }
   return runs;
 }
@@ -432,7 +518,7 @@ std::vector<std::string> workerArgv(const SweepSpec& spec, const RunSpec& run,
   }
   argv.push_back("run");
   argv.insert(argv.end(), spec.run_args.begin(), spec.run_args.end());
-  argv.push_back(spec.base_path);
+  argv.push_back(run.base_path.empty() ? spec.base_path : run.base_path);
   argv.push_back("--seed");
   argv.push_back(std::to_string(run.seed));
   for (const auto& o : run.overrides) {

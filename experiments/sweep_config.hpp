@@ -6,6 +6,9 @@
 //
 //   name: politeness-smoke            # the sweep id (default: the file's stem)
 //   base: ../sumo/highway.yaml        # relative to the sweep file
+//   scenarios:                        # or several base scenarios by name (not with base:):
+//     highway: ../sumo/highway.yaml   #   every parameter set runs on each, the run's parameter
+//     onramp: ../sumo/onramp.yaml     #   `scenario` (first) names it
 //   grid:                             # cartesian product over config keys
 //     hypotheses.lane_change_prior: [0.1, 0.9]
 //   points:                           # or explicit parameter sets (combined with the grid)
@@ -37,6 +40,16 @@ struct GridAxis {
   std::string key;
   std::vector<std::string> values;
 };
+/// One named base scenario of `scenarios:`.
+struct ScenarioEntry {
+  std::string name;
+  std::string file;  ///< as written
+  std::string path;  ///< absolute (filled by loadSweep)
+};
+/// The parameter naming a run's scenario in a sweep with `scenarios:` (run keys, results.sqlite
+/// column p_scenario, `mhgame report --by scenario`).
+inline const char* const kScenarioParam = "scenario";
+
 /// One explicit parameter set.
 struct GridPoint {
   std::vector<std::pair<std::string, std::string>> values;
@@ -57,7 +70,8 @@ struct SlurmOptions {
 
 struct SweepSpec {
   std::string name;
-  std::string base;  ///< as written
+  std::string base;                      ///< as written; empty with `scenarios`
+  std::vector<ScenarioEntry> scenarios;  ///< several bases by name, in the file's order
   std::vector<GridAxis> grid;
   std::vector<GridPoint> points;
   SeedRange seeds;
@@ -69,8 +83,8 @@ struct SweepSpec {
   SlurmOptions slurm;
 
   // Filled by loadSweep (not part of the file).
-  std::string file;                                  ///< absolute path of the sweep file
-  std::string base_path;                             ///< absolute path of the base scenario
+  std::string file;       ///< absolute path of the sweep file
+  std::string base_path;  ///< absolute path of the base scenario (the first of `scenarios`)
   std::map<std::string, std::string> key_locations;  ///< grid/point key -> "file:line:col"
   std::vector<std::string> run_args;                 ///< extra worker arguments after `run`
 };
@@ -98,6 +112,14 @@ template <class V>
 void describe(V& v, GridMap& g) {
   for (auto& axis : *g.axes) v(axis.key.c_str(), axis.values, config::Need::kRequired);
 }
+/// The scenarios map: its names are read from the document first (see loadSweep).
+struct ScenarioMap {
+  std::vector<ScenarioEntry>* entries;
+};
+template <class V>
+void describe(V& v, ScenarioMap& m) {
+  for (auto& e : *m.entries) v(e.name.c_str(), e.file, config::NoCheck{}, config::Need::kRequired);
+}
 template <class V>
 void describe(V& v, GridPoint& p) {
   for (auto& [key, value] : p.values)
@@ -109,7 +131,9 @@ struct RunSpec {
   std::size_t index = 0;  ///< position in the sweep's deterministic order
   std::string variant;
   std::int64_t seed = 0;
-  std::vector<std::pair<std::string, std::string>> params;  ///< grid/point values, key order
+  /// grid/point values, key order; first `scenario` with `scenarios:`
+  std::vector<std::pair<std::string, std::string>> params;
+  std::string base_path;    ///< the scenario file this run starts from (absolute)
   std::string run_key;      ///< unique within the sweep: "variant=game;seed=3;key=value"
   std::string dir_name;     ///< file-system-safe name of its output folder
   std::string config_hash;  ///< hash of the base file's text and every override
@@ -128,13 +152,15 @@ void checkKeysInBase(const std::string& base_path, const std::vector<std::string
 /// planner.variant); throws config::ConfigError for an unknown key or a bad value.
 using RunConfigCheck =
     std::function<void(const std::string& base_path, const std::vector<std::string>& overrides)>;
-/// Calls `check` for every parameter set and variant (not per seed) before any run; an error is
-/// re-thrown located at the grid key in the sweep file when it names one.
+/// Calls `check` for every scenario, parameter set and variant (not per seed) before any run; an
+/// error is re-thrown located at the grid key in the sweep file when it names one.
 void checkRunConfigs(const SweepSpec& spec, const RunConfigCheck& check);
 
 /// Loads and validates a sweep file (with `--set` overrides of the sweep file itself). Every
 /// problem is a config::ConfigError naming file:line:col: unknown keys, empty grid, empty seed
-/// range, unknown variant, grid keys unknown to the base scenario (through `check`).
+/// range, unknown variant, grid keys unknown to the base scenario (through `check`, for each of
+/// `scenarios`), both or neither of `base` and `scenarios`, a scenario file that does not
+/// exist, a scenario name that is not [A-Za-z0-9_.-]+, a grid key named `scenario`.
 SweepSpec loadSweep(const std::string& path, const std::vector<std::string>& overrides = {},
                     const KeyCheck& check = checkKeysInBase);
 /// The same from YAML text; `origin` is the file name used in messages and to resolve `base`.
@@ -142,7 +168,7 @@ SweepSpec parseSweep(const std::string& text, const std::string& origin,
                      const std::vector<std::string>& overrides = {},
                      const KeyCheck& check = checkKeysInBase);
 
-/// Every run of the sweep, in a deterministic order: parameter set, then variant, then seed.
+/// Every run of the sweep, in a deterministic order: scenario, parameter set, variant, seed.
 /// Throws std::runtime_error if the base file cannot be read (for the config hash).
 std::vector<RunSpec> expandRuns(const SweepSpec& spec);
 

@@ -15,7 +15,8 @@ namespace {
 
 // The sweep files under configs/sweeps.
 constexpr const char* kShippedSweeps[] = {"politeness-smoke.yaml", "politeness.yaml",
-                                          "politeness-onramp.yaml"};
+                                          "politeness-onramp.yaml", "robustness.yaml",
+                                          "robustness-smoke.yaml"};
 
 TEST(SweepConfig, ShippedSweepsPassTheRunnersDryParse) {
   // Every parameter set and variant of the shipped sweeps is a valid `mhgame run` config.

@@ -181,9 +181,105 @@ TEST(SweepConfig, WorkerCommandLine) {
   EXPECT_EQ(argv[3], "run");
 }
 
+// `scenarios:` instead of `base:`: every parameter set runs on each named scenario.
+const char* kTwoScenarios =
+    "name: t\n"
+    "scenarios:\n"
+    "  straight: sweep_base.yaml\n"
+    "  curved: sweep_base_b.yaml\n"
+    "grid:\n"
+    "  hypotheses.lane_change_prior: [0.01, 0.99]\n"
+    "seeds: {first: 1, count: 2}\n"
+    "set: [sim.duration_s=30]\n";
+
+TEST(SweepConfig, ScenariosRunEveryParameterSetOnEachBase) {
+  const SweepSpec s = parse(kTwoScenarios);
+  ASSERT_EQ(s.scenarios.size(), 2u);
+  EXPECT_EQ(s.scenarios[1].name, "curved");
+  EXPECT_EQ(s.scenarios[1].path, kData + "/sweep_base_b.yaml");
+  const auto runs = expandRuns(s);
+  ASSERT_EQ(runs.size(), 2u * 2u * 1u * 2u);
+  // Scenario first, then the grid, variant and seed; the scenario is the first parameter.
+  EXPECT_EQ(runs[0].run_key,
+            "variant=game;seed=1;scenario=straight;hypotheses.lane_change_prior=0.01");
+  EXPECT_EQ(runs[4].run_key,
+            "variant=game;seed=1;scenario=curved;hypotheses.lane_change_prior=0.01");
+  EXPECT_EQ(runs[7].params, (std::vector<std::pair<std::string, std::string>>{
+                                {"scenario", "curved"}, {"hypotheses.lane_change_prior", "0.99"}}));
+  EXPECT_EQ(runs[0].base_path, kData + "/sweep_base.yaml");
+  EXPECT_EQ(runs[4].base_path, kData + "/sweep_base_b.yaml");
+  // The scenario is not a config override of the worker; it picks the file the worker runs.
+  EXPECT_EQ(runs[4].overrides,
+            (std::vector<std::string>{"sim.duration_s=30", "hypotheses.lane_change_prior=0.01",
+                                      "planner.variant=game"}));
+  const auto argv = workerArgv(s, runs[4], "/out/r4", "/bin/mhgame");
+  EXPECT_EQ(argv[2], kData + "/sweep_base_b.yaml");
+  EXPECT_NE(runs[0].dir_name.find("scenario=straight"), std::string::npos) << runs[0].dir_name;
+  // The same overrides and seed on another file are another config.
+  EXPECT_EQ(runs[0].overrides, runs[4].overrides);
+  EXPECT_NE(runs[0].config_hash, runs[4].config_hash);
+  std::set<std::string> keys, dirs;
+  for (const auto& r : runs) {
+    keys.insert(r.run_key);
+    dirs.insert(r.dir_name);
+  }
+  EXPECT_EQ(keys.size(), runs.size());
+  EXPECT_EQ(dirs.size(), runs.size());
+}
+
+TEST(SweepConfig, ScenariosAreEachCheckedBeforeAnyRun) {
+  std::vector<std::string> key_checked, run_checked;
+  const SweepSpec s = parseSweep(kTwoScenarios, origin(), {},
+                                 [&](const std::string& base, const std::vector<std::string>&) {
+                                   key_checked.push_back(base);
+                                 });
+  EXPECT_EQ(key_checked,
+            (std::vector<std::string>{kData + "/sweep_base.yaml", kData + "/sweep_base_b.yaml"}));
+  checkRunConfigs(s, [&](const std::string& base, const std::vector<std::string>&) {
+    run_checked.push_back(base);
+  });
+  EXPECT_EQ(run_checked.size(), 2u * 2u);  // scenarios x parameter sets x variants
+  EXPECT_EQ(run_checked.back(), kData + "/sweep_base_b.yaml");
+  // A rejection names the scenario file it came from.
+  try {
+    checkRunConfigs(s, [](const std::string& base, const std::vector<std::string>&) {
+      if (base.find("_b.yaml") != std::string::npos)
+        throw config::ConfigError("x", "hypotheses.lane_change_prior", "out of range");
+    });
+    FAIL() << "no error";
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("sweep_base_b.yaml (with hypotheses.lane_change_prior="),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(SweepConfig, BadScenariosAreErrorsThatNameTheKey) {
+  const std::string rest = "grid: {planner.politeness: [1]}\nseeds: {count: 1}\n";
+  std::string e = errorOf("base: sweep_base.yaml\nscenarios: {a: sweep_base.yaml}\n" + rest);
+  EXPECT_NE(e.find("not both"), std::string::npos) << e;
+  EXPECT_NE(e.find("inline_sweep.yaml:2:"), std::string::npos) << e;
+  e = errorOf(rest);
+  EXPECT_NE(e.find("missing required key"), std::string::npos) << e;
+  EXPECT_NE(e.find("scenarios:"), std::string::npos) << e;
+  e = errorOf("scenarios: {}\n" + rest);
+  EXPECT_NE(e.find("empty"), std::string::npos) << e;
+  e = errorOf("scenarios:\n  a: sweep_base.yaml\n  b: nothing-here.yaml\n" + rest);
+  EXPECT_NE(e.find("inline_sweep.yaml:3:"), std::string::npos) << e;
+  EXPECT_NE(e.find("scenarios.b"), std::string::npos) << e;
+  EXPECT_NE(e.find("does not exist"), std::string::npos) << e;
+  e = errorOf("scenarios:\n  \"a/b\": sweep_base.yaml\n" + rest);
+  EXPECT_NE(e.find("letters, digits"), std::string::npos) << e;
+  e = errorOf("scenarios: {a: sweep_base.yaml}\ngrid: {scenario: [x]}\nseeds: {count: 1}\n");
+  EXPECT_NE(e.find("cannot also be a grid or point key"), std::string::npos) << e;
+  e = errorOf("scenarios: {a: sweep_base.yaml, b: sweep_base.yaml, a: sweep_base_b.yaml}\n" + rest);
+  EXPECT_NE(e.find("duplicate key"), std::string::npos) << e;
+}
+
 // The sweep files under configs/sweeps.
 constexpr const char* kShippedSweeps[] = {"politeness-smoke.yaml", "politeness.yaml",
-                                          "politeness-onramp.yaml"};
+                                          "politeness-onramp.yaml", "robustness.yaml",
+                                          "robustness-smoke.yaml"};
 
 TEST(SweepConfig, ShippedSweepsParseStructurally) {
   // configs/sweeps/*.yaml against the runner contract; the grid key is checked by the real
@@ -208,6 +304,14 @@ TEST(SweepConfig, ShippedSweepsParseStructurally) {
     }
     if (std::string(name) == "politeness-onramp.yaml") {
       EXPECT_EQ(expandRuns(s).size(), 3u * 20u * 2u);
+    }
+    if (std::string(name) == "robustness.yaml") {
+      // Issue #35's targets: 4 networks x 3 priors x 40 seeds, the game planner.
+      const auto runs = expandRuns(s);
+      EXPECT_EQ(runs.size(), 4u * 3u * 40u);
+      std::set<std::string> networks;
+      for (const auto& r : runs) networks.insert(r.params.at(0).second);
+      EXPECT_EQ(networks, (std::set<std::string>{"highway", "onramp", "lanedrop", "curved"}));
     }
   }
 }
