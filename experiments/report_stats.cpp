@@ -75,18 +75,34 @@ std::vector<double> values(const std::vector<const RunRecord*>& runs, const std:
   return out;
 }
 
-// The key pairing runs across variants: the seed and every parameter except `by`.
+// The keys of a --by value: one key, or several separated by commas.
+std::vector<std::string> byKeys(const std::string& by) {
+  std::vector<std::string> keys;
+  std::stringstream ss(by);
+  for (std::string k; std::getline(ss, k, ',');) keys.push_back(k);
+  return keys;
+}
+
+// The key pairing runs across variants: the seed and every parameter except those of `by`.
 std::string pairKey(const RunRecord& r, const std::string& by) {
+  const std::vector<std::string> keys = byKeys(by);
   std::string k = std::to_string(r.seed);
   for (const auto& [key, v] : r.params)
-    if (key != by) k += ";" + key + "=" + v;
+    if (std::find(keys.begin(), keys.end(), key) == keys.end()) k += ";" + key + "=" + v;
   return k;
 }
 
+// The run's value of the --by key(s), "v1 / v2" for several.
 std::string paramValue(const RunRecord& r, const std::string& by) {
   if (by.empty()) return "";
-  const std::string* v = r.param(by);
-  return v ? *v : "";
+  std::string out;
+  bool first = true;
+  for (const auto& key : byKeys(by)) {
+    const std::string* v = r.param(key);
+    out += (first ? "" : " / ") + (v ? *v : std::string());
+    first = false;
+  }
+  return out;
 }
 
 struct MetricDef {
@@ -226,11 +242,13 @@ void chooseByAndBaseline(const RunAxes& ax, const ReportOptions& opts, Report& r
   const auto& keys = ax.keys;
   const auto& variants = ax.variants;
   rep.by = opts.by.empty() ? (keys.empty() ? "" : keys.front()) : opts.by;
-  if (!rep.by.empty() && std::find(keys.begin(), keys.end(), rep.by) == keys.end()) {
+  for (const auto& k : rep.by.empty() ? std::vector<std::string>{} : byKeys(rep.by)) {
+    if (std::find(keys.begin(), keys.end(), k) != keys.end()) continue;
     std::string list;
-    for (const auto& k : keys) list += (list.empty() ? "" : ", ") + k;
-    throw std::runtime_error("--by " + rep.by + ": no run has this parameter (parameters: " +
-                             (list.empty() ? "none" : list) + ")");
+    for (const auto& key : keys) list += (list.empty() ? "" : ", ") + key;
+    throw std::runtime_error("--by " + rep.by + ": no run has the parameter '" + k +
+                             "' (parameters: " + (list.empty() ? "none" : list) +
+                             "; several keys are separated by commas)");
   }
   rep.baseline = opts.baseline;
   if (!rep.baseline.empty() &&
@@ -264,6 +282,42 @@ std::vector<std::string> parameterValues(const std::vector<RunRecord>& runs,
   return pvalues;
 }
 
+// The largest value of a metric over the runs; NaN if none has it.
+double largest(const std::vector<const RunRecord*>& runs, const std::string& metric) {
+  const std::vector<double> v = values(runs, metric);
+  return v.empty() ? kNaN : *std::max_element(v.begin(), v.end());
+}
+
+// The sum of a metric over the runs that have it; NaN if none has it.
+double total(const std::vector<const RunRecord*>& runs, const std::string& metric) {
+  const std::vector<double> v = values(runs, metric);
+  double sum = 0;
+  for (double x : v) sum += x;
+  return v.empty() ? kNaN : sum;
+}
+
+// The plan sources, the replans without a solver plan, the collisions by class and the worst
+// latencies of a group's finished runs.
+void addPlanStats(const std::vector<const RunRecord*>& fin, GroupStats& g) {
+  g.replans = g.plans_previous = g.plans_brake = g.no_plan = 0;
+  for (const auto* r : fin) {
+    g.replans += r->metric("replans").value_or(0);
+    const auto previous = r->metric("plans_previous"), brake = r->metric("plans_brake");
+    g.plans_previous += previous.value_or(0);
+    g.plans_brake += brake.value_or(0);
+    g.no_plan += previous || brake ? previous.value_or(0) + brake.value_or(0)
+                                   : r->metric("fallbacks").value_or(0);
+  }
+  g.no_plan_share = g.replans > 0 ? g.no_plan / g.replans : kNaN;
+  g.no_plan_longest_streak = largest(fin, "no_plan_longest_streak");
+  g.collisions_rear_ended = total(fin, "collisions_rear_ended");
+  g.collisions_ego_at_fault = total(fin, "collisions_ego_at_fault");
+  g.latency_p95_worst_ms = largest(fin, "replan_latency_p95_ms");
+  g.latency_max_ms = largest(fin, "replan_latency_max_ms");
+  g.latency_8_players_p95_worst_ms = largest(fin, "replan_latency_by_players_8_p95_ms");
+  g.latency_8_players_max_ms = largest(fin, "replan_latency_by_players_8_max_ms");
+}
+
 // The statistics of one group from its runs (`all`) and its finished runs (`fin`).
 GroupStats groupStats(const std::string& pv, const std::string& variant,
                       const std::vector<const RunRecord*>& all,
@@ -288,6 +342,7 @@ GroupStats groupStats(const std::string& pv, const std::string& variant,
   g.fallback_rate = replans > 0 ? fallbacks / replans : kNaN;
   g.latency_p50_ms = quantile(values(fin, "replan_latency_p50_ms"), 0.5);
   g.latency_p95_ms = quantile(values(fin, "replan_latency_p95_ms"), 0.5);
+  addPlanStats(fin, g);
   return g;
 }
 
@@ -383,6 +438,39 @@ Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts
   return rep;
 }
 
+namespace {
+
+// A count that may be unknown (NaN: no run had the metric).
+std::string fmtCount(double x) {
+  return std::isfinite(x) ? fmtFixed(x, 0) : "n/a";
+}
+
+// The report's table of plan sources, collisions by class and worst latencies.
+void planTable(const Report& rep, const std::string& by, std::ostringstream& md) {
+  md << "\n## Plans, collisions by class, replan latency\n\n";
+  md << "| " << by
+     << " | variant | replans | no plan % | previous | brake | longest no-plan streak | "
+        "collisions rear-ended | collisions ego at fault | replan p95 (ms, median of runs) | "
+        "replan p95 (ms, worst run) | replan max (ms) | 8 players p95 (ms, worst run) | "
+        "8 players max (ms) |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& g : rep.groups) {
+    md << "| " << g.param_value << " | " << g.variant << " | " << fmtCount(g.replans) << " | "
+       << fmtFixed(100.0 * g.no_plan_share, 2) << " | " << fmtCount(g.plans_previous) << " | "
+       << fmtCount(g.plans_brake) << " | " << fmtCount(g.no_plan_longest_streak) << " | "
+       << fmtCount(g.collisions_rear_ended) << " | " << fmtCount(g.collisions_ego_at_fault) << " | "
+       << fmt(g.latency_p95_ms) << " | " << fmt(g.latency_p95_worst_ms) << " | "
+       << fmt(g.latency_max_ms) << " | " << fmt(g.latency_8_players_p95_worst_ms) << " | "
+       << fmt(g.latency_8_players_max_ms) << " |\n";
+  }
+  md << "\nNo plan: replans without a solver plan (the previous plan kept, or braking), pooled "
+        "over the runs' replans. Collisions by class: the cars collided with, `rear_ended` (hit "
+        "from behind in the ego's lane) or `ego_at_fault` (everything else). 8 players: the "
+        "replans with the ego and 7 replicas; n/a if none had 8.\n";
+}
+
+}  // namespace
+
 std::string reportMarkdown(const Report& rep, const std::string& db_path,
                            const std::vector<std::string>& figures) {
   std::ostringstream md;
@@ -414,6 +502,7 @@ std::string reportMarkdown(const Report& rep, const std::string& db_path,
        << fmt(g.min_gap.median) << " | " << fmt(g.min_gap.p5) << " | " << fmt(g.min_gap.mean)
        << " [" << fmt(g.min_gap.mean_ci.lo) << ", " << fmt(g.min_gap.mean_ci.hi) << "] |\n";
   }
+  planTable(rep, by, md);
   auto ci = [](const MetricSummary& m) {
     return fmt(m.mean) + " [" + fmt(m.mean_ci.lo) + ", " + fmt(m.mean_ci.hi) + "]";
   };
@@ -462,7 +551,10 @@ std::string reportCsv(const Report& rep) {
     out << "," << n << "_n," << n << "_mean," << n << "_median," << n << "_p5," << n << "_p95," << n
         << "_ci_lo," << n << "_ci_hi";
   }
-  out << ",fallback_rate,replan_latency_p50_ms,replan_latency_p95_ms\n";
+  out << ",fallback_rate,replan_latency_p50_ms,replan_latency_p95_ms,replans,plans_previous,"
+         "plans_brake,no_plan_share,no_plan_longest_streak,collisions_rear_ended,"
+         "collisions_ego_at_fault,replan_latency_p95_worst_ms,replan_latency_max_ms,"
+         "replan_latency_8_players_p95_worst_ms,replan_latency_8_players_max_ms\n";
   for (const auto& g : rep.groups) {
     const double rate = g.ok ? static_cast<double>(g.collisions) / static_cast<double>(g.ok) : kNaN;
     out << csvText(rep.by) << "," << csvText(g.param_value) << "," << csvText(g.variant) << ","
@@ -474,7 +566,13 @@ std::string reportCsv(const Report& rep) {
           << "," << csvNum(m.p95) << "," << csvNum(m.mean_ci.lo) << "," << csvNum(m.mean_ci.hi);
     }
     out << "," << csvNum(g.fallback_rate) << "," << csvNum(g.latency_p50_ms) << ","
-        << csvNum(g.latency_p95_ms) << "\n";
+        << csvNum(g.latency_p95_ms);
+    for (double x :
+         {g.replans, g.plans_previous, g.plans_brake, g.no_plan_share, g.no_plan_longest_streak,
+          g.collisions_rear_ended, g.collisions_ego_at_fault, g.latency_p95_worst_ms,
+          g.latency_max_ms, g.latency_8_players_p95_worst_ms, g.latency_8_players_max_ms})
+      out << "," << csvNum(x);
+    out << "\n";
   }
   return out.str();
 }

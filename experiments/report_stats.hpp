@@ -62,7 +62,7 @@ MetricSummary summarize(const std::vector<double>& x, std::uint64_t seed, int re
 
 /// One row of the report: a parameter value and a variant.
 struct GroupStats {
-  std::string param_value;  ///< value of the --by key ("" if none)
+  std::string param_value;  ///< value of the --by key ("" if none; "v1 / v2" for keys "k1,k2")
   std::string variant;
   std::size_t runs = 0;    ///< every stored run of the group
   std::size_t ok = 0;      ///< finished runs (the statistics use these)
@@ -73,6 +73,17 @@ struct GroupStats {
       mean_speed, time_loss, follower_decel_max;
   double fallback_rate = 0;  ///< fallbacks / replans, pooled (NaN without replans)
   double latency_p50_ms = 0, latency_p95_ms = 0;  ///< medians over runs of per-run p50 / p95
+  // Where the plans came from, pooled over the finished runs: replans, and those without a solver
+  // plan (plans_previous + plans_brake; the older `fallbacks` where a run has no plans_*).
+  double replans = 0, plans_previous = 0, plans_brake = 0, no_plan = 0;
+  double no_plan_share = 0;           ///< no_plan / replans (NaN without replans)
+  double no_plan_longest_streak = 0;  ///< the most replans in a row without one, over the runs
+  /// Cars collided with by class (sim/collision.hpp), summed; NaN if no run has the class counts.
+  double collisions_rear_ended = 0, collisions_ego_at_fault = 0;
+  double latency_p95_worst_ms = 0;  ///< the largest per-run p95
+  double latency_max_ms = 0;        ///< the largest replan latency of any run
+  /// The same for the replans of 8 players (the ego and 7 replicas), NaN if none had 8.
+  double latency_8_players_p95_worst_ms = 0, latency_8_players_max_ms = 0;
 };
 
 /// A paired comparison of one variant against the baseline on the same seeds.
@@ -82,7 +93,9 @@ struct PairedRow {
 };
 
 struct ReportOptions {
-  std::string by;  ///< parameter key to group by; empty: the first parameter of the runs
+  /// parameter key to group by, or several separated by commas ("scenario,prior": one group per
+  /// combination, in the runs' order); empty: the first parameter of the runs
+  std::string by;
   std::uint64_t seed = 20240613;
   int resamples = 2000;
   std::string baseline;  ///< variant the others are compared with; empty: "game" or the first
@@ -100,7 +113,8 @@ struct Report {
 /// Whether a finished run had a collision (metric `collisions` > 0 or end reason "collision").
 bool hadCollision(const RunRecord& r);
 
-/// Computes the report from stored runs. Throws std::runtime_error for an unknown --by key.
+/// Computes the report from stored runs. Throws std::runtime_error for an unknown --by key (any
+/// of a list).
 Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts);
 
 std::string reportMarkdown(const Report& rep, const std::string& db_path,

@@ -171,6 +171,127 @@ TEST(ReportStats, GroupsByParameterAndVariantWithPairedComparisons) {
             std::string::npos);
 }
 
+// A sweep over scenarios and priors (configs/sweeps/robustness.yaml): one group per network x
+// prior, with the replans without a solver plan, the longest streak, the collisions by class
+// and the worst latencies, against sums and maxima worked out by hand.
+TEST(ReportStats, GroupsByNetworkAndPriorWithPlanSourcesAndCollisionClasses) {
+  auto make = [](const std::string& net, const std::string& prior, int seed,
+                 std::vector<std::pair<std::string, std::optional<double>>> metrics) {
+    RunRecord r;
+    r.sweep_id = "robustness";
+    r.variant = "game";
+    r.seed = seed;
+    r.run_key = net + prior + std::to_string(seed);
+    r.params = {{"scenario", net}, {"hypotheses.lane_change_prior", prior}};
+    r.status = "ok";
+    r.end_reason = "completed";
+    r.metrics = std::move(metrics);
+    return r;
+  };
+  std::vector<RunRecord> runs;
+  runs.push_back(make("highway", "0.5", 1,
+                      {{"replans", 300},
+                       {"plans_previous", 2},
+                       {"plans_brake", 1},
+                       {"fallbacks", 3},
+                       {"no_plan_longest_streak", 2},
+                       {"collisions", 0},
+                       {"collisions_rear_ended", 0},
+                       {"collisions_ego_at_fault", 0},
+                       {"replan_latency_p95_ms", 12},
+                       {"replan_latency_max_ms", 40},
+                       {"replan_latency_by_players_8_p95_ms", 15},
+                       {"replan_latency_by_players_8_max_ms", 35}}));
+  runs.push_back(make("highway", "0.5", 2,
+                      {{"replans", 300},
+                       {"plans_previous", 0},
+                       {"plans_brake", 6},
+                       {"fallbacks", 6},
+                       {"no_plan_longest_streak", 5},
+                       {"collisions", 1},
+                       {"collisions_rear_ended", 1},
+                       {"collisions_ego_at_fault", 0},
+                       {"replan_latency_p95_ms", 18},
+                       {"replan_latency_max_ms", 90},
+                       {"replan_latency_by_players_8_p95_ms", 25},
+                       {"replan_latency_by_players_8_max_ms", 80}}));
+  // An older run without plans_* or classes: its fallbacks count, its classes are unknown.
+  runs.push_back(make("curved", "0.5", 1,
+                      {{"replans", 200},
+                       {"fallbacks", 4},
+                       {"collisions", 0},
+                       {"replan_latency_p95_ms", 30},
+                       {"replan_latency_max_ms", 70}}));
+  runs.push_back(make("curved", "0.01", 1,
+                      {{"replans", 200},
+                       {"plans_previous", 1},
+                       {"plans_brake", 1},
+                       {"no_plan_longest_streak", 1},
+                       {"collisions", 2},
+                       {"collisions_rear_ended", 0},
+                       {"collisions_ego_at_fault", 2}}));
+  ReportOptions by;
+  by.by = "scenario,hypotheses.lane_change_prior";
+  const Report rep = buildReport(runs, by);
+  ASSERT_EQ(rep.groups.size(), 3u);
+  // The runs' order of the combinations (the values are not numbers).
+  EXPECT_EQ(rep.groups[0].param_value, "highway / 0.5");
+  EXPECT_EQ(rep.groups[1].param_value, "curved / 0.5");
+  EXPECT_EQ(rep.groups[2].param_value, "curved / 0.01");
+  const GroupStats& hw = rep.groups[0];
+  EXPECT_EQ(hw.runs, 2u);
+  EXPECT_DOUBLE_EQ(hw.replans, 600);
+  EXPECT_DOUBLE_EQ(hw.plans_previous, 2);
+  EXPECT_DOUBLE_EQ(hw.plans_brake, 7);
+  EXPECT_DOUBLE_EQ(hw.no_plan, 9);
+  EXPECT_DOUBLE_EQ(hw.no_plan_share, 9.0 / 600);
+  EXPECT_DOUBLE_EQ(hw.no_plan_longest_streak, 5);
+  EXPECT_DOUBLE_EQ(hw.collisions_rear_ended, 1);
+  EXPECT_DOUBLE_EQ(hw.collisions_ego_at_fault, 0);
+  EXPECT_DOUBLE_EQ(hw.latency_p95_ms, 15);  // median of 12 and 18
+  EXPECT_DOUBLE_EQ(hw.latency_p95_worst_ms, 18);
+  EXPECT_DOUBLE_EQ(hw.latency_max_ms, 90);
+  EXPECT_DOUBLE_EQ(hw.latency_8_players_p95_worst_ms, 25);
+  EXPECT_DOUBLE_EQ(hw.latency_8_players_max_ms, 80);
+  const GroupStats& old = rep.groups[1];
+  EXPECT_DOUBLE_EQ(old.no_plan_share, 4.0 / 200);
+  EXPECT_TRUE(std::isnan(old.collisions_rear_ended));
+  EXPECT_TRUE(std::isnan(old.no_plan_longest_streak));
+  EXPECT_TRUE(std::isnan(old.latency_8_players_max_ms));
+  EXPECT_DOUBLE_EQ(rep.groups[2].collisions_ego_at_fault, 2);
+  const std::string md = reportMarkdown(rep, "r.sqlite", {});
+  EXPECT_NE(md.find("| scenario,hypotheses.lane_change_prior | variant | replans | no plan % |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| highway / 0.5 | game | 600 | 1.50 | 2 | 7 | 5 | 1 | 0 | 15 | 18 | 90 | 25 | "
+                    "80 |"),
+            std::string::npos)
+      << md;
+  EXPECT_NE(md.find("| curved / 0.5 | game | 200 | 2.00 | 0 | 0 | n/a | n/a | n/a | 30 | 30 | 70 "
+                    "| n/a | n/a |"),
+            std::string::npos)
+      << md;
+  const std::string csv = reportCsv(rep);
+  EXPECT_NE(csv.find(",no_plan_share,no_plan_longest_streak,collisions_rear_ended,"),
+            std::string::npos);
+  EXPECT_NE(csv.find(",600,2,7,0.015,5,1,0,18,90,25,80\n"), std::string::npos) << csv;
+  // Each key of a list must exist.
+  by.by = "scenario,nope";
+  try {
+    buildReport(runs, by);
+    FAIL() << "no error";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no run has the parameter 'nope'"), std::string::npos)
+        << e.what();
+  }
+  // Grouped by the network alone, the priors of a network are one group.
+  by.by = "scenario";
+  const Report per_net = buildReport(runs, by);
+  ASSERT_EQ(per_net.groups.size(), 2u);
+  EXPECT_DOUBLE_EQ(per_net.groups[1].replans, 400);
+  EXPECT_DOUBLE_EQ(per_net.groups[1].no_plan, 6);
+}
+
 // The plot script is a file of the source tree, found the way `mhgame run` finds its own.
 TEST(ReportPlots, TheScriptIsTheSourceTreesScriptsPlotReport) {
   EXPECT_EQ(fs::path(plotScriptPath()), fs::path(MHGAME_SOURCE_DIR) / "scripts/plot_report.py");
