@@ -105,6 +105,8 @@ class Episode {
   // Collision detection: our pairs overlapping at the last step, SUMO's de-duplicated list.
   std::set<std::pair<std::string, std::string>> ours_active_;
   CollisionDeduplicator sumo_dedup_;
+  VehicleInfo prev_ego_;               ///< the ego and the cars at the last step (for collision
+  std::vector<VehicleInfo> prev_all_;  ///< classes); no id before the first
   size_t next_vehicle_ = 0, next_event_ = 0;
   std::vector<ScriptedVehicle> vehicles_;
   std::vector<ScriptedEvent> events_;
@@ -302,15 +304,19 @@ void Episode::detectCollisions(const std::vector<VehicleInfo>& all) {
   // Ours: oriented rectangles, every step, de-duplicated by pair while they overlap.
   std::set<std::pair<std::string, std::string>> now;
   for (const auto& id : overlappingVehicles(ego_, all)) now.insert({kEgoId, id});
-  // The other car's state, for the collision's class (null if it is gone).
-  auto find = [&](const std::string& id) -> const VehicleInfo* {
-    const auto it = std::find_if(all.begin(), all.end(), [&](const auto& v) { return v.id == id; });
-    return it == all.end() ? nullptr : &*it;
+  // The cars' states now and at the step before, for the collision's class.
+  auto find = [](const std::vector<VehicleInfo>& in, const std::string& id) -> const VehicleInfo* {
+    const auto it = std::find_if(in.begin(), in.end(), [&](const auto& v) { return v.id == id; });
+    return it == in.end() ? nullptr : &*it;
+  };
+  auto states = [&](const std::string& id) {
+    return CollisionStates{&ego_, find(all, id), prev_ego_.id.empty() ? nullptr : &prev_ego_,
+                           find(prev_all_, id), session_->stepLength()};
   };
   const double t = session_->time();
   for (const auto& pr : now) {
     if (!ours_active_.count(pr)) {
-      const CollisionClass c = recorder_->collision(t, true, ego_, pr.second, find(pr.second));
+      const CollisionClass c = recorder_->collision(t, true, pr.second, states(pr.second));
       spdlog::warn("t={:.1f} s: collision (own check) between ego and {} ({})", t, pr.second,
                    toString(c));
     }
@@ -320,8 +326,10 @@ void Episode::detectCollisions(const std::vector<VehicleInfo>& all) {
   for (const auto& c : sumo_dedup_.update(session_->collisionsLastStep())) {
     if (c.collider != kEgoId && c.victim != kEgoId) continue;
     const std::string& other = c.collider == kEgoId ? c.victim : c.collider;
-    recorder_->collision(t, false, ego_, other, find(other));
+    recorder_->collision(t, false, other, states(other));
   }
+  prev_ego_ = ego_;
+  prev_all_ = all;
 }
 
 double Episode::record(const std::vector<VehicleInfo>& all) {

@@ -27,13 +27,6 @@ double pointSegmentDistance(Vec2 p, Vec2 a, Vec2 b) {
   return norm(p - (a + t * ab));
 }
 
-// How long ago, under a constant relative velocity, two intervals began to overlap: `depth` of
-// overlap now (>= 0), `closing` the rate at which their centres approach. Never (infinity)
-// when they do not approach.
-double timeSinceOverlap(double depth, double closing) {
-  return closing > 0.0 ? depth / closing : std::numeric_limits<double>::infinity();
-}
-
 double sign(double x) {
   return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0);
 }
@@ -44,20 +37,21 @@ std::string toString(CollisionClass c) {
   return c == CollisionClass::RearEnded ? "rear_ended" : "ego_at_fault";
 }
 
-CollisionClass classifyCollision(const RoadBody& ego, const RoadBody& other,
+CollisionClass classifyCollision(const CollisionPair& before, const CollisionPair& now,
                                  const CollisionClassRule& rule) {
-  const double ds = other.s - ego.s, dd = other.d - ego.d;
-  const double depth_s = std::max(0.0, 0.5 * (ego.length + other.length) - std::abs(ds));
-  const double depth_d = std::max(0.0, 0.5 * (ego.width + other.width) - std::abs(dd));
-  // The rate at which |ds| (|dd|) shrinks.
-  const double closing_s = -sign(ds) * (other.vs - ego.vs);
-  const double closing_d = -sign(dd) * (other.vd - ego.vd);
-  const bool from_behind = ds < 0.0 && closing_s > 0.0;
-  const bool in_lane_before =
-      timeSinceOverlap(depth_s, closing_s) < timeSinceOverlap(depth_d, closing_d);
-  const bool ego_moves_into_it = sign(dd) * ego.vd > rule.lateralSpeedTol;
-  return from_behind && in_lane_before && !ego_moves_into_it ? CollisionClass::RearEnded
-                                                             : CollisionClass::EgoAtFault;
+  const RoadBody &e0 = before.ego, &o0 = before.other;
+  const bool behind = o0.s < e0.s;
+  const bool sideways_overlap = std::abs(o0.d - e0.d) < 0.5 * (e0.width + o0.width);
+  const bool ego_moves_into_it = sign(now.other.d - now.ego.d) * now.ego.vd > rule.lateralSpeedTol;
+  return behind && sideways_overlap && !ego_moves_into_it ? CollisionClass::RearEnded
+                                                          : CollisionClass::EgoAtFault;
+}
+
+RoadBody rewound(const RoadBody& b, double dt) {
+  RoadBody r = b;
+  r.s -= b.vs * dt;
+  r.d -= b.vd * dt;
+  return r;
 }
 
 std::array<Vec2, 4> OrientedBox::corners() const {

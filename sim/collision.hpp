@@ -62,6 +62,11 @@ struct RoadBody {
   double length = 4.5, width = 1.8;
 };
 
+/// The ego and the other car of a collision, as road-frame bodies.
+struct CollisionPair {
+  RoadBody ego, other;
+};
+
 /// Who a collision of the ego is on. `RearEnded`: the ego was hit from behind by a car in its
 /// own lane. `EgoAtFault`: anything else (the ego rear-ending its leader, the ego moving
 /// sideways into a car alongside or in front of a car behind; also a car moving sideways into
@@ -75,19 +80,21 @@ struct CollisionClassRule {
   double lateralSpeedTol = 0.2;
 };
 
-/// The class of a contact between the ego and `other`, from their bodies at the first step the
-/// contact is seen. Along each road axis (s, d) the bodies' intervals overlap by a depth (0 if
-/// they do not, as with boxes that touch only through their headings); under the present
-/// relative velocity that overlap began depth / closing rate ago (never, when the axis is not
-/// closing: the bodies overlapped along it throughout). `RearEnded` needs all of:
-/// - the other car behind the ego (its centre at a smaller s) and closing on it (faster along s);
-/// - the bodies overlapping sideways before the contact: the overlap along d began before the
-///   overlap along s (the other car came from behind in the ego's lane, not from the side);
-/// - the ego not moving sideways into it: its v_d towards the other's d at most
+/// The class of a contact between the ego and the other car, from the two bodies at the step
+/// before the contact was seen (`before`) and at it (`now`). `RearEnded` needs all of:
+/// - before the contact, the other car behind the ego (its centre at a smaller s) and the two
+///   bodies overlapping sideways (|d_other - d_ego| < the mean of their widths): it came from
+///   behind in the ego's lane, not from the side (a car that changed lanes into the ego in one
+///   step, as SUMO's lane changes do, was not overlapping sideways before);
+/// - at the contact, the ego not moving sideways into it: its v_d towards the other's d at most
 ///   `rule.lateralSpeedTol`.
 /// How hard the ego brakes does not matter: a car that runs into a braking ego from behind
 /// rear-ended it. Everything else is `EgoAtFault`.
-CollisionClass classifyCollision(const RoadBody& ego, const RoadBody& other,
+CollisionClass classifyCollision(const CollisionPair& before, const CollisionPair& now,
                                  const CollisionClassRule& rule = {});
+
+/// A body `dt` seconds earlier at its present velocity: the state before a contact when the
+/// step before has none (a car that was not there yet).
+RoadBody rewound(const RoadBody& b, double dt);
 
 }  // namespace mhgame::sim

@@ -71,8 +71,8 @@ EpisodeRecorder::EpisodeRecorder(const std::string& out_dir, bool record_scenes)
                  "solver_status",
                  "hypotheses"});
   snaps_.header({"t", "why", "id", "s", "d", "length", "width", "is_ego"});
-  collisions_csv_.header({"t", "source", "other", "class", "ds", "dd", "ego_v_s", "ego_v_d",
-                          "other_v_s", "other_v_d"});
+  collisions_csv_.header({"t", "source", "other", "class", "ds", "dd", "ds_before", "dd_before",
+                          "ego_v_s", "ego_v_d", "other_v_s", "other_v_d"});
 }
 
 void EpisodeRecorder::replan(double t, const RecedingHorizonSolver::Attempt& attempt,
@@ -140,8 +140,8 @@ void EpisodeRecorder::snapshot(double t, const std::string& why, const VehicleIn
     if (std::abs(v.road.s - ego.road.s) < 80 && std::abs(v.road.d - ego.road.d) < 12) row(v, 0);
 }
 
-CollisionClass EpisodeRecorder::collision(double t, bool ours, const VehicleInfo& ego,
-                                          const std::string& other_id, const VehicleInfo* other) {
+CollisionClass EpisodeRecorder::collision(double t, bool ours, const std::string& other_id,
+                                          const CollisionStates& at) {
   if (ours)
     ++collisions_ours_;
   else
@@ -149,33 +149,39 @@ CollisionClass EpisodeRecorder::collision(double t, bool ours, const VehicleInfo
   auto body = [](const VehicleInfo& v) {
     return RoadBody{v.road.s, v.road.d, v.road.vs, v.road.vd, v.length, v.width};
   };
-  const CollisionClass now =
-      other ? classifyCollision(body(ego), body(*other)) : CollisionClass::EgoAtFault;
-  const auto [it, first] = collided_with_.emplace(other_id, now);
+  const bool known = at.ego && at.other;
+  CollisionPair now, before;
+  if (known) {
+    now = {body(*at.ego), body(*at.other)};
+    before = {at.ego_before ? body(*at.ego_before) : rewound(now.ego, at.step),
+              at.other_before ? body(*at.other_before) : rewound(now.other, at.step)};
+  }
+  const CollisionClass c = known ? classifyCollision(before, now) : CollisionClass::EgoAtFault;
+  const auto [it, first] = collided_with_.emplace(other_id, c);
   if (first) ++collisions_;
   // Numbers the record does not have (no geometry) are empty cells.
-  auto number = [&](bool known, double v) {
-    if (known && std::isfinite(v))
+  auto number = [&](bool have, double v) {
+    if (have && std::isfinite(v))
       collisions_csv_.cell(v);
     else
       collisions_csv_.cell("");
   };
   number(true, t);
   collisions_csv_.cell(ours ? "ours" : "sumo").cell(other_id).cell(toString(it->second));
-  number(other, other ? other->road.s - ego.road.s : 0.0);
-  number(other, other ? other->road.d - ego.road.d : 0.0);
-  number(true, ego.road.vs);
-  number(true, ego.road.vd);
-  number(other, other ? other->road.vs : 0.0);
-  number(other, other ? other->road.vd : 0.0);
+  number(known, now.other.s - now.ego.s);
+  number(known, now.other.d - now.ego.d);
+  number(known, before.other.s - before.ego.s);
+  number(known, before.other.d - before.ego.d);
+  number(at.ego, at.ego ? at.ego->road.vs : 0.0);
+  number(at.ego, at.ego ? at.ego->road.vd : 0.0);
+  number(known, now.other.vs);
+  number(known, now.other.vd);
   collisions_csv_.endRow();
   return it->second;
 }
 
 void EpisodeRecorder::collision(bool ours, const std::string& other) {
-  VehicleInfo unknown;
-  unknown.road = {std::nan(""), std::nan(""), std::nan(""), std::nan("")};
-  collision(std::nan(""), ours, unknown, other, nullptr);
+  collision(std::nan(""), ours, other, CollisionStates{});
 }
 
 std::string EpisodeRecorder::close() {

@@ -41,6 +41,17 @@ namespace mhgame::sim {
 
 struct EpisodeResult;
 
+/// The cars of a collision record: the ego and the other car at the record and at the step
+/// before it (null where unknown: the other car gone, or not there the step before; a missing
+/// state before is the present one rewound by `step` at its velocity).
+struct CollisionStates {
+  const VehicleInfo* ego = nullptr;
+  const VehicleInfo* other = nullptr;
+  const VehicleInfo* ego_before = nullptr;
+  const VehicleInfo* other_before = nullptr;
+  double step = 0.1;  ///< s from the step before to the record
+};
+
 /// One row of steps.csv: the ego after a SUMO step and what it was last told.
 struct StepRow {
   StepRecord record;                  ///< for the metrics; its t, s, d, v_s, v_d, lane
@@ -77,13 +88,13 @@ class EpisodeRecorder {
   /// Rows of snapshots.csv: the ego, then every car within 80 m along and 12 m across.
   void snapshot(double t, const std::string& why, const VehicleInfo& ego,
                 const std::vector<VehicleInfo>& all);
-  /// A new collision of the ego with `other`, found by our own check or SUMO's list at time `t`;
-  /// `other` counts once towards collisions() however often it collides. The contact is
-  /// classified from the two bodies in the road frame (classifyCollision) at the car's first
-  /// record, which fixes its class; without the other car's state (`other` null: SUMO named a
-  /// car that is gone) it is ego_at_fault. Writes a row of collisions.csv and returns the class.
-  CollisionClass collision(double t, bool ours, const VehicleInfo& ego, const std::string& other_id,
-                           const VehicleInfo* other);
+  /// A new collision of the ego with `other_id`, found by our own check or SUMO's list at time
+  /// `t`; the car counts once towards collisions() however often it collides. The contact is
+  /// classified (classifyCollision) from the cars' road-frame bodies in `at` at the car's first
+  /// record, which fixes its class; without the other car's state (SUMO named a car that is
+  /// gone) it is ego_at_fault. Writes a row of collisions.csv and returns the class.
+  CollisionClass collision(double t, bool ours, const std::string& other_id,
+                           const CollisionStates& at);
   /// The same without geometry or time (ego_at_fault at a first record).
   void collision(bool ours, const std::string& other);
   /// Cars the ego has collided with.

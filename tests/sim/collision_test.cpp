@@ -131,92 +131,124 @@ TEST(CircleCover, DisjointCoversImplyDisjointBoxes) {
   EXPECT_GT(disjointCovers, 1000);  // the check above was exercised
 }
 
-// Collision classes on constructed road-frame geometry: the ego at s = 100 m on the lane centre
-// d = 0, cars of 4.5 x 1.8 m. Each case is placed at the first step of contact, as the closed
-// loop sees it after a 0.1 s step: the overlap is what the relative motion made in that step.
+// Collision classes on constructed road-frame geometry: the ego on the lane centre d = 0, cars
+// of 4.5 x 1.8 m. Each case gives both cars one 0.1 s step before the contact and at it, moved
+// by hand as the case says (not by the code's rewind).
 RoadBody body(double s, double d, double vs, double vd) {
   return {s, d, vs, vd, 4.5, 1.8};
 }
 
 TEST(CollisionClass, ACarClosingFromBehindInTheLaneRearEndsTheEgo) {
-  const RoadBody ego = body(100, 0, 25, 0);
-  // 3 m/s faster, 0.2 m into the ego's rear after the step, 0.3 m to the side in the same lane.
-  const RoadBody follower = body(100 - 4.5 + 0.2, 0.3, 28, 0);
-  EXPECT_EQ(classifyCollision(ego, follower), CollisionClass::RearEnded);
-  // The same contact seen from the follower's side: it is the follower that ran into the ego.
-  EXPECT_EQ(classifyCollision(follower, ego), CollisionClass::EgoAtFault);
+  // The ego at 25 m/s; the car behind at 28 m/s, 0.3 m to the side in the same lane, 0.1 m
+  // behind the ego's rear bumper, then 0.2 m into it.
+  const CollisionPair before{body(100, 0, 25, 0), body(100 - 4.5 - 0.1, 0.3, 28, 0)};
+  const CollisionPair now{body(102.5, 0, 25, 0), body(102.5 - 4.5 + 0.2, 0.3, 28, 0)};
+  EXPECT_EQ(classifyCollision(before, now), CollisionClass::RearEnded);
+  // The same contact seen from the follower's side: it ran into the car ahead.
+  EXPECT_EQ(classifyCollision({before.other, before.ego}, {now.other, now.ego}),
+            CollisionClass::EgoAtFault);
 }
 
 TEST(CollisionClass, AnEgoHitFromBehindWhileBrakingHardIsStillRearEnded) {
-  // The ego braked from 25 to 15 m/s; the car behind did not brake and closes at 10 m/s.
-  const RoadBody ego = body(100, 0, 15, 0);
-  const RoadBody follower = body(100 - 4.5 + 0.9, -0.2, 25, 0);
-  EXPECT_EQ(classifyCollision(ego, follower), CollisionClass::RearEnded);
-  // Braking to a standstill changes nothing.
-  EXPECT_EQ(classifyCollision(body(100, 0, 0, 0), follower), CollisionClass::RearEnded);
+  // The ego brakes at 6 m/s^2 (15.3 -> 14.7 m/s over the step), the car behind does not (25).
+  const CollisionPair before{body(100, 0, 15.3, 0), body(100 - 4.5 - 0.5, -0.2, 25, 0)};
+  const CollisionPair now{body(101.5, 0, 14.7, 0), body(102.0 - 4.5, -0.2, 25, 0)};
+  EXPECT_EQ(classifyCollision(before, now), CollisionClass::RearEnded);
+  // Stopped: still the car behind's doing.
+  const CollisionPair stopped_before{body(100, 0, 0, 0), body(100 - 4.5 - 1.0, 0, 12, 0)};
+  const CollisionPair stopped_now{body(100, 0, 0, 0), body(100 - 4.5 + 0.2, 0, 12, 0)};
+  EXPECT_EQ(classifyCollision(stopped_before, stopped_now), CollisionClass::RearEnded);
 }
 
 TEST(CollisionClass, TheEgoChangingLaneIntoACarAlongsideIsAtFault) {
-  // The ego moves left at 1 m/s; the car in the left lane is 1 m behind it, alongside, slightly
-  // faster. Their sides overlap by 0.1 m after the step (centres 1.7 m apart).
-  const RoadBody ego = body(100, 1.8, 25, 1.0);
-  const RoadBody alongside = body(99, 3.5, 26, 0);
-  EXPECT_EQ(classifyCollision(ego, alongside), CollisionClass::EgoAtFault);
-  // The same car a metre further back, its front 0.1 m into the ego's rear corner as the ego
-  // moves over: the sides met last, so it is the lane change, not a rear-end.
-  EXPECT_EQ(classifyCollision(ego, body(100 - 4.4, 3.5, 26, 0)), CollisionClass::EgoAtFault);
+  // The ego moves left at 1 m/s into a car of the left lane 1 m behind it: the sides 0.1 m apart
+  // before, 0.1 m into each other at the contact.
+  const CollisionPair before{body(100, 1.6, 25, 1.0), body(99, 3.5, 25, 0)};
+  const CollisionPair now{body(102.5, 1.7 + 0.1, 25, 1.0), body(101.5, 3.5, 25, 0)};
+  EXPECT_EQ(classifyCollision(before, now), CollisionClass::EgoAtFault);
+  // The same car 4.4 m behind: the ego's rear corner meets its front corner; still the lane
+  // change.
+  const CollisionPair corner_before{body(100, 1.6, 25, 1.0), body(95.6, 3.5, 26, 0)};
+  const CollisionPair corner_now{body(102.5, 1.8, 25, 1.0), body(98.2, 3.5, 26, 0)};
+  EXPECT_EQ(classifyCollision(corner_before, corner_now), CollisionClass::EgoAtFault);
 }
 
 TEST(CollisionClass, TheEgoRearEndingItsLeaderIsAtFault) {
-  const RoadBody ego = body(100, 0, 25, 0);
-  const RoadBody leader = body(100 + 4.5 - 0.3, 0.1, 20, 0);
-  EXPECT_EQ(classifyCollision(ego, leader), CollisionClass::EgoAtFault);
+  const CollisionPair before{body(100, 0, 25, 0), body(100 + 4.5 + 0.2, 0.1, 20, 0)};
+  const CollisionPair now{body(102.5, 0, 25, 0), body(102.7 + 4.5 - 0.3, 0.1, 20, 0)};
+  EXPECT_EQ(classifyCollision(before, now), CollisionClass::EgoAtFault);
 }
 
 TEST(CollisionClass, TheEgoCuttingInFrontOfACarIsAtFaultWhileItStillMovesSideways) {
   // The ego moves right at 0.8 m/s into the lane of a car 3 m/s faster behind it; their sides
-  // already overlap by 0.6 m when the car's front reaches the ego's rear.
-  const RoadBody follower = body(100 - 4.5 + 0.3, -1.2, 28, 0);
-  EXPECT_EQ(classifyCollision(body(100, 0, 25, -0.8), follower), CollisionClass::EgoAtFault);
+  // overlap (by 0.52 m) already the step before the car's front reaches the ego's rear.
+  const CollisionPair before{body(100, 0.08, 25, -0.8), body(95.4, -1.2, 28, 0)};
+  const CollisionPair now{body(102.5, 0, 25, -0.8), body(98.2, -1.2, 28, 0)};
+  EXPECT_EQ(classifyCollision(before, now), CollisionClass::EgoAtFault);
   // Moving sideways away from it, or no faster than the tolerance towards it, the ego is hit
   // from behind.
-  EXPECT_EQ(classifyCollision(body(100, 0, 25, 0.8), follower), CollisionClass::RearEnded);
-  EXPECT_EQ(classifyCollision(body(100, 0, 25, -0.15), follower), CollisionClass::RearEnded);
+  auto with_vd = [](CollisionPair p, double vd) {
+    p.ego.vd = vd;
+    return p;
+  };
+  EXPECT_EQ(classifyCollision(with_vd(before, 0.8), with_vd(now, 0.8)), CollisionClass::RearEnded);
+  EXPECT_EQ(classifyCollision(with_vd(before, -0.15), with_vd(now, -0.15)),
+            CollisionClass::RearEnded);
   CollisionClassRule strict;
   strict.lateralSpeedTol = 0.1;
-  EXPECT_EQ(classifyCollision(body(100, 0, 25, -0.15), follower, strict),
+  EXPECT_EQ(classifyCollision(with_vd(before, -0.15), with_vd(now, -0.15), strict),
             CollisionClass::EgoAtFault);
 }
 
-TEST(CollisionClass, ACarMovingSidewaysIntoTheEgoCountsAgainstTheEgo) {
-  // A car from the left lane, half a length behind, cuts into the ego's side at 1.5 m/s: not a
-  // rear-end in the ego's lane, so the conservative class.
-  const RoadBody ego = body(100, 0, 25, 0);
-  const RoadBody cutting = body(100 - 2.0, 1.7, 26, -1.5);
-  EXPECT_EQ(classifyCollision(ego, cutting), CollisionClass::EgoAtFault);
+TEST(CollisionClass, ACarChangingLaneIntoTheEgoInOneStepCountsAgainstTheEgo) {
+  // SUMO changes lanes in one step: the car was in the left lane, 4.3 m behind, and is now in the
+  // ego's lane with its front 0.2 m in the ego's rear, moving straight along its lane. Not a
+  // rear-end in the ego's lane (the bodies did not overlap sideways before): the conservative
+  // class.
+  const CollisionPair before{body(100, 0, 25, 0), body(95.4, 3.5, 27, 0)};
+  const CollisionPair now{body(102.5, 0, 25, 0), body(98.2, 0.1, 27, 0)};
+  EXPECT_EQ(classifyCollision(before, now), CollisionClass::EgoAtFault);
+  // Seen only at the contact, rewound at its velocity, it looks like a rear-end: the step
+  // before is what tells them apart.
+  const CollisionPair rewound_before{rewound(now.ego, 0.1), rewound(now.other, 0.1)};
+  EXPECT_NEAR(rewound_before.other.s, 98.2 - 2.7, 1e-12);
+  EXPECT_NEAR(rewound_before.ego.s, 102.5 - 2.5, 1e-12);
+  EXPECT_EQ(classifyCollision(rewound_before, now), CollisionClass::RearEnded);
 }
 
 TEST(CollisionClass, MirroredAndShiftedCasesKeepTheirClass) {
   // The classes do not depend on where along the road the contact is, nor on the side (d -> -d).
-  const std::vector<std::pair<RoadBody, RoadBody>> cases{
-      {body(100, 0, 25, 0), body(95.8, 0.3, 28, 0)},       // rear-ended
-      {body(100, 1.8, 25, 1.0), body(99, 3.5, 26, 0)},     // lane change into a car alongside
-      {body(100, 0, 25, 0), body(104.2, 0.1, 20, 0)},      // into the leader
-      {body(100, 0, 25, -0.8), body(95.8, -1.2, 28, 0)}};  // cut-in while moving sideways
-  for (const auto& [ego, other] : cases) {
-    const CollisionClass c = classifyCollision(ego, other);
-    auto mirror = [](RoadBody b) {
-      b.d = -b.d;
-      b.vd = -b.vd;
-      return b;
-    };
-    auto shift = [](RoadBody b) {
-      b.s += 1234.5;
-      b.d += 3.5;
-      return b;
-    };
-    EXPECT_EQ(classifyCollision(mirror(ego), mirror(other)), c);
-    EXPECT_EQ(classifyCollision(shift(ego), shift(other)), c);
+  const std::vector<std::pair<CollisionPair, CollisionPair>> cases{
+      {{body(100, 0, 25, 0), body(95.4, 0.3, 28, 0)},  // rear-ended
+       {body(102.5, 0, 25, 0), body(98.2, 0.3, 28, 0)}},
+      {{body(100, 1.6, 25, 1.0), body(99, 3.5, 25, 0)},  // lane change into a car alongside
+       {body(102.5, 1.8, 25, 1.0), body(101.5, 3.5, 25, 0)}},
+      {{body(100, 0, 25, 0), body(104.7, 0.1, 20, 0)},  // into the leader
+       {body(102.5, 0, 25, 0), body(106.9, 0.1, 20, 0)}},
+      {{body(100, 0.08, 25, -0.8), body(95.4, -1.2, 28, 0)},  // cut-in while moving sideways
+       {body(102.5, 0, 25, -0.8), body(98.2, -1.2, 28, 0)}}};
+  auto mirror = [](CollisionPair p) {
+    for (RoadBody* b : {&p.ego, &p.other}) {
+      b->d = -b->d;
+      b->vd = -b->vd;
+    }
+    return p;
+  };
+  auto shift = [](CollisionPair p) {
+    for (RoadBody* b : {&p.ego, &p.other}) {
+      b->s += 1234.5;
+      b->d += 3.5;
+    }
+    return p;
+  };
+  const std::vector<CollisionClass> expected{CollisionClass::RearEnded, CollisionClass::EgoAtFault,
+                                             CollisionClass::EgoAtFault,
+                                             CollisionClass::EgoAtFault};
+  for (std::size_t i = 0; i < cases.size(); ++i) {
+    const auto& [before, now] = cases[i];
+    EXPECT_EQ(classifyCollision(before, now), expected[i]) << i;
+    EXPECT_EQ(classifyCollision(mirror(before), mirror(now)), expected[i]) << i;
+    EXPECT_EQ(classifyCollision(shift(before), shift(now)), expected[i]) << i;
   }
   EXPECT_EQ(toString(CollisionClass::RearEnded), "rear_ended");
   EXPECT_EQ(toString(CollisionClass::EgoAtFault), "ego_at_fault");
@@ -232,15 +264,22 @@ TEST(CollisionClass, TheRecorderCountsTheCarsCollidedWithByClass) {
     v.road = {s, d, vs, 0.0};
     return v;
   };
-  const VehicleInfo ego = car("ego", 100, 0, 20);
-  const VehicleInfo behind = car("behind", 95.75, 0.25, 24), ahead = car("ahead", 104.5, 0, 18);
+  const VehicleInfo ego0 = car("ego", 98, 0, 20), ego = car("ego", 100, 0, 20);
+  const VehicleInfo behind0 = car("behind", 93.35, 0.25, 24),
+                    behind = car("behind", 95.75, 0.25, 24);
+  const VehicleInfo ahead = car("ahead", 104.25, 0, 18);
   {
     EpisodeRecorder rec(tmp.path(), false);
-    EXPECT_EQ(rec.collision(50.5, true, ego, "behind", &behind), CollisionClass::RearEnded);
+    EXPECT_EQ(rec.collision(50.5, true, "behind", {&ego, &behind, &ego0, &behind0}),
+              CollisionClass::RearEnded);
     // SUMO's record of the same car one step later, without its state: still the first class.
-    EXPECT_EQ(rec.collision(50.6, false, ego, "behind", nullptr), CollisionClass::RearEnded);
-    EXPECT_EQ(rec.collision(51.0, true, ego, "ahead", &ahead), CollisionClass::EgoAtFault);
-    EXPECT_EQ(rec.collision(51.1, false, ego, "gone", nullptr), CollisionClass::EgoAtFault);
+    EXPECT_EQ(rec.collision(50.6, false, "behind", {&ego, nullptr, &ego0, nullptr}),
+              CollisionClass::RearEnded);
+    // No state the step before: rewound by the step at its velocity (ahead of the ego).
+    EXPECT_EQ(rec.collision(51.0, true, "ahead", {&ego, &ahead, &ego0, nullptr, 0.1}),
+              CollisionClass::EgoAtFault);
+    EXPECT_EQ(rec.collision(51.1, false, "gone", {&ego, nullptr, &ego0, nullptr}),
+              CollisionClass::EgoAtFault);
     EXPECT_EQ(rec.collisions(), 3);
     EXPECT_EQ(rec.close(), "");
     EpisodeResult r;
@@ -255,11 +294,13 @@ TEST(CollisionClass, TheRecorderCountsTheCarsCollidedWithByClass) {
   std::vector<std::string> rows;
   for (std::string l; std::getline(f, l);) rows.push_back(l);
   ASSERT_EQ(rows.size(), 5u);
-  EXPECT_EQ(rows[0], "t,source,other,class,ds,dd,ego_v_s,ego_v_d,other_v_s,other_v_d");
-  EXPECT_EQ(rows[1], "50.5,ours,behind,rear_ended,-4.25,0.25,20,0,24,0");
-  EXPECT_EQ(rows[2], "50.6,sumo,behind,rear_ended,,,20,0,,");
-  EXPECT_EQ(rows[3], "51,ours,ahead,ego_at_fault,4.5,0,20,0,18,0");
-  EXPECT_EQ(rows[4], "51.1,sumo,gone,ego_at_fault,,,20,0,,");
+  EXPECT_EQ(rows[0],
+            "t,source,other,class,ds,dd,ds_before,dd_before,ego_v_s,ego_v_d,other_v_s,other_v_d");
+  EXPECT_EQ(rows[1], "50.5,ours,behind,rear_ended,-4.25,0.25,-4.65,0.25,20,0,24,0");
+  EXPECT_EQ(rows[2], "50.6,sumo,behind,rear_ended,,,,,20,0,,");
+  // Rewound 0.1 s: the ego to 98, the car ahead to 102.45.
+  EXPECT_EQ(rows[3], "51,ours,ahead,ego_at_fault,4.25,0,4.45,0,20,0,18,0");
+  EXPECT_EQ(rows[4], "51.1,sumo,gone,ego_at_fault,,,,,20,0,,");
 }
 
 }  // namespace
