@@ -1,4 +1,5 @@
-// Oriented-rectangle overlap (separating axes), rectangle distance, circle covers.
+// Oriented-rectangle overlap (separating axes), rectangle distance, circle covers, collision
+// classes.
 #include "sim/collision.hpp"
 
 #include <algorithm>
@@ -26,7 +27,32 @@ double pointSegmentDistance(Vec2 p, Vec2 a, Vec2 b) {
   return norm(p - (a + t * ab));
 }
 
+double sign(double x) {
+  return x > 0.0 ? 1.0 : (x < 0.0 ? -1.0 : 0.0);
+}
+
 }  // namespace
+
+std::string toString(CollisionClass c) {
+  return c == CollisionClass::RearEnded ? "rear_ended" : "ego_at_fault";
+}
+
+CollisionClass classifyCollision(const CollisionPair& before, const CollisionPair& now,
+                                 const CollisionClassRule& rule) {
+  const RoadBody &e0 = before.ego, &o0 = before.other;
+  const bool behind = o0.s < e0.s;
+  const bool sideways_overlap = std::abs(o0.d - e0.d) < 0.5 * (e0.width + o0.width);
+  const bool ego_moves_into_it = sign(now.other.d - now.ego.d) * now.ego.vd > rule.lateralSpeedTol;
+  return behind && sideways_overlap && !ego_moves_into_it ? CollisionClass::RearEnded
+                                                          : CollisionClass::EgoAtFault;
+}
+
+RoadBody rewound(const RoadBody& b, double dt) {
+  RoadBody r = b;
+  r.s -= b.vs * dt;
+  r.d -= b.vd * dt;
+  return r;
+}
 
 std::array<Vec2, 4> OrientedBox::corners() const {
   const Vec2 c{pose.x, pose.y};

@@ -1,8 +1,10 @@
 #pragma once
 // Collision geometry: oriented rectangles (exact overlap test by separating axes, distance
-// between rectangles) and covers of a rectangle by circles for the planner's constraints.
-// No SUMO dependency. Poses are the rectangle's centre and heading (see sim/geometry.hpp).
+// between rectangles), covers of a rectangle by circles for the planner's constraints, and the
+// class of a collision of the ego (hit from behind in its lane, or at fault). No SUMO dependency.
+// Poses are the rectangle's centre and heading (see sim/geometry.hpp).
 #include <array>
+#include <string>
 #include <vector>
 
 #include "sim/geometry.hpp"
@@ -52,5 +54,47 @@ struct Circle {
 
 /// The cover's circles in world coordinates for a box pose.
 std::vector<Circle> placeCover(const CircleCover& cover, const Pose& pose);
+
+/// A vehicle's body in road coordinates (sim/road_frame.hpp): the centre (s along the road, d to
+/// the left), its velocity (v_s, v_d), its length along the road and its width across it.
+struct RoadBody {
+  double s = 0.0, d = 0.0, vs = 0.0, vd = 0.0;
+  double length = 4.5, width = 1.8;
+};
+
+/// The ego and the other car of a collision, as road-frame bodies.
+struct CollisionPair {
+  RoadBody ego, other;
+};
+
+/// Who a collision of the ego is on. `RearEnded`: the ego was hit from behind by a car in its
+/// own lane. `EgoAtFault`: anything else (the ego rear-ending its leader, the ego moving
+/// sideways into a car alongside or in front of a car behind; also a car moving sideways into
+/// the ego, and a contact without geometry: the class is conservative for the ego).
+enum class CollisionClass { RearEnded, EgoAtFault };
+/// "rear_ended" or "ego_at_fault" (the names of collisions.csv and summary.json).
+std::string toString(CollisionClass c);
+
+struct CollisionClassRule {
+  /// m/s: the ego moving sideways towards the other car faster than this moves into its space.
+  double lateralSpeedTol = 0.2;
+};
+
+/// The class of a contact between the ego and the other car, from the two bodies at the step
+/// before the contact was seen (`before`) and at it (`now`). `RearEnded` needs all of:
+/// - before the contact, the other car behind the ego (its centre at a smaller s) and the two
+///   bodies overlapping sideways (|d_other - d_ego| < the mean of their widths): it came from
+///   behind in the ego's lane, not from the side (a car that changed lanes into the ego in one
+///   step, as SUMO's lane changes do, was not overlapping sideways before);
+/// - at the contact, the ego not moving sideways into it: its v_d towards the other's d at most
+///   `rule.lateralSpeedTol`.
+/// How hard the ego brakes does not matter: a car that runs into a braking ego from behind
+/// rear-ended it. Everything else is `EgoAtFault`.
+CollisionClass classifyCollision(const CollisionPair& before, const CollisionPair& now,
+                                 const CollisionClassRule& rule = {});
+
+/// A body `dt` seconds earlier at its present velocity: the state before a contact when the
+/// step before has none (a car that was not there yet).
+RoadBody rewound(const RoadBody& b, double dt);
 
 }  // namespace mhgame::sim

@@ -7,10 +7,14 @@
 //   brake), players, warm start, iterations, active constraints, KKT residual, latency, whether
 //   it is the elastic retry's and its soft rows' largest violation, the solver's message);
 // - snapshots.csv: the cars around the ego at key moments, for the plot;
+// - collisions.csv: one row per collision record of the ego (our check's and SUMO's), with the
+//   class of the contact with that car (sim/collision.hpp classifyCollision: rear_ended or
+//   ego_at_fault, fixed at the car's first record) and the road-frame geometry it came from;
 // - scenes.jsonl (episode.record_scenes): every replan's planner scene and its shape key;
 // - summary.json: metrics (sim/metrics.hpp) and the counters (plans_* by plan source,
 //   no_plan_share and no_plan_longest_streak over the replans without a solver plan; fallbacks =
-//   plans_previous + plans_brake), end reason, seed, effective config, versions.
+//   plans_previous + plans_brake; collisions_rear_ended and collisions_ego_at_fault, the cars
+//   collided with by class), end reason, seed, effective config, versions.
 // Numbers in the CSVs have 9 significant digits; the optional gaps of steps.csv are written as
 // std::to_string (6 decimals) and left empty when there is none.
 #include <array>
@@ -24,6 +28,7 @@
 #include <nlohmann/json.hpp>
 
 #include "common/csv.hpp"
+#include "sim/collision.hpp"
 #include "sim/ego_plan.hpp"
 #include "sim/geometry.hpp"
 #include "sim/hypotheses.hpp"
@@ -35,6 +40,17 @@
 namespace mhgame::sim {
 
 struct EpisodeResult;
+
+/// The cars of a collision record: the ego and the other car at the record and at the step
+/// before it (null where unknown: the other car gone, or not there the step before; a missing
+/// state before is the present one rewound by `step` at its velocity).
+struct CollisionStates {
+  const VehicleInfo* ego = nullptr;
+  const VehicleInfo* other = nullptr;
+  const VehicleInfo* ego_before = nullptr;
+  const VehicleInfo* other_before = nullptr;
+  double step = 0.1;  ///< s from the step before to the record
+};
 
 /// One row of steps.csv: the ego after a SUMO step and what it was last told.
 struct StepRow {
@@ -72,8 +88,14 @@ class EpisodeRecorder {
   /// Rows of snapshots.csv: the ego, then every car within 80 m along and 12 m across.
   void snapshot(double t, const std::string& why, const VehicleInfo& ego,
                 const std::vector<VehicleInfo>& all);
-  /// A new collision of the ego with `other`, found by our own check or SUMO's list; `other`
-  /// counts once towards collisions() however often it collides.
+  /// A new collision of the ego with `other_id`, found by our own check or SUMO's list at time
+  /// `t`; the car counts once towards collisions() however often it collides. The contact is
+  /// classified (classifyCollision) from the cars' road-frame bodies in `at` at the car's first
+  /// record, which fixes its class; without the other car's state (SUMO named a car that is
+  /// gone) it is ego_at_fault. Writes a row of collisions.csv and returns the class.
+  CollisionClass collision(double t, bool ours, const std::string& other_id,
+                           const CollisionStates& at);
+  /// The same without geometry or time (ego_at_fault at a first record).
   void collision(bool ours, const std::string& other);
   /// Cars the ego has collided with.
   int collisions() const { return collisions_; }
@@ -90,9 +112,9 @@ class EpisodeRecorder {
   nlohmann::json metricsJson(const ScenarioConfig& cfg) const;
 
   std::string out_;
-  std::ofstream steps_file_, snaps_file_, replans_file_;
+  std::ofstream steps_file_, snaps_file_, replans_file_, collisions_file_;
   std::unique_ptr<std::ofstream> scenes_;  ///< scenes.jsonl with episode.record_scenes
-  csv::Writer steps_, snaps_, replans_csv_;
+  csv::Writer steps_, snaps_, replans_csv_, collisions_csv_;
   int replans_ = 0, warm_starts_ = 0;
   std::map<PlanSource, int> plan_counts_;                // replans by the source of the plan taken
   int no_plan_streak_ = 0, no_plan_longest_streak_ = 0;  // replans in a row without a solver plan
@@ -106,7 +128,7 @@ class EpisodeRecorder {
   std::map<int, std::vector<double>> latency_by_players_;  // players (ego + replicas) -> ms
   std::vector<StepRecord> records_;
   int collisions_ours_ = 0, collisions_sumo_ = 0, collisions_ = 0;
-  std::set<std::string> collided_with_;
+  std::map<std::string, CollisionClass> collided_with_;  // the cars collided with, by class
 };
 
 }  // namespace mhgame::sim
