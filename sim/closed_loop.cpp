@@ -261,7 +261,15 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall0).count();
   // One row per replan: what the solver did and what the ego follows. The scene is recorded
   // after the latency is taken: writing it is not part of the replan.
-  recorder_->replan(t, attempt, plan_.source, ps.agents.size() + 1, latency_ms);
+  // A braking fallback says in the message which plan it took (checkedBrakingPlan's note).
+  if (plan_.note.empty()) {
+    recorder_->replan(t, attempt, plan_.source, ps.agents.size() + 1, latency_ms);
+  } else {
+    RecedingHorizonSolver::Attempt noted = attempt;
+    noted.result.message +=
+        (noted.result.message.empty() ? "" : "; ") + ("fallback: " + plan_.note);
+    recorder_->replan(t, noted, plan_.source, ps.agents.size() + 1, latency_ms);
+  }
   recorder_->scene(t, ps);
   next_replan_ += cfg_.planner.replan_period_s;
 }

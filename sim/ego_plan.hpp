@@ -1,6 +1,7 @@
 #pragma once
 // The plan the ego follows between replans, and where it came from.
 #include <array>
+#include <string>
 #include <vector>
 
 namespace mhgame::sim {
@@ -23,6 +24,9 @@ struct EgoPlan {
   std::vector<std::array<double, 4>> x;  ///< [d, s, v_d, v_s] at each knot (s absolute)
   std::vector<std::array<double, 2>> u;  ///< [a_d, a_s] per stage
   PlanSource source = PlanSource::None;
+  /// How a braking fallback was chosen (sim/fallback_policy.hpp checkedBrakingPlan), for
+  /// replans.csv's message; empty for the other sources.
+  std::string note;
 
   bool empty() const { return x.empty(); }
   /// Time of the last knot (t0 if empty).

@@ -3,31 +3,49 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <string>
 
 #include "sim/collision.hpp"
 #include "sim/hypotheses.hpp"
+#include "sim/plan_check.hpp"
 
 namespace mhgame::sim {
 
 EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, double dt, int knots,
-                    double decel) {
+                    double decel, double a_lat_max) {
   EgoPlan p;
   p.t0 = t0;
   p.dt = dt;
   p.source = PlanSource::Brake;
+  const double a_lat = std::max(0.0, a_lat_max);
   std::array<double, 4> x = x0;
   p.x.push_back(x);
   for (int k = 0; k < knots; ++k) {
-    // Lateral: critically damped PD toward the lane centre; longitudinal: brake to a stop. A car
-    // does not slide sideways: the lateral speed stays within 0.3 times the longitudinal one,
-    // so the lateral motion ends when the car stops.
-    double a_s = -decel;
-    if (x[3] + a_s * dt < 0) a_s = -x[3] / dt;
-    const double vd_max = 0.3 * (x[3] + a_s * dt);
-    const double a_d = std::clamp(std::clamp(-1.0 * (x[0] - lane_d) - 2.0 * x[2], -2.0, 2.0),
-                                  (-vd_max - x[2]) / dt, (vd_max - x[2]) / dt);
-    x = {x[0] + x[2] * dt + 0.5 * a_d * dt * dt, x[1] + x[3] * dt + 0.5 * a_s * dt * dt,
-         x[2] + a_d * dt, x[3] + a_s * dt};
+    // Longitudinal: brake to a stop (never backwards).
+    double a_s = -std::max(0.0, decel);
+    double vs = x[3] + a_s * dt;
+    if (vs <= 0.0) {
+      a_s = -std::max(0.0, x[3]) / dt;
+      vs = 0.0;
+    }
+    // Lateral: a critically damped PD toward the lane centre, within the lateral acceleration
+    // bound. The lateral speed is brought within 0.3 times the longitudinal speed as fast as
+    // that bound allows (a car does not slide sideways).
+    const double vd_cap = 0.3 * vs;
+    const double vd_pd = x[2] + std::clamp(-(x[0] - lane_d) - 2.0 * x[2], -a_lat, a_lat) * dt;
+    const double vd_want = std::clamp(vd_pd, -vd_cap, vd_cap);
+    const double dv_max = a_lat * dt;
+    const double vd =
+        std::abs(vd_want - x[2]) <= dv_max ? vd_want : x[2] + std::copysign(dv_max, vd_want - x[2]);
+    const double a_d = (vd - x[2]) / dt;
+    // Where the lateral speed is still above the cap, the car brakes less: it rolls on at the
+    // speed that cap needs until its lateral motion ends (at most its present speed).
+    if (std::abs(vd) > vd_cap) {
+      vs = std::min(std::max(0.0, x[3]), std::abs(vd) / 0.3);
+      a_s = (vs - x[3]) / dt;
+    }
+    x = {x[0] + x[2] * dt + 0.5 * a_d * dt * dt, x[1] + x[3] * dt + 0.5 * a_s * dt * dt, vd, vs};
     p.u.push_back({a_d, a_s});
     p.x.push_back(x);
   }
@@ -45,6 +63,43 @@ double fallbackDeceleration(double v_ego, double gap, double v_leader, double mi
   return std::clamp(v * v / (2.0 * room), least, hi);
 }
 
+double laneBrakingDeceleration(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                               const RoadFrame& frame, const PlannerSection& pc,
+                               const RoadLane& lane, double window) {
+  const LaneGaps gaps = corridorGaps(ego, all, lane.dCenter, lane.width, window);
+  // A fixed 3 m/s^2 ran into a leader braking for a lane drop (lanedrop seed 4); braking at
+  // least 3 m/s^2 with nothing ahead slowed the ego for no reason after failed cold starts.
+  const double a_max = -pc.a_long_min;
+  double decel = fallbackDeceleration(ego.road.vs, gaps.gapAhead, gaps.leaderSpeed,
+                                      pc.follow_min_gap_m, pc.fallback_min_decel, a_max);
+  // Lane ends are looked for as far as braking at the least deceleration reaches (and 50 m).
+  const double v = std::max(0.0, ego.road.vs);
+  const double reach = v * v / (2.0 * std::max(pc.fallback_min_decel, 0.5)) + 50.0;
+  if (const auto end = laneEndAhead(frame, ego.road.s, lane.dCenter, reach))
+    decel = std::max(
+        decel, fallbackDeceleration(ego.road.vs, end->s_end - ego.road.s - 0.5 * ego.length, 0.0,
+                                    pc.follow_min_gap_m, pc.fallback_min_decel, a_max));
+  return decel;
+}
+
+namespace {
+
+// The lanes of the ego's section that its body overlaps, nearest centre first.
+std::vector<const RoadLane*> overlappedLanes(const VehicleInfo& ego, const RoadSection& sec) {
+  std::vector<const RoadLane*> lanes;
+  for (const RoadLane& l : sec.lanes)
+    if (ego.road.d + 0.5 * ego.width > l.dRight() && ego.road.d - 0.5 * ego.width < l.dLeft())
+      lanes.push_back(&l);
+  const RoadLane* nearest = &sec.nearestLane(ego.road.d);
+  if (std::find(lanes.begin(), lanes.end(), nearest) == lanes.end()) lanes.push_back(nearest);
+  std::stable_sort(lanes.begin(), lanes.end(), [&](const RoadLane* a, const RoadLane* b) {
+    return std::abs(a->dCenter - ego.road.d) < std::abs(b->dCenter - ego.road.d);
+  });
+  return lanes;
+}
+
+}  // namespace
+
 BrakingFallback brakingFallback(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                                 const RoadFrame& frame, const PlannerSection& pc, double window) {
   const RoadSection& sec = frame.sectionAt(ego.road.s);
@@ -54,31 +109,46 @@ BrakingFallback brakingFallback(const VehicleInfo& ego, const std::vector<Vehicl
     return g.gapBehind - (g.followerSpeed - ego.road.vs) * window;  // +inf without a follower
   };
   if (rear_room(gaps) < pc.follow_min_gap_m) {  // not clear behind: the other lanes it overlaps
-    for (const RoadLane& l : sec.lanes) {
-      if (&l == lane || ego.road.d + 0.5 * ego.width <= l.dRight() ||
-          ego.road.d - 0.5 * ego.width >= l.dLeft())
-        continue;
-      const LaneGaps g = corridorGaps(ego, all, l.dCenter, l.width, window);
+    for (const RoadLane* l : overlappedLanes(ego, sec)) {
+      if (l == lane) continue;
+      const LaneGaps g = corridorGaps(ego, all, l->dCenter, l->width, window);
       if (rear_room(g) > rear_room(gaps)) {
-        lane = &l;
+        lane = l;
         gaps = g;
       }
     }
   }
-  // A fixed 3 m/s^2 ran into a leader braking for a lane drop (lanedrop seed 4); braking at
-  // least 3 m/s^2 with nothing ahead slowed the ego for no reason after failed cold starts.
-  const double a_max = -pc.a_long_min;
-  BrakingFallback out;
-  out.lane_d = lane->dCenter;
-  out.decel = fallbackDeceleration(ego.road.vs, gaps.gapAhead, gaps.leaderSpeed,
-                                   pc.follow_min_gap_m, pc.fallback_min_decel, a_max);
-  // Lane ends are looked for as far as braking at the least deceleration reaches (and 50 m).
-  const double v = std::max(0.0, ego.road.vs);
-  const double reach = v * v / (2.0 * std::max(pc.fallback_min_decel, 0.5)) + 50.0;
-  if (const auto end = laneEndAhead(frame, ego.road.s, lane->dCenter, reach))
-    out.decel = std::max(
-        out.decel, fallbackDeceleration(ego.road.vs, end->s_end - ego.road.s - 0.5 * ego.length,
-                                        0.0, pc.follow_min_gap_m, pc.fallback_min_decel, a_max));
+  return {lane->dCenter, laneBrakingDeceleration(ego, all, frame, pc, *lane, window)};
+}
+
+std::vector<BrakingCandidate> brakingCandidates(const VehicleInfo& ego,
+                                                const std::vector<VehicleInfo>& all,
+                                                const RoadFrame& frame, const PlannerSection& pc,
+                                                double window) {
+  using Kind = BrakingCandidate::Kind;
+  const RoadSection& sec = frame.sectionAt(ego.road.s);
+  std::vector<const RoadLane*> lanes = overlappedLanes(ego, sec);
+  std::vector<Kind> kinds(lanes.size(), Kind::InLane);
+  // A lane change under way: the body over a line, moving toward a lane whose centre is ahead of
+  // its own in the direction of that motion. That lane first, then the nearest one it leaves.
+  const double dir = ego.road.vd > kLaneChangeSpeed    ? 1.0
+                     : ego.road.vd < -kLaneChangeSpeed ? -1.0
+                                                       : 0.0;
+  auto ahead = [&](const RoadLane* l) { return (l->dCenter - ego.road.d) * dir > 0.0; };
+  const auto into = std::find_if(lanes.begin(), lanes.end(), ahead);
+  const auto from = std::find_if_not(lanes.begin(), lanes.end(), ahead);
+  if (dir != 0.0 && into != lanes.end() && from != lanes.end()) {
+    lanes = {*into, *from};
+    kinds = {Kind::FinishLaneChange, Kind::ReturnToLane};
+  }
+  const double a_max = std::max(-pc.a_long_min, pc.fallback_min_decel);
+  std::vector<BrakingCandidate> out;
+  for (size_t i = 0; i < lanes.size(); ++i) {
+    const double own = laneBrakingDeceleration(ego, all, frame, pc, *lanes[i], window);
+    for (double decel : {own, 0.5 * (own + a_max), a_max})
+      if (out.empty() || out.back().lane_d != lanes[i]->dCenter || decel > out.back().decel)
+        out.push_back({kinds[i], lanes[i]->dCenter, decel});
+  }
   return out;
 }
 
@@ -125,6 +195,44 @@ bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const Vehicl
   return true;
 }
 
+namespace {
+
+std::string describe(const BrakingCandidate& c) {
+  const char* what = c.kind == BrakingCandidate::Kind::FinishLaneChange
+                         ? "finishing the lane change"
+                     : c.kind == BrakingCandidate::Kind::ReturnToLane ? "back to the lane it left"
+                                                                      : "in lane";
+  char buf[160];
+  std::snprintf(buf, sizeof buf, "braking %s (d %.2f m at %.2f m/s^2)", what, c.lane_d, c.decel);
+  return buf;
+}
+
+}  // namespace
+
+EgoPlan checkedBrakingPlan(double t, const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                           const RoadFrame& frame, const PlannerSection& pc) {
+  const double window = pc.horizon_s * 0.5;
+  const std::array<double, 4> x0{ego.road.d, ego.road.s, ego.road.vd, ego.road.vs};
+  const int knots = static_cast<int>(std::lround(pc.horizon_s / pc.knot_dt));
+  auto plan = [&](const BrakingCandidate& c) {
+    return brakingPlan(t, x0, c.lane_d, pc.knot_dt, knots, c.decel, pc.a_lat_max);
+  };
+  for (const BrakingCandidate& c : brakingCandidates(ego, all, frame, pc, window)) {
+    EgoPlan p = plan(c);
+    if (committedPartIsClear(p, ego, all, pc)) {
+      p.note = describe(c);
+      return p;
+    }
+  }
+  // None passes: the old rule's lane, as hard as the fallback may brake.
+  const BrakingCandidate last{BrakingCandidate::Kind::InLane,
+                              brakingFallback(ego, all, frame, pc, window).lane_d,
+                              std::max(-pc.a_long_min, pc.fallback_min_decel)};
+  EgoPlan p = plan(last);
+  p.note = "no braking plan passed the check: " + describe(last);
+  return p;
+}
+
 EgoPlan fallbackPlan(EgoPlan previous, double t, const VehicleInfo& ego,
                      const std::vector<VehicleInfo>& all, const RoadFrame& frame,
                      const PlannerSection& pc) {
@@ -138,11 +246,10 @@ EgoPlan fallbackPlan(EgoPlan previous, double t, const VehicleInfo& ego,
       planIsClear(previous, t, window, ego, near, 0.2) &&
       !(pc.kept_plan_rear_gap && planCutsInFront(previous, t, window, ego, near, pc))) {
     previous.source = PlanSource::Previous;
+    previous.note.clear();
     return previous;
   }
-  const BrakingFallback fb = brakingFallback(ego, all, frame, pc, window);
-  return brakingPlan(t, {ego.road.d, ego.road.s, ego.road.vd, ego.road.vs}, fb.lane_d, pc.knot_dt,
-                     static_cast<int>(std::lround(pc.horizon_s / pc.knot_dt)), fb.decel);
+  return checkedBrakingPlan(t, ego, all, frame, pc);
 }
 
 }  // namespace mhgame::sim

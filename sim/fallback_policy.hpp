@@ -3,8 +3,9 @@
 // nor an accepted feasible plan, sim/plan_check.hpp): the previous plan while it is
 // collision-free against the cars around the ego (constant-velocity check, every car within
 // 300 m) and does not cut in front of a car closer than that car's braking gap
-// (planCutsInFront), else braking in lane (brakingFallback, brakingPlan). Pure functions of the
-// plan, the ego, the cars and the road: no SUMO.
+// (planCutsInFront), else a braking plan that is checked like a feasible one: on along a started
+// lane change or back, or in lane (checkedBrakingPlan). Pure functions of the plan, the ego, the
+// cars and the road: no SUMO.
 #include <array>
 #include <vector>
 
@@ -15,9 +16,14 @@
 
 namespace mhgame::sim {
 
-/// A braking plan in lane: decelerate at `decel` to a stop, lateral PD to `lane_d`.
+/// A braking plan from x0 = [d, s, v_d, v_s] at `t0`, `knots` stages of `dt`: it decelerates
+/// at `decel` to a stop while a critically damped PD steers toward `lane_d`, with the lateral
+/// acceleration within +-`a_lat_max` (planner.a_lat_max) from the present lateral velocity:
+/// never a sideways jump. A car does not slide sideways: the lateral speed grows only up to 0.3
+/// times the longitudinal one, and where braking would leave the car slower than that allows,
+/// it brakes less until its lateral motion has ended (so it stops only once that has).
 EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, double dt, int knots,
-                    double decel);
+                    double decel, double a_lat_max = 2.0);
 
 /// Deceleration of the braking fallback: `least` (planner.fallback_min_decel), or more if the ego
 /// would not stop `min_gap` behind a leader `gap` ahead at `v_leader` that itself brakes at
@@ -26,7 +32,17 @@ EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, d
 double fallbackDeceleration(double v_ego, double gap, double v_leader, double min_gap, double least,
                             double max_decel);
 
-/// The braking fallback: the lane it keeps (its centre's lateral offset) and its deceleration.
+/// The braking fallback's deceleration in `lane` (of the ego's section): the most that stopping
+/// behind that lane's leader (corridorGaps over `window` seconds: a car cutting in counts) or
+/// before the end of an ending lane (a standing leader) requires, from fallbackDeceleration with
+/// `pc.follow_min_gap_m` and the limit -`pc.a_long_min`; at least `pc.fallback_min_decel`.
+double laneBrakingDeceleration(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                               const RoadFrame& frame, const PlannerSection& pc,
+                               const RoadLane& lane, double window);
+
+/// The braking fallback of the old rule: the lane it keeps (its centre's lateral offset) and its
+/// deceleration. It is the checked fallback's last resort (checkedBrakingPlan), at the hardest
+/// deceleration.
 struct BrakingFallback {
   double lane_d = 0;
   double decel = 0;
@@ -36,12 +52,45 @@ struct BrakingFallback {
 /// seconds) would be closer than `pc.follow_min_gap_m` behind after `window` seconds at present
 /// speeds; then, of the lanes the ego's body overlaps (two while it straddles a line), the one
 /// where that follower is farthest behind. Steering into the nearest lane alone once finished a
-/// lane change in front of a car closing at 8 m/s (lanedrop seed 4). Deceleration: the most that
-/// stopping behind that lane's leader (a car cutting in counts) or before the end of an ending lane
-/// (a standing leader) requires, from fallbackDeceleration with `pc.follow_min_gap_m` and the limit
-/// -`pc.a_long_min`; at least `pc.fallback_min_decel`.
+/// lane change in front of a car closing at 8 m/s (lanedrop seed 4). Deceleration:
+/// laneBrakingDeceleration in that lane.
 BrakingFallback brakingFallback(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                                 const RoadFrame& frame, const PlannerSection& pc, double window);
+
+/// A braking plan the checked fallback may take: toward which lane, how hard, and why.
+struct BrakingCandidate {
+  enum class Kind {
+    FinishLaneChange,  ///< on to the lane the ego moves into (it straddles the line, moving)
+    ReturnToLane,      ///< back to the lane a started lane change leaves
+    InLane,            ///< no lane change under way: a lane the ego's body overlaps
+  };
+  Kind kind = Kind::InLane;
+  double lane_d = 0;
+  double decel = 0;
+};
+
+/// The lateral speed (m/s) above which a straddling ego is in a lane change.
+inline constexpr double kLaneChangeSpeed = 0.1;
+
+/// The checked fallback's candidates in the order it prefers them. A lane change under way (the
+/// ego's body overlaps two lanes, its lateral speed above kLaneChangeSpeed toward the one whose
+/// centre is ahead of its own): first the lane it moves into (FinishLaneChange), then the one
+/// it leaves (ReturnToLane). Else the lanes its body overlaps, nearest centre first (InLane).
+/// In each lane three decelerations: the lane's own (laneBrakingDeceleration), halfway to the
+/// hardest, and the hardest (-pc.a_long_min); duplicates dropped.
+std::vector<BrakingCandidate> brakingCandidates(const VehicleInfo& ego,
+                                                const std::vector<VehicleInfo>& all,
+                                                const RoadFrame& frame, const PlannerSection& pc,
+                                                double window);
+
+/// The braking fallback as a checked plan (source Brake) from the ego's present state at `t`
+/// over the horizon at knot_dt, lateral motion within planner.a_lat_max (brakingPlan): the first
+/// of brakingCandidates that the check of a feasible plan accepts (committedPartIsClear,
+/// sim/plan_check.hpp: its committed part clear of every real car within 300 m, and not cutting
+/// in front of one); when none passes, brakingFallback's lane at the hardest deceleration. The
+/// plan's note says which (replans.csv's message).
+EgoPlan checkedBrakingPlan(double t, const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                           const RoadFrame& frame, const PlannerSection& pc);
 
 /// Does the plan, over `window` seconds from `t_now`, put the ego in front of a car it is not
 /// in front of now, closer than that car needs not to brake (laneChangeRearGap, Krauss)? The
@@ -68,9 +117,8 @@ bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const Vehicl
 /// `previous` kept (source Previous) while it covers the checked window (half of
 /// planner.horizon_s), is not itself a braking plan, is clear (planIsClear, 0.2 m margin) of
 /// every car within 300 m along the road and, with planner.kept_plan_rear_gap, does not cut in
-/// front of one (planCutsInFront); else a braking plan (source Brake) from the ego's present
-/// state over the horizon at knot_dt, in the lane and at the deceleration of brakingFallback.
-/// `all` are every other vehicle's states.
+/// front of one (planCutsInFront); else the checked braking plan (checkedBrakingPlan, source
+/// Brake). `all` are every other vehicle's states.
 EgoPlan fallbackPlan(EgoPlan previous, double t, const VehicleInfo& ego,
                      const std::vector<VehicleInfo>& all, const RoadFrame& frame,
                      const PlannerSection& pc);

@@ -90,6 +90,15 @@ bool clearOfReplicas(const EgoPlan& plan, double window, const std::vector<plann
   return true;
 }
 
+bool committedPartIsClear(const EgoPlan& plan, const VehicleInfo& ego,
+                          const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
+  if (plan.empty() || !allFinite(plan.x) || !allFinite(plan.u)) return false;
+  const double window = committedWindow(plan, pc.replan_period_s, -pc.a_long_min);
+  const std::vector<VehicleInfo> near = carsNear(ego, all);
+  return planIsClear(plan, plan.t0, window, ego, near, 0.2) &&
+         !(pc.kept_plan_rear_gap && planCutsInFront(plan, plan.t0, window, ego, near, pc));
+}
+
 bool feasiblePlanIsClear(const EgoPlan& plan, const planner::SolveResult& res,
                          const std::vector<HypothesisInfo>& agents, double s_origin,
                          const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
@@ -98,12 +107,9 @@ bool feasiblePlanIsClear(const EgoPlan& plan, const planner::SolveResult& res,
       !allFinite(res.us))
     return false;
   const double window = committedWindow(plan, pc.replan_period_s, -pc.a_long_min);
-  if (!clearOfReplicas(plan, window, res.xs, s_origin, agentBodies(agents, all), ego.length,
-                       ego.width))
-    return false;
-  const std::vector<VehicleInfo> near = carsNear(ego, all);
-  return planIsClear(plan, plan.t0, window, ego, near, 0.2) &&
-         !(pc.kept_plan_rear_gap && planCutsInFront(plan, plan.t0, window, ego, near, pc));
+  return clearOfReplicas(plan, window, res.xs, s_origin, agentBodies(agents, all), ego.length,
+                         ego.width) &&
+         committedPartIsClear(plan, ego, all, pc);
 }
 
 EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,

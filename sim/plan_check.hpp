@@ -51,12 +51,19 @@ bool clearOfReplicas(const EgoPlan& plan, double window, const std::vector<plann
                      double s_origin, const std::vector<AgentBody>& bodies, double ego_length,
                      double ego_width);
 
+/// The check against the real traffic of a plan `plan` that starts now (plan.t0), shared by a
+/// feasible plan and the braking fallback: over its committed window (committedWindow with
+/// planner.replan_period_s and the fallback's hardest deceleration, -planner.a_long_min) it is
+/// clear of every real car of `all` within 300 m along the road under constant velocity
+/// (planIsClear, 0.2 m margin) and, with planner.kept_plan_rear_gap, does not cut in front of one
+/// (planCutsInFront). False on an empty plan or a non-finite value in it.
+bool committedPartIsClear(const EgoPlan& plan, const VehicleInfo& ego,
+                          const std::vector<VehicleInfo>& all, const PlannerSection& pc);
+
 /// The independent check of a feasible, non-equilibrium plan `plan` (from `res`, starting now)
 /// over its committed window (committedWindow with planner.replan_period_s and the fallback's
 /// hardest deceleration, -planner.a_long_min): clear of every replica's predicted trajectory in
-/// `res` (clearOfReplicas, `agents` naming their cars) and of every real car within 300 m along
-/// the road under constant velocity (planIsClear, 0.2 m margin), and, with
-/// planner.kept_plan_rear_gap, not cutting in front of one (planCutsInFront), as a kept plan.
+/// `res` (clearOfReplicas, `agents` naming their cars) and of the real cars (committedPartIsClear).
 /// False on a non-finite value in the plan or in res.xs / res.us.
 bool feasiblePlanIsClear(const EgoPlan& plan, const planner::SolveResult& res,
                          const std::vector<HypothesisInfo>& agents, double s_origin,
