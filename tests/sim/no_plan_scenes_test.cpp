@@ -1,0 +1,194 @@
+// Replans of recorded closed-loop episodes whose solve gave no plan the ego could take (the
+// replans.csv plan column said `previous` or `brake`), re-solved one by one with the closed
+// loop's protocol (sim::RecedingHorizonSolver with the recording's scenario config, from a cold
+// start as each was in its episode) and put through the closed loop's choice of plan
+// (sim/plan_check.hpp). The scenes and how they were recorded: tests/sim/data/README.md.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "sim/plan_check.hpp"
+#include "sim/receding_solver.hpp"
+#include "sim/scenario_config.hpp"
+#include "sim/scene_io.hpp"
+
+namespace mhgame::sim {
+namespace {
+
+struct RecordedScene {
+  std::string name;    ///< network, seed, prior and time, for messages
+  std::string config;  ///< the recording's scenario config, relative to the source tree
+  std::string key;
+  std::string recorded;  ///< the status and plan of the replan in its episode
+  double t = 0;
+  planner::MultiHypothesisScene scene;
+};
+
+std::vector<RecordedScene> noPlanScenes() {
+  const std::string path = std::string(MHGAME_SOURCE_DIR) + "/tests/sim/data/no-plan-scenes.jsonl";
+  std::ifstream in(path);
+  EXPECT_TRUE(in) << "cannot read " << path;
+  std::vector<RecordedScene> out;
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.empty()) continue;
+    const auto j = nlohmann::json::parse(line);
+    RecordedScene r;
+    r.config = j.at("config").get<std::string>();
+    r.t = j.at("t").get<double>();
+    r.name = j.at("network").get<std::string>() + " seed " +
+             std::to_string(j.at("seed").get<int>()) + " prior " + j.at("prior").dump() + " t " +
+             j.at("t").dump();
+    r.key = j.at("key").get<std::string>();
+    r.recorded = j.at("recorded").at("status").get<std::string>() + " -> " +
+                 j.at("recorded").at("plan").get<std::string>();
+    r.scene = sceneFromJson(j.at("scene"));
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+// A car's size from its circle cover (sim/hypotheses.cpp: n circles of coverRectangle(L, W, n),
+// centres L / n apart, radius hypot(L / 2n, W / 2) plus half the safety margin).
+AgentBody bodyFromCover(const planner::AgentSpec& a, double safety_margin) {
+  const auto& o = a.circle_offsets;
+  if (o.size() < 2) return {std::nan(""), std::nan("")};
+  const double slice = o[1] - o[0];
+  const double r = a.circle_radius - 0.5 * safety_margin;
+  return {slice * static_cast<double>(o.size()), 2.0 * std::sqrt(r * r - 0.25 * slice * slice)};
+}
+
+VehicleInfo carAt(const std::string& id, const planner::AgentSpec& a, double safety_margin) {
+  VehicleInfo v;
+  v.id = id;
+  v.road = {a.state[1], a.state[0], a.state[3], a.state[2]};  // s, d, v_s, v_d
+  const AgentBody b = bodyFromCover(a, safety_margin);
+  v.length = b.length;
+  v.width = b.width;
+  return v;
+}
+
+struct Outcome {
+  planner::SolveStatus status = planner::SolveStatus::NumericalFailure;
+  bool threw = false;
+  bool primal_feasible = false;
+  bool plan = false;  ///< an equilibrium, or a feasible plan the check accepts
+  std::string message;
+};
+
+// The closed loop's check of a feasible plan (feasiblePlanIsClear) of `res`, the solve of `rs`.
+// The real cars of the check are the scene's cars at their start states (the recording keeps no
+// others), s measured from the scene's origin.
+bool checkAccepts(const RecordedScene& rs, const planner::SolveResult& res,
+                  const PlannerSection& pc) {
+  const VehicleInfo ego = carAt("ego", rs.scene.ego, pc.safety_margin);
+  std::vector<VehicleInfo> all;
+  std::vector<HypothesisInfo> agents;
+  for (const auto& other : rs.scene.others) {
+    HypothesisInfo h;
+    h.car = other.car;
+    h.p = other.p.value_or(0.0);
+    agents.push_back(h);
+    bool seen = false;
+    for (const auto& c : all) seen = seen || c.id == other.car;
+    if (!seen) all.push_back(carAt(other.car, other.spec, pc.safety_margin));
+  }
+  const EgoPlan p = egoPlanFromResult(res, rs.t, rs.scene.dt, 0.0, PlanSource::Feasible);
+  return feasiblePlanIsClear(p, res, agents, 0.0, ego, all, pc);
+}
+
+// Re-solves one scene as its replan did (a fresh solver: a cold start) and applies the closed
+// loop's choice: an equilibrium, else a feasible plan that the check accepts.
+Outcome resolve(RecordedScene rs) {
+  const ScenarioConfig cfg = loadScenario(std::string(MHGAME_SOURCE_DIR) + "/" + rs.config, {});
+  const PlannerSection& pc = cfg.planner;
+  rs.scene.collision_hull = pc.collision_hull;  // as `mhgame bench scenes`
+  RecedingHorizonSolver rhs(replanProtocol(pc));
+  const RecedingHorizonSolver::Attempt a = rhs.solve(rs.scene, rs.key);
+  Outcome o;
+  o.status = a.result.status;
+  o.threw = a.threw;
+  o.primal_feasible = a.result.verdict.primal_feasible;
+  o.message = a.result.message;
+  if (o.status == planner::SolveStatus::Converged)
+    o.plan = true;
+  else if (pc.take_feasible_plans && o.primal_feasible && !a.result.xs.empty())
+    o.plan = checkAccepts(rs, a.result, pc);
+  return o;
+}
+
+// The check above can accept: the equilibria of 17 consecutive highway replans
+// (highway-seed3-scenes.jsonl, solved in order as `mhgame bench scenes` does), whose hulls keep
+// the boxes apart, pass it with the cars rebuilt from the scene, and the rebuilt ego is the
+// scenario's (4.5 m x 1.8 m).
+TEST(NoPlanScenes, TheRebuiltCheckAcceptsEquilibria) {
+  const ScenarioConfig cfg =
+      loadScenario(std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml", {});
+  std::ifstream in(std::string(MHGAME_SOURCE_DIR) + "/tests/sim/data/highway-seed3-scenes.jsonl");
+  RecedingHorizonSolver rhs(replanProtocol(cfg.planner));
+  int converged = 0;
+  std::string line;
+  while (std::getline(in, line)) {
+    const auto j = nlohmann::json::parse(line);
+    RecordedScene rs;
+    rs.t = j.at("t").get<double>();
+    rs.scene = sceneFromJson(j.at("scene"));
+    rs.scene.collision_hull = cfg.planner.collision_hull;
+    const VehicleInfo ego = carAt("ego", rs.scene.ego, cfg.planner.safety_margin);
+    EXPECT_NEAR(ego.length, cfg.ego.length, 1e-9);
+    EXPECT_NEAR(ego.width, cfg.ego.width, 1e-9);
+    const auto a = rhs.solve(rs.scene, j.at("key").get<std::string>());
+    if (a.result.status != planner::SolveStatus::Converged) continue;
+    ++converged;
+    EXPECT_TRUE(checkAccepts(rs, a.result, cfg.planner)) << "t " << rs.t;
+  }
+  EXPECT_GE(converged, 10);
+}
+
+// Today: the scenes load, their cars' sizes come back from the covers, and every one solves
+// without the builder or solver throwing. How many give a plan is printed, not asserted: most
+// do not yet (elastic constraints, issue #35, are meant to change that).
+TEST(NoPlanScenes, LoadAndSolveWithoutThrowing) {
+  const auto scenes = noPlanScenes();
+  ASSERT_GE(scenes.size(), 5u);
+  ASSERT_LE(scenes.size(), 15u);
+  int with_plan = 0;
+  for (const auto& rs : scenes) {
+    SCOPED_TRACE(rs.name);
+    // Every car's size is a real car's (0.5-20 m long, 1-3 m wide).
+    const ScenarioConfig cfg = loadScenario(std::string(MHGAME_SOURCE_DIR) + "/" + rs.config, {});
+    for (const auto& o : rs.scene.others) {
+      const AgentBody b = bodyFromCover(o.spec, cfg.planner.safety_margin);
+      EXPECT_TRUE(b.length > 0.5 && b.length < 20.0 && b.width > 1.0 && b.width < 3.0)
+          << o.agent << ": " << b.length << " x " << b.width;
+    }
+    const Outcome o = resolve(rs);
+    EXPECT_FALSE(o.threw) << o.message;
+    with_plan += o.plan ? 1 : 0;
+    std::cout << "[ scene    ] " << rs.name << " (recorded " << rs.recorded
+              << "): " << planner::to_string(o.status)
+              << (o.primal_feasible ? " (primal feasible)" : "") << (o.plan ? " plan" : " no plan")
+              << ": " << o.message << "\n";
+  }
+  std::cout << "[ scenes   ] " << with_plan << " of " << scenes.size() << " give a plan\n";
+  ::testing::Test::RecordProperty("scenes_with_plan", with_plan);
+}
+
+// The target of issue #35: each of these replans gives a plan (an equilibrium, or a feasible
+// plan the closed loop's check accepts). All 12 fail today (each as in its episode: see the
+// statuses LoadAndSolveWithoutThrowing prints); the lead enables this test after the elastic
+// constraints (planner/elastic.*) are merged.
+TEST(NoPlanScenes, DISABLED_EveryRecordedNoPlanSceneNowGivesAPlan) {
+  for (const auto& rs : noPlanScenes()) {
+    const Outcome o = resolve(rs);
+    EXPECT_TRUE(o.plan) << rs.name << ": " << planner::to_string(o.status) << ": " << o.message;
+  }
+}
+
+}  // namespace
+}  // namespace mhgame::sim
