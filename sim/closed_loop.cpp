@@ -245,7 +245,7 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   if (!rhs_) rhs_.emplace(replanProtocol(cfg_.planner));
   // A problem the builder or solver rejects is a failed solve: the fallback keeps the ego
   // safe, and the message is logged.
-  const RecedingHorizonSolver::Attempt attempt = rhs_->solve(ps.scene, ps.key);
+  RecedingHorizonSolver::Attempt attempt = rhs_->solve(ps.scene, ps.key);
   if (attempt.threw) spdlog::warn("t={:.1f} s: replan failed: {}", t, attempt.result.message);
   const planner::SolveResult& res = attempt.result;
   last_status_ = planner::to_string(res.status);
@@ -257,8 +257,13 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   // The equilibrium, else the best feasible plan the independent check accepts, else the
   // previous plan or braking (sim/plan_check.hpp). A problem the builder or solver rejected
   // comes back as NumericalFailure, without a plan.
-  plan_ =
-      choosePlan(res, ps.agents, s_origin_, std::move(plan_), t, ego_, all, *frame_, cfg_.planner);
+  // A feasible plan the check rejects gets the elastic retry too (sim/receding_solver.hpp).
+  EgoPlan chosen = solverPlan(res, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
+  if (chosen.empty() && rhs_->retryElastic(ps.scene, attempt))
+    chosen = solverPlan(attempt.result, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
+  plan_ = chosen.empty() ? fallbackPlan(std::move(plan_), t, ego_, all, *frame_, cfg_.planner)
+                         : std::move(chosen);
+  last_status_ = planner::to_string(res.status);
   const double latency_ms =
       std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - wall0).count();
   // One row per replan: what the solver did and what the ego follows. The scene is recorded

@@ -112,10 +112,9 @@ bool feasiblePlanIsClear(const EgoPlan& plan, const planner::SolveResult& res,
          committedPartIsClear(plan, ego, all, pc);
 }
 
-EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
-                   double s_origin, EgoPlan previous, double t, const VehicleInfo& ego,
-                   const std::vector<VehicleInfo>& all, const RoadFrame& frame,
-                   const PlannerSection& pc) {
+EgoPlan solverPlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
+                   double s_origin, double t, const VehicleInfo& ego,
+                   const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
   // An equilibrium of an elastic game that breaks a soft row is not one of the hard game: it
   // is a least-violation plan, taken only if the check accepts it (planner.elastic_weight).
   const bool soft_rows_hold = res.verdict.soft_violation <= kSoftRowTolerance;
@@ -125,7 +124,15 @@ EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<Hypothesis
     EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Feasible);
     if (feasiblePlanIsClear(p, res, agents, s_origin, ego, all, pc)) return p;
   }
-  return fallbackPlan(std::move(previous), t, ego, all, frame, pc);
+  return {};
+}
+
+EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
+                   double s_origin, EgoPlan previous, double t, const VehicleInfo& ego,
+                   const std::vector<VehicleInfo>& all, const RoadFrame& frame,
+                   const PlannerSection& pc) {
+  EgoPlan p = solverPlan(res, agents, s_origin, t, ego, all, pc);
+  return p.empty() ? fallbackPlan(std::move(previous), t, ego, all, frame, pc) : p;
 }
 
 }  // namespace mhgame::sim

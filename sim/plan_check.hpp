@@ -78,6 +78,12 @@ bool feasiblePlanIsClear(const EgoPlan& plan, const planner::SolveResult& res,
 /// The plan the ego follows after the replan at time `t` whose solve gave `res` (the file
 /// comment's order): the equilibrium, else the accepted feasible plan, else
 /// fallbackPlan(previous, ...). `agents` and `s_origin` are the planner scene's.
+/// Steps 1 and 2 of the order above: the solve's plan the ego may take, or an empty plan.
+EgoPlan solverPlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
+                   double s_origin, double t, const VehicleInfo& ego,
+                   const std::vector<VehicleInfo>& all, const PlannerSection& pc);
+
+/// The order above: solverPlan, else fallbackPlan.
 EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
                    double s_origin, EgoPlan previous, double t, const VehicleInfo& ego,
                    const std::vector<VehicleInfo>& all, const RoadFrame& frame,

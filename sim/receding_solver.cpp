@@ -214,6 +214,12 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
   return a;
 }
 
+bool RecedingHorizonSolver::retryElastic(const planner::MultiHypothesisScene& scene, Attempt& a) {
+  if (!(protocol_.elastic_weight > 0) || a.elastic || a.threw) return false;
+  elasticRetry(scene, a);
+  return a.elastic;
+}
+
 void RecedingHorizonSolver::elasticRetry(const planner::MultiHypothesisScene& scene, Attempt& a) {
   planner::MultiHypothesisScene soft = scene;
   soft.elastic_weight = protocol_.elastic_weight;

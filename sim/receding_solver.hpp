@@ -24,7 +24,8 @@
 // game of the same scene (planner/elastic.hpp: the rows a start state can violate softened with
 // that weight), and takes that result when it converged or is primal feasible. (Elastic mode as
 // in SNOPT: entered only where the hard rows fail.) Its result is never a warm start: its shape
-// differs.
+// differs. The closed loop also retries a replan whose feasible plan its check rejects
+// (retryElastic).
 #include <condition_variable>
 #include <exception>
 #include <functional>
@@ -100,6 +101,11 @@ class RecedingHorizonSolver {
   };
   /// Solves the scene's game. On Converged the result is kept for the next warm start.
   Attempt solve(const planner::MultiHypothesisScene& scene, const std::string& key);
+  /// The elastic retry (see the file comment) of an attempt at `scene` that solve() did not
+  /// retry itself (its plan is primal feasible, but the caller's check rejected it); true when
+  /// it took the elastic result into `a`. False without elastic_weight, for an attempt already
+  /// elastic, or one whose build or solve threw.
+  bool retryElastic(const planner::MultiHypothesisScene& scene, Attempt& a);
 
  private:
   // The elastic retry of a replan whose hard solves gave no usable plan (see the file comment).
