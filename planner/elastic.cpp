@@ -161,6 +161,37 @@ void startWithFeasibleSlacks(GameProblem& p, const std::vector<SoftRow>& rows) {
 
 }  // namespace
 
+bool startFrom(GameProblem& p, const std::vector<SoftRow>& rows, const std::vector<Vector>& xs,
+               const std::vector<Vector>& us) {
+  const Index T = p.horizon, nx = p.dynamics.state_dim();
+  if (static_cast<Index>(xs.size()) != T + 1 || static_cast<Index>(us.size()) != T) return false;
+  Index nu_hard = 0;  // every agent's own controls
+  for (Index a = 0; a < p.dynamics.num_agents(); ++a) {
+    const auto* s = dynamic_cast<const SlackedAgent*>(&p.dynamics.agent_ref(a));
+    nu_hard += s ? s->inner().control_dim() : p.dynamics.agent_control_dim(a);
+  }
+  for (const auto& x : xs)
+    if (x.size() != nx || !x.allFinite()) return false;
+  for (const auto& u : us)
+    if (u.size() != nu_hard || !u.allFinite()) return false;
+  InitialGuess& g = p.guess;
+  g.kind = InitialGuess::Kind::Trajectory;
+  g.xs = xs;
+  g.us.assign(static_cast<size_t>(T), Vector::Zero(p.dynamics.control_dim()));
+  for (Index t = 0; t < T; ++t) {
+    Index from = 0;
+    for (Index a = 0; a < p.dynamics.num_agents(); ++a) {
+      const auto* s = dynamic_cast<const SlackedAgent*>(&p.dynamics.agent_ref(a));
+      const Index own = s ? s->inner().control_dim() : p.dynamics.agent_control_dim(a);
+      g.us[static_cast<size_t>(t)].segment(p.dynamics.control_offset(a), own) =
+          us[static_cast<size_t>(t)].segment(from, own);
+      from += own;
+    }
+  }
+  startWithFeasibleSlacks(p, rows);
+  return true;
+}
+
 void soften(GameProblem& p, const std::vector<SoftRow>& rows, const ElasticPenalty& penalty) {
   if (!(penalty.weight > 0) || !std::isfinite(penalty.weight))
     throw InvalidProblem("elastic penalty: the weight must be finite and > 0");

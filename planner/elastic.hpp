@@ -120,6 +120,13 @@ struct SoftRow {
 /// a slack outside its owner's extra controls or used twice, or a weight not finite and > 0.
 void soften(GameProblem& problem, const std::vector<SoftRow>& rows, const ElasticPenalty& penalty);
 
+/// Starts the softened problem from a trajectory of the game before softening (its states and
+/// its controls, every agent's own controls in the same order): the slack controls are inserted
+/// after each agent's own and set so that every soft row holds, as soften does for its guess.
+/// False (the guess unchanged) when the sizes do not fit or a value is not finite.
+bool startFrom(GameProblem& soft, const std::vector<SoftRow>& rows, const std::vector<Vector>& xs,
+               const std::vector<Vector>& us);
+
 /// The slacks a result uses over the soft rows' knots (a negative slack is an idle one and counts
 /// as 0): the largest and where (the SoftRow's index and the knot; -1, -1: none positive).
 struct SlackUse {

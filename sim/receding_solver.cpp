@@ -215,16 +215,21 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
 }
 
 bool RecedingHorizonSolver::retryElastic(const planner::MultiHypothesisScene& scene, Attempt& a) {
-  if (!(protocol_.elastic_weight > 0) || a.elastic || a.threw) return false;
+  if (!(protocol_.elastic_weight > 0) || a.elastic_tried || a.threw) return false;
   elasticRetry(scene, a);
   return a.elastic;
 }
 
 void RecedingHorizonSolver::elasticRetry(const planner::MultiHypothesisScene& scene, Attempt& a) {
+  a.elastic_tried = true;
   planner::MultiHypothesisScene soft = scene;
   soft.elastic_weight = protocol_.elastic_weight;
   try {
-    const auto game = planner::buildGame(soft);
+    auto game = planner::buildGame(soft);
+    // From the hard solve's returned iterate (its best), with slacks that make the soft rows
+    // hold: usually close to the elastic plan; a cold start spent the LQ-solve cap in 8-player
+    // scenes (curved road seed 1, 2026-12-23).
+    planner::startFrom(game.problem, game.soft_rows, a.result.xs, a.result.us);
     const planner::GameProblem& p = game.problem;
     for (int attempt = 0; attempt < 2; ++attempt) {
       try {

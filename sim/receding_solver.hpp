@@ -98,13 +98,15 @@ class RecedingHorizonSolver {
     planner::Index other_lq_solves = 0;
     /// `result` is the elastic retry's (its stats count the hard solves too).
     bool elastic = false;
+    /// The elastic retry ran (taken or not).
+    bool elastic_tried = false;
   };
   /// Solves the scene's game. On Converged the result is kept for the next warm start.
   Attempt solve(const planner::MultiHypothesisScene& scene, const std::string& key);
   /// The elastic retry (see the file comment) of an attempt at `scene` that solve() did not
   /// retry itself (its plan is primal feasible, but the caller's check rejected it); true when
-  /// it took the elastic result into `a`. False without elastic_weight, for an attempt already
-  /// elastic, or one whose build or solve threw.
+  /// it took the elastic result into `a`. False without elastic_weight, for an attempt that has
+  /// had its elastic retry, or one whose build or solve threw.
   bool retryElastic(const planner::MultiHypothesisScene& scene, Attempt& a);
 
  private:

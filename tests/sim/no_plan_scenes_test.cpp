@@ -9,7 +9,6 @@
 #include <fstream>
 #include <iostream>
 #include <nlohmann/json.hpp>
-#include <set>
 #include <string>
 #include <vector>
 
@@ -190,27 +189,14 @@ TEST(NoPlanScenes, LoadAndSolveWithoutThrowing) {
 
 // Issue #35's target for these replans: each gives a plan (an equilibrium, or a feasible plan the
 // closed loop's check accepts). Without the elastic retry none did; with it
-// (planner.elastic_weight, the default) every one whose hard rows made it Infeasible, or left it
-// without a feasible plan, does. Two do not yet, and the test names them rather than assert what
-// the planner does not meet: their hard solve is primal feasible but its plan is rejected by the
-// check, and the elastic retry stops at its LQ-solve cap in the active set too (issue #35's third
-// cause: the active set spends its caps). A scene that starts to give a plan is reported, so the
-// list can shrink.
-TEST(NoPlanScenes, EveryRecordedNoPlanSceneGivesAPlanButTheTwoCappedOnes) {
-  const std::set<std::string> known_gaps = {"onramp seed 10 prior 0.99 t 48.9",
-                                            "onramp seed 4 prior 0.5 t 42.7"};
-  int gaps = 0;
+// (planner.elastic_weight, the default, started from the hard solve's best iterate) every one does.
+// (From a cold start two still ran into the LQ-solve cap: onramp seed 10 at 48.9 s and onramp seed
+// 4 at 42.7 s.)
+TEST(NoPlanScenes, EveryRecordedNoPlanSceneNowGivesAPlan) {
   for (const auto& rs : noPlanScenes()) {
     const Outcome o = resolve(rs);
-    if (known_gaps.count(rs.name)) {
-      ++gaps;
-      if (o.plan)
-        std::cout << "[ scene    ] " << rs.name << " now gives a plan: drop it from the list\n";
-      continue;
-    }
     EXPECT_TRUE(o.plan) << rs.name << ": " << planner::to_string(o.status) << ": " << o.message;
   }
-  EXPECT_EQ(gaps, 2) << "a known gap's scene is missing from the recording";
 }
 
 }  // namespace
