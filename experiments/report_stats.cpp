@@ -311,6 +311,7 @@ void addPlanStats(const std::vector<const RunRecord*>& fin, GroupStats& g) {
   g.no_plan_share = g.replans > 0 ? g.no_plan / g.replans : kNaN;
   g.no_plan_longest_streak = largest(fin, "no_plan_longest_streak");
   g.collisions_rear_ended = total(fin, "collisions_rear_ended");
+  g.collisions_cut_in = total(fin, "collisions_cut_in");
   g.collisions_ego_at_fault = total(fin, "collisions_ego_at_fault");
   g.latency_p95_worst_ms = largest(fin, "replan_latency_p95_ms");
   g.latency_max_ms = largest(fin, "replan_latency_max_ms");
@@ -450,22 +451,25 @@ void planTable(const Report& rep, const std::string& by, std::ostringstream& md)
   md << "\n## Plans, collisions by class, replan latency\n\n";
   md << "| " << by
      << " | variant | replans | no plan % | previous | brake | longest no-plan streak | "
-        "collisions rear-ended | collisions ego at fault | replan p95 (ms, median of runs) | "
+        "collisions rear-ended | collisions cut in | collisions ego at fault | "
+        "replan p95 (ms, median of runs) | "
         "replan p95 (ms, worst run) | replan max (ms) | 8 players p95 (ms, worst run) | "
         "8 players max (ms) |\n";
-  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& g : rep.groups) {
     md << "| " << g.param_value << " | " << g.variant << " | " << fmtCount(g.replans) << " | "
        << fmtFixed(100.0 * g.no_plan_share, 2) << " | " << fmtCount(g.plans_previous) << " | "
        << fmtCount(g.plans_brake) << " | " << fmtCount(g.no_plan_longest_streak) << " | "
-       << fmtCount(g.collisions_rear_ended) << " | " << fmtCount(g.collisions_ego_at_fault) << " | "
-       << fmt(g.latency_p95_ms) << " | " << fmt(g.latency_p95_worst_ms) << " | "
-       << fmt(g.latency_max_ms) << " | " << fmt(g.latency_8_players_p95_worst_ms) << " | "
-       << fmt(g.latency_8_players_max_ms) << " |\n";
+       << fmtCount(g.collisions_rear_ended) << " | " << fmtCount(g.collisions_cut_in) << " | "
+       << fmtCount(g.collisions_ego_at_fault) << " | " << fmt(g.latency_p95_ms) << " | "
+       << fmt(g.latency_p95_worst_ms) << " | " << fmt(g.latency_max_ms) << " | "
+       << fmt(g.latency_8_players_p95_worst_ms) << " | " << fmt(g.latency_8_players_max_ms)
+       << " |\n";
   }
   md << "\nNo plan: replans without a solver plan (the previous plan kept, or braking), pooled "
         "over the runs' replans. Collisions by class: the cars collided with, `rear_ended` (hit "
-        "from behind in the ego's lane) or `ego_at_fault` (everything else). 8 players: the "
+        "from behind in the ego's lane), `cut_in` (a car that moved sideways into the ego, which "
+        "did not move into it) or `ego_at_fault` (everything else). 8 players: the "
         "replans with the ego and 7 replicas; n/a if none had 8.\n";
 }
 
@@ -553,7 +557,8 @@ std::string reportCsv(const Report& rep) {
   }
   out << ",fallback_rate,replan_latency_p50_ms,replan_latency_p95_ms,replans,plans_previous,"
          "plans_brake,no_plan_share,no_plan_longest_streak,collisions_rear_ended,"
-         "collisions_ego_at_fault,replan_latency_p95_worst_ms,replan_latency_max_ms,"
+         "collisions_cut_in,collisions_ego_at_fault,replan_latency_p95_worst_ms,replan_latency_max_"
+         "ms,"
          "replan_latency_8_players_p95_worst_ms,replan_latency_8_players_max_ms\n";
   for (const auto& g : rep.groups) {
     const double rate = g.ok ? static_cast<double>(g.collisions) / static_cast<double>(g.ok) : kNaN;
@@ -567,10 +572,10 @@ std::string reportCsv(const Report& rep) {
     }
     out << "," << csvNum(g.fallback_rate) << "," << csvNum(g.latency_p50_ms) << ","
         << csvNum(g.latency_p95_ms);
-    for (double x :
-         {g.replans, g.plans_previous, g.plans_brake, g.no_plan_share, g.no_plan_longest_streak,
-          g.collisions_rear_ended, g.collisions_ego_at_fault, g.latency_p95_worst_ms,
-          g.latency_max_ms, g.latency_8_players_p95_worst_ms, g.latency_8_players_max_ms})
+    for (double x : {g.replans, g.plans_previous, g.plans_brake, g.no_plan_share,
+                     g.no_plan_longest_streak, g.collisions_rear_ended, g.collisions_cut_in,
+                     g.collisions_ego_at_fault, g.latency_p95_worst_ms, g.latency_max_ms,
+                     g.latency_8_players_p95_worst_ms, g.latency_8_players_max_ms})
       out << "," << csvNum(x);
     out << "\n";
   }

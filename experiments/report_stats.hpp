@@ -79,7 +79,7 @@ struct GroupStats {
   double no_plan_share = 0;           ///< no_plan / replans (NaN without replans)
   double no_plan_longest_streak = 0;  ///< the most replans in a row without one, over the runs
   /// Cars collided with by class (sim/collision.hpp), summed; NaN if no run has the class counts.
-  double collisions_rear_ended = 0, collisions_ego_at_fault = 0;
+  double collisions_rear_ended = 0, collisions_cut_in = 0, collisions_ego_at_fault = 0;
   double latency_p95_worst_ms = 0;  ///< the largest per-run p95
   double latency_max_ms = 0;        ///< the largest replan latency of any run
   /// The same for the replans of 8 players (the ego and 7 replicas), NaN if none had 8.

@@ -34,7 +34,15 @@ double sign(double x) {
 }  // namespace
 
 std::string toString(CollisionClass c) {
-  return c == CollisionClass::RearEnded ? "rear_ended" : "ego_at_fault";
+  switch (c) {
+    case CollisionClass::RearEnded:
+      return "rear_ended";
+    case CollisionClass::CutIn:
+      return "cut_in";
+    case CollisionClass::EgoAtFault:
+      return "ego_at_fault";
+  }
+  return "ego_at_fault";
 }
 
 CollisionClass classifyCollision(const CollisionPair& before, const CollisionPair& now,
@@ -43,8 +51,14 @@ CollisionClass classifyCollision(const CollisionPair& before, const CollisionPai
   const bool behind = o0.s < e0.s;
   const bool sideways_overlap = std::abs(o0.d - e0.d) < 0.5 * (e0.width + o0.width);
   const bool ego_moves_into_it = sign(now.other.d - now.ego.d) * now.ego.vd > rule.lateralSpeedTol;
-  return behind && sideways_overlap && !ego_moves_into_it ? CollisionClass::RearEnded
-                                                          : CollisionClass::EgoAtFault;
+  if (ego_moves_into_it) return CollisionClass::EgoAtFault;
+  if (behind && sideways_overlap) return CollisionClass::RearEnded;
+  // Towards the other's side of the ego (+1: the other is at larger d before the contact).
+  const double side = sign(o0.d - e0.d);
+  const double other_in = -side * (now.other.d - o0.d);  // how far the other moved towards the ego
+  const double ego_in = side * (now.ego.d - e0.d);       // how far the ego moved towards it
+  if (!sideways_overlap && other_in > 0 && other_in > ego_in) return CollisionClass::CutIn;
+  return CollisionClass::EgoAtFault;
 }
 
 RoadBody rewound(const RoadBody& b, double dt) {

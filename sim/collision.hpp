@@ -68,11 +68,12 @@ struct CollisionPair {
 };
 
 /// Who a collision of the ego is on. `RearEnded`: the ego was hit from behind by a car in its
-/// own lane. `EgoAtFault`: anything else (the ego rear-ending its leader, the ego moving
-/// sideways into a car alongside or in front of a car behind; also a car moving sideways into
-/// the ego, and a contact without geometry: the class is conservative for the ego).
-enum class CollisionClass { RearEnded, EgoAtFault };
-/// "rear_ended" or "ego_at_fault" (the names of collisions.csv and summary.json).
+/// own lane. `CutIn`: a car moved sideways into the ego (a lane change into it, which SUMO makes
+/// in one step) while the ego did not move sideways into it. `EgoAtFault`: anything else (the
+/// ego rear-ending its leader, the ego moving sideways into a car alongside or in front of a car
+/// behind, and a contact without geometry: the class is conservative for the ego).
+enum class CollisionClass { RearEnded, CutIn, EgoAtFault };
+/// "rear_ended", "cut_in" or "ego_at_fault" (the names of collisions.csv and summary.json).
 std::string toString(CollisionClass c);
 
 struct CollisionClassRule {
@@ -89,7 +90,9 @@ struct CollisionClassRule {
 /// - at the contact, the ego not moving sideways into it: its v_d towards the other's d at most
 ///   `rule.lateralSpeedTol`.
 /// How hard the ego brakes does not matter: a car that runs into a braking ego from behind
-/// rear-ended it. Everything else is `EgoAtFault`.
+/// rear-ended it. `CutIn` needs: the bodies not overlapping sideways before the contact, the
+/// other car's d moved towards the ego's since then by more than the ego's own d moved towards
+/// it, and the ego not moving sideways into it (as above). Everything else is `EgoAtFault`.
 CollisionClass classifyCollision(const CollisionPair& before, const CollisionPair& now,
                                  const CollisionClassRule& rule = {});
 

@@ -215,10 +215,14 @@ nlohmann::json EpisodeRecorder::metricsJson(const ScenarioConfig& cfg) const {
   metrics["collisions_ours"] = collisions_ours_;
   metrics["collisions_sumo"] = collisions_sumo_;
   // The cars collided with by the class of the contact (sim/collision.hpp classifyCollision).
-  int rear_ended = 0;
-  for (const auto& [id, c] : collided_with_) rear_ended += c == CollisionClass::RearEnded ? 1 : 0;
+  int rear_ended = 0, cut_in = 0;
+  for (const auto& [id, c] : collided_with_) {
+    rear_ended += c == CollisionClass::RearEnded ? 1 : 0;
+    cut_in += c == CollisionClass::CutIn ? 1 : 0;
+  }
   metrics["collisions_rear_ended"] = rear_ended;
-  metrics["collisions_ego_at_fault"] = collisions_ - rear_ended;
+  metrics["collisions_cut_in"] = cut_in;
+  metrics["collisions_ego_at_fault"] = collisions_ - rear_ended - cut_in;
   metrics["replans"] = replans_;
   // Where each replan's plan came from (sim/plan_check.hpp); they add up to the replans.
   auto plans = [&](PlanSource p) {

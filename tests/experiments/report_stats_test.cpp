@@ -227,8 +227,9 @@ TEST(ReportStats, GroupsByNetworkAndPriorWithPlanSourcesAndCollisionClasses) {
                        {"plans_previous", 1},
                        {"plans_brake", 1},
                        {"no_plan_longest_streak", 1},
-                       {"collisions", 2},
+                       {"collisions", 3},
                        {"collisions_rear_ended", 0},
+                       {"collisions_cut_in", 1},
                        {"collisions_ego_at_fault", 2}}));
   ReportOptions by;
   by.by = "scenario,hypotheses.lane_change_prior";
@@ -259,22 +260,26 @@ TEST(ReportStats, GroupsByNetworkAndPriorWithPlanSourcesAndCollisionClasses) {
   EXPECT_TRUE(std::isnan(old.no_plan_longest_streak));
   EXPECT_TRUE(std::isnan(old.latency_8_players_max_ms));
   EXPECT_DOUBLE_EQ(rep.groups[2].collisions_ego_at_fault, 2);
+  EXPECT_DOUBLE_EQ(rep.groups[2].collisions_cut_in, 1);
+  EXPECT_TRUE(std::isnan(old.collisions_cut_in));
   const std::string md = reportMarkdown(rep, "r.sqlite", {});
   EXPECT_NE(md.find("| scenario,hypotheses.lane_change_prior | variant | replans | no plan % |"),
             std::string::npos)
       << md;
-  EXPECT_NE(md.find("| highway / 0.5 | game | 600 | 1.50 | 2 | 7 | 5 | 1 | 0 | 15 | 18 | 90 | 25 | "
-                    "80 |"),
-            std::string::npos)
+  EXPECT_NE(
+      md.find("| highway / 0.5 | game | 600 | 1.50 | 2 | 7 | 5 | 1 | n/a | 0 | 15 | 18 | 90 | "
+              "25 | 80 |"),
+      std::string::npos)
       << md;
-  EXPECT_NE(md.find("| curved / 0.5 | game | 200 | 2.00 | 0 | 0 | n/a | n/a | n/a | 30 | 30 | 70 "
-                    "| n/a | n/a |"),
-            std::string::npos)
+  EXPECT_NE(
+      md.find("| curved / 0.5 | game | 200 | 2.00 | 0 | 0 | n/a | n/a | n/a | n/a | 30 | 30 | "
+              "70 | n/a | n/a |"),
+      std::string::npos)
       << md;
   const std::string csv = reportCsv(rep);
   EXPECT_NE(csv.find(",no_plan_share,no_plan_longest_streak,collisions_rear_ended,"),
             std::string::npos);
-  EXPECT_NE(csv.find(",600,2,7,0.015,5,1,0,18,90,25,80\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",600,2,7,0.015,5,1,,0,18,90,25,80\n"), std::string::npos) << csv;
   // Each key of a list must exist.
   by.by = "scenario,nope";
   try {

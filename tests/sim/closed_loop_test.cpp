@@ -615,9 +615,10 @@ TEST(ClosedLoop, ForcedOverlapIsDetectedByOurCheck) {
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_GE(metric(r, "collisions_ours"), 1);
   EXPECT_EQ(r.summary["end_reason"], "collision");
-  // The car was moved sideways onto the ego from the next lane: not a rear-end in the ego's
-  // lane, so the conservative class.
-  EXPECT_EQ(metric(r, "collisions_ego_at_fault"), 1);
+  // The car was moved sideways onto the ego from the next lane while the ego kept its own: a
+  // cut-in, neither a rear-end in the ego's lane nor the ego's fault.
+  EXPECT_EQ(metric(r, "collisions_cut_in"), 1);
+  EXPECT_EQ(metric(r, "collisions_ego_at_fault"), 0);
   EXPECT_EQ(metric(r, "collisions_rear_ended"), 0);
 }
 

@@ -200,14 +200,22 @@ TEST(CollisionClass, TheEgoCuttingInFrontOfACarIsAtFaultWhileItStillMovesSideway
             CollisionClass::EgoAtFault);
 }
 
-TEST(CollisionClass, ACarChangingLaneIntoTheEgoInOneStepCountsAgainstTheEgo) {
+TEST(CollisionClass, ACarChangingLaneIntoTheEgoInOneStepCutsIn) {
   // SUMO changes lanes in one step: the car was in the left lane, 4.3 m behind, and is now in the
   // ego's lane with its front 0.2 m in the ego's rear, moving straight along its lane. Not a
-  // rear-end in the ego's lane (the bodies did not overlap sideways before): the conservative
-  // class.
+  // rear-end in the ego's lane (the bodies did not overlap sideways before): the car moved 3.4 m
+  // sideways into the ego, which kept its lane.
   const CollisionPair before{body(100, 0, 25, 0), body(95.4, 3.5, 27, 0)};
   const CollisionPair now{body(102.5, 0, 25, 0), body(98.2, 0.1, 27, 0)};
-  EXPECT_EQ(classifyCollision(before, now), CollisionClass::EgoAtFault);
+  EXPECT_EQ(classifyCollision(before, now), CollisionClass::CutIn);
+  // The same car, but the ego moved further towards it than it moved towards the ego (both
+  // changing into the lane between them): the ego's part.
+  const CollisionPair both_before{body(100, 0, 25, 0), body(95.4, 7.0, 27, 0)};
+  const CollisionPair both_now{body(102.5, 3.2, 25, 0.1), body(98.2, 4.9, 27, 0)};
+  EXPECT_EQ(classifyCollision(both_before, both_now), CollisionClass::EgoAtFault);
+  // The ego moving sideways into it at the contact: at fault, whoever moved more.
+  EXPECT_EQ(classifyCollision(before, {body(102.5, 0.1, 25, 0.5), body(98.2, 0.4, 27, 0)}),
+            CollisionClass::EgoAtFault);
   // Seen only at the contact, rewound at its velocity, it looks like a rear-end: the step
   // before is what tells them apart.
   const CollisionPair rewound_before{rewound(now.ego, 0.1), rewound(now.other, 0.1)};
