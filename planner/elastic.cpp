@@ -77,29 +77,6 @@ void ElasticRowFunction::validate(Index nx, Index nu) const {
                          " outside the " + std::to_string(nu) + " joint controls");
 }
 
-SlackPenalty::SlackPenalty(Index index, double weight, double curvature)
-    : index_(index), weight_(weight), curvature_(curvature) {}
-
-double SlackPenalty::value(const Eigen::Ref<const Vector>&,
-                           const Eigen::Ref<const Vector>& u) const {
-  const double s = u[index_];
-  return weight_ * s + curvature_ * s * s;
-}
-
-void SlackPenalty::add_derivatives(const Eigen::Ref<const Vector>&,
-                                   const Eigen::Ref<const Vector>& u, double weight,
-                                   Eigen::Ref<Vector>, Eigen::Ref<Vector> gu, Eigen::Ref<Matrix>,
-                                   Eigen::Ref<Matrix>, Eigen::Ref<Matrix> Huu) const {
-  gu[index_] += weight * (weight_ + 2.0 * curvature_ * u[index_]);
-  Huu(index_, index_) += weight * 2.0 * curvature_;
-}
-
-void SlackPenalty::validate(Index, Index nu) const {
-  if (index_ < 0 || index_ >= nu) throw InvalidProblem("SlackPenalty: index outside the controls");
-  if (!(weight_ >= 0) || !std::isfinite(weight_) || !(curvature_ > 0) || !std::isfinite(curvature_))
-    throw InvalidProblem("SlackPenalty: weight finite and >= 0, curvature finite and > 0");
-}
-
 namespace {
 
 // The row's owner owns the slack, which is one of its agent's extra controls.
@@ -129,8 +106,7 @@ void checkRow(const GameProblem& p, const SoftRow& row, std::set<Index>& used) {
 // The initial guess as a trajectory (the problem's own, or the rollout of zero controls from its
 // guess state or x0) whose slacks make every soft row hold: the active set then starts from a
 // point that satisfies them and keeps them by its ratio test, instead of adding every violated
-// row at once in phase 1 (where a row and its slack's bound, both held as equalities, cannot
-// hold together at a violated knot).
+// soft row in phase 1.
 void startWithFeasibleSlacks(GameProblem& p, const std::vector<SoftRow>& rows) {
   const Index T = p.horizon;
   const Index nu = p.dynamics.control_dim();
@@ -165,10 +141,13 @@ bool startFrom(GameProblem& p, const std::vector<SoftRow>& rows, const std::vect
                const std::vector<Vector>& us) {
   const Index T = p.horizon, nx = p.dynamics.state_dim();
   if (static_cast<Index>(xs.size()) != T + 1 || static_cast<Index>(us.size()) != T) return false;
-  Index nu_hard = 0;  // every agent's own controls
-  for (Index a = 0; a < p.dynamics.num_agents(); ++a) {
+  const Index agents = p.dynamics.num_agents();
+  std::vector<Index> own(static_cast<size_t>(agents));  // each agent's controls before its slacks
+  Index nu_hard = 0;
+  for (Index a = 0; a < agents; ++a) {
     const auto* s = dynamic_cast<const SlackedAgent*>(&p.dynamics.agent_ref(a));
-    nu_hard += s ? s->inner().control_dim() : p.dynamics.agent_control_dim(a);
+    own[static_cast<size_t>(a)] = s ? s->inner().control_dim() : p.dynamics.agent_control_dim(a);
+    nu_hard += own[static_cast<size_t>(a)];
   }
   for (const auto& x : xs)
     if (x.size() != nx || !x.allFinite()) return false;
@@ -180,12 +159,11 @@ bool startFrom(GameProblem& p, const std::vector<SoftRow>& rows, const std::vect
   g.us.assign(static_cast<size_t>(T), Vector::Zero(p.dynamics.control_dim()));
   for (Index t = 0; t < T; ++t) {
     Index from = 0;
-    for (Index a = 0; a < p.dynamics.num_agents(); ++a) {
-      const auto* s = dynamic_cast<const SlackedAgent*>(&p.dynamics.agent_ref(a));
-      const Index own = s ? s->inner().control_dim() : p.dynamics.agent_control_dim(a);
-      g.us[static_cast<size_t>(t)].segment(p.dynamics.control_offset(a), own) =
-          us[static_cast<size_t>(t)].segment(from, own);
-      from += own;
+    for (Index a = 0; a < agents; ++a) {
+      const Index n = own[static_cast<size_t>(a)];
+      g.us[static_cast<size_t>(t)].segment(p.dynamics.control_offset(a), n) =
+          us[static_cast<size_t>(t)].segment(from, n);
+      from += n;
     }
   }
   startWithFeasibleSlacks(p, rows);
@@ -208,7 +186,7 @@ void soften(GameProblem& p, const std::vector<SoftRow>& rows, const ElasticPenal
     }
     // weight * (scale u)^2 = u^2
     p.players[static_cast<size_t>(owner)].cost.add_running(
-        1.0, std::make_shared<SlackPenalty>(row.slack, 0.0, 1.0));
+        1.0, make_control_cost(row.slack, Matrix::Identity(1, 1)));
   }
   startWithFeasibleSlacks(p, rows);
 }
@@ -221,7 +199,7 @@ SlackUse slackUse(const GameProblem& p, const std::vector<SoftRow>& rows, const 
     const Constraint& c = p.constraints[static_cast<size_t>(rows[i].constraint)];
     const auto* f = dynamic_cast<const ElasticRowFunction*>(c.function.get());
     if (!f) continue;
-    for (Index t = c.first_knot; t <= std::min(c.last(T), T - 1); ++t) {
+    for (Index t = c.first_knot; t <= c.last(T); ++t) {  // soften ends it at T - 1
       const double s = std::max(0.0, f->scale() * r.us[static_cast<size_t>(t)][rows[i].slack]);
       use.sum += s;
       if (s > use.max) {

@@ -82,23 +82,6 @@ class ElasticRowFunction final : public ConstraintFunction {
   double scale_;
 };
 
-/// weight * u[index] + curvature * u[index]^2: a slack's penalty (soften uses weight 0).
-class SlackPenalty final : public CostTerm {
- public:
-  SlackPenalty(Index index, double weight, double curvature);
-  double value(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u) const override;
-  void add_derivatives(const Eigen::Ref<const Vector>& x, const Eigen::Ref<const Vector>& u,
-                       double weight, Eigen::Ref<Vector> gx, Eigen::Ref<Vector> gu,
-                       Eigen::Ref<Matrix> Hxx, Eigen::Ref<Matrix> Hux,
-                       Eigen::Ref<Matrix> Huu) const override;
-  bool uses_control() const override { return true; }
-  void validate(Index nx, Index nu) const override;
-
- private:
-  Index index_;
-  double weight_, curvature_;
-};
-
 /// The penalty of soft rows: `weight` times the squared slack per knot (problem units: per m^2
 /// for positions).
 struct ElasticPenalty {

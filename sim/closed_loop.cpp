@@ -247,13 +247,12 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   // safe, and the message is logged.
   RecedingHorizonSolver::Attempt attempt = rhs_->solve(ps.scene, ps.key);
   if (attempt.threw) spdlog::warn("t={:.1f} s: replan failed: {}", t, attempt.result.message);
-  const planner::SolveResult& res = attempt.result;
-  last_status_ = planner::to_string(res.status);
+  const planner::SolveResult& res = attempt.result;  // the elastic retry may replace it
   if (res.status != planner::SolveStatus::Converged)
     spdlog::debug("t={:.1f} s: {} ({}): outer {} lq {} kkt {:.2e} feas {:.2e} dual {:.2e} warm {}",
-                  t, last_status_, res.message, res.stats.outer_iterations, res.stats.lq_solves,
-                  res.stats.kkt_residual, res.stats.feasibility, res.stats.dual_violation,
-                  attempt.warm);
+                  t, planner::to_string(res.status), res.message, res.stats.outer_iterations,
+                  res.stats.lq_solves, res.stats.kkt_residual, res.stats.feasibility,
+                  res.stats.dual_violation, attempt.warm);
   // The equilibrium, else the best feasible plan the independent check accepts, else the
   // previous plan or braking (sim/plan_check.hpp). A problem the builder or solver rejected
   // comes back as NumericalFailure, without a plan.

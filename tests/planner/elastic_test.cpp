@@ -7,11 +7,9 @@
 #include <Eigen/Cholesky>
 #include <cmath>
 
-#include <cstdlib>
 #include "planner/elastic.hpp"
 #include "planner/multi_hypothesis.hpp"
 #include "planner/solver.hpp"
-#include "planner/solver_trace.hpp"
 #include "scenarios.hpp"
 
 namespace mhgame::planner {
@@ -69,8 +67,6 @@ TEST(Elastic, InfeasibleFromTheStartGivesTheLeastViolationPlanOfTheDenseQp) {
   }
   const GameProblem soft = softened(hard, pen);
   GameSolver solver(soft);
-  StderrTrace tr(true);
-  if (std::getenv("ELASTIC_TRACE")) solver.set_trace(&tr);
   const SolveResult r = solver.solve(soft);
   ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
   EXPECT_TRUE(r.verdict.primal_feasible);
@@ -209,8 +205,6 @@ TEST(Elastic, SceneWithAnUnavoidableGapViolationGivesALeastViolationPlan) {
   EXPECT_EQ(soft.problem.dynamics.agent_control_dim(0), 2 + 3);
   EXPECT_EQ(soft.problem.dynamics.agent_control_dim(1), 2);
   GameSolver s(soft.problem);
-  StderrTrace tr(true);
-  if (std::getenv("ELASTIC_TRACE")) s.set_trace(&tr);
   const SolveResult r = s.solve(soft.problem);
   ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
   EXPECT_TRUE(r.verdict.primal_feasible);

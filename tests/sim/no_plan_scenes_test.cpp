@@ -81,25 +81,34 @@ struct Outcome {
   std::string message;
 };
 
-// The closed loop's check of a feasible plan (feasiblePlanIsClear) of `res`, the solve of `rs`.
-// The real cars of the check are the scene's cars at their start states (the recording keeps no
-// others), s measured from the scene's origin.
-bool checkAccepts(const RecordedScene& rs, const planner::SolveResult& res,
-                  const PlannerSection& pc) {
-  const VehicleInfo ego = carAt("ego", rs.scene.ego, pc.safety_margin);
+// The scene's cars as the closed loop's check sees them: the ego, the replicas' cars at their
+// start states (the recording keeps no others), s measured from the scene's origin.
+struct SceneCars {
+  VehicleInfo ego;
   std::vector<VehicleInfo> all;
   std::vector<HypothesisInfo> agents;
+};
+SceneCars sceneCars(const RecordedScene& rs, const PlannerSection& pc) {
+  SceneCars c;
+  c.ego = carAt("ego", rs.scene.ego, pc.safety_margin);
   for (const auto& other : rs.scene.others) {
     HypothesisInfo h;
     h.car = other.car;
     h.p = other.p.value_or(0.0);
-    agents.push_back(h);
+    c.agents.push_back(h);
     bool seen = false;
-    for (const auto& c : all) seen = seen || c.id == other.car;
-    if (!seen) all.push_back(carAt(other.car, other.spec, pc.safety_margin));
+    for (const auto& v : c.all) seen = seen || v.id == other.car;
+    if (!seen) c.all.push_back(carAt(other.car, other.spec, pc.safety_margin));
   }
+  return c;
+}
+
+// The closed loop's check of a feasible plan (feasiblePlanIsClear) of `res`, the solve of `rs`.
+bool checkAccepts(const RecordedScene& rs, const planner::SolveResult& res,
+                  const PlannerSection& pc) {
+  const SceneCars c = sceneCars(rs, pc);
   const EgoPlan p = egoPlanFromResult(res, rs.t, rs.scene.dt, 0.0, PlanSource::Feasible);
-  return feasiblePlanIsClear(p, res, agents, 0.0, ego, all, pc);
+  return feasiblePlanIsClear(p, res, c.agents, 0.0, c.ego, c.all, pc);
 }
 
 // Re-solves one scene as its replan did (a fresh solver: a cold start) and applies the closed
@@ -110,15 +119,11 @@ Outcome resolve(RecordedScene rs) {
   rs.scene.collision_hull = pc.collision_hull;  // as `mhgame bench scenes`
   RecedingHorizonSolver rhs(replanProtocol(pc));
   RecedingHorizonSolver::Attempt a = rhs.solve(rs.scene, rs.key);
-  // As choosePlan: an equilibrium that breaks no soft row (an elastic retry's may), else a
-  // feasible plan that the check accepts; as the closed loop, a rejected one gets the elastic
-  // retry.
+  // The closed loop's choice (sim::solverPlan), and as in the closed loop a rejected plan gets
+  // the elastic retry.
+  const SceneCars cars = sceneCars(rs, pc);
   auto plan = [&] {
-    if (a.result.status == planner::SolveStatus::Converged &&
-        a.result.verdict.soft_violation <= kSoftRowTolerance)
-      return true;
-    return pc.take_feasible_plans && a.result.verdict.primal_feasible && !a.result.xs.empty() &&
-           checkAccepts(rs, a.result, pc);
+    return !solverPlan(a.result, cars.agents, 0.0, rs.t, cars.ego, cars.all, pc).empty();
   };
   Outcome o;
   o.plan = plan();
