@@ -67,6 +67,20 @@ namespace {
 bool converged(const planner::SolveResult& r) {
   return r.status == planner::SolveStatus::Converged;
 }
+// A result that is not an equilibrium as the next replan's warm start: its working-set rows with
+// a negative multiplier (which a dual-infeasible or capped solve can end with) leave the
+// working set, and their multipliers are 0. The active set starts from the rest.
+void dropDualInfeasibleRows(planner::SolveResult& r) {
+  for (size_t c = 0; c < r.multipliers.size() && c < r.working_set.size(); ++c) {
+    planner::Vector& mu = r.multipliers[c];
+    std::vector<char>& w = r.working_set[c];
+    for (planner::Index t = 0; t < mu.size() && static_cast<size_t>(t) < w.size(); ++t)
+      if (mu(t) < 0.0) {
+        mu(t) = 0.0;
+        w[static_cast<size_t>(t)] = 0;
+      }
+  }
+}
 void addStats(planner::SolveStats& to, const planner::SolveStats& from) {
   to.outer_iterations += from.outer_iterations;
   to.lq_solves += from.lq_solves;
@@ -203,14 +217,7 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
   }
   const bool usable = converged(a.result) || a.result.verdict.primal_feasible;
   if (protocol_.elastic_weight > 0 && !usable && !a.threw) elasticRetry(scene, a);
-  if (converged(a.result) && !a.elastic) {
-    last_ = a.result;
-    last_key_ = key;
-    last_by_retry_ = a.retry_first != taken_second;
-  } else {
-    last_.reset();
-    last_by_retry_ = false;
-  }
+  keepWarmStart(a, key, a.retry_first != taken_second);
   return a;
 }
 
@@ -218,6 +225,18 @@ bool RecedingHorizonSolver::retryElastic(const planner::MultiHypothesisScene& sc
   if (!(protocol_.elastic_weight > 0) || a.elastic_tried || a.threw) return false;
   elasticRetry(scene, a);
   return a.elastic;
+}
+
+void RecedingHorizonSolver::keepWarmStart(const Attempt& a, const std::string& key, bool by_retry) {
+  if (a.elastic || !(converged(a.result) || a.result.verdict.primal_feasible)) {
+    last_.reset();
+    last_by_retry_ = false;
+    return;
+  }
+  last_ = a.result;
+  if (!converged(a.result)) dropDualInfeasibleRows(*last_);
+  last_key_ = key;
+  last_by_retry_ = by_retry;
 }
 
 void RecedingHorizonSolver::elasticRetry(const planner::MultiHypothesisScene& scene, Attempt& a) {

@@ -2,8 +2,14 @@
 // The solver side of one replan in the closed loop, shared by `mhgame run` and `mhgame bench
 // scenes` (which re-solves recorded scenes) so that both follow the same protocol: the game
 // of the scene is built, the solver instance is kept while the problem shape (the scene's key)
-// stays the same, and a solve is warm-started from the last converged result of the same key
-// shifted by `shift` stages. A failed solve drops that result.
+// stays the same, and a solve is warm-started from the last result of the same key shifted by
+// `shift` stages: the last equilibrium, or a plan that satisfies every constraint without being
+// one (a capped or stalled solve's best iterate; its rows with negative multipliers left out of
+// the working set). A solve with neither, or an elastic result, drops it: the next replan starts
+// cold. (An elastic result with its slacks taken out, as a warm start of the hard game, was
+// measured on 120 episodes: about three times the replans without a plan.) (Until 2026-12-24 only
+// an equilibrium was kept: in the robustness study at 4c7749c, 99 % of the replans without a plan
+// were cold starts after a replan without an equilibrium; docs/closed-loop.md, "Warm starts".)
 //
 // Optionally a second solve under other options (another stage-equilibrium concept, its own
 // caps) from the same start. Which of the two results a replan takes is a rule of LQ-solve
@@ -84,8 +90,8 @@ class RecedingHorizonSolver {
 
   struct Attempt {
     planner::SolveResult result;  ///< status NumericalFailure with the message when it threw
-    bool warm = false;            ///< warm-started from the previous converged result
-    bool threw = false;           ///< the builder or solver rejected the problem
+    bool warm = false;   ///< warm-started from the previous result (an equilibrium or feasible)
+    bool threw = false;  ///< the builder or solver rejected the problem
     /// `result` is the second solve's: under kOnFailure the first did not converge (the stats
     /// count both solves), under kFewestLqSolves the second converged in fewer LQ solves or
     /// neither converged (the stats are the second's).
@@ -101,7 +107,8 @@ class RecedingHorizonSolver {
     /// The elastic retry ran (taken or not).
     bool elastic_tried = false;
   };
-  /// Solves the scene's game. On Converged the result is kept for the next warm start.
+  /// Solves the scene's game. An equilibrium or a primal-feasible result is kept for the next
+  /// warm start (see the file comment).
   Attempt solve(const planner::MultiHypothesisScene& scene, const std::string& key);
   /// The elastic retry (see the file comment) of an attempt at `scene` that solve() did not
   /// retry itself (its plan is primal feasible, but the caller's check rejected it); true when
@@ -112,6 +119,9 @@ class RecedingHorizonSolver {
  private:
   // The elastic retry of a replan whose hard solves gave no usable plan (see the file comment).
   void elasticRetry(const planner::MultiHypothesisScene& scene, Attempt& a);
+  // Keeps the attempt's result as the next warm start of `key` when it is an equilibrium or
+  // primal feasible and not elastic (see the file comment), else drops the warm start.
+  void keepWarmStart(const Attempt& a, const std::string& key, bool by_retry);
 
   ReplanProtocol protocol_;
   std::unique_ptr<planner::GameSolver> elastic_solver_;

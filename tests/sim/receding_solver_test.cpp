@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 #include <stdexcept>
 #include <string>
@@ -99,6 +100,54 @@ TEST(RecedingHorizonSolver, StickyWithoutRetryOptionsSolvesUnderTheFirstOnes) {
   EXPECT_TRUE(b.warm);
   EXPECT_FALSE(b.retry_first);
   EXPECT_FALSE(b.retried);
+}
+
+// A capped solve that is not an equilibrium but satisfies every constraint (starved: one LQ
+// solve, from the guess that keeps the following row) is the next replan's warm start under the
+// same key; under another key the replan starts cold.
+TEST(RecedingHorizonSolver, AFeasiblePlanThatIsNotAnEquilibriumWarmStartsTheNextReplan) {
+  RecedingHorizonSolver rhs(starved(), 1);
+  const auto a = rhs.solve(closingOnLeader(0.0), "k");
+  ASSERT_NE(a.result.status, SolveStatus::Converged);
+  ASSERT_TRUE(a.result.verdict.primal_feasible) << a.result.verdict.max_violation;
+  const auto b = rhs.solve(closingOnLeader(4.0), "k");
+  EXPECT_TRUE(b.warm);
+  const auto c = rhs.solve(closingOnLeader(8.0), "other");
+  EXPECT_FALSE(c.warm);
+}
+
+// A replan whose result satisfies neither the equilibrium conditions nor the constraints (the
+// ego at p_lat = 0 without lateral speed, bound to p_lat >= 1: under explicit Euler knot 1
+// follows from x0 alone, so no control keeps the bound there) leaves nothing to warm-start
+// from: the next replan of the same key starts cold.
+TEST(RecedingHorizonSolver, AReplanWithoutAFeasiblePlanLeavesTheNextOneCold) {
+  planner::MultiHypothesisScene s = closingOnLeader(0.0);
+  s.ego.bounds.push_back({planner::Component::kPLat, 1.0, std::numeric_limits<double>::infinity()});
+  RecedingHorizonSolver rhs(planner::SolverOptions{}, 1);
+  const auto first = rhs.solve(closingOnLeader(0.0), "k");  // converges: a warm start
+  ASSERT_EQ(first.result.status, SolveStatus::Converged) << first.result.message;
+  const auto a = rhs.solve(s, "k");
+  EXPECT_TRUE(a.warm);
+  ASSERT_NE(a.result.status, SolveStatus::Converged);
+  ASSERT_FALSE(a.result.verdict.primal_feasible);
+  const auto b = rhs.solve(s, "k");
+  EXPECT_FALSE(b.warm);
+}
+
+// A replan that only the elastic retry can plan (the bound above, softened) leaves no warm
+// start: the next replan of the key starts cold, and the retry plans it again.
+TEST(RecedingHorizonSolver, AnElasticPlanLeavesTheNextReplanCold) {
+  planner::MultiHypothesisScene s = closingOnLeader(0.0);
+  s.ego.bounds.push_back({planner::Component::kPLat, 1.0, std::numeric_limits<double>::infinity()});
+  ReplanProtocol protocol;
+  protocol.elastic_weight = 1e4;
+  RecedingHorizonSolver rhs(protocol);
+  const auto a = rhs.solve(s, "k");
+  ASSERT_TRUE(a.elastic) << a.result.message;
+  ASSERT_TRUE(a.result.verdict.primal_feasible || a.result.status == SolveStatus::Converged);
+  const auto b = rhs.solve(s, "k");
+  EXPECT_FALSE(b.warm);
+  EXPECT_TRUE(b.elastic) << b.result.message;
 }
 
 // The worker thread of the race: runs each task started, wait() returns after it (so its
