@@ -17,10 +17,10 @@
 #include <sstream>
 #include <thread>
 
-#include "common/version.hpp"
 #include "app/cli.hpp"
 #include "app/command.hpp"
 #include "app/solve_job.hpp"
+#include "common/version.hpp"
 #include "sim/closed_loop.hpp"
 #include "sim/metrics.hpp"
 #include "sim/receding_solver.hpp"
@@ -300,6 +300,7 @@ int benchScenes(const BenchArgs& a, const CommonOptions& opts) {
       key = j.at("key").get<std::string>();
       scene = sim::sceneFromJson(j.at("scene"));
       scene.collision_hull = cfg.planner.collision_hull;  // the geometry is a setting under study
+      scene.lane_change_guess = cfg.planner.lane_change_guess;  // so is the cold-start guess
     } catch (const std::exception& e) {
       std::cerr << "error: " << a.scenes << " line " << n << ": " << e.what() << "\n";
       return kExitUsage;

@@ -218,6 +218,75 @@ void followingGuess(const std::vector<const AgentSpec*>& specs,
   }
 }
 
+// The cold-start guess of an agent with a terminal lateral equality (a lane-change replica):
+// the least-energy lateral accelerations that take it from its start to that lateral position
+// at zero lateral speed by knot T, added to its guess controls (coasting, or followingGuess's
+// braking, which are longitudinal), and its states rolled out again. The guess then meets the
+// equality: a coasting one breaks it by the lane width, so a solve capped before its first
+// full step returned a plan that broke it, and the elastic game (planner/elastic.hpp), whose
+// soft rows hold from any start, did not start primal feasible. An agent whose dynamics is not
+// linear, or whose lateral speed the dynamics leaves uncontrolled, keeps its guess.
+void laneChangeGuess(const std::vector<const AgentSpec*>& specs, GameProblem& prob) {
+  bool any = false;
+  for (const AgentSpec* s : specs) any = any || s->terminal_lateral.has_value();
+  if (!any || prob.guess.kind == InitialGuess::Kind::RolloutState) return;
+  const Index T = prob.horizon;
+  const double dt = prob.dt;
+  InitialGuess& guess = prob.guess;
+  if (guess.kind == InitialGuess::Kind::None) {  // zero controls rolled out from x0
+    guess.kind = InitialGuess::Kind::Trajectory;
+    guess.xs.assign(static_cast<size_t>(T + 1), prob.x0);
+    guess.us.assign(static_cast<size_t>(T), Vector::Zero(prob.dynamics.control_dim()));
+    for (Index t = 0; t < T; ++t)
+      prob.dynamics.step(guess.xs[static_cast<size_t>(t)], guess.us[static_cast<size_t>(t)], dt,
+                         guess.xs[static_cast<size_t>(t + 1)]);
+  }
+  const Index k_lat = componentIndex(Component::kALat).first;
+  for (Index a = 0; a < static_cast<Index>(specs.size()); ++a) {
+    if (!specs[static_cast<size_t>(a)]->terminal_lateral) continue;
+    const AgentDynamics& f = prob.dynamics.agent_ref(a);
+    if (!f.is_linear()) continue;
+    const Index xo = prob.dynamics.state_offset(a), uo = prob.dynamics.control_offset(a);
+    const Index nx = f.state_dim(), nu = f.control_dim();
+    // The agent's (p_lat, v_lat) at knot T from state x with controls u_t, plus `impulse` on
+    // the lateral control at stage `at` (-1: none).
+    Vector x(nx), xn(nx), u(nu);
+    auto terminal = [&](const Vector& x_start, bool with_guess, Index at) {
+      x = x_start;
+      for (Index t = 0; t < T; ++t) {
+        u = with_guess ? Vector(guess.us[static_cast<size_t>(t)].segment(uo, nu))
+                       : Vector::Zero(nu);
+        if (t == at) u(k_lat) += 1.0;
+        f.step(x, u, dt, xn);
+        x = xn;
+      }
+      return Eigen::Vector2d(x(DoubleIntegrator::kLat), x(DoubleIntegrator::kVLat));
+    };
+    const Vector x0 = guess.xs[0].segment(xo, nx);
+    const Vector zero = Vector::Zero(nx);
+    const Eigen::Vector2d base = terminal(zero, false, -1);
+    Eigen::Matrix<double, 2, Eigen::Dynamic> G(2, T);  // response to a unit lateral control
+    for (Index t = 0; t < T; ++t) G.col(t) = terminal(zero, false, t) - base;
+    const Eigen::Vector2d r =
+        Eigen::Vector2d(*specs[static_cast<size_t>(a)]->terminal_lateral, 0.0) -
+        terminal(x0, true, -1);
+    const Eigen::Matrix2d M = G * G.transpose();  // symmetric positive semi-definite
+    const double det = M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0);
+    if (!(det > 1e-12 * M.squaredNorm())) continue;  // lateral speed not controlled
+    const Eigen::Vector2d y((M(1, 1) * r(0) - M(0, 1) * r(1)) / det,
+                            (-M(1, 0) * r(0) + M(0, 0) * r(1)) / det);
+    const Vector du = G.transpose() * y;
+    x = x0;
+    for (Index t = 0; t < T; ++t) {
+      Vector& ut = guess.us[static_cast<size_t>(t)];
+      ut(uo + k_lat) += du(t);
+      f.step(x, ut.segment(uo, nu), dt, xn);
+      x = xn;
+      guess.xs[static_cast<size_t>(t + 1)].segment(xo, nx) = x;
+    }
+  }
+}
+
 // What the steps of buildGame share: the scene, the game being built, every agent's spec (the
 // ego first, then the others in order) and the agents' indices by name.
 struct GameBuild {
@@ -553,6 +622,7 @@ MultiHypothesisGame build(const MultiHypothesisScene& scene, std::vector<Index> 
   GameProblem& prob = g.problem;
   if (prob.guess.kind == InitialGuess::Kind::None && scene.follow_guess)
     followingGuess(b.specs, b.index_of, scene, prob);
+  if (scene.lane_change_guess) laneChangeGuess(b.specs, prob);
   prob.validate();
   soft = std::move(b.soft);
   return g;

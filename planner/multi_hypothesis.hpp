@@ -125,6 +125,12 @@ struct MultiHypothesisScene {
   /// rollout that brakes as little as keeps them, the others coasting; false: every agent
   /// coasts (zero controls).
   bool follow_guess = true;
+  /// With no guess_state anywhere, an agent with a terminal lateral equality (a lane change)
+  /// starts (cold) from the least-energy lateral accelerations that meet it at zero lateral
+  /// speed, so that the cold-start guess satisfies every equality; false (the default, and the
+  /// paper's examples): its lateral acceleration is zero in the guess, which breaks the equality
+  /// by the lane change's width.
+  bool lane_change_guess = false;
   /// Two agents covered by circles avoid the hull of each other's circles (a capsule: the
   /// distance of the segments between their end circles' centres, CollisionAvoidance with
   /// hull) instead of their closest pair of circles. The hull is convex in the relative

@@ -315,6 +315,7 @@ class SceneBuilder {
     sc.integrator = planner::Integrator::ZeroOrderHold;
     sc.collision_recovery_s = pc_.collision_recovery_s;
     sc.follow_guess = pc_.follow_guess;
+    sc.lane_change_guess = pc_.lane_change_guess;
     sc.collision_hull = pc_.collision_hull;
   }
 

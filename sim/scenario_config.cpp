@@ -135,6 +135,7 @@ void describe(V& v, PlannerSection& c) {
   v("collision_recovery_s", c.collision_recovery_s, Range<double>{0.0, 100.0});
   v("elastic_weight", c.elastic_weight, Range<double>{0.0, 1e9});
   v("follow_guess", c.follow_guess);
+  v("lane_change_guess", c.lane_change_guess);
   v("collision_hull", c.collision_hull);
   v("circles_per_car", c.circles_per_car, Range<int>{1, 8});
   v("circle_slack", c.circle_slack, Above<double>{0.0, 10.0});

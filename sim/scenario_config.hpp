@@ -164,6 +164,10 @@ struct PlannerSection {
   /// A replan that cannot be warm-started starts from a rollout in which the ego brakes as
   /// little as keeps its following gap (the cars coasting); false: everyone coasts.
   bool follow_guess = true;
+  /// ... and in which every lane-change replica already meets its terminal lateral position
+  /// (planner::MultiHypothesisScene::lane_change_guess); false (default): their lateral
+  /// accelerations are zero in it. Off by default: docs/closed-loop.md, "Cold-start guess".
+  bool lane_change_guess = false;
   /// Cars avoid the hull of each other's circles (a capsule) rather than the closest pair of
   /// circles (planner::MultiHypothesisScene::collision_hull). Highway seeds 1-20: 85 fallbacks
   /// against 195 with the closest pair (2026-12-15); the closest pair's row switches circle

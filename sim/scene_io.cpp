@@ -142,6 +142,7 @@ json sceneToJson(const MultiHypothesisScene& s) {
   j["collision_distance"] = s.collision_distance;
   j["collision_recovery_s"] = s.collision_recovery_s;
   j["follow_guess"] = s.follow_guess;
+  j["lane_change_guess"] = s.lane_change_guess;
   j["collision_hull"] = s.collision_hull;
   if (s.elastic_weight > 0) {  // absent: hard rows (and scenes recorded before it existed)
     j["elastic_weight"] = s.elastic_weight;
@@ -183,6 +184,8 @@ MultiHypothesisScene sceneFromJson(const json& j) {
   s.collision_recovery_s = get<double>(j, "collision_recovery_s", "scene");
   if (j.contains("follow_guess"))  // scenes recorded before it existed: the default
     s.follow_guess = get<bool>(j, "follow_guess", "scene");
+  if (j.contains("lane_change_guess"))  // likewise
+    s.lane_change_guess = get<bool>(j, "lane_change_guess", "scene");
   if (j.contains("collision_hull"))  // likewise
     s.collision_hull = get<bool>(j, "collision_hull", "scene");
   if (j.contains("elastic_weight")) {

@@ -475,6 +475,60 @@ TEST(MultiHypothesisGame, ColdGuessBrakesNoHarderThanItsBounds) {
   EXPECT_NEAR(guess.xs.back()(3), 0.0, 1e-12);  // stopped, not reversing
 }
 
+// The cold-start guess of a lane-change replica (a car at d = 0 moving right at 0.4 m/s, its
+// terminal lateral equality at d = 3.5) behind a keep-lane ego. Oracles, on the guess itself:
+// the problem's dynamics (each knot the step of the last); the replica at d = 3.5 and lateral
+// speed 0 at knot T; its lateral accelerations the least-energy ones, which under zero-order
+// hold are affine in the stage (the response of p_lat(T) and v_lat(T) to the acceleration at
+// stage t is dt^2 (T - t - 1/2) and dt: a least-norm solution lies in the span of those rows);
+// the ego and the longitudinal controls as without it (coasting).
+TEST(MultiHypothesisGame, ColdGuessMeetsALaneChangeReplicasTerminalLateralPosition) {
+  MultiHypothesisScene s = egoAt20();
+  s.integrator = Integrator::ZeroOrderHold;
+  s.lane_change_guess = true;
+  OtherAgentSpec car = carAt20("car:left", 0.0, 30.0);
+  car.spec.state[2] = -0.4;
+  car.spec.terminal_lateral = 3.5;
+  s.others = {car};
+  const auto g = buildGame(s);
+  const InitialGuess& guess = g.problem.guess;
+  ASSERT_EQ(guess.kind, InitialGuess::Kind::Trajectory);
+  const Index T = s.knots;
+  EXPECT_TRUE(guess.xs[0].isApprox(g.problem.x0));
+  Vector next(8);
+  for (Index t = 0; t < T; ++t) {
+    const auto ts = static_cast<size_t>(t);
+    g.problem.dynamics.step(guess.xs[ts], guess.us[ts], s.dt, next);
+    EXPECT_LE((next - guess.xs[ts + 1]).cwiseAbs().maxCoeff(), 1e-12) << "knot " << t + 1;
+    EXPECT_EQ(guess.us[ts].head(2).norm(), 0.0);  // the ego coasts
+    EXPECT_EQ(guess.us[ts](3), 0.0);              // no longitudinal control
+  }
+  EXPECT_NEAR(guess.xs.back()(4), 3.5, 1e-9);
+  EXPECT_NEAR(guess.xs.back()(6), 0.0, 1e-9);
+  for (Index t = 1; t + 1 < T; ++t) {  // second differences of an affine sequence vanish
+    const double a0 = guess.us[static_cast<size_t>(t - 1)](2),
+                 a1 = guess.us[static_cast<size_t>(t)](2),
+                 a2 = guess.us[static_cast<size_t>(t + 1)](2);
+    EXPECT_NEAR(a2 - 2.0 * a1 + a0, 0.0, 1e-9) << "stage " << t;
+  }
+  // The equality holds at the start, so a solve capped at one LQ solve returns a plan that
+  // satisfies every constraint; from the coasting start (off, the default) its plan breaks the
+  // equality.
+  SolverOptions capped;
+  capped.max_lq_solves = 1;
+  GameSolver solver(g.problem, capped);
+  const SolveResult r = solver.solve(g.problem);
+  EXPECT_NE(r.status, SolveStatus::Converged);
+  EXPECT_TRUE(r.verdict.primal_feasible) << r.verdict.max_violation;
+  s.lane_change_guess = false;
+  const auto off = buildGame(s);
+  EXPECT_EQ(off.problem.guess.kind, InitialGuess::Kind::None);
+  GameSolver solver_off(off.problem, capped);
+  const SolveResult r_off = solver_off.solve(off.problem);
+  EXPECT_FALSE(r_off.verdict.primal_feasible);
+  EXPECT_GT(r_off.verdict.max_violation, 0.1);
+}
+
 // An ending lane: the ego alone, in a lane at p_lat = 0 that ends at p_long = 100, with lane
 // cost keeping it there. The bound p_lat >= 1.75 + 0.5 - slope * max(0, 100 - s_t), where s_t is
 // the present speed's prediction, must hold at every knot (the oracle: the bound evaluated

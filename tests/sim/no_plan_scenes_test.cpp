@@ -117,6 +117,7 @@ Outcome resolve(RecordedScene rs) {
   const ScenarioConfig cfg = loadScenario(std::string(MHGAME_SOURCE_DIR) + "/" + rs.config, {});
   const PlannerSection& pc = cfg.planner;
   rs.scene.collision_hull = pc.collision_hull;  // as `mhgame bench scenes`
+  rs.scene.lane_change_guess = pc.lane_change_guess;
   RecedingHorizonSolver rhs(replanProtocol(pc));
   RecedingHorizonSolver::Attempt a = rhs.solve(rs.scene, rs.key);
   // The closed loop's choice (sim::solverPlan), and as in the closed loop a rejected plan gets
