@@ -6,10 +6,10 @@
 // `shift` stages: the last equilibrium, or a plan that satisfies every constraint without being
 // one (a capped or stalled solve's best iterate; its rows with negative multipliers left out of
 // the working set). A solve with neither, or an elastic result, drops it: the next replan starts
-// cold. (An elastic result with its slacks taken out, as a warm start of the hard game, was
-// measured on 120 episodes: about three times the replans without a plan.) (Until 2026-12-24 only
-// an equilibrium was kept: in the robustness study at 4c7749c, 99 % of the replans without a plan
-// were cold starts after a replan without an equilibrium; docs/closed-loop.md, "Warm starts".)
+// cold. Until 2026-12-24 only an equilibrium was kept: in the robustness study at 4c7749c, 94 %
+// of the replans without a plan were cold starts right after a replan without an equilibrium.
+// An elastic result with its slacks taken out, as a warm start of the hard game, gave about three
+// times the replans without a plan on 120 episodes (docs/closed-loop.md, "Warm starts").
 //
 // Optionally a second solve under other options (another stage-equilibrium concept, its own
 // caps) from the same start. Which of the two results a replan takes is a rule of LQ-solve
