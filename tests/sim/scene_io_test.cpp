@@ -19,8 +19,9 @@ MultiHypothesisScene everyField() {
   s.integrator = planner::Integrator::ZeroOrderHold;
   s.collision_distance = 2.7;
   s.collision_recovery_s = 2.0;
-  s.follow_guess = false;   // not the default: must round-trip
-  s.collision_hull = true;  // likewise
+  s.follow_guess = false;      // not the default: must round-trip
+  s.collision_hull = true;     // likewise
+  s.lane_change_guess = true;  // likewise
   s.ego.state = {0.1, 3.0, 0.0, 27.3};
   s.ego.guess_state = {0.1, 3.0, 0.0, 25.0};
   s.ego.control_weights = {4.0, 1.0};
@@ -82,6 +83,9 @@ TEST(SceneIo, EveryFieldRoundTripsExactly) {
   EXPECT_TRUE(r.collision_hull);
   old.erase("collision_hull");
   EXPECT_FALSE(sceneFromJson(old).collision_hull);
+  EXPECT_TRUE(r.lane_change_guess);
+  old.erase("lane_change_guess");  // recorded before it existed: the default (false)
+  EXPECT_FALSE(sceneFromJson(old).lane_change_guess);
   old["ego"].erase("speed_steps");  // recorded before speed steps existed: none
   EXPECT_TRUE(sceneFromJson(old).ego.speed_steps.empty());
   // The same game: same constraints, same initial state.
