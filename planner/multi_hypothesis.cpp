@@ -248,35 +248,36 @@ void laneChangeGuess(const std::vector<const AgentSpec*>& specs, GameProblem& pr
     if (!f.is_linear()) continue;
     const Index xo = prob.dynamics.state_offset(a), uo = prob.dynamics.control_offset(a);
     const Index nx = f.state_dim(), nu = f.control_dim();
-    // The agent's (p_lat, v_lat) at knot T from state x with controls u_t, plus `impulse` on
-    // the lateral control at stage `at` (-1: none).
-    Vector x(nx), xn(nx), u(nu);
-    auto terminal = [&](const Vector& x_start, bool with_guess, Index at) {
-      x = x_start;
-      for (Index t = 0; t < T; ++t) {
-        u = with_guess ? Vector(guess.us[static_cast<size_t>(t)].segment(uo, nu))
-                       : Vector::Zero(nu);
-        if (t == at) u(k_lat) += 1.0;
-        f.step(x, u, dt, xn);
-        x = xn;
-      }
-      return Eigen::Vector2d(x(DoubleIntegrator::kLat), x(DoubleIntegrator::kVLat));
-    };
-    const Vector x0 = guess.xs[0].segment(xo, nx);
-    const Vector zero = Vector::Zero(nx);
-    const Eigen::Vector2d base = terminal(zero, false, -1);
-    Eigen::Matrix<double, 2, Eigen::Dynamic> G(2, T);  // response to a unit lateral control
-    for (Index t = 0; t < T; ++t) G.col(t) = terminal(zero, false, t) - base;
+    Vector x = guess.xs[0].segment(xo, nx), xn(nx);
+    for (Index t = 0; t < T; ++t) {  // where the guess's own controls take it
+      f.step(x, guess.us[static_cast<size_t>(t)].segment(uo, nu), dt, xn);
+      x = xn;
+    }
     const Eigen::Vector2d r =
         Eigen::Vector2d(*specs[static_cast<size_t>(a)]->terminal_lateral, 0.0) -
-        terminal(x0, true, -1);
+        Eigen::Vector2d(x(DoubleIntegrator::kLat), x(DoubleIntegrator::kVLat));
+    // G.col(t): (p_lat, v_lat) at knot T per unit lateral control at stage t. The dynamics do
+    // not depend on time, so that is the response k = T - t steps after a unit control at stage
+    // 0 (from rest, less the response without it: an affine step stays exact).
+    Eigen::Matrix<double, 2, Eigen::Dynamic> G(2, T);
+    Vector xi = Vector::Zero(nx), xr = Vector::Zero(nx), ui = Vector::Zero(nu);
+    const Vector u0 = Vector::Zero(nu);
+    ui(k_lat) = 1.0;
+    for (Index k = 1; k <= T; ++k) {
+      f.step(xi, k == 1 ? ui : u0, dt, xn);
+      xi = xn;
+      f.step(xr, u0, dt, xn);
+      xr = xn;
+      G.col(T - k) << xi(DoubleIntegrator::kLat) - xr(DoubleIntegrator::kLat),
+          xi(DoubleIntegrator::kVLat) - xr(DoubleIntegrator::kVLat);
+    }
     const Eigen::Matrix2d M = G * G.transpose();  // symmetric positive semi-definite
     const double det = M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0);
     if (!(det > 1e-12 * M.squaredNorm())) continue;  // lateral speed not controlled
     const Eigen::Vector2d y((M(1, 1) * r(0) - M(0, 1) * r(1)) / det,
                             (-M(1, 0) * r(0) + M(0, 0) * r(1)) / det);
     const Vector du = G.transpose() * y;
-    x = x0;
+    x = guess.xs[0].segment(xo, nx);
     for (Index t = 0; t < T; ++t) {
       Vector& ut = guess.us[static_cast<size_t>(t)];
       ut(uo + k_lat) += du(t);
