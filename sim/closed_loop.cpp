@@ -35,6 +35,18 @@ using planner::Index;
 
 namespace {
 
+/// The lateral distance (m, + left) from a vehicle's centre to the centre of lane `lane` of the
+/// edge it is on (libsumo::Vehicle::changeSublane's argument for a lane change).
+double lateralDistanceToLane(const std::string& id, int lane) {
+  const std::string edge = libsumo::Vehicle::getRoadID(id);
+  const int here = libsumo::Vehicle::getLaneIndex(id);
+  auto width = [&](int k) { return libsumo::Lane::getWidth(edge + "_" + std::to_string(k)); };
+  double dist = -libsumo::Vehicle::getLateralLanePosition(id);  // to the centre of its lane
+  for (int k = here; k < lane; ++k) dist += 0.5 * (width(k) + width(k + 1));
+  for (int k = here; k > lane; --k) dist -= 0.5 * (width(k) + width(k - 1));
+  return dist;
+}
+
 constexpr double kInf = std::numeric_limits<double>::infinity();
 const char* kEgoId = "ego";
 
@@ -126,6 +138,7 @@ void Episode::start() {
   if (cfg_.sumo.fcd_output) o.fcdOutput = out_ + "/fcd.xml";
   if (cfg_.sumo.collision_output) o.collisionOutput = out_ + "/collisions.xml";
   o.logFile = out_ + "/sumo.log";
+  o.lateralResolution = cfg_.sumo.lateral_resolution;
   o.extraArgs = cfg_.sumo.extra_args;
   session_ = std::make_unique<SumoSession>(o);
   // The ego's route must be on the network: fail early with the edge named.
@@ -185,7 +198,14 @@ void Episode::applyEvents() {
     if (e.action == "change_lane") {
       sumoCall("changeLane " + e.vehicle, [&] {
         libsumo::Vehicle::setLaneChangeMode(e.vehicle, 0);
-        libsumo::Vehicle::changeLane(e.vehicle, e.lane, e.duration);
+        if (cfg_.sumo.lateral_resolution > 0.0) {
+          // Under the sublane model changeLane stops once the car's centre is in the lane (here
+          // 0.85 m short of its centre for good); a lateral move to the lane's centre, at the
+          // type's maxSpeedLat, is the lane change. Lane-change mode 0 keeps it there.
+          libsumo::Vehicle::changeSublane(e.vehicle, lateralDistanceToLane(e.vehicle, e.lane));
+        } else {
+          libsumo::Vehicle::changeLane(e.vehicle, e.lane, e.duration);
+        }
       });
     } else if (e.action == "overlap_ego" && ego_in_) {
       // Put the car beside the ego, overlapping it sideways by 0.5 m.

@@ -29,7 +29,22 @@ void describe(V& v, SumoSection& c) {
   v("seed", c.seed, Range<int>{0, 2147483647});
   v("fcd_output", c.fcd_output);
   v("collision_output", c.collision_output);
+  v("lateral_resolution", c.lateral_resolution, Range<double>{0.0, 5.0});
   v("extra_args", c.extra_args);
+  if constexpr (std::is_same_v<V, config::Reader>) {
+    if (c.lateral_resolution > 0.0 && c.lateral_resolution < 0.1) {
+      std::ostringstream m;
+      m << "expected 0 (off: one car per lane, lane changes in one step) or a value in [0.1, 5] "
+           "m, got "
+        << c.lateral_resolution << " (each lane would have more than 30 sublanes)";
+      v.failHere("lateral_resolution", m.str());
+    }
+    for (const std::string& a : c.extra_args)
+      if (a == "--lateral-resolution")
+        v.failHere("extra_args",
+                   "sets --lateral-resolution, which sumo.lateral_resolution already passes: "
+                   "set sumo.lateral_resolution instead (0 turns the sublane model off)");
+  }
 }
 
 template <class V>

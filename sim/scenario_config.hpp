@@ -21,6 +21,11 @@ struct SumoSection {
   int seed = 1;                     ///< traffic seed (`--seed` overrides)
   bool fcd_output = true;           ///< write fcd.xml for replay in sumo-gui
   bool collision_output = true;     ///< write collisions.xml
+  /// SUMO's sublane model (`--lateral-resolution`, m): a car occupies every sublane its body
+  /// covers, so traffic sees an ego that straddles two lanes, and background lane changes take
+  /// time (SL2015, at most the type's maxSpeedLat). 0: SUMO's default, one lane per car and lane
+  /// changes in one step. Allowed: 0 or [0.1, 5].
+  double lateral_resolution = 0.8;
   std::vector<std::string> extra_args;
 };
 

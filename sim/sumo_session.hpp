@@ -29,6 +29,7 @@ struct SumoOptions {
   std::string fcdOutput;                     // "" = none; else --fcd-output with accelerations
   std::string collisionOutput;               // "" = none; else --collision-output
   std::string logFile;                       // "" = SUMO's messages go to stdout/stderr; else --log
+  double lateralResolution = 0.0;            // > 0: --lateral-resolution (sublane model)
   std::vector<std::string> extraArgs;        // appended verbatim
 };
 
@@ -36,7 +37,7 @@ struct SumoOptions {
 /// sumo -n NET [-r ROUTES] [-a ADD] --seed N --step-length DT --begin T
 ///      --collision.action warn --collision.mingap-factor 0 --time-to-teleport -1
 ///      --no-step-log true --duration-log.disable true [--fcd-output F --fcd-output.acceleration
-///      --precision 6] [--collision-output F] [--log F] EXTRA...
+///      --precision 6] [--collision-output F] [--log F] [--lateral-resolution R] EXTRA...
 std::vector<std::string> sumoCommandLine(const SumoOptions& opts);
 
 /// A collision as SUMO reports it.

@@ -575,10 +575,12 @@ TEST(ClosedLoop, LaneDropIsLeftBeforeTheLaneEnds) {
 // once stopped the ego slid off the road sideways. Now it stops behind the leader and drives on.
 // The lane choice's gap behind is set back to the fixed 10 m of before 2026-12-19: with the
 // new follower's Krauss gap (the default) the ego no longer gets into the failing solves here.
-// Without the elastic retry, which gives these replans a plan (the next test).
+// Without the elastic retry, which gives these replans a plan (the next test). Recorded with
+// SUMO's one-lane-per-car model (before the sublane model became the default): its traffic.
 const char* kLanedrop4Failing =
     "--seed 4 --set episode.duration_s=26 --set planner.lane_change_rear_headway_s=0 --set "
-    "planner.lane_change_rear_standstill_m=0 --set planner.lane_change_rear_decel_mps2=20";
+    "planner.lane_change_rear_standstill_m=0 --set planner.lane_change_rear_decel_mps2=20 "
+    "--set sumo.lateral_resolution=0";
 TEST(ClosedLoop, BrakingFallbackStopsBehindALeaderBrakingForALaneDrop) {
   const EpisodeRun r =
       runConfig(std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/lanedrop.yaml", "lanedrop-4",

@@ -75,8 +75,9 @@ TEST(RoadFrameSumo, CurvedNetworkVehiclesAreOnTheirLanes) {
   int checked = 0;
   for (const std::string& id : sim.vehicleIds()) {
     const VehicleInfo v = readVehicle(id, f);
-    // Round trip of the full state.
-    const WorldState w = f.toWorld(v.road);
+    // Round trip of the full state (readVehicle's v_d is SUMO's lateral speed on a frame lane,
+    // not the heading's: the round trip is the frame's own).
+    const WorldState w = f.toWorld(f.toRoad(v.world));
     EXPECT_LT(std::hypot(w.x - v.world.x, w.y - v.world.y), 0.01) << id;
     if (v.world.speed > 1.0) {
       EXPECT_NEAR(wrapAngle(w.heading - v.world.heading), 0.0, 1e-6) << id;
