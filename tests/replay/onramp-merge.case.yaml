@@ -1,6 +1,5 @@
-# On-ramp merge in traffic: the ego enters from the ramp behind a car, merges into a gap between
-# highway cars before the acceleration lane ends (about 15 to 20 s after its insertion), then
-# follows closely (min gap about 5 m).
+# On-ramp merge in traffic: the ego enters from the ramp behind a car and merges into a gap
+# between highway cars before the acceleration lane ends (about 20 s after its insertion).
 description: "onramp, merge from the acceleration lane into a gap in traffic, game planner"
 scenario: ../../configs/sumo/onramp.yaml
 seed: 6

@@ -2,11 +2,13 @@
 // replan, the race of its two solves, and solver keys that reach both solves' options.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <string>
 #include <vector>
 
 #include "common/config.hpp"
 #include "sim/scenario_config.hpp"
+#include "sim/sumo_session.hpp"
 
 // The retry protocol of a replan (planner.retry_stage_equilibrium, retry_max_lq_solves): which
 // concept and cap the second solve gets, and when there is none.
@@ -129,4 +131,38 @@ TEST(PlannerConfig, ReplanPeriodIsAWholeNumberOfSumoSteps) {
   EXPECT_EQ(error({"planner.replan_period_s=0.3"}), "");
   EXPECT_EQ(error({"planner.replan_period_s=0.1"}), "");
   EXPECT_EQ(error({"sumo.step_length=0.05", "planner.replan_period_s=0.25"}), "");
+}
+
+// sumo.lateral_resolution: 0 (off) or [0.1, 5] m; --lateral-resolution in extra_args is refused
+// (the key passes it), and the value reaches SUMO's command line.
+TEST(SumoConfig, LateralResolutionIsOffOrAtLeastATenthOfAMetre) {
+  const std::string cfg = std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml";
+  const auto error = [&](const std::vector<std::string>& set,
+                         const std::string& key = "sumo.lateral_resolution") -> std::string {
+    try {
+      mhgame::sim::loadScenario(cfg, set);
+    } catch (const mhgame::config::ConfigError& e) {
+      EXPECT_EQ(e.keyPath(), key) << e.what();
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_NE(error({"sumo.lateral_resolution=0.01"}).find("[0.1, 5]"), std::string::npos);
+  EXPECT_NE(error({"sumo.lateral_resolution=-1"}).find("lateral_resolution"), std::string::npos);
+  EXPECT_NE(error({"sumo.lateral_resolution=7"}).find("lateral_resolution"), std::string::npos);
+  EXPECT_NE(error({"sumo.extra_args=[--lateral-resolution,0.4]"}, "sumo.extra_args")
+                .find("sumo.lateral_resolution"),
+            std::string::npos);
+  EXPECT_EQ(error({"sumo.lateral_resolution=0"}), "");
+  EXPECT_EQ(mhgame::sim::loadScenario(cfg, {}).sumo.lateral_resolution, 0.8);
+  mhgame::sim::SumoOptions o;
+  o.netFile = "n.net.xml";
+  o.lateralResolution = 0.4;
+  const auto c = mhgame::sim::sumoCommandLine(o);
+  const auto it = std::find(c.begin(), c.end(), "--lateral-resolution");
+  ASSERT_NE(it, c.end());
+  EXPECT_DOUBLE_EQ(std::stod(*(it + 1)), 0.4);
+  o.lateralResolution = 0.0;
+  const auto off = mhgame::sim::sumoCommandLine(o);
+  EXPECT_EQ(std::find(off.begin(), off.end(), "--lateral-resolution"), off.end());
 }
