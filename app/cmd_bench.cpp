@@ -232,12 +232,19 @@ int benchClosedLoop(const BenchArgs& a, const CommonOptions& opts) {
     replans += m.value("replans", 0L);
     fallbacks += m.value("fallbacks", 0L);
     fast += wall > 0 && episode_s >= 10.0 * wall ? 1 : 0;
+    // An episode without replans (variant sumo) has no latency: null in summary.json.
+    const auto latency = [&m](const char* key) -> std::string {
+      const auto it = m.find(key);
+      if (it == m.end() || !it->is_number()) return "-";
+      std::ostringstream os;
+      os << std::fixed << std::setprecision(1) << it->get<double>();
+      return os.str();
+    };
     std::cout << std::fixed << std::setprecision(1) << "| " << cfg.name << " | " << seed << " | "
               << r.end_reason << " | " << episode_s << " | " << warmup_s << " | " << wall << " | "
               << (wall > 0 ? episode_s / wall : 0.0) << " | " << m.value("replans", 0) << " | "
-              << m.value("replan_latency_p50_ms", 0.0) << " | "
-              << m.value("replan_latency_p95_ms", 0.0) << " | "
-              << m.value("replan_latency_max_ms", 0.0) << " | " << m.value("fallbacks", 0) << " |"
+              << latency("replan_latency_p50_ms") << " | " << latency("replan_latency_p95_ms")
+              << " | " << latency("replan_latency_max_ms") << " | " << m.value("fallbacks", 0) << " |"
               << std::endl;
     for (const auto& [n, v] : r.latency_ms_by_players) {
       by_players[n].insert(by_players[n].end(), v.begin(), v.end());

@@ -56,6 +56,20 @@ TEST(Cli, BadBenchSeedRangeIsAUsageErrorBeforeAnyEpisodeRuns) {
   }
 }
 
+// SUMO driving the ego has no replans: the bench reports its real-time factor, with "-" for
+// the latency (it stopped with a JSON type error on the null latency before).
+TEST(Cli, BenchClosedLoopOfTheSumoVariantHasNoLatency) {
+  const std::string out = ::testing::TempDir() + "bench-sumo-variant";
+  auto r = runMhgame(std::string("bench closed-loop --config ") + MHGAME_SOURCE_DIR +
+                     "/configs/sumo/highway.yaml --seeds 1-2 --set planner.variant=sumo --set "
+                     "episode.duration_s=3 --out " +
+                     out);
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("| highway | 1 | completed |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| 0 | - | - | - | 0 |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| highway | all 2 |"), std::string::npos) << r.out;
+}
+
 TEST(Cli, MissingConfigFileIsAConfigError) {
   auto r = runMhgame("solve /nonexistent/scene.yaml");
   EXPECT_EQ(r.code, 2);
