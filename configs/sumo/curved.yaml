@@ -12,6 +12,9 @@ sumo:
   routes: [../../networks/curved/curved-traffic.rou.xml]
   step_length: 0.1
   seed: 1
+  # SUMO's sublane model: background cars see an ego that straddles two lanes and change
+  # lanes over seconds (SL2015, 1 m/s lateral). 0: one lane per car, lane changes in one step.
+  lateral_resolution: 0.8
 ego:
   route: [approach, arc_left, arc_right, exit]
   depart_lane: "1"

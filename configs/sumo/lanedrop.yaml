@@ -9,6 +9,9 @@ sumo:
   routes: [../../networks/lanedrop/lanedrop.rou.xml]
   step_length: 0.1
   seed: 2
+  # SUMO's sublane model: background cars see an ego that straddles two lanes and change
+  # lanes over seconds (SL2015, 1 m/s lateral). 0: one lane per car, lane changes in one step.
+  lateral_resolution: 0.8
 ego:
   route: [ld3, ld2]
   depart_lane: "0"
