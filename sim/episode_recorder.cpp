@@ -34,16 +34,21 @@ EpisodeRecorder::EpisodeRecorder(const std::string& out_dir, bool record_scenes)
       snaps_file_(out_dir + "/snapshots.csv"),
       replans_file_(out_dir + "/replans.csv"),
       collisions_file_(out_dir + "/collisions.csv"),
+      predictions_file_(out_dir + "/predictions.csv"),
       steps_(steps_file_),
       snaps_(snaps_file_),
       replans_csv_(replans_file_),
-      collisions_csv_(collisions_file_) {
+      collisions_csv_(collisions_file_),
+      predictions_csv_(predictions_file_) {
   if (record_scenes) {
     scenes_ = std::make_unique<std::ofstream>(out_ + "/scenes.jsonl");
     if (!*scenes_) throw SimError(SimError::Kind::kInput, "cannot write into " + out_);
   }
-  if (!steps_file_ || !snaps_file_ || !replans_file_ || !collisions_file_)
+  if (!steps_file_ || !snaps_file_ || !replans_file_ || !collisions_file_ || !predictions_file_)
     throw SimError(SimError::Kind::kInput, "cannot write into " + out_);
+  predictions_csv_.header({"t", "car", "hypotheses", "p_lane_change", "lane_changed",
+                           "ade_most_probable_m", "fde_most_probable_m", "ade_best_m",
+                           "fde_best_m"});
   replans_csv_.header({"t", "status", "plan", "players", "warm", "outer_iterations", "lq_solves",
                        "active_constraints", "kkt_residual", "latency_ms", "elastic",
                        "soft_violation", "message"});
@@ -132,6 +137,13 @@ void EpisodeRecorder::step(const StepRow& row) {
   steps_.cell(toString(row.plan)).cell(row.solver_status).cell(row.hypotheses).endRow();
 }
 
+void EpisodeRecorder::prediction(const PredictionOutcome& o) {
+  predictions_csv_.cell(o.t).cell(o.car).cell(o.hypotheses).cell(o.p_lane_change);
+  predictions_csv_.cell(o.lane_changed ? 1 : 0).cell(o.ade_most_probable).cell(o.fde_most_probable);
+  predictions_csv_.cell(o.ade_best).cell(o.fde_best).endRow();
+  addOutcome(predictions_, o);
+}
+
 void EpisodeRecorder::snapshot(double t, const std::string& why, const VehicleInfo& ego,
                                const std::vector<VehicleInfo>& all) {
   auto row = [&](const VehicleInfo& v, int is_ego) {
@@ -201,6 +213,7 @@ std::string EpisodeRecorder::close() {
   closeOne(snaps_file_, "snapshots.csv");
   closeOne(replans_file_, "replans.csv");
   closeOne(collisions_file_, "collisions.csv");
+  closeOne(predictions_file_, "predictions.csv");
   if (scenes_) closeOne(*scenes_, "scenes.jsonl");
   return failed;
 }
@@ -224,6 +237,25 @@ nlohmann::json EpisodeRecorder::metricsJson(const ScenarioConfig& cfg) const {
   metrics["collisions_cut_in"] = cut_in;
   metrics["collisions_ego_at_fault"] = collisions_ - rear_ended - cut_in;
   metrics["replans"] = replans_;
+  // How the hypotheses predicted the cars (predictions.csv): means over its rows, null without
+  // any, and the counts of the lane-change probability's reliability diagram per tenth of P.
+  const PredictionSummary ps = finalized(predictions_);
+  const bool any = ps.outcomes > 0;
+  const double nan = std::nan("");
+  metrics["hyp_outcomes"] = ps.outcomes;
+  metrics["hyp_lane_changes"] = ps.lane_changes;
+  metrics["hyp_ade_most_probable_m"] = numberOrNull(any ? ps.ade_most_probable : nan);
+  metrics["hyp_fde_most_probable_m"] = numberOrNull(any ? ps.fde_most_probable : nan);
+  metrics["hyp_ade_best_m"] = numberOrNull(any ? ps.ade_best : nan);
+  metrics["hyp_fde_best_m"] = numberOrNull(any ? ps.fde_best : nan);
+  metrics["hyp_brier"] = numberOrNull(any ? ps.brier : nan);
+  metrics["hyp_log_likelihood"] = numberOrNull(any ? ps.log_likelihood : nan);
+  for (int b = 0; b < PredictionSummary::kBins; ++b) {
+    const auto i = static_cast<std::size_t>(b);
+    metrics["hyp_rel_n_" + std::to_string(b)] = ps.bin_count[i];
+    metrics["hyp_rel_changed_" + std::to_string(b)] = ps.bin_changed[i];
+    metrics["hyp_rel_psum_" + std::to_string(b)] = ps.bin_p_sum[i];
+  }
   // Where each replan's plan came from (sim/plan_check.hpp); they add up to the replans.
   auto plans = [&](PlanSource p) {
     const auto it = plan_counts_.find(p);

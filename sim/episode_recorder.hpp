@@ -10,11 +10,15 @@
 // - collisions.csv: one row per collision record of the ego (our check's and SUMO's), with the
 //   class of the contact with that car (sim/collision.hpp classifyCollision: rear_ended or
 //   ego_at_fault, fixed at the car's first record) and the road-frame geometry it came from;
+// - predictions.csv: per car and replan whose plan came from the solver, how its hypotheses
+//   predicted it over the next 3 s (sim/prediction_accuracy.hpp): errors of the most probable
+//   and the best hypothesis, P(lane change) and whether it changed lanes;
 // - scenes.jsonl (episode.record_scenes): every replan's planner scene and its shape key;
 // - summary.json: metrics (sim/metrics.hpp) and the counters (plans_* by plan source,
 //   no_plan_share and no_plan_longest_streak over the replans without a solver plan; fallbacks =
 //   plans_previous + plans_brake; collisions_rear_ended and collisions_ego_at_fault, the cars
-//   collided with by class), end reason, seed, effective config, versions.
+//   collided with by class; hyp_* the means of predictions.csv, hyp_rel_* the counts of its
+//   reliability diagram), end reason, seed, effective config, versions.
 // Numbers in the CSVs have 9 significant digits; the optional gaps of steps.csv are written as
 // std::to_string (6 decimals) and left empty when there is none.
 #include <array>
@@ -33,6 +37,7 @@
 #include "sim/geometry.hpp"
 #include "sim/hypotheses.hpp"
 #include "sim/metrics.hpp"
+#include "sim/prediction_accuracy.hpp"
 #include "sim/receding_solver.hpp"
 #include "sim/scenario_config.hpp"
 #include "sim/scene.hpp"
@@ -81,6 +86,8 @@ class EpisodeRecorder {
   /// ego and its replicas) and its latency. Counts and writes a row of replans.csv.
   void replan(double t, const RecedingHorizonSolver::Attempt& attempt, PlanSource plan,
               size_t players, double latency_ms);
+  /// A row of predictions.csv; counts towards the hyp_* metrics.
+  void prediction(const PredictionOutcome& o);
   /// A line of scenes.jsonl (when recording scenes).
   void scene(double t, const PlannerScene& ps);
   /// A row of steps.csv; keeps the record for the metrics.
@@ -112,9 +119,10 @@ class EpisodeRecorder {
   nlohmann::json metricsJson(const ScenarioConfig& cfg) const;
 
   std::string out_;
-  std::ofstream steps_file_, snaps_file_, replans_file_, collisions_file_;
+  std::ofstream steps_file_, snaps_file_, replans_file_, collisions_file_, predictions_file_;
   std::unique_ptr<std::ofstream> scenes_;  ///< scenes.jsonl with episode.record_scenes
-  csv::Writer steps_, snaps_, replans_csv_, collisions_csv_;
+  csv::Writer steps_, snaps_, replans_csv_, collisions_csv_, predictions_csv_;
+  PredictionSummary predictions_;  // sums (finalized in metricsJson)
   int replans_ = 0, warm_starts_ = 0;
   std::map<PlanSource, int> plan_counts_;                // replans by the source of the plan taken
   int no_plan_streak_ = 0, no_plan_longest_streak_ = 0;  // replans in a row without a solver plan
