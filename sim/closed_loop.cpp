@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <limits>
 #include <memory>
 #include <optional>
@@ -22,11 +23,13 @@
 #include "sim/fallback_policy.hpp"
 #include "sim/hypotheses.hpp"
 #include "sim/plan_check.hpp"
+#include "sim/prediction_accuracy.hpp"
 #include "sim/receding_solver.hpp"
 #include "sim/road_frame_sumo.hpp"
 #include "sim/scene.hpp"
 #include "sim/sim_error.hpp"
 #include "sim/sumo_session.hpp"
+#include "sim/traffic_mix.hpp"
 
 namespace mhgame::sim {
 
@@ -48,6 +51,8 @@ double lateralDistanceToLane(const std::string& id, int lane) {
 }
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// How far the hypotheses' predictions are checked against what the cars did (predictions.csv).
+constexpr double kPredictionHorizon = 3.0;  // s
 const char* kEgoId = "ego";
 
 // SUMO only warns about a departure position past the end of the first edge (and moves the
@@ -73,6 +78,8 @@ class Episode {
  private:
   void start();
   void insertEgo();
+  /// One SUMO step, then the traffic mix for the cars it inserted.
+  void stepSumo();
   void replan(const std::vector<VehicleInfo>& all);
   void command();
   /// Reads the ego from SUMO: pose as SUMO has it, velocity as commanded (once commanded).
@@ -104,6 +111,9 @@ class Episode {
   bool ego_in_ = false;
   EgoPlan plan_;
   std::optional<RecedingHorizonSolver> rhs_;
+  std::optional<PredictionTracker> predictions_;
+  std::optional<TrafficMixer> mixer_;  ///< sumo.traffic_mix's drivers for the cars SUMO inserts
+                                       ///< ///< hypothesis accuracy (predictions.csv)
   std::string last_status_ = "none", hyp_text_;
   SumoPose last_cmd_{};
   /// The state the ego was last commanded to (moveToXY places it there at the next step): its
@@ -139,8 +149,18 @@ void Episode::start() {
   if (cfg_.sumo.collision_output) o.collisionOutput = out_ + "/collisions.xml";
   o.logFile = out_ + "/sumo.log";
   o.lateralResolution = cfg_.sumo.lateral_resolution;
+  if (cfg_.sumo.traffic_mix == TrafficMix::kVaried) {
+    const std::string types = out_ + "/mhgame-follower-types.add.xml";
+    std::ofstream f(types);
+    f << followerTypesXml();
+    f.close();
+    if (!f) throw SimError(SimError::Kind::kInput, "cannot write " + types);
+    o.additionalFiles.push_back(types);
+  }
   o.extraArgs = cfg_.sumo.extra_args;
   session_ = std::make_unique<SumoSession>(o);
+  mixer_.emplace(cfg_.sumo.traffic_mix, static_cast<std::uint64_t>(seed_),
+                 cfg_.sumo.lateral_resolution > 0.0);
   // The ego's route must be on the network: fail early with the edge named.
   for (const auto& e : cfg_.ego.route) {
     const auto edges = sumoCall("edge list", [] { return libsumo::Edge::getIDList(); });
@@ -156,6 +176,12 @@ void Episode::start() {
   }
   session_->addRoute("mhgame_ego_route", cfg_.ego.route);
   frame_ = roadFrameFromSumo(cfg_.ego.route);
+  predictions_.emplace(
+      [frame = &*frame_](double s, double d) {
+        const RoadLane& l = frame->sectionAt(s).nearestLane(d);
+        return roadLaneNumber(l.dCenter, l.width);
+      },
+      session_->stepLength());
   sumoCall("ego vehicle type", [&] {
     libsumo::VehicleType::copy("DEFAULT_VEHTYPE", "mhgame_ego");
     libsumo::VehicleType::setLength("mhgame_ego", cfg_.ego.length);
@@ -220,8 +246,18 @@ void Episode::applyEvents() {
   }
 }
 
+void Episode::stepSumo() {
+  session_->step();
+  // The cars SUMO inserted get their drivers from sumo.traffic_mix (the ego and the scripted
+  // vehicles keep theirs).
+  if (mixer_->mix() == TrafficMix::kStandard) return;
+  std::set<std::string> exclude = {kEgoId};
+  for (const auto& v : vehicles_) exclude.insert(v.id);
+  mixer_->apply(session_->vehicleIds(), exclude);
+}
+
 void Episode::insertEgo() {
-  session_->stepUntil(cfg_.ego.depart_time);
+  while (session_->time() < cfg_.ego.depart_time - 0.5 * session_->stepLength()) stepSumo();
   applyEvents();
   session_->addVehicle(kEgoId, "mhgame_ego_route", "mhgame_ego", cfg_.ego.depart_lane,
                        std::to_string(cfg_.ego.depart_pos), std::to_string(cfg_.ego.depart_speed));
@@ -278,8 +314,15 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   // comes back as NumericalFailure, without a plan.
   // A feasible plan the check rejects gets the elastic retry too (sim/receding_solver.hpp).
   EgoPlan chosen = solverPlan(res, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
-  if (chosen.empty() && rhs_->retryElastic(ps.scene, attempt))
+  const std::vector<planner::Vector>* predicted = chosen.empty() ? nullptr : &res.xs;
+  if (chosen.empty() && rhs_->retryElastic(ps.scene, attempt)) {
     chosen = solverPlan(attempt.result, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
+    if (!chosen.empty()) predicted = &attempt.result.xs;
+  }
+  // The replicas of the plan the ego takes predict the cars (a fallback keeps the last ones).
+  if (predicted)
+    predictions_->predict(t, cfg_.planner.knot_dt, kPredictionHorizon, s_origin_, ps.agents,
+                          *predicted, all);
   plan_ = chosen.empty() ? fallbackPlan(std::move(plan_), t, ego_, all, *frame_, cfg_.planner)
                          : std::move(chosen);
   last_status_ = planner::to_string(res.status);
@@ -434,7 +477,7 @@ void Episode::drive(EpisodeResult& r) {
       command();
     }
     applyEvents();
-    session_->step();
+    stepSumo();
     if (session_->vehicleStatus(kEgoId) != VehicleStatus::kRunning) {
       r.end_reason = "ego_left";
       r.message = "the ego left the simulation at t = " + std::to_string(session_->time()) + " s";
@@ -442,6 +485,8 @@ void Episode::drive(EpisodeResult& r) {
     }
     readEgo();
     all = readAll();
+    for (const PredictionOutcome& o : predictions_->observe(session_->time(), all))
+      recorder_->prediction(o);
     detectCollisions(all);
     const double gap = record(all);
     snapshots(all, gap, min_gap_seen);

@@ -30,6 +30,11 @@ void describe(V& v, SumoSection& c) {
   v("fcd_output", c.fcd_output);
   v("collision_output", c.collision_output);
   v("lateral_resolution", c.lateral_resolution, Range<double>{0.0, 5.0});
+  v("traffic_mix", c.traffic_mix,
+    OneOf<TrafficMix>{{{"standard", TrafficMix::kStandard},
+                       {"cooperative", TrafficMix::kCooperative},
+                       {"uncooperative", TrafficMix::kUncooperative},
+                       {"varied", TrafficMix::kVaried}}});
   v("extra_args", c.extra_args);
   if constexpr (std::is_same_v<V, config::Reader>) {
     if (c.lateral_resolution > 0.0 && c.lateral_resolution < 0.1) {

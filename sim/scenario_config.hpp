@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+#include "sim/traffic_mix.hpp"
+
 #include "planner/types.hpp"
 #include "sim/receding_solver.hpp"
 #include "sim/solver_section.hpp"
@@ -26,6 +28,9 @@ struct SumoSection {
   /// time (SL2015, at most the type's maxSpeedLat). 0: SUMO's default, one lane per car and lane
   /// changes in one step. Allowed: 0 or [0.1, 5].
   double lateral_resolution = 0.8;
+  /// Drivers of the background traffic (sim/traffic_mix.hpp): standard (the route file's
+  /// types), cooperative, uncooperative or varied.
+  TrafficMix traffic_mix = TrafficMix::kStandard;
   std::vector<std::string> extra_args;
 };
 

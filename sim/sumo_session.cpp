@@ -61,7 +61,8 @@ std::vector<std::string> sumoCommandLine(const SumoOptions& o) {
   }
   if (!o.collisionOutput.empty()) c.insert(c.end(), {"--collision-output", o.collisionOutput});
   if (!o.logFile.empty()) c.insert(c.end(), {"--log", o.logFile});
-  if (o.lateralResolution > 0.0) c.insert(c.end(), {"--lateral-resolution", fmt(o.lateralResolution)});
+  if (o.lateralResolution > 0.0)
+    c.insert(c.end(), {"--lateral-resolution", fmt(o.lateralResolution)});
   c.insert(c.end(), o.extraArgs.begin(), o.extraArgs.end());
   return c;
 }

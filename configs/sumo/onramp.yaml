@@ -12,6 +12,9 @@ sumo:
   # SUMO's sublane model: background cars see an ego that straddles two lanes and change
   # lanes over seconds (SL2015, 1 m/s lateral). 0: one lane per car, lane changes in one step.
   lateral_resolution: 0.8
+  # Background drivers: standard (the route file's types), cooperative, uncooperative, varied
+  # (lane-change eagerness and followers drawn per car, docs/closed-loop.md "Traffic").
+  traffic_mix: standard
 ego:
   route: [ramp, merge, hw_down]
   depart_lane: "0"

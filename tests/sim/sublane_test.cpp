@@ -33,7 +33,9 @@ SumoOptions lanedrop(double lateral_resolution) {
 OrientedBox boxOf(const VehicleInfo& v) {
   return {{v.world.x, v.world.y, v.world.heading}, v.length, v.width};
 }
-OrientedBox egoBox(double x, double y) { return {{x, y, 0.0}, kEgoLength, kEgoWidth}; }
+OrientedBox egoBox(double x, double y) {
+  return {{x, y, 0.0}, kEgoLength, kEgoWidth};
+}
 
 // The ego drives along +x at `speed` with its centre at lateral y (moveTo every step).
 struct CommandedEgo {
@@ -164,8 +166,8 @@ TEST(Sublane, ReadVehicleGivesTheLateralSpeedOfALaneChangeInProgress) {
     if (v.road.d > prev.road.d + 1e-6) t_end = sim.time();
     prev = v;
   }
-  EXPECT_NEAR(max_vd, 1.0, 1e-6);        // the default maxSpeedLat
-  EXPECT_GT(t_end - t_start, 3.0);       // 3.5 m at most 1 m/s
+  EXPECT_NEAR(max_vd, 1.0, 1e-6);          // the default maxSpeedLat
+  EXPECT_GT(t_end - t_start, 3.0);         // 3.5 m at most 1 m/s
   EXPECT_NEAR(prev.world.y, -1.75, 1e-6);  // at the centre of lane 2
 }
 
