@@ -319,6 +319,47 @@ void addPlanStats(const std::vector<const RunRecord*>& fin, GroupStats& g) {
   g.latency_8_players_max_ms = largest(fin, "replan_latency_by_players_8_max_ms");
 }
 
+// Wall time and hypothesis accuracy, pooled over a group's finished runs.
+void addAccuracyStats(const std::vector<const RunRecord*>& fin, GroupStats& g) {
+  double wall = 0, simulated = 0;
+  for (const auto* r : fin) {
+    wall += r->wall_time_s;
+    simulated += r->metric("duration_s").value_or(0);
+  }
+  g.wall_time_mean_s = fin.empty() ? kNaN : wall / static_cast<double>(fin.size());
+  g.realtime_factor = wall > 0 ? simulated / wall : kNaN;
+  double n = 0;
+  double* pooled[] = {&g.hyp_ade_most_probable,
+                      &g.hyp_fde_most_probable,
+                      &g.hyp_ade_best,
+                      &g.hyp_fde_best,
+                      &g.hyp_brier,
+                      &g.hyp_log_likelihood};
+  const char* names[] = {"hyp_ade_most_probable_m",
+                         "hyp_fde_most_probable_m",
+                         "hyp_ade_best_m",
+                         "hyp_fde_best_m",
+                         "hyp_brier",
+                         "hyp_log_likelihood"};
+  for (double* x : pooled) *x = 0;
+  g.hyp_lane_changes = 0;
+  for (const auto* r : fin) {
+    const double k = r->metric("hyp_outcomes").value_or(0);
+    if (!(k > 0)) continue;
+    n += k;
+    g.hyp_lane_changes += r->metric("hyp_lane_changes").value_or(0);
+    for (std::size_t i = 0; i < 6; ++i) *pooled[i] += k * r->metric(names[i]).value_or(kNaN);
+    for (std::size_t b = 0; b < g.rel_n.size(); ++b) {
+      const std::string sb = std::to_string(b);
+      g.rel_n[b] += r->metric("hyp_rel_n_" + sb).value_or(0);
+      g.rel_changed[b] += r->metric("hyp_rel_changed_" + sb).value_or(0);
+      g.rel_p_sum[b] += r->metric("hyp_rel_psum_" + sb).value_or(0);
+    }
+  }
+  g.hyp_outcomes = n;
+  for (double* x : pooled) *x = n > 0 ? *x / n : kNaN;
+}
+
 // The statistics of one group from its runs (`all`) and its finished runs (`fin`).
 GroupStats groupStats(const std::string& pv, const std::string& variant,
                       const std::vector<const RunRecord*>& all,
@@ -344,6 +385,7 @@ GroupStats groupStats(const std::string& pv, const std::string& variant,
   g.latency_p50_ms = quantile(values(fin, "replan_latency_p50_ms"), 0.5);
   g.latency_p95_ms = quantile(values(fin, "replan_latency_p95_ms"), 0.5);
   addPlanStats(fin, g);
+  addAccuracyStats(fin, g);
   return g;
 }
 
@@ -526,6 +568,25 @@ std::string reportMarkdown(const Report& rep, const std::string& db_path,
   md << "\nReplan latency: median over runs of each run's p50 and p95. Follower decel max: the "
         "hardest braking of the car behind the ego in its lane, per run (what the ego's cut-ins "
         "and brakings cost the car behind it).\n";
+  md << "\n## Hypothesis accuracy and wall time\n\n";
+  md << "| " << by
+     << " | variant | predictions | lane changes | ADE most probable (m) | FDE most probable (m) "
+        "| ADE best (m) | FDE best (m) | Brier | log-likelihood | wall per run (s) | x real time "
+        "|\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const auto& g : rep.groups) {
+    md << "| " << g.param_value << " | " << g.variant << " | " << fmtCount(g.hyp_outcomes) << " | "
+       << fmtCount(g.hyp_lane_changes) << " | " << fmt(g.hyp_ade_most_probable) << " | "
+       << fmt(g.hyp_fde_most_probable) << " | " << fmt(g.hyp_ade_best) << " | "
+       << fmt(g.hyp_fde_best) << " | " << fmt(g.hyp_brier) << " | " << fmt(g.hyp_log_likelihood)
+       << " | " << fmt(g.wall_time_mean_s) << " | " << fmt(g.realtime_factor) << " |\n";
+  }
+  md << "\nPredictions: per car and replan whose plan came from the solver, its replicas' "
+        "trajectories against what it did over the next 3 s (pooled over the runs); ADE / FDE: "
+        "mean / final displacement error of the most probable and of the best replica; Brier and "
+        "log-likelihood: of the lane-change probability (the sum over its lane-change replicas) "
+        "against whether the car changed lanes. Wall time: the run's (SUMO's warm-up included); "
+        "x real time: the episodes' time over it.\n";
   if (!rep.paired.empty()) {
     md << "\n## Paired comparisons with `" << rep.baseline << "` (same seeds)\n\n";
     md << "Difference variant - " << rep.baseline
@@ -559,7 +620,12 @@ std::string reportCsv(const Report& rep) {
          "plans_brake,no_plan_share,no_plan_longest_streak,collisions_rear_ended,"
          "collisions_cut_in,collisions_ego_at_fault,replan_latency_p95_worst_ms,replan_latency_max_"
          "ms,"
-         "replan_latency_8_players_p95_worst_ms,replan_latency_8_players_max_ms\n";
+         "replan_latency_8_players_p95_worst_ms,replan_latency_8_players_max_ms,"
+         "wall_time_mean_s,realtime_factor,hyp_outcomes,hyp_lane_changes,"
+         "hyp_ade_most_probable_m,hyp_fde_most_probable_m,hyp_ade_best_m,hyp_fde_best_m,"
+         "hyp_brier,hyp_log_likelihood";
+  for (int b = 0; b < 10; ++b) out << ",rel_n_" << b << ",rel_changed_" << b << ",rel_p_sum_" << b;
+  out << "\n";
   for (const auto& g : rep.groups) {
     const double rate = g.ok ? static_cast<double>(g.collisions) / static_cast<double>(g.ok) : kNaN;
     out << csvText(rep.by) << "," << csvText(g.param_value) << "," << csvText(g.variant) << ","
@@ -572,11 +638,32 @@ std::string reportCsv(const Report& rep) {
     }
     out << "," << csvNum(g.fallback_rate) << "," << csvNum(g.latency_p50_ms) << ","
         << csvNum(g.latency_p95_ms);
-    for (double x : {g.replans, g.plans_previous, g.plans_brake, g.no_plan_share,
-                     g.no_plan_longest_streak, g.collisions_rear_ended, g.collisions_cut_in,
-                     g.collisions_ego_at_fault, g.latency_p95_worst_ms, g.latency_max_ms,
-                     g.latency_8_players_p95_worst_ms, g.latency_8_players_max_ms})
+    for (double x : {g.replans,
+                     g.plans_previous,
+                     g.plans_brake,
+                     g.no_plan_share,
+                     g.no_plan_longest_streak,
+                     g.collisions_rear_ended,
+                     g.collisions_cut_in,
+                     g.collisions_ego_at_fault,
+                     g.latency_p95_worst_ms,
+                     g.latency_max_ms,
+                     g.latency_8_players_p95_worst_ms,
+                     g.latency_8_players_max_ms,
+                     g.wall_time_mean_s,
+                     g.realtime_factor,
+                     g.hyp_outcomes,
+                     g.hyp_lane_changes,
+                     g.hyp_ade_most_probable,
+                     g.hyp_fde_most_probable,
+                     g.hyp_ade_best,
+                     g.hyp_fde_best,
+                     g.hyp_brier,
+                     g.hyp_log_likelihood})
       out << "," << csvNum(x);
+    for (std::size_t b = 0; b < g.rel_n.size(); ++b)
+      out << "," << csvNum(g.rel_n[b]) << "," << csvNum(g.rel_changed[b]) << ","
+          << csvNum(g.rel_p_sum[b]);
     out << "\n";
   }
   return out.str();
@@ -640,6 +727,8 @@ PlotResult makePlots(const std::string& python, const std::string& script,
   if (std::system(cmd.c_str()) == 0) {
     res.figures = {"collision_rate.png", "box_min_ttc.png", "box_jerk.png",
                    "safety_efficiency.png"};
+    // Only with hypothesis-accuracy data (runs of a planner with hypotheses).
+    if (fs::is_regular_file(out / "reliability.png", ec)) res.figures.push_back("reliability.png");
   } else {
     res.error =
         "the plots failed (" + python + " with matplotlib needed; see " + log.string() + ")";

@@ -3,6 +3,7 @@
 // quantiles, percentile-bootstrap intervals of the mean (seeded, so reports are reproducible),
 // paired bootstrap of differences between variants on the same seeds, and the report itself
 // (markdown, CSV, plot data) and the run of its plot script, scripts/plot_report.py.
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -84,6 +85,16 @@ struct GroupStats {
   double latency_max_ms = 0;        ///< the largest replan latency of any run
   /// The same for the replans of 8 players (the ego and 7 replicas), NaN if none had 8.
   double latency_8_players_p95_worst_ms = 0, latency_8_players_max_ms = 0;
+  /// Wall time: the mean per finished run, and the episodes' simulated time over it (pooled).
+  double wall_time_mean_s = 0, realtime_factor = 0;
+  /// Hypothesis accuracy (sim/prediction_accuracy.hpp), pooled over the runs' predictions
+  /// (each run's means weighted by its hyp_outcomes); NaN without any.
+  double hyp_outcomes = 0, hyp_lane_changes = 0;
+  double hyp_ade_most_probable = 0, hyp_fde_most_probable = 0, hyp_ade_best = 0, hyp_fde_best = 0;
+  double hyp_brier = 0, hyp_log_likelihood = 0;
+  /// The reliability diagram of P(lane change), per tenth of P: predictions, those followed by
+  /// a lane change, and the sum of their P (pooled).
+  std::array<double, 10> rel_n{}, rel_changed{}, rel_p_sum{};
 };
 
 /// A paired comparison of one variant against the baseline on the same seeds.

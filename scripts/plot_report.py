@@ -48,8 +48,9 @@ for v in variants:
     rows = [r for r in summary if r["variant"] == v and num(r["collision_rate"]) is not None]
     xs = [xpos[r["param_value"]] for r in rows]
     ys = [num(r["collision_rate"]) for r in rows]
-    lo = [y - num(r["collision_lo"]) for y, r in zip(ys, rows)]
-    hi = [num(r["collision_hi"]) - y for y, r in zip(ys, rows)]
+    # Clipped at 0: a Wilson bound can sit a rounding error on the wrong side of the rate.
+    lo = [max(0.0, y - num(r["collision_lo"])) for y, r in zip(ys, rows)]
+    hi = [max(0.0, num(r["collision_hi"]) - y) for y, r in zip(ys, rows)]
     ax.errorbar(xs, ys, yerr=[lo, hi], marker="o", capsize=3, label=v, color=colors[v])
 ax.set_xlabel(by)
 ax.set_ylabel("collision rate (Wilson 95% CI)")
@@ -119,4 +120,34 @@ ax.legend()
 fig.tight_layout()
 fig.savefig(os.path.join(out, "safety_efficiency.png"), dpi=120)
 plt.close(fig)
+# Reliability of the lane-change probability: per group, the share of predictions followed by a
+# lane change against their mean P, per tenth of P (marker area ~ predictions); the diagonal is
+# a calibrated predictor. Only with hypothesis-accuracy data.
+rel = []
+for r in summary:
+    pts = []
+    for b in range(10):
+        n = num(r.get("rel_n_%d" % b))
+        if n:
+            pts.append((num(r["rel_p_sum_%d" % b]) / n, num(r["rel_changed_%d" % b]) / n, n))
+    if pts:
+        rel.append((r["param_value"] + " " + r["variant"], pts))
+if rel:
+    fig, ax = plt.subplots(figsize=(7, 5.5))
+    ax.plot([0, 1], [0, 1], color="grey", lw=1, ls="--", label="calibrated")
+    most = max(n for _, pts in rel for _, _, n in pts)
+    for i, (label, pts) in enumerate(rel):
+        c = plt.cm.tab20(i % 20)
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], color=c, lw=1, alpha=0.8)
+        ax.scatter([p[0] for p in pts], [p[1] for p in pts], color=c, label=label,
+                   s=[15 + 200 * p[2] / most for p in pts])
+    ax.set_xlabel("P(lane change) of the hypotheses (mean in each tenth)")
+    ax.set_ylabel("share of predictions followed by a lane change within 3 s")
+    ax.set_xlim(-0.02, 1.02)
+    ax.set_ylim(-0.02, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "reliability.png"), dpi=120)
+    plt.close(fig)
 print("plots written to", out)

@@ -2,11 +2,11 @@
 # default) and off (0: one lane per car, lane changes in one step), on the highway, the on-ramp
 # merge and the lane drop, for the game planner and for SUMO driving the ego (variant sumo),
 # 40 traffic seeds each. 3 x 2 x 2 x 40 = 480 runs of `mhgame run`.
-# The report groups them per network x variant x model: collisions by class, comfort, time loss
+# The report groups them per network x model, and variant: collisions by class, comfort, time loss
 # and wall time (docs/reports/fidelity/README.md).
 #   mhgame sweep configs/sweeps/fidelity.yaml --jobs 2 --out results/fidelity
 #   mhgame report results/fidelity/results.sqlite \
-#     --by scenario,variant,sumo.lateral_resolution --out docs/reports/fidelity
+#     --by scenario,sumo.lateral_resolution --out docs/reports/fidelity
 name: fidelity
 scenarios:
   highway: ../sumo/highway.yaml

@@ -298,6 +298,57 @@ TEST(ReportStats, GroupsByNetworkAndPriorWithPlanSourcesAndCollisionClasses) {
 }
 
 // The plot script is a file of the source tree, found the way `mhgame run` finds its own.
+// Hypothesis accuracy and wall time pool over the runs: each run's means weighted by its
+// predictions; the reliability counts add up. Worked by hand: ADE (100 x 0.5 + 300 x 1.5) / 400.
+TEST(ReportStats, PoolsHypothesisAccuracyOverTheRunsPredictions) {
+  auto make = [](int seed, double outcomes, double ade, double brier, double wall) {
+    RunRecord r;
+    r.sweep_id = "fidelity";
+    r.variant = "game";
+    r.seed = seed;
+    r.run_key = std::to_string(seed);
+    r.params = {{"scenario", "highway"}};
+    r.status = "ok";
+    r.end_reason = "completed";
+    r.wall_time_s = wall;
+    r.metrics = {{"duration_s", 60},
+                 {"hyp_outcomes", outcomes},
+                 {"hyp_lane_changes", seed},
+                 {"hyp_ade_most_probable_m", ade},
+                 {"hyp_fde_most_probable_m", 2 * ade},
+                 {"hyp_ade_best_m", ade / 2},
+                 {"hyp_fde_best_m", ade},
+                 {"hyp_brier", brier},
+                 {"hyp_log_likelihood", -brier},
+                 {"hyp_rel_n_1", outcomes},
+                 {"hyp_rel_changed_1", seed},
+                 {"hyp_rel_psum_1", 0.1 * outcomes}};
+    return r;
+  };
+  std::vector<RunRecord> runs = {make(1, 100, 0.5, 0.02, 3), make(2, 300, 1.5, 0.06, 5)};
+  RunRecord none = make(3, 0, std::nan(""), std::nan(""), 4);  // no predictions (variant sumo)
+  runs.push_back(none);
+  ReportOptions o;
+  o.by = "scenario";
+  const Report rep = buildReport(runs, o);
+  ASSERT_EQ(rep.groups.size(), 1u);
+  const GroupStats& g = rep.groups[0];
+  EXPECT_DOUBLE_EQ(g.hyp_outcomes, 400);
+  EXPECT_DOUBLE_EQ(g.hyp_lane_changes, 3);  // the run without predictions adds none
+  EXPECT_DOUBLE_EQ(g.hyp_ade_most_probable, (100 * 0.5 + 300 * 1.5) / 400);
+  EXPECT_DOUBLE_EQ(g.hyp_fde_best, (100 * 0.5 + 300 * 1.5) / 400);
+  EXPECT_DOUBLE_EQ(g.hyp_brier, (100 * 0.02 + 300 * 0.06) / 400);
+  EXPECT_DOUBLE_EQ(g.rel_n[1], 400);
+  EXPECT_DOUBLE_EQ(g.rel_changed[1], 3);
+  EXPECT_DOUBLE_EQ(g.rel_p_sum[1], 40);
+  EXPECT_DOUBLE_EQ(g.wall_time_mean_s, 4);
+  EXPECT_DOUBLE_EQ(g.realtime_factor, 180.0 / 12.0);
+  const std::string md = reportMarkdown(rep, "db", {});
+  EXPECT_NE(md.find("## Hypothesis accuracy and wall time"), std::string::npos);
+  EXPECT_NE(md.find("| highway | game | 400 | 3 | 1.25 |"), std::string::npos) << md;
+  EXPECT_NE(reportCsv(rep).find(",rel_n_9,rel_changed_9,rel_p_sum_9"), std::string::npos);
+}
+
 TEST(ReportPlots, TheScriptIsTheSourceTreesScriptsPlotReport) {
   EXPECT_EQ(fs::path(plotScriptPath()), fs::path(MHGAME_SOURCE_DIR) / "scripts/plot_report.py");
   EXPECT_TRUE(fs::is_regular_file(plotScriptPath())) << plotScriptPath();
