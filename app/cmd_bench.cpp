@@ -244,8 +244,8 @@ int benchClosedLoop(const BenchArgs& a, const CommonOptions& opts) {
               << r.end_reason << " | " << episode_s << " | " << warmup_s << " | " << wall << " | "
               << (wall > 0 ? episode_s / wall : 0.0) << " | " << m.value("replans", 0) << " | "
               << latency("replan_latency_p50_ms") << " | " << latency("replan_latency_p95_ms")
-              << " | " << latency("replan_latency_max_ms") << " | " << m.value("fallbacks", 0) << " |"
-              << std::endl;
+              << " | " << latency("replan_latency_max_ms") << " | " << m.value("fallbacks", 0)
+              << " |" << std::endl;
     for (const auto& [n, v] : r.latency_ms_by_players) {
       by_players[n].insert(by_players[n].end(), v.begin(), v.end());
       all_ms.insert(all_ms.end(), v.begin(), v.end());
