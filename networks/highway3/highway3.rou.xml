@@ -3,7 +3,8 @@
      filled). "prefill" puts 45 cars at random free positions at t = 0 so that the road is not
      empty at the start; "main" keeps feeding it. Departure times and positions depend on the seed. -->
 <routes>
-    <!-- Background vehicle mix (Krauss car following, LC2013 lane changing unless noted). Desired
+    <!-- Background vehicle mix (Krauss car following unless noted; LC2013 lane changing, SL2015 under
+         the sublane model, option lateral-resolution, which mhgame runs by default). Desired
          speed = lane limit x speedFactor (sampled per vehicle from normc(mean, dev, min, max) with
          the seed given to SUMO). Lane limits here are 22.22 to 33.33 m/s. -->
     <vTypeDistribution id="mix">

@@ -1,7 +1,8 @@
 <?xml version="1.0" encoding="UTF-8"?>
 <!-- lanedrop background traffic: about 1800 veh/h entering on 3 lanes, merging to 2 at x = 1500. -->
 <routes>
-    <!-- Background vehicle mix (Krauss car following, LC2013 lane changing unless noted). Desired
+    <!-- Background vehicle mix (Krauss car following unless noted; LC2013 lane changing, SL2015 under
+         the sublane model, option lateral-resolution, which mhgame runs by default). Desired
          speed = lane limit x speedFactor (sampled per vehicle from normc(mean, dev, min, max) with
          the seed given to SUMO). Lane limits here are 22.22 to 33.33 m/s. -->
     <vTypeDistribution id="mix">

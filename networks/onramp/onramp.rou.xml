@@ -3,7 +3,8 @@
      ramp. The ego (ego_route) starts on the ramp and must merge before the acceleration lane
      ends at x = 1096. -->
 <routes>
-    <!-- Background vehicle mix (Krauss car following, LC2013 lane changing unless noted). Desired
+    <!-- Background vehicle mix (Krauss car following unless noted; LC2013 lane changing, SL2015 under
+         the sublane model, option lateral-resolution, which mhgame runs by default). Desired
          speed = lane limit x speedFactor (sampled per vehicle from normc(mean, dev, min, max) with
          the seed given to SUMO). Lane limits here are 22.22 to 33.33 m/s. -->
     <vTypeDistribution id="mix">

@@ -279,7 +279,7 @@ TEST(ReportStats, GroupsByNetworkAndPriorWithPlanSourcesAndCollisionClasses) {
   const std::string csv = reportCsv(rep);
   EXPECT_NE(csv.find(",no_plan_share,no_plan_longest_streak,collisions_rear_ended,"),
             std::string::npos);
-  EXPECT_NE(csv.find(",600,2,7,0.015,5,1,,0,18,90,25,80\n"), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",600,2,7,0.015,5,1,,0,18,90,25,80,"), std::string::npos) << csv;
   // Each key of a list must exist.
   by.by = "scenario,nope";
   try {
