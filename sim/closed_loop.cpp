@@ -364,7 +364,16 @@ void Episode::command() {
 void Episode::readEgo() {
   ego_ = readVehicle(kEgoId, *frame_);
   sumo_speed_ = ego_.world.speed;
-  if (!commanded_) return;
+  if (!commanded_) {
+    // SUMO drives the ego (variant sumo). Under the sublane model its lateral velocity is
+    // SUMO's lateral speed (readVehicle); the one-lane model moves the car 3.5 m sideways in one
+    // step with a lateral speed of 0, so there it is the step's sideways motion: the metrics'
+    // lateral acceleration and jerk must see that step.
+    if (cfg_.sumo.lateral_resolution == 0.0 && !prev_ego_.id.empty()) {
+      ego_.road.vd = (ego_.road.d - prev_ego_.road.d) / session_->stepLength();
+    }
+    return;
+  }
   // A car moved by moveToXY is where it was put, but SUMO's getSpeed is not its motion: it is
   // capped at the lane's speed limit (22.22 m/s on the on-ramp while the ego drove faster) and
   // at a junction it reads the displacement along the internal lane (20.5 m/s for a step of

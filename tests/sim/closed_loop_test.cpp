@@ -678,3 +678,23 @@ TEST(ClosedLoop, EgoNeverInsertedEndsWithARecordedReason) {
 
 }  // namespace
 }  // namespace mhgame::sim
+
+namespace mhgame::sim {
+namespace {
+
+// SUMO driving the ego with the one-lane model: its lane change moves it 3.5 m sideways in one
+// 0.1 s step while SUMO's lateral speed reads 0. The metrics see the step: a lateral velocity
+// of 3.5 / 0.1 m/s for one step, so a lateral acceleration of at least 35 / 0.1 m/s^2 / 2.
+TEST(ClosedLoop, ALaneChangeOfTheOneLaneModelShowsInTheSumoDrivenEgosLateralAcceleration) {
+  const EpisodeRun r =
+      runConfig(std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/highway.yaml", "sumo-one-lane",
+                "--seed 11 --set episode.duration_s=20 --set "
+                "planner.variant=sumo --set sumo.lateral_resolution=0");
+  ASSERT_EQ(r.code, 0) << r.err;
+  ASSERT_GE(metric(r, "lane_changes"), 1) << "the case no longer has SUMO change lanes";
+  EXPECT_GT(metric(r, "accel_lat_max"), 150.0);
+  EXPECT_GT(metric(r, "jerk_lat_rms"), 10.0);
+}
+
+}  // namespace
+}  // namespace mhgame::sim
