@@ -177,8 +177,13 @@ void Episode::start() {
   session_->addRoute("mhgame_ego_route", cfg_.ego.route);
   frame_ = roadFrameFromSumo(cfg_.ego.route);
   predictions_.emplace(
-      [frame = &*frame_](double s, double d) {
-        const RoadLane& l = frame->sectionAt(s).nearestLane(d);
+      [frame = &*frame_](const VehicleInfo& v) -> std::optional<int> {
+        const int sec = frame->sectionIndex(v.edgeId);
+        if (sec < 0 || v.laneIndex < 0 ||
+            static_cast<std::size_t>(v.laneIndex) >=
+                frame->sections()[static_cast<std::size_t>(sec)].lanes.size())
+          return std::nullopt;
+        const RoadLane& l = frame->sectionAt(v.road.s).nearestLane(v.road.d);
         return roadLaneNumber(l.dCenter, l.width);
       },
       session_->stepLength());

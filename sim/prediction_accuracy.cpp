@@ -47,7 +47,7 @@ PredictionOutcome evaluatePrediction(const std::vector<ReplicaPrediction>& repli
   return o;
 }
 
-PredictionTracker::PredictionTracker(std::function<int(double, double)> lane_of, double step)
+PredictionTracker::PredictionTracker(LaneOf lane_of, double step)
     : lane_of_(std::move(lane_of)), step_(step) {}
 
 void PredictionTracker::predict(double t0, double dt, double horizon_s, double s_origin,
@@ -66,6 +66,8 @@ void PredictionTracker::predict(double t0, double dt, double horizon_s, double s
     const auto car =
         std::find_if(cars.begin(), cars.end(), [&](const VehicleInfo& v) { return v.id == h.car; });
     if (car == cars.end()) continue;
+    const std::optional<int> lane0 = lane_of_(*car);
+    if (!lane0) continue;  // off the route's lanes
     auto it = std::find_if(open_.begin(), open_.end(),
                            [&](const Open& o) { return o.car == h.car && o.t0 == t0; });
     if (it == open_.end()) {
@@ -73,7 +75,7 @@ void PredictionTracker::predict(double t0, double dt, double horizon_s, double s
       o.t0 = t0;
       o.dt = dt;
       o.car = h.car;
-      o.lane0 = lane_of_(car->road.s, car->road.d);
+      o.lane0 = *lane0;
       open_.push_back(std::move(o));
       it = open_.end() - 1;
     }
@@ -97,8 +99,9 @@ std::vector<PredictionOutcome> PredictionTracker::observe(double t,
     const double t_next = o.t0 + static_cast<double>(o.observed.size() + 1) * o.dt;
     if (std::abs(t - t_next) <= 0.5 * step_) o.observed.push_back({car->road.s, car->road.d});
     if (o.observed.size() >= knots) {
-      const bool changed = lane_of_(car->road.s, car->road.d) != o.lane0;
-      PredictionOutcome out = evaluatePrediction(o.replicas, o.observed, changed);
+      const std::optional<int> lane = lane_of_(*car);
+      if (!lane) continue;  // off the route's lanes at the end: no outcome
+      PredictionOutcome out = evaluatePrediction(o.replicas, o.observed, *lane != o.lane0);
       out.t = o.t0;
       out.car = o.car;
       done.push_back(std::move(out));

@@ -10,10 +10,12 @@
 //   the replan): Brier score (P - y)^2 and log-likelihood y ln P + (1 - y) ln(1 - P), with P
 //   clipped to [1e-6, 1 - 1e-6].
 // Replicas are compared at the knots within the horizon (all of them with a shorter game
-// horizon). A car that leaves SUMO before the horizon ends gives no outcome. Plain
+// horizon). Only cars on the route's lanes count; a car that leaves SUMO or the route's lanes
+// before the horizon ends gives no outcome. Plain
 // structs and no SUMO: unit-tested on made-up trajectories.
 #include <array>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -56,10 +58,13 @@ struct PredictionSummary {
 
 class PredictionTracker {
  public:
-  /// lane_of(s, d): the road-frame lane number at (s, d) (roadLaneNumber with the lane width
-  /// there). `step` is the simulation's step: an observation is taken at the step within
-  /// step / 2 of a knot's time.
-  PredictionTracker(std::function<int(double s, double d)> lane_of, double step);
+  /// lane_of(car): the road-frame lane number of a car on one of the route's lanes (roadLaneNumber
+  /// with the lane width there), nullopt off them (an edge off the route, a junction's internal
+  /// lane): such a car at the replan is not tracked, and one there at the end gives no outcome
+  /// (its "lane change" would be the frame's geometry, not a change of lanes). `step` is the
+  /// simulation's step: an observation is taken at the step within step / 2 of a knot's time.
+  using LaneOf = std::function<std::optional<int>(const VehicleInfo& car)>;
+  PredictionTracker(LaneOf lane_of, double step);
 
   /// A replan at t0 whose plan the ego takes: `agents` (game order, agent i+1) and their joint
   /// trajectory `xs` (state block of agent i+1: d, s - s_origin, v_d, v_s), knots dt apart.
@@ -86,7 +91,7 @@ class PredictionTracker {
     std::vector<std::array<double, 2>> observed;  ///< at knots 1..size()
   };
   PredictionOutcome evaluate(const Open& o) const;
-  std::function<int(double, double)> lane_of_;
+  LaneOf lane_of_;
   double step_;
   std::vector<Open> open_;
 };

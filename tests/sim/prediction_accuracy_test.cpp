@@ -5,13 +5,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <optional>
 
 namespace mhgame::sim {
 namespace {
 
 constexpr double kLane = 3.5;
-int laneOf(double /*s*/, double d) {
-  return static_cast<int>(std::lround(d / kLane));
+// Cars on edge "off" are off the route's lanes.
+std::optional<int> laneOf(const VehicleInfo& v) {
+  if (v.edgeId == "off") return std::nullopt;
+  return static_cast<int>(std::lround(v.road.d / kLane));
 }
 
 // Straight-line prediction: s = s0 + v t, d = d0 + w t at t = k dt, k = 1..n.
@@ -107,6 +110,28 @@ TEST(PredictionAccuracy, ACarThatLeavesBeforeTheHorizonGivesNoOutcome) {
   tracker.predict(0.0, 0.2, 3.0, 0.0, {{"a", HypothesisKind::Keep, 1.0, 0, 0, 0}}, xs, {a});
   EXPECT_EQ(tracker.observe(0.1, {a}).size(), 0u);
   EXPECT_EQ(tracker.observe(0.2, {}).size(), 0u);  // gone
+  EXPECT_EQ(tracker.open(), 0u);
+}
+
+// A car off the route's lanes is not tracked (its lane number would be the frame's geometry),
+// and one that leaves them before the horizon ends gives no outcome.
+TEST(PredictionAccuracy, OnlyCarsOnTheRoutesLanesCount) {
+  std::vector<planner::Vector> xs(16, planner::Vector::Zero(12));
+  VehicleInfo a, b;
+  a.id = "a";
+  b.id = "b";
+  b.edgeId = "off";
+  PredictionTracker tracker(laneOf, 0.1);
+  tracker.predict(
+      0.0, 0.2, 3.0, 0.0,
+      {{"a", HypothesisKind::Keep, 1.0, 0, 0, 0}, {"b", HypothesisKind::Keep, 1.0, 0, 0, 0}}, xs,
+      {a, b});
+  EXPECT_EQ(tracker.open(), 1u);  // a only
+  VehicleInfo gone = a;
+  gone.edgeId = "off";
+  std::size_t outcomes = 0;
+  for (int n = 1; n <= 30; ++n) outcomes += tracker.observe(0.1 * n, {n < 30 ? a : gone}).size();
+  EXPECT_EQ(outcomes, 0u);
   EXPECT_EQ(tracker.open(), 0u);
 }
 
