@@ -328,36 +328,32 @@ void addAccuracyStats(const std::vector<const RunRecord*>& fin, GroupStats& g) {
   }
   g.wall_time_mean_s = fin.empty() ? kNaN : wall / static_cast<double>(fin.size());
   g.realtime_factor = wall > 0 ? simulated / wall : kNaN;
-  double n = 0;
-  double* pooled[] = {&g.hyp_ade_most_probable,
-                      &g.hyp_fde_most_probable,
-                      &g.hyp_ade_best,
-                      &g.hyp_fde_best,
-                      &g.hyp_brier,
-                      &g.hyp_log_likelihood};
-  const char* names[] = {"hyp_ade_most_probable_m",
-                         "hyp_fde_most_probable_m",
-                         "hyp_ade_best_m",
-                         "hyp_fde_best_m",
-                         "hyp_brier",
-                         "hyp_log_likelihood"};
-  for (double* x : pooled) *x = 0;
-  g.hyp_lane_changes = 0;
-  for (const auto* r : fin) {
-    const double k = r->metric("hyp_outcomes").value_or(0);
-    if (!(k > 0)) continue;
-    n += k;
-    g.hyp_lane_changes += r->metric("hyp_lane_changes").value_or(0);
-    for (std::size_t i = 0; i < 6; ++i) *pooled[i] += k * r->metric(names[i]).value_or(kNaN);
-    for (std::size_t b = 0; b < g.rel_n.size(); ++b) {
-      const std::string sb = std::to_string(b);
-      g.rel_n[b] += r->metric("hyp_rel_n_" + sb).value_or(0);
-      g.rel_changed[b] += r->metric("hyp_rel_changed_" + sb).value_or(0);
-      g.rel_p_sum[b] += r->metric("hyp_rel_psum_" + sb).value_or(0);
-    }
+  // The counts add up (NaN where no run has them); the means are weighted by the predictions.
+  g.hyp_outcomes = total(fin, "hyp_outcomes");
+  g.hyp_lane_changes = total(fin, "hyp_lane_changes");
+  for (std::size_t b = 0; b < g.rel_n.size(); ++b) {
+    const std::string sb = std::to_string(b);
+    g.rel_n[b] = total(fin, "hyp_rel_n_" + sb);
+    g.rel_changed[b] = total(fin, "hyp_rel_changed_" + sb);
+    g.rel_p_sum[b] = total(fin, "hyp_rel_psum_" + sb);
   }
-  g.hyp_outcomes = n;
-  for (double* x : pooled) *x = n > 0 ? *x / n : kNaN;
+  const std::pair<double GroupStats::*, const char*> means[] = {
+      {&GroupStats::hyp_ade_most_probable, "hyp_ade_most_probable_m"},
+      {&GroupStats::hyp_fde_most_probable, "hyp_fde_most_probable_m"},
+      {&GroupStats::hyp_ade_best, "hyp_ade_best_m"},
+      {&GroupStats::hyp_fde_best, "hyp_fde_best_m"},
+      {&GroupStats::hyp_brier, "hyp_brier"},
+      {&GroupStats::hyp_log_likelihood, "hyp_log_likelihood"}};
+  for (const auto& [field, name] : means) {
+    double sum = 0, n = 0;
+    for (const auto* r : fin) {
+      const double k = r->metric("hyp_outcomes").value_or(0);
+      if (!(k > 0)) continue;
+      sum += k * r->metric(name).value_or(kNaN);
+      n += k;
+    }
+    g.*field = n > 0 ? sum / n : kNaN;
+  }
 }
 
 // The statistics of one group from its runs (`all`) and its finished runs (`fin`).

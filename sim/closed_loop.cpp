@@ -111,9 +111,8 @@ class Episode {
   bool ego_in_ = false;
   EgoPlan plan_;
   std::optional<RecedingHorizonSolver> rhs_;
-  std::optional<PredictionTracker> predictions_;
+  std::optional<PredictionTracker> predictions_;  ///< hypothesis accuracy (predictions.csv)
   std::optional<TrafficMixer> mixer_;  ///< sumo.traffic_mix's drivers for the cars SUMO inserts
-                                       ///< ///< hypothesis accuracy (predictions.csv)
   std::string last_status_ = "none", hyp_text_;
   SumoPose last_cmd_{};
   /// The state the ego was last commanded to (moveToXY places it there at the next step): its
@@ -159,8 +158,10 @@ void Episode::start() {
   }
   o.extraArgs = cfg_.sumo.extra_args;
   session_ = std::make_unique<SumoSession>(o);
+  std::set<std::string> keep_drivers = {kEgoId};  // the ego and the scripted vehicles
+  for (const auto& v : cfg_.episode.vehicles) keep_drivers.insert(v.id);
   mixer_.emplace(cfg_.sumo.traffic_mix, static_cast<std::uint64_t>(seed_),
-                 cfg_.sumo.lateral_resolution > 0.0);
+                 cfg_.sumo.lateral_resolution > 0.0, std::move(keep_drivers));
   // The ego's route must be on the network: fail early with the edge named.
   for (const auto& e : cfg_.ego.route) {
     const auto edges = sumoCall("edge list", [] { return libsumo::Edge::getIDList(); });
@@ -178,11 +179,7 @@ void Episode::start() {
   frame_ = roadFrameFromSumo(cfg_.ego.route);
   predictions_.emplace(
       [frame = &*frame_](const VehicleInfo& v) -> std::optional<int> {
-        const int sec = frame->sectionIndex(v.edgeId);
-        if (sec < 0 || v.laneIndex < 0 ||
-            static_cast<std::size_t>(v.laneIndex) >=
-                frame->sections()[static_cast<std::size_t>(sec)].lanes.size())
-          return std::nullopt;
+        if (!v.onRouteLane) return std::nullopt;
         const RoadLane& l = frame->sectionAt(v.road.s).nearestLane(v.road.d);
         return roadLaneNumber(l.dCenter, l.width);
       },
@@ -255,10 +252,7 @@ void Episode::stepSumo() {
   session_->step();
   // The cars SUMO inserted get their drivers from sumo.traffic_mix (the ego and the scripted
   // vehicles keep theirs).
-  if (mixer_->mix() == TrafficMix::kStandard) return;
-  std::set<std::string> exclude = {kEgoId};
-  for (const auto& v : vehicles_) exclude.insert(v.id);
-  mixer_->apply(session_->vehicleIds(), exclude);
+  if (mixer_->mix() != TrafficMix::kStandard) mixer_->apply(session_->vehicleIds());
 }
 
 void Episode::insertEgo() {
@@ -319,15 +313,13 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   // comes back as NumericalFailure, without a plan.
   // A feasible plan the check rejects gets the elastic retry too (sim/receding_solver.hpp).
   EgoPlan chosen = solverPlan(res, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
-  const std::vector<planner::Vector>* predicted = chosen.empty() ? nullptr : &res.xs;
-  if (chosen.empty() && rhs_->retryElastic(ps.scene, attempt)) {
+  if (chosen.empty() && rhs_->retryElastic(ps.scene, attempt))
     chosen = solverPlan(attempt.result, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
-    if (!chosen.empty()) predicted = &attempt.result.xs;
-  }
-  // The replicas of the plan the ego takes predict the cars (a fallback keeps the last ones).
-  if (predicted)
+  // The replicas of the plan the ego takes (attempt.result's, the retry's when it ran) predict
+  // the cars; a fallback keeps the last ones.
+  if (!chosen.empty())
     predictions_->predict(t, cfg_.planner.knot_dt, kPredictionHorizon, s_origin_, ps.agents,
-                          *predicted, all);
+                          attempt.result.xs, all);
   plan_ = chosen.empty() ? fallbackPlan(std::move(plan_), t, ego_, all, *frame_, cfg_.planner)
                          : std::move(chosen);
   last_status_ = planner::to_string(res.status);

@@ -33,6 +33,7 @@ struct VehicleInfo {
   // lengthFactor (SUMO measures along its lane length, not the shape); elsewhere they are equal.
   double sumoSpeed = 0.0;
   double laneLengthFactor = 1.0;  // lengthFactor of its lane in the frame (1 off the route)
+  bool onRouteLane = false;       // on a lane of the frame's route (not off it, not in a junction)
   double speedFactor = 1.0;
   double allowedSpeed = 0.0;  // lane speed limit for the vehicle (m/s)
   double desiredSpeed = 0.0;  // min(maxSpeed, speedFactor * allowedSpeed)

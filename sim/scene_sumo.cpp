@@ -27,13 +27,12 @@ VehicleInfo readVehicle(const std::string& id, const RoadFrame& frame) {
     v.laneIndex = libsumo::Vehicle::getLaneIndex(id);
     v.sumoSpeed = libsumo::Vehicle::getSpeed(id);
     double factor = 1.0;
-    bool on_frame_lane = false;
     const int sec = frame.sectionIndex(v.edgeId);
     if (sec >= 0 && v.laneIndex >= 0) {
       const auto& lanes = frame.sections()[static_cast<std::size_t>(sec)].lanes;
       if (static_cast<std::size_t>(v.laneIndex) < lanes.size()) {
         factor = lanes[static_cast<std::size_t>(v.laneIndex)].lengthFactor;
-        on_frame_lane = true;
+        v.onRouteLane = true;
       }
     }
     v.laneLengthFactor = factor;
@@ -44,7 +43,7 @@ VehicleInfo readVehicle(const std::string& id, const RoadFrame& frame) {
     // less than the motion does (1.8 degrees at 1 m/s and 20 m/s, where atan(1/20) is 2.9), so
     // the heading would under-read v_d by a third. Off the frame's lanes (an internal junction
     // lane, an edge off the route) the heading is all there is.
-    if (on_frame_lane) v.road.vd = libsumo::Vehicle::getLateralSpeed(id);
+    if (v.onRouteLane) v.road.vd = libsumo::Vehicle::getLateralSpeed(id);
     v.relativeHeading = frame.relativeHeading(v.world);
     v.acceleration = libsumo::Vehicle::getAcceleration(id) * factor;
     v.speedFactor = libsumo::Vehicle::getSpeedFactor(id);

@@ -4,14 +4,16 @@
 #include <libsumo/libsumo.h>
 
 #include <sstream>
+#include <utility>
 
 #include "sim/sumo_session.hpp"
 
 namespace mhgame::sim {
 namespace {
 
+// A draw in [lo, hi]; a fixed value (lo == hi) takes none.
 double uniform(std::mt19937_64& rng, double lo, double hi) {
-  return std::uniform_real_distribution<double>(lo, hi)(rng);
+  return lo == hi ? lo : std::uniform_real_distribution<double>(lo, hi)(rng);
 }
 
 std::string text(double v) {
@@ -38,40 +40,33 @@ const char* toString(TrafficMix m) {
 }
 
 DriverDraw drawDriver(TrafficMix mix, bool passenger, std::mt19937_64& rng) {
+  // The table of sim/traffic_mix.hpp: {lo, hi} per parameter, drawn in this order.
+  struct Ranges {
+    double coop[2], assertive[2], speed_gain[2], pushy[2], tau[2], sigma[2];
+    bool followers;
+  };
+  static constexpr Ranges kCooperative{{0.9, 1.0}, {0.5, 1.0}, {0.2, 0.8}, {0.0, 0.0},
+                                       {1.2, 1.8}, {0.0, 0.2}, false};
+  static constexpr Ranges kUncooperative{{0.0, 0.2}, {2.0, 4.0}, {2.0, 4.0}, {0.5, 1.0},
+                                         {0.6, 1.0}, {0.3, 0.6}, false};
+  static constexpr Ranges kVaried{{0.0, 1.0}, {0.5, 3.0}, {0.2, 3.0}, {0.0, 0.5},
+                                  {0.6, 1.8}, {0.0, 0.5}, true};
   DriverDraw d;
-  switch (mix) {
-    case TrafficMix::kStandard:
-      break;
-    case TrafficMix::kCooperative:
-      d.lc_cooperative = uniform(rng, 0.9, 1.0);
-      d.lc_cooperative_speed = uniform(rng, 0.9, 1.0);
-      d.lc_assertive = uniform(rng, 0.5, 1.0);
-      d.lc_speed_gain = uniform(rng, 0.2, 0.8);
-      d.lc_pushy = 0.0;
-      d.tau = uniform(rng, 1.2, 1.8);
-      d.sigma = uniform(rng, 0.0, 0.2);
-      break;
-    case TrafficMix::kUncooperative:
-      d.lc_cooperative = uniform(rng, 0.0, 0.2);
-      d.lc_cooperative_speed = uniform(rng, 0.0, 0.2);
-      d.lc_assertive = uniform(rng, 2.0, 4.0);
-      d.lc_speed_gain = uniform(rng, 2.0, 4.0);
-      d.lc_pushy = uniform(rng, 0.5, 1.0);
-      d.tau = uniform(rng, 0.6, 1.0);
-      d.sigma = uniform(rng, 0.3, 0.6);
-      break;
-    case TrafficMix::kVaried: {
-      d.lc_cooperative = uniform(rng, 0.0, 1.0);
-      d.lc_cooperative_speed = uniform(rng, 0.0, 1.0);
-      d.lc_assertive = uniform(rng, 0.5, 3.0);
-      d.lc_speed_gain = uniform(rng, 0.2, 3.0);
-      d.lc_pushy = uniform(rng, 0.0, 0.5);
-      d.tau = uniform(rng, 0.6, 1.8);
-      d.sigma = uniform(rng, 0.0, 0.5);
-      const double f = uniform(rng, 0.0, 1.0);  // drawn for every car: the stream stays aligned
-      if (passenger) d.follower = f < 1.0 / 3.0 ? "" : f < 2.0 / 3.0 ? "mhgame_idm" : "mhgame_eidm";
-      break;
-    }
+  if (mix == TrafficMix::kStandard) return d;
+  const Ranges& r = mix == TrafficMix::kCooperative     ? kCooperative
+                    : mix == TrafficMix::kUncooperative ? kUncooperative
+                                                        : kVaried;
+  const auto draw = [&](const double(&range)[2]) { return uniform(rng, range[0], range[1]); };
+  d.lc_cooperative = draw(r.coop);
+  d.lc_cooperative_speed = draw(r.coop);
+  d.lc_assertive = draw(r.assertive);
+  d.lc_speed_gain = draw(r.speed_gain);
+  d.lc_pushy = draw(r.pushy);
+  d.tau = draw(r.tau);
+  d.sigma = draw(r.sigma);
+  if (r.followers) {
+    const double f = uniform(rng, 0.0, 1.0);  // drawn for every car: the stream stays aligned
+    if (passenger) d.follower = f < 1.0 / 3.0 ? "" : f < 2.0 / 3.0 ? "mhgame_idm" : "mhgame_eidm";
   }
   return d;
 }
@@ -91,14 +86,18 @@ std::string followerTypesXml() {
   return x.str();
 }
 
-TrafficMixer::TrafficMixer(TrafficMix mix, std::uint64_t seed, bool sublane)
-    : mix_(mix), sublane_(sublane), rng_(seed * 0x9E3779B97F4A7C15ULL + 0x6d6978ULL) {}
+TrafficMixer::TrafficMixer(TrafficMix mix, std::uint64_t seed, bool sublane,
+                           std::set<std::string> exclude)
+    : mix_(mix),
+      sublane_(sublane),
+      rng_(seed * 0x9E3779B97F4A7C15ULL + 0x6d6978ULL),
+      seen_(std::move(exclude)) {}
 
-int TrafficMixer::apply(const std::vector<std::string>& ids, const std::set<std::string>& exclude) {
+int TrafficMixer::apply(const std::vector<std::string>& ids) {
   if (mix_ == TrafficMix::kStandard) return 0;
   int changed = 0;
   for (const std::string& id : ids) {
-    if (exclude.count(id) || !seen_.insert(id).second) continue;
+    if (!seen_.insert(id).second) continue;
     sumoCall("traffic mix for vehicle '" + id + "'", [&] {
       const bool passenger = libsumo::Vehicle::getVehicleClass(id) == "passenger";
       const DriverDraw d = drawDriver(mix_, passenger, rng_);

@@ -44,17 +44,17 @@ std::string followerTypesXml();
 /// Applies a mix to the cars SUMO inserts (SUMO). Not thread-safe (libsumo).
 class TrafficMixer {
  public:
-  TrafficMixer(TrafficMix mix, std::uint64_t seed, bool sublane);
-  /// Gives every car of `ids` not seen before, and not in `exclude`, its driver. Returns how
-  /// many it changed.
-  int apply(const std::vector<std::string>& ids, const std::set<std::string>& exclude);
+  /// The cars of `exclude` (the ego, scripted vehicles) keep their drivers.
+  TrafficMixer(TrafficMix mix, std::uint64_t seed, bool sublane, std::set<std::string> exclude);
+  /// Gives every car of `ids` not seen before its driver. Returns how many it changed.
+  int apply(const std::vector<std::string>& ids);
   TrafficMix mix() const { return mix_; }
 
  private:
   TrafficMix mix_;
   bool sublane_;
   std::mt19937_64 rng_;
-  std::set<std::string> seen_;
+  std::set<std::string> seen_;  ///< given a driver, or excluded
 };
 
 }  // namespace mhgame::sim

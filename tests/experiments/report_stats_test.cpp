@@ -302,6 +302,7 @@ TEST(ReportStats, GroupsByNetworkAndPriorWithPlanSourcesAndCollisionClasses) {
 // predictions; the reliability counts add up. Worked by hand: ADE (100 x 0.5 + 300 x 1.5) / 400.
 TEST(ReportStats, PoolsHypothesisAccuracyOverTheRunsPredictions) {
   auto make = [](int seed, double outcomes, double ade, double brier, double wall) {
+    const double changes = outcomes > 0 ? seed : 0;  // lane changes seen among the predictions
     RunRecord r;
     r.sweep_id = "fidelity";
     r.variant = "game";
@@ -313,7 +314,7 @@ TEST(ReportStats, PoolsHypothesisAccuracyOverTheRunsPredictions) {
     r.wall_time_s = wall;
     r.metrics = {{"duration_s", 60},
                  {"hyp_outcomes", outcomes},
-                 {"hyp_lane_changes", seed},
+                 {"hyp_lane_changes", changes},
                  {"hyp_ade_most_probable_m", ade},
                  {"hyp_fde_most_probable_m", 2 * ade},
                  {"hyp_ade_best_m", ade / 2},
@@ -321,7 +322,7 @@ TEST(ReportStats, PoolsHypothesisAccuracyOverTheRunsPredictions) {
                  {"hyp_brier", brier},
                  {"hyp_log_likelihood", -brier},
                  {"hyp_rel_n_1", outcomes},
-                 {"hyp_rel_changed_1", seed},
+                 {"hyp_rel_changed_1", changes},
                  {"hyp_rel_psum_1", 0.1 * outcomes}};
     return r;
   };

@@ -80,7 +80,8 @@ TEST(TrafficMix, EachCarSumoInsertsCarriesItsDriver) {
     o.seed = 3;
     o.lateralResolution = 0.8;
     SumoSession sim(o);
-    TrafficMixer mixer(mix, 3, true);
+    // prefill.0 (inserted at the first step) is excluded: it keeps its route-file type's driver.
+    TrafficMixer mixer(mix, 3, true, {"prefill.0"});
     std::map<std::string, double> speed_factor;  // at first sight, before the mix
     int checked = 0, switched = 0;
     for (int k = 0; k < 100; ++k) {
@@ -88,10 +89,17 @@ TEST(TrafficMix, EachCarSumoInsertsCarriesItsDriver) {
       const auto ids = sim.vehicleIds();
       for (const auto& id : ids)
         if (!speed_factor.count(id)) speed_factor[id] = libsumo::Vehicle::getSpeedFactor(id);
-      mixer.apply(ids, {"excluded"});
+      mixer.apply(ids);
       for (const auto& id : ids) {
         EXPECT_DOUBLE_EQ(libsumo::Vehicle::getSpeedFactor(id), speed_factor[id]) << id;
         const std::string type = libsumo::Vehicle::getTypeID(id);
+        if (id == "prefill.0") {
+          // Every route-file type cooperates at 0.3 or more, the uncooperative mix at most 0.2.
+          if (mix == TrafficMix::kUncooperative) {
+            EXPECT_GE(lcParam(id, "lcCooperative"), 0.3);
+          }
+          continue;
+        }
         if (mix == TrafficMix::kStandard) {
           // The route file's: car_normal 1.0, car_aggressive 0.3.
           if (type == "car_normal") {
