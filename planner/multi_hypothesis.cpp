@@ -613,14 +613,21 @@ MultiHypothesisGame build(const MultiHypothesisScene& scene, std::vector<Index> 
   setDynamicsAndStart(b);
   addPlayers(b);
   std::set<std::pair<Index, Index>> pairs;
+  GameProblem& prob = g.problem;
+  // Each step's constraints get its kind.
+  auto kinds = [&](const char* kind) { g.constraint_kinds.resize(prob.constraints.size(), kind); };
   for (Index a = 0; a < static_cast<Index>(b.specs.size()); ++a) {
     addCollisions(b, a, pairs);
+    kinds("collision");
     addFollowing(b, a);
+    kinds("following");
     addLaneEnd(b, a);
+    kinds("lane_end");
     addTerminalLateral(b, a);
+    kinds("terminal_lateral");
     addBounds(b, a);
+    kinds("bound");
   }
-  GameProblem& prob = g.problem;
   if (prob.guess.kind == InitialGuess::Kind::None && scene.follow_guess)
     followingGuess(b.specs, b.index_of, scene, prob);
   if (scene.lane_change_guess) laneChangeGuess(b.specs, prob);

@@ -161,6 +161,9 @@ struct MultiHypothesisGame {
   std::vector<std::string> agent_names;
   std::vector<double> politeness;  ///< [agent] weight of its running cost in the ego's (ego: 1)
   std::vector<CollisionConstraintInfo> collisions;
+  /// [constraint] what it is, for reports: collision, following, lane_end, terminal_lateral or
+  /// bound (an agent's state or control bound; softened rows keep their kind).
+  std::vector<std::string> constraint_kinds;
   /// With elastic_weight > 0: the softened rows and their slacks (joint control indices, after
   /// each agent's own two controls), in constraint order.
   std::vector<SoftRow> soft_rows;
