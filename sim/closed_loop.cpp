@@ -20,6 +20,7 @@
 #include "planner/solver.hpp"
 #include "sim/collision.hpp"
 #include "sim/episode_recorder.hpp"
+#include "sim/episode_view.hpp"
 #include "sim/fallback_policy.hpp"
 #include "sim/hypotheses.hpp"
 #include "sim/plan_check.hpp"
@@ -105,6 +106,7 @@ class Episode {
   std::unique_ptr<SumoSession> session_;
   std::optional<RoadFrame> frame_;
   std::optional<EpisodeRecorder> recorder_;  ///< the outputs, once SUMO has started
+  std::optional<ViewRecorder> view_;         ///< view.jsonl, with episode.view
   double t_ego_start_ = 0, next_replan_ = 0, next_snapshot_ = 0, s_origin_ = 0;
   double target_d_ = std::numeric_limits<double>::quiet_NaN();
   VehicleInfo ego_;
@@ -206,6 +208,11 @@ void Episode::start() {
   for (const auto& v : vehicles_) session_->addRoute("mhgame_route_" + v.id, v.route);
 
   recorder_.emplace(out_, cfg_.episode.record_scenes);
+  if (cfg_.episode.view) {
+    view_.emplace(out_ + "/view.jsonl", session_->stepLength(), cfg_.planner.knot_dt,
+                  cfg_.ego.length, cfg_.ego.width);
+    view_->road(networkLanes());
+  }
 }
 
 void Episode::applyEvents() {
@@ -328,15 +335,13 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   // One row per replan: what the solver did and what the ego follows. The scene is recorded
   // after the latency is taken: writing it is not part of the replan.
   // A braking fallback says in the message which plan it took (checkedBrakingPlan's note).
-  if (plan_.note.empty()) {
-    recorder_->replan(t, attempt, plan_.source, ps.agents.size() + 1, latency_ms);
-  } else {
-    RecedingHorizonSolver::Attempt noted = attempt;
-    noted.result.message +=
-        (noted.result.message.empty() ? "" : "; ") + ("fallback: " + plan_.note);
-    recorder_->replan(t, noted, plan_.source, ps.agents.size() + 1, latency_ms);
-  }
+  std::string message = attempt.result.message;
+  if (!plan_.note.empty()) message += (message.empty() ? "" : "; ") + ("fallback: " + plan_.note);
+  recorder_->replan(t, attempt, message, plan_.source, ps.agents.size() + 1, latency_ms);
   recorder_->scene(t, ps);
+  if (view_)
+    view_->replan(replanView(t, attempt, message, plan_, ps, *frame_, cfg_.planner.elastic_weight,
+                             latency_ms));
   next_replan_ += cfg_.planner.replan_period_s;
 }
 
@@ -398,6 +403,7 @@ void Episode::detectCollisions(const std::vector<VehicleInfo>& all) {
   for (const auto& pr : now) {
     if (!ours_active_.count(pr)) {
       const CollisionClass c = recorder_->collision(t, true, pr.second, states(pr.second));
+      if (view_) view_->collision(t, pr.second, c, true);
       spdlog::warn("t={:.1f} s: collision (own check) between ego and {} ({})", t, pr.second,
                    toString(c));
     }
@@ -407,7 +413,8 @@ void Episode::detectCollisions(const std::vector<VehicleInfo>& all) {
   for (const auto& c : sumo_dedup_.update(session_->collisionsLastStep())) {
     if (c.collider != kEgoId && c.victim != kEgoId) continue;
     const std::string& other = c.collider == kEgoId ? c.victim : c.collider;
-    recorder_->collision(t, false, other, states(other));
+    const CollisionClass cls = recorder_->collision(t, false, other, states(other));
+    if (view_) view_->collision(t, other, cls, false);
   }
   prev_ego_ = ego_;
   prev_all_ = all;
@@ -439,6 +446,7 @@ double Episode::record(const std::vector<VehicleInfo>& all) {
   row.solver_status = last_status_;
   row.hypotheses = hyp_text_;
   recorder_->step(row);
+  if (view_) view_->step(row, all);
   return r.gapAhead;
 }
 
@@ -519,7 +527,11 @@ void Episode::snapshots(const std::vector<VehicleInfo>& all, double gap, double 
 }
 
 void Episode::finish(EpisodeResult& r) {
-  const std::string failed = recorder_->close();
+  std::string failed = recorder_->close();
+  if (view_) {
+    const std::string view_failed = view_->close();
+    if (failed.empty()) failed = view_failed;
+  }
   if (!failed.empty() && r.exit_code == 0) {
     r.end_reason = "io_error";
     r.message = failed;

@@ -82,7 +82,8 @@ EpisodeRecorder::EpisodeRecorder(const std::string& out_dir, bool record_scenes)
 }
 
 void EpisodeRecorder::replan(double t, const RecedingHorizonSolver::Attempt& attempt,
-                             PlanSource plan, size_t players, double latency_ms) {
+                             const std::string& solve_message, PlanSource plan, size_t players,
+                             double latency_ms) {
   const planner::SolveResult& res = attempt.result;
   const std::string status = planner::to_string(res.status);
   if (attempt.warm) ++warm_starts_;
@@ -104,7 +105,7 @@ void EpisodeRecorder::replan(double t, const RecedingHorizonSolver::Attempt& att
   latency_ms_.push_back(latency_ms);
   latency_by_players_[static_cast<int>(players)].push_back(latency_ms);
   // The message in one cell that needs no quoting, as replans.csv has always had it.
-  std::string message = res.message;
+  std::string message = solve_message;
   for (char& ch : message)
     if (ch == ',' || ch == '\n' || ch == '"') ch = ';';
   replans_csv_.cell(t).cell(status).cell(toString(plan)).cell(players).cell(attempt.warm ? 1 : 0);

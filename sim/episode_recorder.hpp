@@ -82,10 +82,11 @@ class EpisodeRecorder {
 
   /// Counts a replan as it starts (a replan that throws still counts).
   void replanStarted() { ++replans_; }
-  /// A replan's outcome: its solve, the plan the ego follows from it, the game's players (the
-  /// ego and its replicas) and its latency. Counts and writes a row of replans.csv.
-  void replan(double t, const RecedingHorizonSolver::Attempt& attempt, PlanSource plan,
-              size_t players, double latency_ms);
+  /// A replan's outcome: its solve, its message (the solve's, with the fallback's note), the
+  /// plan the ego follows from it, the game's players (the ego and its replicas) and its
+  /// latency. Counts and writes a row of replans.csv.
+  void replan(double t, const RecedingHorizonSolver::Attempt& attempt, const std::string& message,
+              PlanSource plan, size_t players, double latency_ms);
   /// A row of predictions.csv; counts towards the hyp_* metrics.
   void prediction(const PredictionOutcome& o);
   /// A line of scenes.jsonl (when recording scenes).

@@ -33,6 +33,23 @@ EdgeGeometry readEdgeGeometry(const std::string& edgeId) {
   return e;
 }
 
+std::vector<LaneGeometry> networkLanes() {
+  std::vector<LaneGeometry> lanes;
+  try {
+    for (const std::string& id : libsumo::Lane::getIDList()) {
+      LaneGeometry lg;
+      lg.id = id;
+      lg.width = libsumo::Lane::getWidth(id);
+      for (const libsumo::TraCIPosition& p : libsumo::Lane::getShape(id).value)
+        lg.shape.push_back({p.x, p.y});
+      lanes.push_back(std::move(lg));
+    }
+  } catch (const libsumo::TraCIException& ex) {
+    throw SimError(SimError::Kind::kRuntime, std::string("reading the lanes: ") + ex.what());
+  }
+  return lanes;
+}
+
 RoadFrame roadFrameFromSumo(const std::vector<std::string>& routeEdgeIds) {
   std::vector<EdgeGeometry> edges;
   for (const std::string& id : routeEdgeIds) {

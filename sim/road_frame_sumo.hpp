@@ -11,6 +11,10 @@ namespace mhgame::sim {
 /// Lane shapes and widths of one edge, lanes by index (libsumo::Edge / libsumo::Lane).
 EdgeGeometry readEdgeGeometry(const std::string& edgeId);
 
+/// Every lane of the network, junction-internal lanes included (libsumo::Lane::getIDList), for
+/// drawing the road.
+std::vector<LaneGeometry> networkLanes();
+
 /// Road frame along the given edges (in driving order). Internal (junction) edges are skipped.
 RoadFrame roadFrameFromSumo(const std::vector<std::string>& routeEdges);
 

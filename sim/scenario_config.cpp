@@ -102,6 +102,7 @@ void describe(V& v, EpisodeSection& c) {
   v("stop_on_collision", c.stop_on_collision);
   v("insert_timeout_s", c.insert_timeout_s, Above<double>{0.0, 1e5});
   v("record_scenes", c.record_scenes);
+  v("view", c.view);
   v.list("vehicles", c.vehicles);
   v.list("events", c.events);
 }

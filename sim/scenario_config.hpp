@@ -87,6 +87,9 @@ struct EpisodeSection {
   double insert_timeout_s = 20;  ///< the ego must be inserted within this time
   /// Write every replan's planner scene to scenes.jsonl (for `mhgame bench scenes`).
   bool record_scenes = false;
+  /// Record what the episode's page shows (view.jsonl: the road, every car near the ego at every
+  /// step, every replan's plan, hypotheses and binding constraints) and write episode.html.
+  bool view = true;
   std::vector<ScriptedVehicle> vehicles;
   std::vector<ScriptedEvent> events;
 };

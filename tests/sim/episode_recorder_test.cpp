@@ -74,7 +74,7 @@ TEST(EpisodeRecorder, WritesTheHeadersAndOneRowPerStepReplanAndSnapshotCar) {
     a.result.stats.active_constraints = 4;
     a.result.stats.kkt_residual = 1.5e-3;
     a.result.message = "cap hit, \"outer\"\nagain";
-    rec.replan(12.5, a, PlanSource::Previous, 3, 2.25);
+    rec.replan(12.5, a, a.result.message, PlanSource::Previous, 3, 2.25);
 
     rec.snapshot(12.5, "periodic", vehicle("ego", 1000.0, 0.0),
                  {vehicle("near", 1050.0, 3.5), vehicle("far", 1100.0, 0.0)});
@@ -127,7 +127,7 @@ TEST(EpisodeRecorder, TheSummaryReportsTimeBudgetOverruns) {
     far_over.result.stats.time_over_budget = 0.012;
     for (const auto* a : {&within, &over, &far_over, &within}) {
       rec.replanStarted();
-      rec.replan(0.0, *a, PlanSource::Brake, 2, 1.0);
+      rec.replan(0.0, *a, "", PlanSource::Brake, 2, 1.0);
     }
     EXPECT_EQ(rec.close(), "");
     ScenarioConfig cfg;
@@ -158,8 +158,8 @@ TEST(EpisodeRecorder, TheSummaryCountsEachPlanSourceAndTheLongestRunWithoutASolv
                              P::Brake,       P::Previous, P::Previous, P::Equilibrium};
   for (size_t i = 0; i < plans.size(); ++i) {
     rec.replanStarted();
-    rec.replan(0.2 * static_cast<double>(i), plans[i] == P::Equilibrium ? solved : capped, plans[i],
-               2, 1.0);
+    rec.replan(0.2 * static_cast<double>(i), plans[i] == P::Equilibrium ? solved : capped, "",
+               plans[i], 2, 1.0);
   }
   EXPECT_EQ(rec.close(), "");
   EpisodeResult r;
@@ -200,8 +200,8 @@ TEST(EpisodeRecorder, TheSummaryCountsReplansFallbacksRetriesAndCollisions) {
       {&failed, PlanSource::Brake}};
   for (size_t i = 0; i < replans.size(); ++i) {
     rec.replanStarted();
-    rec.replan(0.2 * static_cast<double>(i), *replans[i].first, replans[i].second, i < 2 ? 2 : 4,
-               static_cast<double>(i + 1));
+    rec.replan(0.2 * static_cast<double>(i), *replans[i].first, "", replans[i].second,
+               i < 2 ? 2 : 4, static_cast<double>(i + 1));
   }
   rec.replanStarted();  // a replan that threw before its row
   rec.collision(true, "a");
