@@ -4,7 +4,8 @@ project(mhgame VERSION 0.1.0 LANGUAGES CXX)
 # Multi-hypothesis game-theoretic motion planning in closed loop with SUMO.
 # Libraries: mhgame_common (configs, logging), mhgame_planner (the game solver, no SUMO),
 # mhgame_sim (SUMO co-simulation, metrics), mhgame_experiments (sweeps, results database, report
-# statistics; neither SUMO nor the planner), mhgame_replay (replay cases and golden records).
+# statistics; neither SUMO nor the planner), mhgame_replay (replay cases and golden records),
+# mhgame_view (the episode's page from a run folder).
 # Executable: mhgame.
 
 set(CMAKE_CXX_STANDARD 17)
@@ -56,6 +57,7 @@ add_subdirectory(planner)
 add_subdirectory(sim)
 add_subdirectory(experiments)
 add_subdirectory(replay)
+add_subdirectory(view)
 add_subdirectory(app)
 
 include(CTest)

@@ -40,6 +40,7 @@ int runCli(int argc, char** argv) {
   addBenchCommand(app, opts, action);
   addReportCommand(app, opts, action);
   addReplayCommand(app, opts, action);
+  addViewCommand(app, opts, action);
 
   // An unknown command word gets a clear message (CLI11 would only say a subcommand is needed).
   for (int i = 1; i < argc; ++i) {

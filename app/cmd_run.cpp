@@ -15,6 +15,7 @@
 #include "sim/closed_loop.hpp"
 #include "sim/scenario_config.hpp"
 #include "sim/sim_error.hpp"
+#include "view/episode_page.hpp"
 
 namespace mhgame::app {
 
@@ -62,10 +63,10 @@ struct RunArgs {
 
 // What a run writes into its folder. A folder used before keeps none of an earlier run's
 // outputs: a run killed early must not leave the old summary.json beside the new config.yaml.
-const char* const kRunOutputs[] = {"config.yaml",  "summary.json",  "steps.csv",
-                                   "replans.csv",  "snapshots.csv", "collisions.csv",
-                                   "scenes.jsonl", "fcd.xml",       "collisions.xml",
-                                   "sumo.log",     "plot.png",      "plot.log"};
+const char* const kRunOutputs[] = {
+    "config.yaml",    "summary.json", "steps.csv",  "replans.csv",    "snapshots.csv",
+    "collisions.csv", "scenes.jsonl", "fcd.xml",    "collisions.xml", "sumo.log",
+    "plot.png",       "plot.log",     "view.jsonl", "episode.html"};
 
 void prepareOutputFolder(const std::string& out) {
   namespace fs = std::filesystem;
@@ -125,8 +126,17 @@ int runRunCommand(const RunArgs& a, const CommonOptions& opts) {
     if (std::system(cmd.c_str()) != 0)
       spdlog::warn("plot not made; see {}/plot.log (the data files are complete)", a.out);
   }
-  std::cout << "outputs in " << a.out << "/ (steps.csv, summary.json, fcd.xml, collisions.xml, "
-            << "plot.png)\n";
+  bool page = false;
+  if (cfg.episode.view) {
+    try {
+      view::writeEpisodePage(a.out);
+      page = true;
+    } catch (const view::ViewError& e) {
+      spdlog::warn("episode.html not made: {} (the data files are complete)", e.what());
+    }
+  }
+  std::cout << "outputs in " << a.out << "/ (steps.csv, replans.csv, summary.json, "
+            << (page ? "episode.html, " : "") << "plot.png; docs/closed-loop.md lists them)\n";
   if (r.end_reason == "interrupted") return StopSignals::exitCode();
   return r.exit_code;
 }

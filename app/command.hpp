@@ -28,5 +28,6 @@ void addBenchCommand(CLI::App& app, CommonOptions& opts, Action& action);   // c
 void addSweepCommand(CLI::App& app, CommonOptions& opts, Action& action);   // cmd_sweep.cpp
 void addReportCommand(CLI::App& app, CommonOptions& opts, Action& action);  // cmd_report.cpp
 void addReplayCommand(CLI::App& app, CommonOptions& opts, Action& action);  // cmd_replay.cpp
+void addViewCommand(CLI::App& app, CommonOptions& opts, Action& action);    // cmd_view.cpp
 
 }  // namespace mhgame::app

@@ -21,6 +21,7 @@ mhgame_test_suite(planner_tests planner mhgame_planner)
 mhgame_test_suite(sim_tests sim mhgame_sim)
 mhgame_test_suite(experiments_tests experiments mhgame_experiments)
 mhgame_test_suite(app_tests app mhgame_app)
+mhgame_test_suite(view_tests view mhgame_view)
 
 # The replay suite (tests/replay/README.md): fixed traffic seeds against their golden records,
 # exact (trajectory hash) in optimized builds, within the tolerances under the sanitizers.
@@ -44,5 +45,5 @@ set_tests_properties(paper_c_search_quick PROPERTIES LABELS scripts TIMEOUT 300
 # The redesign's size targets: no function over 120 lines, no source file over 800, in the
 # solver and the co-simulation and their tooling (scripts/check-code-size).
 add_test(NAME code_size COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check-code-size
-                                planner sim experiments replay)
+                                planner sim experiments replay view)
 set_tests_properties(code_size PROPERTIES LABELS scripts TIMEOUT 60)
