@@ -47,3 +47,33 @@ set_tests_properties(paper_c_search_quick PROPERTIES LABELS scripts TIMEOUT 300
 add_test(NAME code_size COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/check-code-size
                                 planner sim experiments replay view)
 set_tests_properties(code_size PROPERTIES LABELS scripts TIMEOUT 60)
+
+# The episode page in a real headless browser (tests/browser/README.md): two runs (a highway
+# episode, and the overlap scenario that ends in a collision), then each page checked against its
+# steps.csv and collisions.csv. Needs Node.js, Chromium and playwright-core (scripts/install-deps
+# with MHGAME_DEPS_EXTRA=browser); without them the page tests report "skipped" (77), except under
+# scripts/test, which sets MHGAME_BROWSER_REQUIRED=1.
+find_program(MHGAME_NODE node)
+if(NOT MHGAME_NODE)
+  set(MHGAME_NODE node)
+endif()
+set(MHGAME_BROWSER_RUNS ${CMAKE_CURRENT_BINARY_DIR}/browser-runs)
+add_test(NAME browser_run_highway
+         COMMAND mhgame run ${PROJECT_SOURCE_DIR}/configs/sumo/highway.yaml --seed 2 --no-plot
+                 --set episode.duration_s=20 --out ${MHGAME_BROWSER_RUNS}/highway)
+add_test(NAME browser_run_overlap
+         COMMAND mhgame run ${CMAKE_CURRENT_SOURCE_DIR}/sim/scenarios/overlap.yaml --no-plot
+                 --out ${MHGAME_BROWSER_RUNS}/overlap)
+# The overlap run ends in a collision: exit code 0 all the same (a collision is an outcome).
+set_tests_properties(browser_run_highway browser_run_overlap PROPERTIES
+                     FIXTURES_SETUP browser_runs LABELS browser TIMEOUT 300
+                     ENVIRONMENT SUMO_HOME=/usr/share/sumo)
+add_test(NAME browser_episode_page
+         COMMAND ${MHGAME_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/episode_page_test.mjs
+                 ${MHGAME_BROWSER_RUNS}/highway)
+add_test(NAME browser_collision_page
+         COMMAND ${MHGAME_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/episode_page_test.mjs
+                 ${MHGAME_BROWSER_RUNS}/overlap --expect-collision)
+set_tests_properties(browser_episode_page browser_collision_page PROPERTIES
+                     FIXTURES_REQUIRED browser_runs LABELS browser TIMEOUT 120
+                     SKIP_RETURN_CODE 77)
