@@ -11,6 +11,7 @@
 
 #include "app/cli.hpp"
 #include "app/command.hpp"
+#include "experiments/report_runs.hpp"
 #include "experiments/report_stats.hpp"
 #include "experiments/results_db.hpp"
 
@@ -70,7 +71,10 @@ int runReport(const ReportArgs& a) {
     if (!plots.error.empty())
       std::cerr << "mhgame report: warning: " << plots.error << "; markdown and CSV are written\n";
   }
-  writeFile(out / "report.md", sim::reportMarkdown(rep, a.db, figures));
+  const std::string runs_section =
+      sim::runsToLookAtMarkdown(sim::runsToLookAt(runs, rep.by), rep.by,
+                                fs::absolute(a.db).parent_path().string(), out.string());
+  writeFile(out / "report.md", sim::reportMarkdown(rep, a.db, figures, runs_section));
   std::cout << "report: " << rep.groups.size() << " groups from " << rep.total_runs << " runs -> "
             << (out / "report.md").string() << "\n";
   return kExitOk;

@@ -92,7 +92,8 @@ std::string pairKey(const RunRecord& r, const std::string& by) {
   return k;
 }
 
-// The run's value of the --by key(s), "v1 / v2" for several.
+}  // namespace
+
 std::string paramValue(const RunRecord& r, const std::string& by) {
   if (by.empty()) return "";
   std::string out;
@@ -104,6 +105,8 @@ std::string paramValue(const RunRecord& r, const std::string& by) {
   }
   return out;
 }
+
+namespace {
 
 struct MetricDef {
   const char* name;
@@ -514,7 +517,8 @@ void planTable(const Report& rep, const std::string& by, std::ostringstream& md)
 }  // namespace
 
 std::string reportMarkdown(const Report& rep, const std::string& db_path,
-                           const std::vector<std::string>& figures) {
+                           const std::vector<std::string>& figures,
+                           const std::string& runs_section) {
   std::ostringstream md;
   const std::string by = rep.by.empty() ? "(no parameter)" : rep.by;
   md << "# Sweep report\n\n";
@@ -596,6 +600,7 @@ std::string reportMarkdown(const Report& rep, const std::string& db_path,
          << "] |\n";
     }
   }
+  md << runs_section;
   if (!figures.empty()) {
     md << "\n## Figures\n\n";
     for (const auto& f : figures) md << "![" << f << "](" << f << ")\n\n";

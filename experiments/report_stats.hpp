@@ -121,6 +121,10 @@ struct Report {
   std::size_t total_runs = 0, failed_runs = 0;
 };
 
+/// The run's value of the --by key(s) (its group's parameter value): "v1 / v2" for keys
+/// "k1,k2", "" for no key.
+std::string paramValue(const RunRecord& r, const std::string& by);
+
 /// Whether a finished run had a collision (metric `collisions` > 0 or end reason "collision").
 bool hadCollision(const RunRecord& r);
 
@@ -128,8 +132,10 @@ bool hadCollision(const RunRecord& r);
 /// of a list).
 Report buildReport(const std::vector<RunRecord>& runs, const ReportOptions& opts);
 
+/// The report's markdown; `runs_section` (experiments/report_runs.hpp) goes before the figures.
 std::string reportMarkdown(const Report& rep, const std::string& db_path,
-                           const std::vector<std::string>& figures);
+                           const std::vector<std::string>& figures,
+                           const std::string& runs_section = "");
 std::string reportCsv(const Report& rep);
 std::string pairedCsv(const Report& rep);
 /// One line per run with the values the plots need.

@@ -58,19 +58,19 @@ if(NOT MHGAME_NODE)
   set(MHGAME_NODE node)
 endif()
 set(MHGAME_BROWSER_RUNS ${CMAKE_CURRENT_BINARY_DIR}/browser-runs)
-add_test(NAME browser_run_highway
-         COMMAND mhgame run ${PROJECT_SOURCE_DIR}/configs/sumo/highway.yaml --seed 2 --no-plot
-                 --set episode.duration_s=20 --out ${MHGAME_BROWSER_RUNS}/highway)
+add_test(NAME browser_run_curved
+         COMMAND mhgame run ${PROJECT_SOURCE_DIR}/configs/sumo/curved.yaml --seed 2 --no-plot
+                 --set episode.duration_s=20 --out ${MHGAME_BROWSER_RUNS}/curved)
 add_test(NAME browser_run_overlap
          COMMAND mhgame run ${CMAKE_CURRENT_SOURCE_DIR}/sim/scenarios/overlap.yaml --no-plot
                  --out ${MHGAME_BROWSER_RUNS}/overlap)
 # The overlap run ends in a collision: exit code 0 all the same (a collision is an outcome).
-set_tests_properties(browser_run_highway browser_run_overlap PROPERTIES
+set_tests_properties(browser_run_curved browser_run_overlap PROPERTIES
                      FIXTURES_SETUP browser_runs LABELS browser TIMEOUT 300
                      ENVIRONMENT SUMO_HOME=/usr/share/sumo)
 add_test(NAME browser_episode_page
          COMMAND ${MHGAME_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/episode_page_test.mjs
-                 ${MHGAME_BROWSER_RUNS}/highway)
+                 ${MHGAME_BROWSER_RUNS}/curved)
 add_test(NAME browser_collision_page
          COMMAND ${MHGAME_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/browser/episode_page_test.mjs
                  ${MHGAME_BROWSER_RUNS}/overlap --expect-collision)
