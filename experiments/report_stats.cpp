@@ -122,7 +122,10 @@ const std::vector<MetricDef>& summarizedMetrics() {
       {"accel_lat_rms", &GroupStats::accel_lat_rms},
       {"mean_speed_mps", &GroupStats::mean_speed},
       {"time_loss_s", &GroupStats::time_loss},
-      {"follower_decel_max_mps2", &GroupStats::follower_decel_max}};
+      {"follower_decel_max_mps2", &GroupStats::follower_decel_max},
+      {"imposed_decel_mean_mps2", &GroupStats::imposed_decel_mean},
+      {"imposed_decel_new_max_mps2", &GroupStats::imposed_decel_new_max},
+      {"imposed_time_loss_s", &GroupStats::imposed_time_loss}};
   return defs;
 }
 
@@ -385,6 +388,13 @@ GroupStats groupStats(const std::string& pv, const std::string& variant,
   g.latency_p95_ms = quantile(values(fin, "replan_latency_p95_ms"), 0.5);
   addPlanStats(fin, g);
   addAccuracyStats(fin, g);
+  double hard = 0;
+  for (const auto* r : fin) {
+    const double n = r->metric("imposed_events").value_or(0);
+    g.imposed_events += n;
+    hard += n * r->metric("imposed_hard_brake_share").value_or(0);
+  }
+  g.imposed_hard_share = g.imposed_events > 0 ? hard / g.imposed_events : kNaN;
   return g;
 }
 
@@ -568,6 +578,21 @@ std::string reportMarkdown(const Report& rep, const std::string& db_path,
   md << "\nReplan latency: median over runs of each run's p50 and p95. Follower decel max: the "
         "hardest braking of the car behind the ego in its lane, per run (what the ego's cut-ins "
         "and brakings cost the car behind it).\n";
+  md << "\n## Politeness toward others\n\n";
+  md << "| " << by
+     << " | variant | followers watched | braking harder than b_safe | decel per follower (m/s^2) "
+        "| new follower's hardest (m/s^2) | their time loss (s) |\n";
+  md << "|---|---|---|---|---|---|---|\n";
+  for (const auto& g : rep.groups) {
+    md << "| " << g.param_value << " | " << g.variant << " | " << fmtCount(g.imposed_events)
+       << " | " << fmtFixed(g.imposed_hard_share, 3) << " | " << ci(g.imposed_decel_mean) << " | "
+       << ci(g.imposed_decel_new_max) << " | " << ci(g.imposed_time_loss) << " |\n";
+  }
+  md << "\nAt every change of the ego's lane (a lane change or a merge) the car behind it in its "
+        "new lane and the one behind it in the lane it left are watched for 5 s: their hardest "
+        "braking, the share above b_safe (metrics.hard_brake_decel_mps2, 4 m/s^2 by default; "
+        "pooled over the followers) and the time they lose against keeping their speed. Means "
+        "over the runs [95% CI]; runs without a lane change have none.\n";
   md << "\n## Hypothesis accuracy and wall time\n\n";
   md << "| " << by
      << " | variant | predictions | lane changes | ADE most probable (m) | FDE most probable (m) "

@@ -72,6 +72,11 @@ struct GroupStats {
   Interval collision_ci;
   MetricSummary min_ttc, min_gap, jerk_long_rms, jerk_lat_rms, accel_long_rms, accel_lat_rms,
       mean_speed, time_loss, follower_decel_max;
+  /// What the ego's lane changes made its new and old followers brake (imposed_* metrics):
+  /// per run the mean over its events, the new followers' hardest, the time they lost.
+  MetricSummary imposed_decel_mean, imposed_decel_new_max, imposed_time_loss;
+  /// Pooled over the runs: the followers watched and the share braking harder than b_safe.
+  double imposed_events = 0, imposed_hard_share = 0;
   double fallback_rate = 0;  ///< fallbacks / replans, pooled (NaN without replans)
   double latency_p50_ms = 0, latency_p95_ms = 0;  ///< medians over runs of per-run p50 / p95
   // Where the plans came from, pooled over the finished runs: replans, and those without a solver

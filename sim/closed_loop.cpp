@@ -23,6 +23,7 @@
 #include "sim/episode_view.hpp"
 #include "sim/fallback_policy.hpp"
 #include "sim/hypotheses.hpp"
+#include "sim/imposed_braking.hpp"
 #include "sim/plan_check.hpp"
 #include "sim/prediction_accuracy.hpp"
 #include "sim/receding_solver.hpp"
@@ -54,6 +55,8 @@ double lateralDistanceToLane(const std::string& id, int lane) {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // How far the hypotheses' predictions are checked against what the cars did (predictions.csv).
 constexpr double kPredictionHorizon = 3.0;  // s
+// How long the followers of the ego's lane changes are watched (imposed_* metrics).
+constexpr double kImposedWindow = 5.0;  // s
 const char* kEgoId = "ego";
 
 // SUMO only warns about a departure position past the end of the first edge (and moves the
@@ -114,6 +117,7 @@ class Episode {
   EgoPlan plan_;
   std::optional<RecedingHorizonSolver> rhs_;
   std::optional<PredictionTracker> predictions_;  ///< hypothesis accuracy (predictions.csv)
+  std::optional<ImposedBrakingTracker> imposed_;  ///< what the ego's lane changes cost others
   std::optional<TrafficMixer> mixer_;  ///< sumo.traffic_mix's drivers for the cars SUMO inserts
   std::string last_status_ = "none", hyp_text_;
   SumoPose last_cmd_{};
@@ -179,13 +183,13 @@ void Episode::start() {
   }
   session_->addRoute("mhgame_ego_route", cfg_.ego.route);
   frame_ = roadFrameFromSumo(cfg_.ego.route);
-  predictions_.emplace(
-      [frame = &*frame_](const VehicleInfo& v) -> std::optional<int> {
-        if (!v.onRouteLane) return std::nullopt;
-        const RoadLane& l = frame->sectionAt(v.road.s).nearestLane(v.road.d);
-        return roadLaneNumber(l.dCenter, l.width);
-      },
-      session_->stepLength());
+  auto lane_of = [frame = &*frame_](const VehicleInfo& v) -> std::optional<int> {
+    if (!v.onRouteLane) return std::nullopt;
+    const RoadLane& l = frame->sectionAt(v.road.s).nearestLane(v.road.d);
+    return roadLaneNumber(l.dCenter, l.width);
+  };
+  predictions_.emplace(lane_of, session_->stepLength());
+  imposed_.emplace(lane_of, kImposedWindow, cfg_.metrics.hard_brake_decel_mps2);
   sumoCall("ego vehicle type", [&] {
     libsumo::VehicleType::copy("DEFAULT_VEHTYPE", "mhgame_ego");
     libsumo::VehicleType::setLength("mhgame_ego", cfg_.ego.length);
@@ -502,6 +506,8 @@ void Episode::drive(EpisodeResult& r) {
     for (const PredictionOutcome& o : predictions_->observe(session_->time(), all))
       recorder_->prediction(o);
     detectCollisions(all);
+    const RoadLane& lane = frame_->sectionAt(ego_.road.s).nearestLane(ego_.road.d);
+    imposed_->observe(session_->time(), ego_, roadLaneNumber(lane.dCenter, lane.width), all);
     const double gap = record(all);
     snapshots(all, gap, min_gap_seen);
     min_gap_seen = std::min(min_gap_seen, gap);
@@ -538,6 +544,7 @@ void Episode::finish(EpisodeResult& r) {
     r.exit_code = 1;
   }
   if (session_) session_->close();
+  if (imposed_) recorder_->imposedBraking(imposed_->summary());
   recorder_->writeSummary(r, cfg_, seed_, t_ego_start_);
 }
 

@@ -257,6 +257,14 @@ nlohmann::json EpisodeRecorder::metricsJson(const ScenarioConfig& cfg) const {
     metrics["hyp_rel_changed_" + std::to_string(b)] = ps.bin_changed[i];
     metrics["hyp_rel_psum_" + std::to_string(b)] = ps.bin_p_sum[i];
   }
+  // What the ego's lane changes made the cars behind it brake (sim/imposed_braking.hpp).
+  const ImposedSummary& im = imposed_;
+  metrics["imposed_events"] = im.events;
+  metrics["imposed_decel_new_max_mps2"] = numberOrNull(im.new_events ? im.decel_new_max : nan);
+  metrics["imposed_decel_old_max_mps2"] = numberOrNull(im.old_events ? im.decel_old_max : nan);
+  metrics["imposed_decel_mean_mps2"] = numberOrNull(im.events ? im.decel_mean : nan);
+  metrics["imposed_hard_brake_share"] = numberOrNull(im.events ? im.hard_share : nan);
+  metrics["imposed_time_loss_s"] = im.time_loss;
   // Where each replan's plan came from (sim/plan_check.hpp); they add up to the replans.
   auto plans = [&](PlanSource p) {
     const auto it = plan_counts_.find(p);

@@ -18,7 +18,8 @@
 //   no_plan_share and no_plan_longest_streak over the replans without a solver plan; fallbacks =
 //   plans_previous + plans_brake; collisions_rear_ended and collisions_ego_at_fault, the cars
 //   collided with by class; hyp_* the means of predictions.csv, hyp_rel_* the counts of its
-//   reliability diagram), end reason, seed, effective config, versions.
+//   reliability diagram; imposed_* what the ego's lane changes made their new and old
+//   followers brake, sim/imposed_braking.hpp), end reason, seed, effective config, versions.
 // Numbers in the CSVs have 9 significant digits; the optional gaps of steps.csv are written as
 // std::to_string (6 decimals) and left empty when there is none.
 #include <array>
@@ -36,6 +37,7 @@
 #include "sim/ego_plan.hpp"
 #include "sim/geometry.hpp"
 #include "sim/hypotheses.hpp"
+#include "sim/imposed_braking.hpp"
 #include "sim/metrics.hpp"
 #include "sim/prediction_accuracy.hpp"
 #include "sim/receding_solver.hpp"
@@ -107,6 +109,9 @@ class EpisodeRecorder {
   void collision(bool ours, const std::string& other);
   /// Cars the ego has collided with.
   int collisions() const { return collisions_; }
+  /// The braking the ego's lane changes imposed on others (sim/imposed_braking.hpp), for the
+  /// summary's imposed_* metrics.
+  void imposedBraking(const ImposedSummary& s) { imposed_ = s; }
 
   /// Flushes and closes the CSV and JSONL files (before SUMO closes). Returns "" or, when a
   /// write or the close failed (a full disk), a message naming the file.
@@ -124,6 +129,7 @@ class EpisodeRecorder {
   std::unique_ptr<std::ofstream> scenes_;  ///< scenes.jsonl with episode.record_scenes
   csv::Writer steps_, snaps_, replans_csv_, collisions_csv_, predictions_csv_;
   PredictionSummary predictions_;  // sums (finalized in metricsJson)
+  ImposedSummary imposed_;
   int replans_ = 0, warm_starts_ = 0;
   std::map<PlanSource, int> plan_counts_;                // replans by the source of the plan taken
   int no_plan_streak_ = 0, no_plan_longest_streak_ = 0;  // replans in a row without a solver plan
