@@ -205,13 +205,13 @@ planner::AgentSpec carSpec(const VehicleInfo& v, double s_origin, const Scenario
 // schedule has an entry per knot whether it relaxes anything or not, so the problem's shape
 // does not change from one replan to the next.
 planner::AgentSpec::Follow followLeader(const std::string& leader, const VehicleInfo& car,
-                                        double ds, double v_ego, const ScenarioConfig& cfg,
-                                        int knots, double dt) {
+                                        double ds, double v_ego, double follower_length,
+                                        const ScenarioConfig& cfg, int knots, double dt) {
   const PlannerSection& pc = cfg.planner;
   const double v_leader = car.road.vs;
   planner::AgentSpec::Follow f;
   f.leader = leader;
-  f.gap = 0.5 * (car.length + cfg.ego.length) + pc.follow_min_gap_m;
+  f.gap = 0.5 * (car.length + follower_length) + pc.follow_min_gap_m;
   f.headway = pc.follow_headway_s;
   const double h = pc.follow_headway_s;
   const double b = std::max(0.5, 0.5 * std::abs(pc.a_long_min));
@@ -254,6 +254,8 @@ const char* toString(HypothesisKind kind) {
       return "right";
     case HypothesisKind::Cv:
       return "cv";
+    case HypothesisKind::Yield:
+      return "yield";
   }
   return "?";
 }
@@ -324,24 +326,36 @@ class SceneBuilder {
   // the lane the ego is merging into) keeps its circles, since a following constraint bounds
   // only the gap along the road and let the ego move sideways into it.
   const SceneCar* leaderIn(const std::vector<SceneCar>& cars, double ego_target_d) const;
-  void addCar(const SceneCar& car, const SceneCar* leader);
+  // The car the ego moves in front of: the nearest behind it in its target lane while the ego
+  // is not in that lane yet (a lane change or a merge); null otherwise.
+  const SceneCar* targetFollowerIn(const std::vector<SceneCar>& cars, double ego_target_d) const;
+  void addCar(const SceneCar& car, const SceneCar* leader, const SceneCar* target_follower);
   PlannerScene take() { return std::move(out_); }
 
  private:
   void addPrediction(const SceneCar& car, const planner::AgentSpec& base, bool is_leader);
   void addKeepLane(const SceneCar& car, const planner::AgentSpec& base, double lane_center,
-                   double p_keep, bool ego_yields, bool is_leader);
+                   double p_keep, bool ego_yields, bool is_leader, bool may_yield);
+  void addYield(const VehicleInfo& v, const planner::AgentSpec& base, double lane_center,
+                const std::pair<HypothesisKind, double>& keep, double p);
   void addLaneChange(const VehicleInfo& v, const planner::AgentSpec& base, HypothesisKind kind,
                      const RoadLane& target, double p);
-  double weightFor(double p) const {
+  // The politeness weight of a replica of probability p and kind `kind` (its class's factor).
+  double weightFor(double p, HypothesisKind kind) const {
     switch (pc_.variant) {
       case Variant::kIgnore:
         return oddsWeight(0.01);
       case Variant::kCautious:
         return oddsWeight(0.99);
       default:
-        return oddsWeight(p);
+        break;
     }
+    const HypothesesSection& h = cfg_.hypotheses;
+    const double factor = kind == HypothesisKind::Yield ? h.politeness_yield
+                          : kind == HypothesisKind::Left || kind == HypothesisKind::Right
+                              ? h.politeness_lane_change
+                              : h.politeness_keep;
+    return h.politeness * factor * oddsWeight(p);
   }
 
   const VehicleInfo& ego_;
@@ -413,7 +427,21 @@ const SceneCar* SceneBuilder::leaderIn(const std::vector<SceneCar>& cars,
   return leader;
 }
 
-void SceneBuilder::addCar(const SceneCar& car, const SceneCar* leader) {
+const SceneCar* SceneBuilder::targetFollowerIn(const std::vector<SceneCar>& cars,
+                                               double ego_target_d) const {
+  const RoadSection& sec = frame_.sectionAt(ego_.road.s);
+  const RoadLane& target = sec.nearestLane(ego_target_d);
+  if (&sec.nearestLane(ego_.road.d) == &target) return nullptr;  // in the target lane already
+  const SceneCar* follower = nullptr;
+  for (const SceneCar& car : cars) {
+    if (car.ds >= 0 || std::abs(car.info.road.d - target.dCenter) > 0.5 * target.width) continue;
+    if (!follower || car.ds > follower->ds) follower = &car;
+  }
+  return follower;
+}
+
+void SceneBuilder::addCar(const SceneCar& car, const SceneCar* leader,
+                          const SceneCar* target_follower) {
   const VehicleInfo& v = car.info;
   const RoadLane& lane = frame_.sectionAt(v.road.s).nearestLane(v.road.d);
   const bool ahead = car.ds > 0;
@@ -449,7 +477,8 @@ void SceneBuilder::addCar(const SceneCar& car, const SceneCar* leader) {
   const double prior = cfg_.hypotheses.lane_change_prior;
   const double p_keep = 1.0 - prior;
   const double p_each = targets.empty() ? 0.0 : prior / static_cast<double>(targets.size());
-  addKeepLane(car, base, lane_center, p_keep, ego_yields, is_leader);
+  const bool may_yield = cfg_.hypotheses.yield_hypotheses && &car == target_follower;
+  addKeepLane(car, base, lane_center, p_keep, ego_yields, is_leader, may_yield);
   for (const auto& [kind, l] : targets) addLaneChange(v, base, kind, *l, p_each);
 }
 
@@ -468,7 +497,8 @@ void SceneBuilder::addPrediction(const SceneCar& car, const planner::AgentSpec& 
   // lane (on its prediction), circles against every other prediction.
   const bool follows = is_leader && pc_.follow_headway_s > 0;
   if (follows) {
-    sc.ego.follow.push_back(followLeader(o.agent, v, car.ds, ego_.road.vs, cfg_, sc.knots, sc.dt));
+    sc.ego.follow.push_back(
+        followLeader(o.agent, v, car.ds, ego_.road.vs, cfg_.ego.length, cfg_, sc.knots, sc.dt));
   } else {
     sc.ego.avoid.push_back(o.agent);
   }
@@ -478,20 +508,24 @@ void SceneBuilder::addPrediction(const SceneCar& car, const planner::AgentSpec& 
 }
 
 void SceneBuilder::addKeepLane(const SceneCar& car, const planner::AgentSpec& base,
-                               double lane_center, double p_keep, bool ego_yields, bool is_leader) {
+                               double lane_center, double p_keep, bool ego_yields, bool is_leader,
+                               bool may_yield) {
   const VehicleInfo& v = car.info;
   auto& sc = out_.scene;
   const auto speeds = keepLaneSpeeds(v, is_leader, cfg_);
+  const double y = may_yield ? cfg_.hypotheses.yield_prior : 0.0;
   // The nearest car ahead in the ego's target lane: the ego keeps a time headway behind every
   // keep-lane replica of it (relaxed to the present gap when it is already closer).
   for (size_t k = 0; k < speeds.size(); ++k) {
-    const double p =
+    const double p_speed =
         p_keep * (cfg_.hypotheses.speed_hypotheses ? cfg_.hypotheses.speed_priors[k] : 1.0);
+    if (may_yield) addYield(v, base, lane_center, speeds[k], p_speed * y);
+    const double p = p_speed * (1.0 - y);
     planner::OtherAgentSpec o;
     o.agent = v.id + ":" + toString(speeds[k].first);
     o.car = v.id;
     o.p = p;
-    o.politeness = weightFor(p);
+    o.politeness = weightFor(p, speeds[k].first);
     o.spec = base;
     o.spec.speed_target = speeds[k].second;
     o.spec.lane_center = lane_center;
@@ -507,12 +541,36 @@ void SceneBuilder::addKeepLane(const SceneCar& car, const planner::AgentSpec& ba
     }
     if (follows) {
       sc.ego.follow.push_back(
-          followLeader(o.agent, v, car.ds, ego_.road.vs, cfg_, sc.knots, sc.dt));
+          followLeader(o.agent, v, car.ds, ego_.road.vs, cfg_.ego.length, cfg_, sc.knots, sc.dt));
     }
     sc.others.push_back(o);
     out_.agents.push_back({v.id, speeds[k].first, p, *o.politeness, lane_center, speeds[k].second});
     out_.key += o.agent + (o.avoids_ego ? "+" : "-") + (follows ? "f;" : ";");  // the shape
   }
+}
+
+// A keep-lane replica that yields to the ego: it keeps a time headway behind the ego (relaxed to
+// the present gap), which is its constraint, not the ego's; its braking for it costs the ego
+// through the replica's weight.
+void SceneBuilder::addYield(const VehicleInfo& v, const planner::AgentSpec& base,
+                            double lane_center, const std::pair<HypothesisKind, double>& keep,
+                            double p) {
+  auto& sc = out_.scene;
+  const std::string keep_name = toString(keep.first);  // keep, keep@current, ...
+  planner::OtherAgentSpec o;
+  o.agent = v.id + ":yield" + keep_name.substr(4);
+  o.car = v.id;
+  o.p = p;
+  o.politeness = weightFor(p, HypothesisKind::Yield);
+  o.avoids_ego = false;  // the headway behind the ego keeps them apart
+  o.spec = base;
+  o.spec.speed_target = keep.second;
+  o.spec.lane_center = lane_center;
+  o.spec.follow.push_back(followLeader("ego", ego_, ego_.road.s - v.road.s, v.road.vs, v.length,
+                                       cfg_, sc.knots, sc.dt));
+  sc.others.push_back(o);
+  out_.agents.push_back({v.id, HypothesisKind::Yield, p, *o.politeness, lane_center, keep.second});
+  out_.key += o.agent + "-y;";  // the shape
 }
 
 void SceneBuilder::addLaneChange(const VehicleInfo& v, const planner::AgentSpec& base,
@@ -521,7 +579,7 @@ void SceneBuilder::addLaneChange(const VehicleInfo& v, const planner::AgentSpec&
   o.agent = v.id + ":" + toString(kind);
   o.car = v.id;
   o.p = p;
-  o.politeness = weightFor(p);
+  o.politeness = weightFor(p, kind);
   o.avoids_ego = true;  // a car changing lanes keeps clear of the ego (paper's ownership)
   o.spec = base;
   o.spec.speed_target = v.road.vs;
@@ -540,7 +598,8 @@ PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCa
   SceneBuilder b(ego, frame, cfg, s_origin);
   b.addEgo(ego_target_d);
   const SceneCar* leader = b.leaderIn(cars, ego_target_d);
-  for (const SceneCar& car : cars) b.addCar(car, leader);
+  const SceneCar* target_follower = b.targetFollowerIn(cars, ego_target_d);
+  for (const SceneCar& car : cars) b.addCar(car, leader, target_follower);
   return b.take();
 }
 

@@ -31,11 +31,22 @@ namespace mhgame::sim {
 /// What a car's replica in the game stands for: keeping its lane (at its speed, or with speed
 /// hypotheses at its current speed, the lane limit x its speed factor, its leader's speed), a
 /// change to the lane on its left or right, or (predict_then_plan) a constant-velocity
-/// prediction.
-enum class HypothesisKind { Keep, KeepAtCurrent, KeepAtLimit, KeepAtLeader, Left, Right, Cv };
+/// prediction. Yield: the car the ego moves in front of, keeping its lane and a time headway
+/// behind the ego (hypotheses.yield_hypotheses).
+enum class HypothesisKind {
+  Keep,
+  KeepAtCurrent,
+  KeepAtLimit,
+  KeepAtLeader,
+  Left,
+  Right,
+  Cv,
+  Yield
+};
 
 /// The kind's text, in agent names ("car:kind"), the scene key and steps.csv's hypotheses: keep,
-/// keep@current, keep@limit, keep@leader, left, right, cv.
+/// keep@current, keep@limit, keep@leader, left, right, cv, yield (yield@current, yield@limit,
+/// yield@leader with speed hypotheses in agent names).
 const char* toString(HypothesisKind kind);
 
 /// What one agent of the planner scene stands for (agent i+1 of the game).

@@ -187,6 +187,12 @@ void describe(V& v, HypothesesSection& c) {
   v("speed_hypotheses", c.speed_hypotheses);
   v("braking_lookahead_s", c.braking_lookahead_s, Range<double>{0.0, 30.0});
   v("speed_priors", c.speed_priors, 3);
+  v("politeness", c.politeness, Range<double>{0.0, 1000.0});
+  v("politeness_keep", c.politeness_keep, Range<double>{0.0, 1000.0});
+  v("politeness_lane_change", c.politeness_lane_change, Range<double>{0.0, 1000.0});
+  v("politeness_yield", c.politeness_yield, Range<double>{0.0, 1000.0});
+  v("yield_hypotheses", c.yield_hypotheses);
+  v("yield_prior", c.yield_prior, Range<double>{0.001, 0.999});
   v("control_lat_weight", c.control_lat_weight, Above<double>{0.0, 1e9});
   v("control_long_weight", c.control_long_weight, Above<double>{0.0, 1e9});
   v("speed_weight", c.speed_weight, kWeight);

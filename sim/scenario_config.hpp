@@ -274,6 +274,23 @@ struct HypothesesSection {
   /// fallbacks against 849 (README, closed loop: a braking leader), so it is off by default.
   double braking_lookahead_s = 0.0;
   std::vector<double> speed_priors{0.5, 0.3, 0.2};  ///< shares of the keep-lane probability
+  /// The responsibility the ego takes for the others apart from what it believes: the weight
+  /// of a replica's running cost in the ego's is politeness x (its class's factor) x p/(1-p),
+  /// the class keep lane (keep, keep@...), lane change (left, right) or yield
+  /// (docs/closed-loop.md). 1 everywhere: the paper's p/(1-p). The ignore and cautious variants
+  /// keep their fixed weights.
+  double politeness = 1.0;
+  double politeness_keep = 1.0;
+  double politeness_lane_change = 1.0;
+  double politeness_yield = 1.0;
+  /// Yield hypotheses for the car the ego moves in front of (the nearest car behind it in its
+  /// target lane while that is not the lane it is in: a lane change or a merge): each of its
+  /// keep-lane replicas is split into one that does not yield (the ego keeps clear of it, as
+  /// without this) with 1 - yield_prior of its probability and one that yields (kind `yield`:
+  /// it keeps a time headway behind the ego, so it brakes for the ego's cut-in and that braking
+  /// costs the ego through its weight) with yield_prior.
+  bool yield_hypotheses = false;
+  double yield_prior = 0.5;
   double control_lat_weight = 4;
   double control_long_weight = 1;
   double speed_weight = 1;

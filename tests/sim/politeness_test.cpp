@@ -1,0 +1,150 @@
+// Politeness apart from beliefs (hypotheses.politeness*) and yield hypotheses for the car the
+// ego moves in front of (hypotheses.yield_hypotheses), in the planner scene and in its solved
+// game.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "sim/hypotheses.hpp"
+#include "sim/receding_solver.hpp"
+#include "tests/sim/road_fixtures.hpp"
+
+namespace mhgame::sim {
+namespace {
+
+using testing::threeLanes;
+
+class PolitenessTest : public ::testing::Test {
+ protected:
+  const RoadFrame frame = threeLanes(2000.0);
+  const double d0 = frame.sections()[0].lanes[0].dCenter;
+  const double d1 = frame.sections()[0].lanes[1].dCenter;
+  ScenarioConfig cfg;
+
+  VehicleInfo ego() const {
+    VehicleInfo e;
+    e.id = "ego";
+    e.road = {500.0, d0, 24.0, 0.0};
+    e.length = cfg.ego.length;
+    e.width = cfg.ego.width;
+    return e;
+  }
+  // A car `ds` m from the ego (centre to centre) in lane 1 at speed vs.
+  SceneCar car(const std::string& id, double ds, double vs) const {
+    SceneCar c;
+    c.info.id = id;
+    c.info.edgeId = "e";
+    c.info.road = {500.0 + ds, d1, vs, 0.0};
+    c.info.length = 4.5;
+    c.info.width = 1.8;
+    c.info.desiredSpeed = vs;
+    c.ds = ds;
+    c.gap = std::abs(ds) - 4.5;
+    c.relativeLane = 1;
+    return c;
+  }
+  const HypothesisInfo* agent(const PlannerScene& ps, const std::string& car,
+                              HypothesisKind kind) const {
+    for (const auto& h : ps.agents)
+      if (h.car == car && h.kind == kind) return &h;
+    return nullptr;
+  }
+};
+
+double odds(double p) {
+  return p / (1.0 - p);
+}
+
+TEST_F(PolitenessTest, TheWeightIsPolitenessTimesTheClassFactorTimesTheOdds) {
+  cfg.hypotheses.lane_change_prior = 0.2;
+  cfg.hypotheses.politeness = 2.0;
+  cfg.hypotheses.politeness_lane_change = 0.5;
+  const PlannerScene ps = buildPlannerScene(ego(), {car("c", 30, 24)}, frame, cfg, 500.0, d0);
+  const HypothesisInfo* keep = agent(ps, "c", HypothesisKind::Keep);
+  const HypothesisInfo* right = agent(ps, "c", HypothesisKind::Right);
+  ASSERT_TRUE(keep && right);
+  EXPECT_DOUBLE_EQ(keep->weight, 2.0 * odds(0.8));
+  EXPECT_DOUBLE_EQ(right->weight, 2.0 * 0.5 * odds(0.1));  // 0.2 split over right and left
+  // The game's weights are the same numbers.
+  const auto ko = std::find_if(ps.scene.others.begin(), ps.scene.others.end(),
+                               [](const auto& o) { return o.agent == "c:keep"; });
+  ASSERT_NE(ko, ps.scene.others.end());
+  EXPECT_DOUBLE_EQ(ko->politenessWeight(), 2.0 * odds(0.8));
+  // The ignore variant keeps its fixed weight whatever the politeness.
+  cfg.planner.variant = Variant::kIgnore;
+  const PlannerScene pi = buildPlannerScene(ego(), {car("c", 30, 24)}, frame, cfg, 500.0, d0);
+  EXPECT_DOUBLE_EQ(agent(pi, "c", HypothesisKind::Keep)->weight, odds(0.01));
+}
+
+TEST_F(PolitenessTest, TheCarTheEgoMovesInFrontOfMayYield) {
+  cfg.hypotheses.yield_hypotheses = true;
+  cfg.hypotheses.yield_prior = 0.3;
+  cfg.hypotheses.politeness_yield = 4.0;
+  // Moving to lane 1 (target d1): the nearest car behind in lane 1 is the one that may yield;
+  // the one further behind and the one ahead are not.
+  const std::vector<SceneCar> cars = {car("behind", -15, 26), car("far", -40, 26),
+                                      car("ahead", 25, 24)};
+  const PlannerScene ps = buildPlannerScene(ego(), cars, frame, cfg, 500.0, d1);
+  const double p_keep = 1.0 - cfg.hypotheses.lane_change_prior;
+  const HypothesisInfo* y = agent(ps, "behind", HypothesisKind::Yield);
+  const HypothesisInfo* k = agent(ps, "behind", HypothesisKind::Keep);
+  ASSERT_TRUE(y && k);
+  EXPECT_DOUBLE_EQ(y->p, p_keep * 0.3);
+  EXPECT_DOUBLE_EQ(k->p, p_keep * 0.7);
+  EXPECT_DOUBLE_EQ(y->weight, 4.0 * odds(p_keep * 0.3));
+  EXPECT_EQ(agent(ps, "far", HypothesisKind::Yield), nullptr);
+  EXPECT_EQ(agent(ps, "ahead", HypothesisKind::Yield), nullptr);
+  // The yielding replica keeps a headway behind the ego, its own constraint; the ego keeps
+  // clear of the one that does not yield.
+  const auto& others = ps.scene.others;
+  const auto yo = std::find_if(others.begin(), others.end(),
+                               [](const auto& o) { return o.agent == "behind:yield"; });
+  ASSERT_NE(yo, others.end());
+  EXPECT_FALSE(yo->avoids_ego);
+  ASSERT_EQ(yo->spec.follow.size(), 1u);
+  EXPECT_EQ(yo->spec.follow[0].leader, "ego");
+  const auto& avoid = ps.scene.ego.avoid;
+  EXPECT_EQ(std::count(avoid.begin(), avoid.end(), "behind:yield"), 0);
+  EXPECT_EQ(std::count(avoid.begin(), avoid.end(), "behind:keep"), 1);
+  // In its own lane already, the ego moves in front of no one.
+  const PlannerScene same = buildPlannerScene(ego(), cars, frame, cfg, 500.0, d0);
+  EXPECT_EQ(agent(same, "behind", HypothesisKind::Yield), nullptr);
+  // Off by default: the scene is as it was.
+  ScenarioConfig off;
+  const PlannerScene po = buildPlannerScene(ego(), cars, frame, off, 500.0, d1);
+  EXPECT_EQ(agent(po, "behind", HypothesisKind::Yield), nullptr);
+  EXPECT_DOUBLE_EQ(agent(po, "behind", HypothesisKind::Keep)->p, p_keep);
+}
+
+// The mechanism, in one solved game: a car 14 m behind in the lane the ego moves into, at the
+// ego's speed. Its yielding replica must brake to get its headway back behind the ego; the
+// more polite the ego (politeness_yield), the more room it makes, and the less that replica
+// brakes. The effect is small here (0.257 against 0.251 m/s^2 at politeness 0 and 20): the
+// replica's headway binds whatever lane the ego is in, so the ego can only buy it room by
+// accelerating (docs/closed-loop.md, "Politeness").
+TEST_F(PolitenessTest, AMorePoliteEgoMakesTheYieldingReplicaBrakeLess) {
+  cfg.hypotheses.yield_hypotheses = true;
+  cfg.planner.elastic_weight = 0;  // the hard game: agent i's controls are 2i, 2i + 1
+  auto yieldBraking = [&](double politeness) {
+    ScenarioConfig c = cfg;
+    c.hypotheses.politeness_yield = politeness;
+    const PlannerScene ps = buildPlannerScene(ego(), {car("behind", -14, 24)}, frame, c, 500.0, d1);
+    RecedingHorizonSolver solver(replanProtocol(c.planner));
+    const auto a = solver.solve(ps.scene, ps.key);
+    EXPECT_EQ(a.result.status, planner::SolveStatus::Converged)
+        << planner::to_string(a.result.status) << ": " << a.result.message;
+    std::size_t i = 0;
+    while (i < ps.agents.size() && ps.agents[i].kind != HypothesisKind::Yield) ++i;
+    EXPECT_LT(i, ps.agents.size());
+    const auto block = static_cast<planner::Index>(2 * (i + 1));  // agent i+1's controls
+    double hardest = 0;
+    for (const auto& u : a.result.us) hardest = std::max(hardest, -u(block + 1));  // a_long
+    return hardest;
+  };
+  const double rude = yieldBraking(0.0), polite = yieldBraking(20.0);
+  EXPECT_GT(rude, 0.1) << "the yielding replica should brake for the ego's cut-in";
+  EXPECT_LT(polite, rude - 1e-3) << "rude " << rude << ", polite " << polite;
+}
+
+}  // namespace
+}  // namespace mhgame::sim
