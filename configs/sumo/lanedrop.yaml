@@ -36,3 +36,9 @@ scene:
   max_cars: 3
 hypotheses:
   lane_change_prior: 0.1
+  # Politeness apart from beliefs: a replica's cost enters the ego's with weight
+  # politeness x p/(1-p) (1: the paper's odds; docs/closed-loop.md "Politeness").
+  politeness: 1
+  # Yield hypotheses for the car the ego moves in front of (a replica that keeps a headway
+  # behind the ego, and one the ego keeps clear of).
+  yield_hypotheses: false

@@ -1,0 +1,45 @@
+# A forced cut-in by route: the ego drives in the highway's right lane past the on-ramp of
+# onramp.yaml while the ramp's traffic (about 900 veh/h, onramp: 300) must merge into that lane
+# before the acceleration lane ends at x = 1096: cars change into the ego's lane in front of
+# it, and the ego's lane-change hypotheses and politeness decide whether it makes room.
+# Relative paths start at this file's folder.
+name: cutin
+description: "the ego passes an on-ramp whose cars must merge into its lane, 40 s"
+sumo:
+  network: ../../networks/onramp/onramp.net.xml
+  routes: [../../networks/onramp/onramp-cutin.rou.xml]
+  step_length: 0.1
+  seed: 3
+  # SUMO's sublane model: background cars see an ego that straddles two lanes and change
+  # lanes over seconds (SL2015, 1 m/s lateral). 0: one lane per car, lane changes in one step.
+  lateral_resolution: 0.8
+  # Background drivers: standard (the route file's types), cooperative, uncooperative, varied
+  # (lane-change eagerness and followers drawn per car, docs/closed-loop.md "Traffic").
+  traffic_mix: standard
+ego:
+  route: [hw_up, merge, hw_down]
+  depart_lane: "0"
+  depart_pos: 450
+  depart_time: 30          # let the background traffic fill the road first
+  depart_speed: 25
+  desired_speed: 30
+episode:
+  duration_s: 40
+  stop_on_collision: true
+planner:
+  variant: game
+  horizon_s: 6
+  knot_dt: 0.2
+  replan_period_s: 0.2
+scene:
+  range_ahead_m: 100
+  range_behind_m: 50
+  max_cars: 3
+hypotheses:
+  lane_change_prior: 0.1
+  # Politeness apart from beliefs: a replica's cost enters the ego's with weight
+  # politeness x p/(1-p) (1: the paper's odds; docs/closed-loop.md "Politeness").
+  politeness: 1
+  # Yield hypotheses for the car the ego moves in front of (a replica that keeps a headway
+  # behind the ego, and one the ego keeps clear of).
+  yield_hypotheses: false
