@@ -18,6 +18,7 @@
 #include <sstream>
 
 #include "planner/solver.hpp"
+#include "sim/beliefs.hpp"
 #include "sim/collision.hpp"
 #include "sim/episode_recorder.hpp"
 #include "sim/episode_view.hpp"
@@ -118,6 +119,7 @@ class Episode {
   std::optional<RecedingHorizonSolver> rhs_;
   std::optional<PredictionTracker> predictions_;  ///< hypothesis accuracy (predictions.csv)
   std::optional<ImposedBrakingTracker> imposed_;  ///< what the ego's lane changes cost others
+  std::optional<BeliefTracker> beliefs_;          ///< hypotheses.belief: bayes
   std::optional<TrafficMixer> mixer_;  ///< sumo.traffic_mix's drivers for the cars SUMO inserts
   std::string last_status_ = "none", hyp_text_;
   SumoPose last_cmd_{};
@@ -190,6 +192,9 @@ void Episode::start() {
   };
   predictions_.emplace(lane_of, session_->stepLength());
   imposed_.emplace(lane_of, kImposedWindow, cfg_.metrics.hard_brake_decel_mps2);
+  const HypothesesSection& hc = cfg_.hypotheses;
+  if (hc.belief == BeliefMode::kBayes)
+    beliefs_.emplace(hc.belief_noise_m, hc.belief_noise_mps, hc.belief_floor);
   sumoCall("ego vehicle type", [&] {
     libsumo::VehicleType::copy("DEFAULT_VEHTYPE", "mhgame_ego");
     libsumo::VehicleType::setLength("mhgame_ego", cfg_.ego.length);
@@ -303,7 +308,15 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   auto cars = selectCars(ego_, all, lane.dCenter, lane.width, sc);
   for (auto& c : cars) readLeader(c.info, sc.leaderLookAhead);
   target_d_ = chooseEgoLane(ego_, all, *frame_, cfg_, target_d_);
-  PlannerScene ps = buildPlannerScene(ego_, cars, *frame_, cfg_, s_origin_, target_d_);
+  if (beliefs_) {  // the beliefs about the scene's cars, from what they did since the last plan
+    std::vector<VehicleInfo> infos;
+    for (const auto& c : cars) infos.push_back(c.info);
+    beliefs_->update(t, infos, cfg_.hypotheses.lane_change_prior, [&](const VehicleInfo& v) {
+      return beliefClasses(*frame_, v, cfg_.planner.horizon_s);
+    });
+  }
+  PlannerScene ps = buildPlannerScene(ego_, cars, *frame_, cfg_, s_origin_, target_d_,
+                                      beliefs_ ? &beliefs_->beliefs() : nullptr);
   std::ostringstream hyp;
   for (const auto& h : ps.agents) hyp << h.car << ':' << toString(h.kind) << ':' << h.p << ' ';
   hyp_text_ = hyp.str();
@@ -328,9 +341,12 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
     chosen = solverPlan(attempt.result, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
   // The replicas of the plan the ego takes (attempt.result's, the retry's when it ran) predict
   // the cars; a fallback keeps the last ones.
-  if (!chosen.empty())
+  if (!chosen.empty()) {
     predictions_->predict(t, cfg_.planner.knot_dt, kPredictionHorizon, s_origin_, ps.agents,
                           attempt.result.xs, all);
+    if (beliefs_)
+      beliefs_->predicted(t, cfg_.planner.knot_dt, s_origin_, ps.agents, attempt.result.xs);
+  }
   plan_ = chosen.empty() ? fallbackPlan(std::move(plan_), t, ego_, all, *frame_, cfg_.planner)
                          : std::move(chosen);
   last_status_ = planner::to_string(res.status);

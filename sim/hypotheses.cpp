@@ -329,7 +329,8 @@ class SceneBuilder {
   // The car the ego moves in front of: the nearest behind it in its target lane while the ego
   // is not in that lane yet (a lane change or a merge); null otherwise.
   const SceneCar* targetFollowerIn(const std::vector<SceneCar>& cars, double ego_target_d) const;
-  void addCar(const SceneCar& car, const SceneCar* leader, const SceneCar* target_follower);
+  void addCar(const SceneCar& car, const SceneCar* leader, const SceneCar* target_follower,
+              const CarBelief* belief);
   PlannerScene take() { return std::move(out_); }
 
  private:
@@ -441,7 +442,7 @@ const SceneCar* SceneBuilder::targetFollowerIn(const std::vector<SceneCar>& cars
 }
 
 void SceneBuilder::addCar(const SceneCar& car, const SceneCar* leader,
-                          const SceneCar* target_follower) {
+                          const SceneCar* target_follower, const CarBelief* belief) {
   const VehicleInfo& v = car.info;
   const RoadLane& lane = frame_.sectionAt(v.road.s).nearestLane(v.road.d);
   const bool ahead = car.ds > 0;
@@ -475,11 +476,13 @@ void SceneBuilder::addCar(const SceneCar& car, const SceneCar* leader,
   // politeness weight jump (p / (1 - p): 4 to infinity at prior 0.2) whenever a car's last
   // target lane comes within a horizon of its end.
   const double prior = cfg_.hypotheses.lane_change_prior;
-  const double p_keep = 1.0 - prior;
+  const bool believed = belief && !targets.empty();
+  const double p_keep = believed ? (*belief)[BeliefClass::Keep] : 1.0 - prior;
   const double p_each = targets.empty() ? 0.0 : prior / static_cast<double>(targets.size());
   const bool may_yield = cfg_.hypotheses.yield_hypotheses && &car == target_follower;
   addKeepLane(car, base, lane_center, p_keep, ego_yields, is_leader, may_yield);
-  for (const auto& [kind, l] : targets) addLaneChange(v, base, kind, *l, p_each);
+  for (const auto& [kind, l] : targets)
+    addLaneChange(v, base, kind, *l, believed ? (*belief)[beliefClass(kind)] : p_each);
 }
 
 void SceneBuilder::addPrediction(const SceneCar& car, const planner::AgentSpec& base,
@@ -594,13 +597,43 @@ void SceneBuilder::addLaneChange(const VehicleInfo& v, const planner::AgentSpec&
 
 PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCar>& cars,
                                const RoadFrame& frame, const ScenarioConfig& cfg, double s_origin,
-                               double ego_target_d) {
+                               double ego_target_d,
+                               const std::map<std::string, CarBelief>* beliefs) {
   SceneBuilder b(ego, frame, cfg, s_origin);
   b.addEgo(ego_target_d);
   const SceneCar* leader = b.leaderIn(cars, ego_target_d);
   const SceneCar* target_follower = b.targetFollowerIn(cars, ego_target_d);
-  for (const SceneCar& car : cars) b.addCar(car, leader, target_follower);
+  for (const SceneCar& car : cars) {
+    const CarBelief* belief = nullptr;
+    if (beliefs) {
+      const auto it = beliefs->find(car.info.id);
+      if (it != beliefs->end()) belief = &it->second;
+    }
+    b.addCar(car, leader, target_follower, belief);
+  }
   return b.take();
+}
+
+BeliefClass beliefClass(HypothesisKind kind) {
+  switch (kind) {
+    case HypothesisKind::Left:
+      return BeliefClass::Left;
+    case HypothesisKind::Right:
+      return BeliefClass::Right;
+    default:
+      return BeliefClass::Keep;
+  }
+}
+
+std::vector<BeliefClass> beliefClasses(const RoadFrame& frame, const VehicleInfo& v,
+                                       double horizon_s) {
+  std::vector<BeliefClass> out{BeliefClass::Keep};
+  const bool on_route =
+      v.edgeId.empty() || v.edgeId.front() == ':' || frame.sectionIndex(v.edgeId) >= 0;
+  if (!on_route) return out;
+  for (const auto& [kind, lane] : laneChangeTargets(frame, v, horizon_s))
+    out.push_back(beliefClass(kind));
+  return out;
 }
 
 }  // namespace mhgame::sim

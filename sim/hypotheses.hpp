@@ -16,6 +16,8 @@
 //   safety margin; who owns the ego-replica constraints follows `planner.responsibility`
 //   (traffic rules: the ego yields to cars ahead of it and to cars in other lanes of the route;
 //   its leader, ahead of its front bumper in the target lane, gets a following constraint).
+#include <array>
+#include <map>
 #include <optional>
 #include <string>
 #include <utility>
@@ -48,6 +50,19 @@ enum class HypothesisKind {
 /// keep@current, keep@limit, keep@leader, left, right, cv, yield (yield@current, yield@limit,
 /// yield@leader with speed hypotheses in agent names).
 const char* toString(HypothesisKind kind);
+
+/// The classes of a car's hypotheses that beliefs are about (sim/beliefs.hpp): keep its lane
+/// (keep, keep@..., yield), change to the left, change to the right.
+enum class BeliefClass { Keep = 0, Left = 1, Right = 2 };
+
+/// The class of a replica's kind (keep, keep@..., yield: keep lane).
+BeliefClass beliefClass(HypothesisKind kind);
+
+/// A car's belief: a probability per class (0 for a class it does not have).
+struct CarBelief {
+  std::array<double, 3> p{1.0, 0.0, 0.0};
+  double operator[](BeliefClass c) const { return p[static_cast<std::size_t>(c)]; }
+};
 
 /// What one agent of the planner scene stands for (agent i+1 of the game).
 struct HypothesisInfo {
@@ -132,8 +147,16 @@ std::vector<std::pair<HypothesisKind, double>> keepLaneSpeeds(const VehicleInfo&
 
 /// Builds the planner scene for one replan: the ego, then every car's agents (a prediction under
 /// predict_then_plan, else its keep-lane then its lane-change replicas) in the order of `cars`.
+/// With `beliefs` (hypotheses.belief: bayes), a car that has one and a lane-change target takes
+/// its keep-lane and lane-change probabilities from it instead of the prior.
 PlannerScene buildPlannerScene(const VehicleInfo& ego, const std::vector<SceneCar>& cars,
                                const RoadFrame& frame, const ScenarioConfig& cfg, double s_origin,
-                               double ego_target_d);
+                               double ego_target_d,
+                               const std::map<std::string, CarBelief>* beliefs = nullptr);
+
+/// The belief classes of a car now: keep, and left / right for its lane-change targets
+/// (laneChangeTargets; none for a car on an edge off the ego's route).
+std::vector<BeliefClass> beliefClasses(const RoadFrame& frame, const VehicleInfo& v,
+                                       double horizon_s);
 
 }  // namespace mhgame::sim

@@ -193,6 +193,11 @@ void describe(V& v, HypothesesSection& c) {
   v("politeness_yield", c.politeness_yield, Range<double>{0.0, 1000.0});
   v("yield_hypotheses", c.yield_hypotheses);
   v("yield_prior", c.yield_prior, Range<double>{0.001, 0.999});
+  v("belief", c.belief,
+    OneOf<BeliefMode>{{{"fixed", BeliefMode::kFixed}, {"bayes", BeliefMode::kBayes}}});
+  v("belief_noise_m", c.belief_noise_m, Above<double>{0.0, 100.0});
+  v("belief_noise_mps", c.belief_noise_mps, Above<double>{0.0, 100.0});
+  v("belief_floor", c.belief_floor, Range<double>{0.0001, 0.2});
   v("control_lat_weight", c.control_lat_weight, Above<double>{0.0, 1e9});
   v("control_long_weight", c.control_long_weight, Above<double>{0.0, 1e9});
   v("speed_weight", c.speed_weight, kWeight);

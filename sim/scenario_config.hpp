@@ -265,6 +265,8 @@ struct SceneSection {
   int max_lane_offset = 1;
 };
 
+enum class BeliefMode { kFixed, kBayes };
+
 struct HypothesesSection {
   double lane_change_prior = 0.1;  ///< total probability of a lane change, split over the lanes
   bool speed_hypotheses = false;   ///< keep-lane split into current / limit / leader speed
@@ -291,6 +293,14 @@ struct HypothesesSection {
   /// costs the ego through its weight) with yield_prior.
   bool yield_hypotheses = false;
   double yield_prior = 0.5;
+  /// fixed: every replan takes the priors; bayes: each car's keep / left / right probabilities
+  /// are updated at every replan from its motion since the last solver plan (sim/beliefs.hpp):
+  /// Gaussian likelihoods of its position (belief_noise_m on s and d) and lateral speed
+  /// (belief_noise_mps) under its replicas' predictions, no class below belief_floor.
+  BeliefMode belief = BeliefMode::kFixed;
+  double belief_noise_m = 0.5;
+  double belief_noise_mps = 0.3;
+  double belief_floor = 0.01;
   double control_lat_weight = 4;
   double control_long_weight = 1;
   double speed_weight = 1;
