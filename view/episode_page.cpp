@@ -72,7 +72,9 @@ struct Builder {
 
   void record(std::size_t n, const json& j) {
     if (!j.is_object() || j.size() != 1) fail(n, "expected one record per line");
-    const auto& [key, value] = *j.items().begin();
+    const auto it = j.begin();  // (not items(): its proxy is a temporary)
+    const std::string key = it.key();
+    const json& value = it.value();
     if (key == "meta") {
       meta.update(value);
     } else if (key == "road") {
