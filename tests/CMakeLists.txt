@@ -77,3 +77,7 @@ add_test(NAME browser_collision_page
 set_tests_properties(browser_episode_page browser_collision_page PROPERTIES
                      FIXTURES_REQUIRED browser_runs LABELS browser TIMEOUT 120
                      SKIP_RETURN_CODE 77)
+
+# scripts/param-curves (metrics against a parameter with paired tests) on a made-up database.
+add_test(NAME param_curves COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/scripts/param_curves_test.py)
+set_tests_properties(param_curves PROPERTIES LABELS scripts TIMEOUT 60)

@@ -44,3 +44,5 @@ hypotheses:
   # Yield hypotheses for the car the ego moves in front of (a replica that keeps a headway
   # behind the ego, and one the ego keeps clear of).
   yield_hypotheses: false
+  # fixed: the priors at every replan; bayes: each car's beliefs updated from its motion.
+  belief: fixed
