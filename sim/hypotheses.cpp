@@ -194,6 +194,21 @@ planner::AgentSpec carSpec(const VehicleInfo& v, double s_origin, const Scenario
   return a;
 }
 
+// The circle offsets of a yielding replica: its own cover, then circles at most one radius
+// apart up to planner.follow_headway_s x its speed + planner.follow_min_gap_m ahead of its
+// front circle (a car's time headway as space ahead of it).
+std::vector<double> yieldCover(const planner::AgentSpec& car, double speed,
+                               const PlannerSection& pc) {
+  std::vector<double> offsets = car.circle_offsets;
+  if (offsets.empty()) return offsets;
+  const double front = *std::max_element(offsets.begin(), offsets.end());
+  const double reach = pc.follow_headway_s * speed + pc.follow_min_gap_m;
+  const double step = std::max(0.5, car.circle_radius);
+  const int n = static_cast<int>(std::ceil(reach / step));
+  for (int k = 1; k <= n; ++k) offsets.push_back(front + reach * k / n);
+  return offsets;
+}
+
 // The ego's following constraint behind `leader`. The required gap (p_long(L) - p_long(E) -
 // h v(E) >= gap) is relaxed, knot by knot, to the lesser of the present value and what the ego
 // holds by braking at half its strongest deceleration until it matches the leader's speed (the
@@ -205,13 +220,13 @@ planner::AgentSpec carSpec(const VehicleInfo& v, double s_origin, const Scenario
 // schedule has an entry per knot whether it relaxes anything or not, so the problem's shape
 // does not change from one replan to the next.
 planner::AgentSpec::Follow followLeader(const std::string& leader, const VehicleInfo& car,
-                                        double ds, double v_ego, double follower_length,
-                                        const ScenarioConfig& cfg, int knots, double dt) {
+                                        double ds, double v_ego, const ScenarioConfig& cfg,
+                                        int knots, double dt) {
   const PlannerSection& pc = cfg.planner;
   const double v_leader = car.road.vs;
   planner::AgentSpec::Follow f;
   f.leader = leader;
-  f.gap = 0.5 * (car.length + follower_length) + pc.follow_min_gap_m;
+  f.gap = 0.5 * (car.length + cfg.ego.length) + pc.follow_min_gap_m;
   f.headway = pc.follow_headway_s;
   const double h = pc.follow_headway_s;
   const double b = std::max(0.5, 0.5 * std::abs(pc.a_long_min));
@@ -500,8 +515,7 @@ void SceneBuilder::addPrediction(const SceneCar& car, const planner::AgentSpec& 
   // lane (on its prediction), circles against every other prediction.
   const bool follows = is_leader && pc_.follow_headway_s > 0;
   if (follows) {
-    sc.ego.follow.push_back(
-        followLeader(o.agent, v, car.ds, ego_.road.vs, cfg_.ego.length, cfg_, sc.knots, sc.dt));
+    sc.ego.follow.push_back(followLeader(o.agent, v, car.ds, ego_.road.vs, cfg_, sc.knots, sc.dt));
   } else {
     sc.ego.avoid.push_back(o.agent);
   }
@@ -544,7 +558,7 @@ void SceneBuilder::addKeepLane(const SceneCar& car, const planner::AgentSpec& ba
     }
     if (follows) {
       sc.ego.follow.push_back(
-          followLeader(o.agent, v, car.ds, ego_.road.vs, cfg_.ego.length, cfg_, sc.knots, sc.dt));
+          followLeader(o.agent, v, car.ds, ego_.road.vs, cfg_, sc.knots, sc.dt));
     }
     sc.others.push_back(o);
     out_.agents.push_back({v.id, speeds[k].first, p, *o.politeness, lane_center, speeds[k].second});
@@ -552,9 +566,13 @@ void SceneBuilder::addKeepLane(const SceneCar& car, const planner::AgentSpec& ba
   }
 }
 
-// A keep-lane replica that yields to the ego: it keeps a time headway behind the ego (relaxed to
-// the present gap), which is its constraint, not the ego's; its braking for it costs the ego
-// through the replica's weight.
+// A keep-lane replica that yields to the ego: it keeps a time headway behind the ego once the
+// ego is in its lane. Its collision cover is stretched forward by that headway at its present
+// speed (plus planner.follow_min_gap_m), and the collision constraint with the ego is its own:
+// the ego beside it in the next lane is clear of the stretched cover, the ego moving in ahead of
+// it within the headway makes it brake, and that braking costs the ego through the replica's
+// weight. Its collision with the ego at the start is relaxed as any other's
+// (planner.collision_recovery_s).
 void SceneBuilder::addYield(const VehicleInfo& v, const planner::AgentSpec& base,
                             double lane_center, const std::pair<HypothesisKind, double>& keep,
                             double p) {
@@ -565,15 +583,14 @@ void SceneBuilder::addYield(const VehicleInfo& v, const planner::AgentSpec& base
   o.car = v.id;
   o.p = p;
   o.politeness = weightFor(p, HypothesisKind::Yield);
-  o.avoids_ego = false;  // the headway behind the ego keeps them apart
+  o.avoids_ego = true;
   o.spec = base;
   o.spec.speed_target = keep.second;
   o.spec.lane_center = lane_center;
-  o.spec.follow.push_back(followLeader("ego", ego_, ego_.road.s - v.road.s, v.road.vs, v.length,
-                                       cfg_, sc.knots, sc.dt));
+  o.spec.circle_offsets = yieldCover(base, std::max(0.0, v.road.vs), pc_);
   sc.others.push_back(o);
   out_.agents.push_back({v.id, HypothesisKind::Yield, p, *o.politeness, lane_center, keep.second});
-  out_.key += o.agent + "-y;";  // the shape
+  out_.key += o.agent + "+y;";  // the shape
 }
 
 void SceneBuilder::addLaneChange(const VehicleInfo& v, const planner::AgentSpec& base,

@@ -94,15 +94,27 @@ TEST_F(PolitenessTest, TheCarTheEgoMovesInFrontOfMayYield) {
   EXPECT_DOUBLE_EQ(y->weight, 4.0 * odds(p_keep * 0.3));
   EXPECT_EQ(agent(ps, "far", HypothesisKind::Yield), nullptr);
   EXPECT_EQ(agent(ps, "ahead", HypothesisKind::Yield), nullptr);
-  // The yielding replica keeps a headway behind the ego, its own constraint; the ego keeps
-  // clear of the one that does not yield.
+  // The yielding replica owns its constraint with the ego, its cover stretched forward by a
+  // time headway at its speed (26 m/s x 1 s + 2 m beyond its front circle); the ego keeps clear
+  // of the one that does not yield.
   const auto& others = ps.scene.others;
-  const auto yo = std::find_if(others.begin(), others.end(),
-                               [](const auto& o) { return o.agent == "behind:yield"; });
+  const auto find = [&](const std::string& name) {
+    return std::find_if(others.begin(), others.end(),
+                        [&](const auto& o) { return o.agent == name; });
+  };
+  const auto yo = find("behind:yield"), ko = find("behind:keep");
   ASSERT_NE(yo, others.end());
-  EXPECT_FALSE(yo->avoids_ego);
-  ASSERT_EQ(yo->spec.follow.size(), 1u);
-  EXPECT_EQ(yo->spec.follow[0].leader, "ego");
+  ASSERT_NE(ko, others.end());
+  EXPECT_TRUE(yo->avoids_ego);
+  EXPECT_TRUE(yo->spec.follow.empty());
+  const auto front = [](const auto& o) {
+    return *std::max_element(o.spec.circle_offsets.begin(), o.spec.circle_offsets.end());
+  };
+  EXPECT_NEAR(front(*yo) - front(*ko),
+              cfg.planner.follow_headway_s * 26.0 + cfg.planner.follow_min_gap_m, 1e-9);
+  for (std::size_t i = 1; i < yo->spec.circle_offsets.size(); ++i)  // no gap in the cover
+    EXPECT_LE(std::abs(yo->spec.circle_offsets[i] - yo->spec.circle_offsets[i - 1]),
+              2.0 * yo->spec.circle_radius);
   const auto& avoid = ps.scene.ego.avoid;
   EXPECT_EQ(std::count(avoid.begin(), avoid.end(), "behind:yield"), 0);
   EXPECT_EQ(std::count(avoid.begin(), avoid.end(), "behind:keep"), 1);
@@ -116,19 +128,17 @@ TEST_F(PolitenessTest, TheCarTheEgoMovesInFrontOfMayYield) {
   EXPECT_DOUBLE_EQ(agent(po, "behind", HypothesisKind::Keep)->p, p_keep);
 }
 
-// The mechanism, in one solved game: a car 14 m behind in the lane the ego moves into, at the
-// ego's speed. Its yielding replica must brake to get its headway back behind the ego; the
-// more polite the ego (politeness_yield), the more room it makes, and the less that replica
-// brakes. The effect is small here (0.257 against 0.251 m/s^2 at politeness 0 and 20): the
-// replica's headway binds whatever lane the ego is in, so the ego can only buy it room by
-// accelerating (docs/closed-loop.md, "Politeness").
+// The mechanism, in one solved game: a car 14 m behind in the lane the ego moves into, at
+// 22 m/s (the ego: 24). The ego moving in ahead of it within its headway makes its yielding
+// replica brake (0.59 m/s^2 against an ego of politeness 0); an ego of politeness 20 takes the
+// lane so that it need not (below 1e-3 m/s^2).
 TEST_F(PolitenessTest, AMorePoliteEgoMakesTheYieldingReplicaBrakeLess) {
   cfg.hypotheses.yield_hypotheses = true;
   cfg.planner.elastic_weight = 0;  // the hard game: agent i's controls are 2i, 2i + 1
   auto yieldBraking = [&](double politeness) {
     ScenarioConfig c = cfg;
     c.hypotheses.politeness_yield = politeness;
-    const PlannerScene ps = buildPlannerScene(ego(), {car("behind", -14, 24)}, frame, c, 500.0, d1);
+    const PlannerScene ps = buildPlannerScene(ego(), {car("behind", -14, 22)}, frame, c, 500.0, d1);
     RecedingHorizonSolver solver(replanProtocol(c.planner));
     const auto a = solver.solve(ps.scene, ps.key);
     EXPECT_EQ(a.result.status, planner::SolveStatus::Converged)
@@ -142,8 +152,8 @@ TEST_F(PolitenessTest, AMorePoliteEgoMakesTheYieldingReplicaBrakeLess) {
     return hardest;
   };
   const double rude = yieldBraking(0.0), polite = yieldBraking(20.0);
-  EXPECT_GT(rude, 0.1) << "the yielding replica should brake for the ego's cut-in";
-  EXPECT_LT(polite, rude - 1e-3) << "rude " << rude << ", polite " << polite;
+  EXPECT_GT(rude, 0.3) << "the yielding replica should brake for the ego's cut-in";
+  EXPECT_LT(polite, 0.1 * rude) << "rude " << rude << ", polite " << polite;
 }
 
 }  // namespace
