@@ -48,7 +48,7 @@ add_test(NAME code_size COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/c
                                 planner sim experiments replay view)
 set_tests_properties(code_size PROPERTIES LABELS scripts TIMEOUT 60)
 
-# The episode page in a real headless browser (tests/browser/README.md): two runs (a highway
+# The episode page in a real headless browser (tests/browser/README.md): two runs (a curved-road
 # episode, and the overlap scenario that ends in a collision), then each page checked against its
 # steps.csv and collisions.csv. Needs Node.js, Chromium and playwright-core (scripts/install-deps
 # with MHGAME_DEPS_EXTRA=browser); without them the page tests report "skipped" (77), except under
