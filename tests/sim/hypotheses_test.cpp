@@ -16,18 +16,9 @@
 namespace mhgame::sim {
 namespace {
 
+using testing::carAt;
+using testing::egoAt;
 using testing::threeLanes;
-
-// A straight 3-lane edge, lanes 3.5 m apart (lane 0 rightmost), 2 km long.
-// The ego at s = 500 m, lateral offset d, 24 m/s along the road, with the config's size.
-VehicleInfo egoAt(double d, const ScenarioConfig& cfg) {
-  VehicleInfo ego;
-  ego.id = "ego";
-  ego.road = {500.0, d, 24.0, 0.0};
-  ego.length = cfg.ego.length;
-  ego.width = cfg.ego.width;
-  return ego;
-}
 
 // Every test: the ego on the 3-lane edge, in lane 0 (d0) or moving to lane 1 (d1).
 class PlannerSceneTest : public ::testing::Test {
@@ -37,22 +28,6 @@ class PlannerSceneTest : public ::testing::Test {
   const double d1 = frame.sections()[0].lanes[1].dCenter;
   ScenarioConfig cfg;
 };
-
-SceneCar carAt(const std::string& id, const VehicleInfo& ego, double ds, double d, double vs,
-               double length, double width) {
-  SceneCar c;
-  c.info.id = id;
-  c.info.edgeId = "e";
-  c.info.road = {ego.road.s + ds, d, vs, 0.0};
-  c.info.length = length;
-  c.info.width = width;
-  c.info.speedFactor = 1.0;
-  c.info.desiredSpeed = vs;
-  c.ds = ds;
-  c.gap = std::abs(ds) - 0.5 * (length + ego.length);
-  c.relativeLane = 1;
-  return c;
-}
 
 // Like onramp seed 23 (2026-12-18): the ego in the right lane wants the middle lane, where a
 // 12 m x 2.5 m truck drives beside it (its centre 3.65 m ahead, bumper gap -4.6 m). The truck

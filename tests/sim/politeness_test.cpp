@@ -12,6 +12,8 @@
 namespace mhgame::sim {
 namespace {
 
+using testing::carAt;
+using testing::egoAt;
 using testing::threeLanes;
 
 class PolitenessTest : public ::testing::Test {
@@ -21,27 +23,10 @@ class PolitenessTest : public ::testing::Test {
   const double d1 = frame.sections()[0].lanes[1].dCenter;
   ScenarioConfig cfg;
 
-  VehicleInfo ego() const {
-    VehicleInfo e;
-    e.id = "ego";
-    e.road = {500.0, d0, 24.0, 0.0};
-    e.length = cfg.ego.length;
-    e.width = cfg.ego.width;
-    return e;
-  }
+  VehicleInfo ego() const { return egoAt(d0, cfg); }
   // A car `ds` m from the ego (centre to centre) in lane 1 at speed vs.
   SceneCar car(const std::string& id, double ds, double vs) const {
-    SceneCar c;
-    c.info.id = id;
-    c.info.edgeId = "e";
-    c.info.road = {500.0 + ds, d1, vs, 0.0};
-    c.info.length = 4.5;
-    c.info.width = 1.8;
-    c.info.desiredSpeed = vs;
-    c.ds = ds;
-    c.gap = std::abs(ds) - 4.5;
-    c.relativeLane = 1;
-    return c;
+    return carAt(id, ego(), ds, d1, vs, 4.5, 1.8);
   }
   const HypothesisInfo* agent(const PlannerScene& ps, const std::string& car,
                               HypothesisKind kind) const {
