@@ -134,6 +134,21 @@ bool takeResult(RecedingHorizonSolver::Attempt& a, planner::SolveResult&& r1,
 RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
     const planner::MultiHypothesisScene& scene, const std::string& key) {
   Attempt a;
+  last_call_key_ = key;
+  std::optional<planner::SolveResult> elastic_first;  // a warm elastic solve that gave no plan
+  if (protocol_.elastic_weight > 0 && last_elastic_ && last_key_ == key) {
+    const planner::WarmStart from{&*last_elastic_, protocol_.shift};
+    a.elastic_tried = true;
+    if (solveElastic(scene, a, &from)) {
+      a.warm = a.elastic_warm = true;
+      keepWarmStart(a, key, false);
+      return a;
+    }
+    // The hard solves (cold) and their elastic retry follow; the failed solve's LQ solves and
+    // message stay in the attempt.
+    elastic_first = std::move(a.result);
+    a = Attempt{};
+  }
   planner::WarmStart warm;
   const auto& retry = protocol_.retry;
   if (last_ && last_key_ == key) {
@@ -215,6 +230,11 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
     solver_.reset();
     second_solver_.reset();
   }
+  if (elastic_first) {
+    addStats(a.result.stats, elastic_first->stats);
+    a.result.message = elastic_first->message + "; then cold" +
+                       (a.result.message.empty() ? "" : ": " + a.result.message);
+  }
   const bool usable = converged(a.result) || a.result.verdict.primal_feasible;
   if (protocol_.elastic_weight > 0 && !usable && !a.threw) elasticRetry(scene, a);
   keepWarmStart(a, key, a.retry_first != taken_second);
@@ -224,58 +244,72 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
 bool RecedingHorizonSolver::retryElastic(const planner::MultiHypothesisScene& scene, Attempt& a) {
   if (!(protocol_.elastic_weight > 0) || a.elastic_tried || a.threw) return false;
   elasticRetry(scene, a);
+  if (a.elastic) keepWarmStart(a, last_call_key_, false);
   return a.elastic;
 }
 
 void RecedingHorizonSolver::keepWarmStart(const Attempt& a, const std::string& key, bool by_retry) {
-  if (a.elastic || !(converged(a.result) || a.result.verdict.primal_feasible)) {
-    last_.reset();
-    last_by_retry_ = false;
-    return;
-  }
-  last_ = a.result;
-  if (!converged(a.result)) dropDualInfeasibleRows(*last_);
+  last_.reset();
+  last_elastic_.reset();
+  last_by_retry_ = false;
+  if (!(converged(a.result) || a.result.verdict.primal_feasible)) return;
+  auto& kept = a.elastic ? last_elastic_ : last_;
+  kept = a.result;
+  if (!converged(a.result)) dropDualInfeasibleRows(*kept);
   last_key_ = key;
-  last_by_retry_ = by_retry;
+  last_by_retry_ = by_retry && !a.elastic;
 }
 
 void RecedingHorizonSolver::elasticRetry(const planner::MultiHypothesisScene& scene, Attempt& a) {
   a.elastic_tried = true;
+  solveElastic(scene, a, nullptr);
+}
+
+bool RecedingHorizonSolver::solveElastic(const planner::MultiHypothesisScene& scene, Attempt& a,
+                                         const planner::WarmStart* warm) {
   planner::MultiHypothesisScene soft = scene;
   soft.elastic_weight = protocol_.elastic_weight;
+  const char* what = warm ? "elastic game (warm)" : "elastic retry";
   try {
     auto game = planner::buildGame(soft);
-    // From the hard solve's returned iterate (its best), with slacks that make the soft rows
-    // hold: usually close to the elastic plan; a cold start spent the LQ-solve cap in 8-player
-    // scenes (curved road seed 1, 2026-12-23).
-    planner::startFrom(game.problem, game.soft_rows, a.result.xs, a.result.us);
+    // Cold: from the hard solve's returned iterate (its best), with slacks that make the soft
+    // rows hold: usually close to the elastic plan; a cold start from the builder's guess spent
+    // the LQ-solve cap in 8-player scenes (curved road seed 1, 2026-12-23).
+    if (!warm) planner::startFrom(game.problem, game.soft_rows, a.result.xs, a.result.us);
     const planner::GameProblem& p = game.problem;
     for (int attempt = 0; attempt < 2; ++attempt) {
       try {
         if (!elastic_solver_)
           elastic_solver_ = std::make_unique<planner::GameSolver>(p, protocol_.first);
         elastic_solver_->set_options(protocol_.first);
-        planner::SolveResult r = elastic_solver_->solve(p);
+        planner::SolveResult r = elastic_solver_->solve(p, warm ? *warm : planner::WarmStart{});
         if (!converged(r) && !r.verdict.primal_feasible) {  // the hard result stands
-          a.result.message += std::string("; elastic retry not taken: ") +
-                              planner::to_string(r.status) + " without a feasible plan";
-          return;
+          a.result.message += std::string(a.result.message.empty() ? "" : "; ") + what +
+                              " not taken: " + planner::to_string(r.status) +
+                              " without a feasible plan";
+          if (warm) a.result.stats = r.stats;  // the hard solves add theirs
+          return false;
         }
-        addStats(r.stats, a.result.stats);
-        r.message = "elastic retry after " + std::string(planner::to_string(a.result.status)) +
-                    (r.message.empty() ? "" : ": " + r.message);
+        if (!warm) addStats(r.stats, a.result.stats);
+        r.message =
+            (warm ? std::string("elastic game, warm from the last elastic plan")
+                  : "elastic retry after " + std::string(planner::to_string(a.result.status))) +
+            (r.message.empty() ? "" : ": " + r.message);
         a.result = std::move(r);
         a.elastic = true;
-        return;
+        return true;
       } catch (const planner::InvalidProblem&) {
         if (attempt > 0) throw;
         elastic_solver_.reset();  // another shape than the cached solver's: build it again
+        if (warm) return false;   // the warm start is of the old shape: the hard solves follow
       }
     }
   } catch (const std::exception& ex) {
     elastic_solver_.reset();  // the hard result stands; say why the retry did not
-    a.result.message += std::string("; elastic retry failed: ") + ex.what();
+    a.result.message +=
+        std::string(a.result.message.empty() ? "" : "; ") + what + " failed: " + ex.what();
   }
+  return false;
 }
 
 }  // namespace mhgame::sim

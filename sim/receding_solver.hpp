@@ -29,9 +29,14 @@
 // satisfies every constraint is solved once more, cold, under the first options, as the elastic
 // game of the same scene (planner/elastic.hpp: the rows a start state can violate softened with
 // that weight), and takes that result when it converged or is primal feasible. (Elastic mode as
-// in SNOPT: entered only where the hard rows fail.) Its result is never a warm start: its shape
-// differs. The closed loop also retries a replan whose feasible plan its check rejects
-// (retryElastic).
+// in SNOPT: entered only where the hard rows fail.) The closed loop also retries a replan whose
+// feasible plan its check rejects (retryElastic). An elastic result is never the hard game's
+// warm start (its shape differs); it is the elastic game's: the next replan of the same key
+// solves the elastic game first, warm-started from it, and goes back to the hard solves (cold)
+// only when that gives no usable result. Without this, a scene whose start breaks a row kept
+// every replan cold: in lane-drop seed 22 at prior 0.99 (sublane traffic, b14a82c) 55 replans in
+// a row spent the hard solve's LQ-solve cap (150) before an elastic solve of about 20 that
+// converged with the same 11 cm violation, 270-820 ms each.
 #include <condition_variable>
 #include <exception>
 #include <functional>
@@ -106,6 +111,9 @@ class RecedingHorizonSolver {
     bool elastic = false;
     /// The elastic retry ran (taken or not).
     bool elastic_tried = false;
+    /// `result` is the elastic game's, solved first, warm-started from the last elastic result
+    /// (see the file comment); the hard game was not solved.
+    bool elastic_warm = false;
   };
   /// Solves the scene's game. An equilibrium or a primal-feasible result is kept for the next
   /// warm start (see the file comment).
@@ -119,8 +127,13 @@ class RecedingHorizonSolver {
  private:
   // The elastic retry of a replan whose hard solves gave no usable plan (see the file comment).
   void elasticRetry(const planner::MultiHypothesisScene& scene, Attempt& a);
+  // The elastic game of the scene solved from `warm` (none: from the hard attempt's iterate);
+  // true when its result is usable and taken into `a`, else `a` is unchanged but its message.
+  bool solveElastic(const planner::MultiHypothesisScene& scene, Attempt& a,
+                    const planner::WarmStart* warm);
   // Keeps the attempt's result as the next warm start of `key` when it is an equilibrium or
-  // primal feasible and not elastic (see the file comment), else drops the warm start.
+  // primal feasible: the hard game's or the elastic game's (see the file comment); else drops
+  // both warm starts.
   void keepWarmStart(const Attempt& a, const std::string& key, bool by_retry);
 
   ReplanProtocol protocol_;
@@ -128,9 +141,11 @@ class RecedingHorizonSolver {
   std::unique_ptr<planner::GameSolver> solver_, second_solver_;
   std::string solver_key_;
   std::unique_ptr<SolveWorker> worker_;
-  std::optional<planner::SolveResult> last_;
-  std::string last_key_;
-  bool last_by_retry_ = false;  ///< last_ converged under the retry's options
+  std::optional<planner::SolveResult> last_;          ///< the hard game's warm start
+  std::optional<planner::SolveResult> last_elastic_;  ///< the elastic game's warm start
+  std::string last_key_;                              ///< of last_ or last_elastic_
+  bool last_by_retry_ = false;                        ///< last_ converged under the retry's options
+  std::string last_call_key_;  ///< the key of the last solve() (for retryElastic)
 };
 
 }  // namespace mhgame::sim

@@ -134,9 +134,11 @@ TEST(RecedingHorizonSolver, AReplanWithoutAFeasiblePlanLeavesTheNextOneCold) {
   EXPECT_FALSE(b.warm);
 }
 
-// A replan that only the elastic retry can plan (the bound above, softened) leaves no warm
-// start: the next replan of the key starts cold, and the retry plans it again.
-TEST(RecedingHorizonSolver, AnElasticPlanLeavesTheNextReplanCold) {
+// A replan that only the elastic retry can plan (the bound above, softened) warm-starts the
+// elastic game of the next replan of its key: that replan solves the elastic game only, and
+// comes to the same least-violation plan as the cold retry (the scene is the same). Under
+// another key the next replan starts cold again: the hard solve, then the elastic retry.
+TEST(RecedingHorizonSolver, AnElasticPlanWarmStartsTheNextReplansElasticGame) {
   planner::MultiHypothesisScene s = closingOnLeader(0.0);
   s.ego.bounds.push_back({planner::Component::kPLat, 1.0, std::numeric_limits<double>::infinity()});
   ReplanProtocol protocol;
@@ -144,10 +146,21 @@ TEST(RecedingHorizonSolver, AnElasticPlanLeavesTheNextReplanCold) {
   RecedingHorizonSolver rhs(protocol);
   const auto a = rhs.solve(s, "k");
   ASSERT_TRUE(a.elastic) << a.result.message;
-  ASSERT_TRUE(a.result.verdict.primal_feasible || a.result.status == SolveStatus::Converged);
+  EXPECT_FALSE(a.elastic_warm);
+  ASSERT_EQ(a.result.status, SolveStatus::Converged) << a.result.message;
   const auto b = rhs.solve(s, "k");
-  EXPECT_FALSE(b.warm);
-  EXPECT_TRUE(b.elastic) << b.result.message;
+  EXPECT_TRUE(b.warm);
+  EXPECT_TRUE(b.elastic_warm);
+  ASSERT_TRUE(b.elastic) << b.result.message;
+  ASSERT_EQ(b.result.status, SolveStatus::Converged) << b.result.message;
+  EXPECT_LT(b.result.stats.lq_solves, a.result.stats.lq_solves);  // no hard solve this time
+  ASSERT_EQ(b.result.xs.size(), a.result.xs.size());
+  for (size_t t = 0; t < a.result.xs.size(); ++t)
+    EXPECT_LT((b.result.xs[t] - a.result.xs[t]).cwiseAbs().maxCoeff(), 1e-4) << "knot " << t;
+  const auto c = rhs.solve(s, "other");
+  EXPECT_FALSE(c.warm);
+  EXPECT_FALSE(c.elastic_warm);
+  EXPECT_TRUE(c.elastic) << c.result.message;
 }
 
 // The worker thread of the race: runs each task started, wait() returns after it (so its
