@@ -288,12 +288,14 @@ int benchScenes(const BenchArgs& a, const CommonOptions& opts) {
       std::cerr << "error: cannot write " << a.out << "\n";
       return kExitFailure;
     }
-    csv << std::setprecision(9) << "t,status,warm,outer_iterations,lq_solves,solve_ms\n";
+    csv << std::setprecision(9)
+        << "t,status,warm,outer_iterations,lq_solves,solve_ms,elastic,usable,soft_violation\n";
   }
   sim::RecedingHorizonSolver rhs(sim::replanProtocol(cfg.planner));
   std::map<std::string, int> statuses;
   std::vector<double> ms, lq_conv;
   long lq_total = 0;
+  int unusable = 0;  // neither an equilibrium nor primal feasible: no solver plan
   double stages_all = 0, stages_done = 0;  // backward-pass stages: of all LQ solves, computed
   std::string line;
   for (int n = 1; std::getline(in, line); ++n) {
@@ -325,22 +327,25 @@ int benchScenes(const BenchArgs& a, const CommonOptions& opts) {
                     static_cast<double>(att.result.xs.size() - 1);
       stages_done += static_cast<double>(att.result.stats.lq_stages);
     }
-    if (att.result.status == planner::SolveStatus::Converged)
-      lq_conv.push_back(static_cast<double>(att.result.stats.lq_solves));
+    const bool converged = att.result.status == planner::SolveStatus::Converged;
+    if (converged) lq_conv.push_back(static_cast<double>(att.result.stats.lq_solves));
+    const bool usable = converged || att.result.verdict.primal_feasible;
+    if (!usable) ++unusable;
     if (csv)
       csv << t << ',' << st << ',' << (att.warm ? 1 : 0) << ',' << att.result.stats.outer_iterations
-          << ',' << att.result.stats.lq_solves << ',' << dt_ms << '\n';
+          << ',' << att.result.stats.lq_solves << ',' << dt_ms << ',' << (att.elastic ? 1 : 0)
+          << ',' << (usable ? 1 : 0) << ',' << att.result.verdict.soft_violation << '\n';
   }
   double total = 0;
   for (double v : ms) total += v;
   std::ostringstream st;
   for (const auto& [k, v] : statuses) st << (st.tellp() > 0 ? ", " : "") << k << " " << v;
   std::cout << "Machine: " << machine() << "\n"
-            << "| scenes | statuses | LQ solves | stages reused | converged: LQ p50 / p95 | solve "
-               "p50 / p95 / max (ms) | total (s) |\n"
-            << "|---|---|---|---|---|---|---|\n"
+            << "| scenes | statuses | without a plan | LQ solves | stages reused | converged: LQ "
+               "p50 / p95 | solve p50 / p95 / max (ms) | total (s) |\n"
+            << "|---|---|---|---|---|---|---|---|\n"
             << std::fixed << std::setprecision(1) << "| " << ms.size() << " | " << st.str() << " | "
-            << lq_total << " | "
+            << unusable << " | " << lq_total << " | "
             << (stages_all > 0 ? 100.0 * (1.0 - stages_done / stages_all) : 0.0) << " % | "
             << sim::percentile(lq_conv, 0.5) << " / " << sim::percentile(lq_conv, 0.95) << " | "
             << sim::percentile(ms, 0.5) << " / " << sim::percentile(ms, 0.95) << " / "

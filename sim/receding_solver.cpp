@@ -281,23 +281,40 @@ bool RecedingHorizonSolver::solveElastic(const planner::MultiHypothesisScene& sc
       try {
         if (!elastic_solver_)
           elastic_solver_ = std::make_unique<planner::GameSolver>(p, protocol_.first);
-        elastic_solver_->set_options(protocol_.first);
-        planner::SolveResult r = elastic_solver_->solve(p, warm ? *warm : planner::WarmStart{});
-        if (!converged(r) && !r.verdict.primal_feasible) {  // the hard result stands
-          a.result.message += std::string(a.result.message.empty() ? "" : "; ") + what +
-                              " not taken: " + planner::to_string(r.status) +
-                              " without a feasible plan";
-          if (warm) a.result.stats = r.stats;  // the hard solves add theirs
-          return false;
+        // Under the first options, then (when they give no usable result) under the retry's,
+        // one after the other from the same start (an elastic solve is rare: no race).
+        planner::SolveStats spent;  // of the solves not taken
+        std::string failed;
+        for (const planner::SolverOptions* o :
+             {&protocol_.first, protocol_.retry ? &*protocol_.retry : nullptr}) {
+          if (!o) continue;
+          elastic_solver_->set_options(*o);
+          planner::SolveResult r = elastic_solver_->solve(p, warm ? *warm : planner::WarmStart{});
+          if (!converged(r) && !r.verdict.primal_feasible) {
+            addStats(spent, r.stats);
+            failed += (failed.empty() ? "" : ", then ") + std::string(planner::to_string(r.status));
+            continue;
+          }
+          addStats(r.stats, spent);
+          if (!warm) addStats(r.stats, a.result.stats);
+          const std::string under =
+              o == &protocol_.first
+                  ? ""
+                  : " (under " + std::string(planner::to_string(o->stage_equilibrium)) + " after " +
+                        failed + ")";
+          r.message =
+              (warm ? std::string("elastic game, warm from the last elastic plan")
+                    : "elastic retry after " + std::string(planner::to_string(a.result.status))) +
+              under + (r.message.empty() ? "" : ": " + r.message);
+          a.result = std::move(r);
+          a.elastic = true;
+          return true;
         }
-        if (!warm) addStats(r.stats, a.result.stats);
-        r.message =
-            (warm ? std::string("elastic game, warm from the last elastic plan")
-                  : "elastic retry after " + std::string(planner::to_string(a.result.status))) +
-            (r.message.empty() ? "" : ": " + r.message);
-        a.result = std::move(r);
-        a.elastic = true;
-        return true;
+        // The hard result stands.
+        a.result.message += std::string(a.result.message.empty() ? "" : "; ") + what +
+                            " not taken: " + failed + " without a feasible plan";
+        if (warm) a.result.stats = spent;  // the hard solves add theirs
+        return false;
       } catch (const planner::InvalidProblem&) {
         if (attempt > 0) throw;
         elastic_solver_.reset();  // another shape than the cached solver's: build it again
