@@ -733,7 +733,9 @@ void GameSolver::write_verdict(const GameProblem& p, SolveResult& r) {
       const double e = con.violation(t, r.xs[ts], u);
       if (soft) {
         const double g = soft->inner().value(r.xs[ts], u) + con.offset(t);
-        v.soft_violation = std::max(v.soft_violation, std::isfinite(g) ? std::max(0.0, -g) : kInf);
+        const double sv = std::isfinite(g) ? std::max(0.0, -g) : kInf;
+        v.soft_violation = std::max(v.soft_violation, sv);
+        if (t == con.first_knot) v.soft_violation_start = std::max(v.soft_violation_start, sv);
       }
       if (e > v.max_violation) {
         v.max_violation = e;

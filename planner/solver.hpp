@@ -72,6 +72,10 @@ struct PlanVerdict {
   // slack, i.e. by how much the plan breaks a row the hard game would hold (0: none, or no
   // soft rows). Not part of primal_feasible, which measures the game as posed.
   double soft_violation = 0.0;
+  // The same at each soft row's first knot only (knot 1 for most: its positions follow from x0
+  // alone under explicit Euler): the part of soft_violation the start state forces. The closed
+  // loop bounds what a plan adds to it (planner.elastic_max_added_violation_m).
+  double soft_violation_start = 0.0;
 };
 
 struct SolveResult {

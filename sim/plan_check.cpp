@@ -120,6 +120,10 @@ EgoPlan solverPlan(const planner::SolveResult& res, const std::vector<Hypothesis
   const bool soft_rows_hold = res.verdict.soft_violation <= kSoftRowTolerance;
   if (res.status == planner::SolveStatus::Converged && soft_rows_hold)
     return egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Equilibrium);
+  // Nor one that breaks them by more than its start forces, plus a bound.
+  if (!soft_rows_hold && res.verdict.soft_violation >
+                             res.verdict.soft_violation_start + pc.elastic_max_added_violation_m)
+    return {};
   if (pc.take_feasible_plans && res.verdict.primal_feasible && !res.xs.empty()) {
     EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Feasible);
     if (feasiblePlanIsClear(p, res, agents, s_origin, ego, all, pc)) return p;

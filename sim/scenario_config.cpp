@@ -155,6 +155,7 @@ void describe(V& v, PlannerSection& c) {
   v("safety_margin", c.safety_margin, Range<double>{0.0, 10.0});
   v("collision_recovery_s", c.collision_recovery_s, Range<double>{0.0, 100.0});
   v("elastic_weight", c.elastic_weight, Range<double>{0.0, 1e9});
+  v("elastic_max_added_violation_m", c.elastic_max_added_violation_m, Range<double>{0.0, 1e6});
   v("follow_guess", c.follow_guess);
   v("lane_change_guess", c.lane_change_guess);
   v("collision_hull", c.collision_hull);

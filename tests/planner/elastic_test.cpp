@@ -153,6 +153,9 @@ TEST(Elastic, AFeasibleGameIsChangedOnlyByWhatItsMultipliersPredict) {
         << t;
     EXPECT_NEAR(s.us[ts](1), h.us[ts](1), 1e-2) << t;
   }
+  // The part of it at the row's first knot (knot 10), from the plan's own speed there.
+  EXPECT_NEAR(s.verdict.soft_violation_start, std::max(0.0, 4.0 - s.xs[10](3)), 1e-9);
+  EXPECT_LE(s.verdict.soft_violation_start, s.verdict.soft_violation);
 }
 
 TEST(Elastic, SoftenRejectsRowsItCannotSoften) {

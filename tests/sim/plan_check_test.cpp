@@ -165,6 +165,25 @@ TEST_F(ChoosePlanTest, ARejectedOrInfeasiblePlanLeavesThePreviousPlanElseBraking
   EXPECT_EQ(choose(infeasible, EgoPlan{}).source, PlanSource::Brake);
 }
 
+// An elastic plan that breaks a soft row by more than 1 cm is followed only while it breaks them
+// by at most planner.elastic_max_added_violation_m more than its start forces.
+TEST_F(ChoosePlanTest, AnElasticPlanIsFollowedOnlyWhileItAddsLittleToTheViolationItsStartForces) {
+  planner::SolveResult r = twoAgents(20.0, 0.0);  // the check accepts it
+  r.status = planner::SolveStatus::Converged;
+  r.verdict.soft_violation = 0.005;  // within 1 cm: an equilibrium
+  EXPECT_EQ(choose(r, previous()).source, PlanSource::Equilibrium);
+  r.verdict.soft_violation = 0.5;  // 0.5 m, none of it forced: planned, not followed
+  r.verdict.soft_violation_start = 0.0;
+  EXPECT_EQ(choose(r, previous()).source, PlanSource::Previous);
+  r.verdict.soft_violation_start = 0.45;  // all but 5 cm forced by the start: followed
+  EXPECT_EQ(choose(r, previous()).source, PlanSource::Feasible);
+  pc.elastic_max_added_violation_m = 0.01;  // the bound is the setting's
+  EXPECT_EQ(choose(r, previous()).source, PlanSource::Previous);
+  pc.elastic_max_added_violation_m = 1e6;  // no bound
+  r.verdict.soft_violation_start = 0.0;
+  EXPECT_EQ(choose(r, previous()).source, PlanSource::Feasible);
+}
+
 TEST_F(ChoosePlanTest, AFeasiblePlanIntoARealCarTheSceneDoesNotModelIsRejected) {
   // Car "b" stands 30 m ahead in the ego's lane, not in the game: the plan at 20 m/s reaches it
   // at 1.3 s (bumpers 4.5 m apart), within the committed 2 s; so does the previous plan.
