@@ -110,6 +110,7 @@ SolveResult GameSolver::make_result() const {
   r.working_set.assign(static_cast<size_t>(C_), std::vector<char>(T + 1, 0));
   r.costates.assign(static_cast<size_t>(N_), std::vector<Vector>(T, Vector::Zero(nx_)));
   r.message.reserve(256);
+  r.verdict.soft_violation_knots.assign(T + 1, 0.0);
   return r;
 }
 
@@ -714,7 +715,9 @@ void GameSolver::write_result(const GameProblem& p, SolveResult& r) const {
 
 void GameSolver::write_verdict(const GameProblem& p, SolveResult& r) {
   PlanVerdict& v = r.verdict;
+  std::vector<double> by_knot = std::move(v.soft_violation_knots);  // its storage is reused
   v = PlanVerdict{};
+  by_knot.assign(static_cast<size_t>(T_ + 1), 0.0);
   double dyn = (r.xs[0] - p.x0).cwiseAbs().maxCoeff();
   for (Index t = 0; t < T_; ++t) {
     const auto ts = static_cast<size_t>(t);
@@ -736,6 +739,7 @@ void GameSolver::write_verdict(const GameProblem& p, SolveResult& r) {
         const double sv = std::isfinite(g) ? std::max(0.0, -g) : kInf;
         v.soft_violation = std::max(v.soft_violation, sv);
         if (t == con.first_knot) v.soft_violation_start = std::max(v.soft_violation_start, sv);
+        by_knot[ts] = std::max(by_knot[ts], sv);
       }
       if (e > v.max_violation) {
         v.max_violation = e;
@@ -744,6 +748,7 @@ void GameSolver::write_verdict(const GameProblem& p, SolveResult& r) {
       }
     }
   }
+  v.soft_violation_knots = std::move(by_knot);
   v.primal_feasible =
       v.max_violation <= opt_.tol_feasibility && v.dynamics_violation <= opt_.tol_feasibility;
   v.equilibrium = r.status == SolveStatus::Converged;

@@ -76,6 +76,8 @@ struct PlanVerdict {
   // alone under explicit Euler): the part of soft_violation the start state forces. The closed
   // loop bounds what a plan adds to it (planner.elastic_max_added_violation_m).
   double soft_violation_start = 0.0;
+  // soft_violation per knot (T + 1 entries; zeros without soft rows): where in the plan it is.
+  std::vector<double> soft_violation_knots;
 };
 
 struct SolveResult {

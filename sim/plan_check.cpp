@@ -99,6 +99,17 @@ bool committedPartIsClear(const EgoPlan& plan, const VehicleInfo& ego,
          !(pc.kept_plan_rear_gap && planCutsInFront(plan, plan.t0, window, ego, near, pc));
 }
 
+double committedSoftViolation(const planner::SolveResult& res, const PlannerSection& pc) {
+  const auto& by_knot = res.verdict.soft_violation_knots;
+  if (by_knot.size() != res.xs.size() || res.xs.empty()) return res.verdict.soft_violation;
+  // The committed window of the plan (its speed profile), in knots, rounded up.
+  const EgoPlan p = egoPlanFromResult(res, 0.0, pc.knot_dt, 0.0, PlanSource::Feasible);
+  const double window = committedWindow(p, pc.replan_period_s, -pc.a_long_min);
+  const auto last =
+      std::min(by_knot.size() - 1, static_cast<size_t>(std::ceil(window / pc.knot_dt - 1e-9)));
+  return *std::max_element(by_knot.begin(), by_knot.begin() + static_cast<long>(last) + 1);
+}
+
 bool feasiblePlanIsClear(const EgoPlan& plan, const planner::SolveResult& res,
                          const std::vector<HypothesisInfo>& agents, double s_origin,
                          const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
@@ -120,8 +131,9 @@ EgoPlan solverPlan(const planner::SolveResult& res, const std::vector<Hypothesis
   const bool soft_rows_hold = res.verdict.soft_violation <= kSoftRowTolerance;
   if (res.status == planner::SolveStatus::Converged && soft_rows_hold)
     return egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Equilibrium);
-  // Nor one that breaks them by more than its start forces, plus a bound.
-  if (!soft_rows_hold && res.verdict.soft_violation >
+  // Nor one that, over the part of it the ego is committed to, breaks them by more than its
+  // start forces, plus a bound (planner.elastic_max_added_violation_m).
+  if (!soft_rows_hold && committedSoftViolation(res, pc) >
                              res.verdict.soft_violation_start + pc.elastic_max_added_violation_m)
     return {};
   if (pc.take_feasible_plans && res.verdict.primal_feasible && !res.xs.empty()) {

@@ -35,6 +35,12 @@ EgoPlan egoPlanFromResult(const planner::SolveResult& res, double t0, double dt,
 /// v(period)^2 / (2 decel), at least `period` and at most the plan's length.
 double committedWindow(const EgoPlan& plan, double period, double decel);
 
+/// The largest soft-row violation of a solve's plan (verdict.soft_violation_knots) over its
+/// committed window (committedWindow with planner.replan_period_s and a_long_min); the plan's
+/// soft violation when it has no per-knot figures. Beyond that window the plan is solved again
+/// before the ego gets there.
+double committedSoftViolation(const planner::SolveResult& res, const PlannerSection& pc);
+
 /// Length and width of the body of each agent of the game after the ego: `agents[i]` (agent i+1)
 /// has its car's size from `all`, found by id. An agent whose car is not in `all` gets a
 /// non-finite size (which the check rejects).

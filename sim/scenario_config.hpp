@@ -210,11 +210,12 @@ struct PlannerSection {
   /// least violation; 0: no retry. Onramp seed 10 at prior 0.99 and lanedrop seed 4: every
   /// replan the hard rows made Infeasible got an elastic plan (docs/closed-loop.md).
   double elastic_weight = 1e4;
-  /// An elastic plan that breaks a soft row (by more than 1 cm) is followed only if it breaks
-  /// them by at most this much (m) more than its start forces (verdict.soft_violation against
-  /// soft_violation_start): a least-violation plan that plans to break a row later, when it
-  /// could keep it, is not one to follow. With planner.lane_change_guess, the lane-drop stress
-  /// case followed such plans (violations of 1-2.6 m) into a collision (docs/closed-loop.md).
+  /// An elastic plan that breaks a soft row (by more than 1 cm) is followed only if, over the
+  /// part of it the ego is committed to (sim::committedSoftViolation), it breaks them by at most
+  /// this much (m) more than its start forces (verdict.soft_violation_start): a plan that breaks
+  /// its following gap or a lane end soon, where it could keep them, is not one to follow; later
+  /// violations are solved again first. With planner.lane_change_guess, the lane-drop stress
+  /// case followed plans that broke rows by 1-2.6 m into a collision (docs/closed-loop.md).
   double elastic_max_added_violation_m = 0.1;
   int circles_per_car = 2;    ///< at least this many circles per vehicle
   double circle_slack = 0.6;  ///< and enough that radius <= (1 + slack) * width / 2

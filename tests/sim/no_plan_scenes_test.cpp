@@ -132,7 +132,9 @@ Outcome resolve(RecordedScene rs) {
   o.status = a.result.status;
   o.threw = a.threw;
   o.primal_feasible = a.result.verdict.primal_feasible;
-  o.message = a.result.message;
+  o.message = a.result.message + " (soft violation " +
+              std::to_string(a.result.verdict.soft_violation) + " m, at the start " +
+              std::to_string(a.result.verdict.soft_violation_start) + " m)";
   return o;
 }
 
