@@ -357,7 +357,8 @@ TEST(ClosedLoop, RecordedScenesResolveToTheRunsSolverResults) {
 // A recorded replan of highway seed 12 (t = 50.1 s), cut down to two players: the ego in the
 // middle lane, and the merge hypothesis (p = 0.1) of a car 6.4 m ahead in the left lane, which
 // must end in the ego's lane and avoid it. `mhgame bench scenes` on it with the overrides `set`:
-// the cells of its one CSV row (t, status, warm, outer_iterations, lq_solves, solve_ms). With
+// the cells of its one CSV row (t, status, warm, outer_iterations, lq_solves, solve_ms, elastic,
+// usable, soft_violation). With
 // the closest-pair collision rows it was recorded with (planner.collision_hull=false): the
 // tests below are about the stage concepts and the retry on this scene.
 std::vector<std::string> solveMergeBesideEgo(const std::string& set) {
@@ -383,7 +384,7 @@ std::vector<std::string> solveMergeBesideEgo(const std::string& set) {
 // satisfied, the solve converges.
 TEST(ClosedLoop, CarBesideTheEgoWithAMergeHypothesisConvergesUnderConstraintPreserving) {
   const auto cp = solveMergeBesideEgo(" --set planner.stage_equilibrium=constraint_preserving");
-  ASSERT_EQ(cp.size(), 6u);
+  ASSERT_EQ(cp.size(), 9u);
   EXPECT_EQ(cp[0], "50.1");
   EXPECT_EQ(cp[1], "Converged");
 }
@@ -404,12 +405,12 @@ TEST(ClosedLoop, AFailedSolveRetriedUnderTheOtherConceptConvergesAndCountsBothSo
   const std::string first =
       rule + " --set planner.max_lq_solves=400 --set planner.retry_max_lq_solves=0";
   const auto plain = solveMergeBesideEgo(first + " --set planner.retry_stage_equilibrium=none");
-  ASSERT_EQ(plain.size(), 6u);
+  ASSERT_EQ(plain.size(), 9u);
   EXPECT_EQ(plain[1], "MaxIterations");
   EXPECT_EQ(plain[4], "400");
   const auto retried =
       solveMergeBesideEgo(first + " --set planner.retry_stage_equilibrium=constraint_preserving");
-  ASSERT_EQ(retried.size(), 6u);
+  ASSERT_EQ(retried.size(), 9u);
   EXPECT_EQ(retried[1], "Converged");
   EXPECT_GT(std::stoi(retried[4]), 400);
   // planner.retry_max_lq_solves caps the retry on its own: the converged retry above needs more
@@ -418,25 +419,25 @@ TEST(ClosedLoop, AFailedSolveRetriedUnderTheOtherConceptConvergesAndCountsBothSo
       rule +
       " --set planner.max_lq_solves=400 --set planner.retry_stage_equilibrium=other"
       " --set planner.retry_max_lq_solves=10");
-  ASSERT_EQ(capped.size(), 6u);
+  ASSERT_EQ(capped.size(), 9u);
   EXPECT_EQ(capped[1], "MaxIterations");
   EXPECT_EQ(capped[4], "410");
   // The closed loop's caps (configs/sumo/highway.yaml), on_failure: nash stops at its cap of
   // 50 and the retry under the other concept converges; the LQ solves count both.
   const auto on_failure = solveMergeBesideEgo(" --set planner.retry_choice=on_failure");
-  ASSERT_EQ(on_failure.size(), 6u);
+  ASSERT_EQ(on_failure.size(), 9u);
   EXPECT_EQ(on_failure[1], "Converged");
   EXPECT_GT(std::stoi(on_failure[4]), 50);
   EXPECT_LE(std::stoi(on_failure[4]), 200);
   // The default choice, fewest_lq_solves (two threads): the same converged result, whose LQ
   // solves are the second solve's alone (nash's 50 are counted apart).
   const auto dflt = solveMergeBesideEgo("");
-  ASSERT_EQ(dflt.size(), 6u);
+  ASSERT_EQ(dflt.size(), 9u);
   EXPECT_EQ(dflt[1], "Converged");
   EXPECT_EQ(std::stoi(dflt[4]), std::stoi(on_failure[4]) - 50);
   // Retrying under the concept the solve already uses is no retry.
   const auto same = solveMergeBesideEgo(first + " --set planner.retry_stage_equilibrium=nash");
-  ASSERT_EQ(same.size(), 6u);
+  ASSERT_EQ(same.size(), 9u);
   EXPECT_EQ(std::vector<std::string>(same.begin(), same.end() - 1),
             std::vector<std::string>(plain.begin(), plain.end() - 1));  // all but the time
 }
@@ -594,7 +595,8 @@ TEST(ClosedLoop, BrakingFallbackStopsBehindALeaderBrakingForALaneDrop) {
 }
 
 // The same case with the elastic retry (the default): the replans whose hard solves fail get
-// the elastic game's plan, and none brakes in the fallback; the episode ends as before.
+// the elastic game's plan (the retry's, or the warm-started elastic game's of the replan after
+// one), and none brakes in the fallback; the episode ends as before.
 TEST(ClosedLoop, TheElasticRetryGivesTheFailingLaneDropReplansAPlan) {
   const EpisodeRun r = runConfig(std::string(MHGAME_SOURCE_DIR) + "/configs/sumo/lanedrop.yaml",
                                  "lanedrop-4-elastic", kLanedrop4Failing);
@@ -608,7 +610,9 @@ TEST(ClosedLoop, TheElasticRetryGivesTheFailingLaneDropReplansAPlan) {
   std::getline(csv, line);
   int elastic_rows = 0;
   while (std::getline(csv, line))
-    if (line.find("elastic retry after") != std::string::npos) ++elastic_rows;
+    if (line.find("elastic retry after") != std::string::npos ||
+        line.find("warm from the last elastic plan") != std::string::npos)
+      ++elastic_rows;
   EXPECT_EQ(elastic_rows, static_cast<int>(metric(r, "elastic_retries_taken")));
 }
 
