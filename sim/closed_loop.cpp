@@ -335,8 +335,11 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   // The equilibrium, else the best feasible plan the independent check accepts, else the
   // previous plan or braking (sim/plan_check.hpp). A problem the builder or solver rejected
   // comes back as NumericalFailure, without a plan.
-  // A feasible plan the check rejects gets the elastic retry too (sim/receding_solver.hpp).
+  // A plan of the warm-started elastic game that the check rejects gets the hard solves, and a
+  // feasible plan the check rejects the elastic retry (sim/receding_solver.hpp).
   EgoPlan chosen = solverPlan(res, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
+  if (chosen.empty() && rhs_->retryHard(ps.scene, attempt))
+    chosen = solverPlan(attempt.result, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
   if (chosen.empty() && rhs_->retryElastic(ps.scene, attempt))
     chosen = solverPlan(attempt.result, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
   // The replicas of the plan the ego takes (attempt.result's, the retry's when it ran) predict

@@ -149,6 +149,22 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
     elastic_first = std::move(a.result);
     a = Attempt{};
   }
+  solveHard(scene, key, a, elastic_first ? &*elastic_first : nullptr);
+  return a;
+}
+
+bool RecedingHorizonSolver::retryHard(const planner::MultiHypothesisScene& scene, Attempt& a) {
+  if (!a.elastic_warm) return false;
+  planner::SolveResult before = std::move(a.result);
+  before.message += " (its plan not taken)";
+  a = Attempt{};
+  solveHard(scene, last_call_key_, a, &before);
+  return a.result.status == planner::SolveStatus::Converged || a.result.verdict.primal_feasible;
+}
+
+void RecedingHorizonSolver::solveHard(const planner::MultiHypothesisScene& scene,
+                                      const std::string& key, Attempt& a,
+                                      const planner::SolveResult* elastic_first) {
   planner::WarmStart warm;
   const auto& retry = protocol_.retry;
   if (last_ && last_key_ == key) {
@@ -230,15 +246,14 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
     solver_.reset();
     second_solver_.reset();
   }
-  if (elastic_first) {
+  const bool usable = converged(a.result) || a.result.verdict.primal_feasible;
+  if (protocol_.elastic_weight > 0 && !usable && !a.threw) elasticRetry(scene, a);
+  if (elastic_first) {  // (after the elastic retry, whose result has its own message)
     addStats(a.result.stats, elastic_first->stats);
     a.result.message = elastic_first->message + "; then cold" +
                        (a.result.message.empty() ? "" : ": " + a.result.message);
   }
-  const bool usable = converged(a.result) || a.result.verdict.primal_feasible;
-  if (protocol_.elastic_weight > 0 && !usable && !a.threw) elasticRetry(scene, a);
   keepWarmStart(a, key, a.retry_first != taken_second);
-  return a;
 }
 
 bool RecedingHorizonSolver::retryElastic(const planner::MultiHypothesisScene& scene, Attempt& a) {

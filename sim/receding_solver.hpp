@@ -123,8 +123,18 @@ class RecedingHorizonSolver {
   /// it took the elastic result into `a`. False without elastic_weight, for an attempt that has
   /// had its elastic retry, or one whose build or solve threw.
   bool retryElastic(const planner::MultiHypothesisScene& scene, Attempt& a);
+  /// The hard solves (cold) and, when they give no usable plan, the elastic retry, for an
+  /// attempt whose plan came from the warm-started elastic game and that the caller's check
+  /// rejected: the hard game may have a plan again. True when the new result is an equilibrium
+  /// or primal feasible. False, `a` unchanged, for any other attempt.
+  bool retryHard(const planner::MultiHypothesisScene& scene, Attempt& a);
 
  private:
+  // The hard solves of a replan into `a` (a fresh attempt), warm-started from last_ under the
+  // same key; `elastic_first`, if any, is a solve of this replan that came before (its LQ
+  // solves and message are added).
+  void solveHard(const planner::MultiHypothesisScene& scene, const std::string& key, Attempt& a,
+                 const planner::SolveResult* elastic_first);
   // The elastic retry of a replan whose hard solves gave no usable plan (see the file comment).
   void elasticRetry(const planner::MultiHypothesisScene& scene, Attempt& a);
   // The elastic game of the scene solved from `warm` (none: from the hard attempt's iterate);

@@ -163,6 +163,29 @@ TEST(RecedingHorizonSolver, AnElasticPlanWarmStartsTheNextReplansElasticGame) {
   EXPECT_TRUE(c.elastic) << c.result.message;
 }
 
+// A warm-started elastic plan the caller's check rejects gets the hard solves (cold) and, as they
+// fail here, the elastic retry: a usable plan, with the rejected solve's LQ solves counted. Any
+// other attempt is left as it is.
+TEST(RecedingHorizonSolver, ARejectedWarmElasticPlanGetsTheHardSolves) {
+  planner::MultiHypothesisScene s = closingOnLeader(0.0);
+  s.ego.bounds.push_back({planner::Component::kPLat, 1.0, std::numeric_limits<double>::infinity()});
+  ReplanProtocol protocol;
+  protocol.elastic_weight = 1e4;
+  RecedingHorizonSolver rhs(protocol);
+  auto a = rhs.solve(s, "k");
+  ASSERT_TRUE(a.elastic) << a.result.message;
+  EXPECT_FALSE(rhs.retryHard(s, a));  // not a warm elastic plan
+  auto b = rhs.solve(s, "k");
+  ASSERT_TRUE(b.elastic_warm) << b.result.message;
+  const auto lq_warm = b.result.stats.lq_solves;
+  ASSERT_TRUE(rhs.retryHard(s, b)) << b.result.message;
+  EXPECT_FALSE(b.elastic_warm);
+  EXPECT_FALSE(b.warm);  // the hard game had no warm start
+  EXPECT_TRUE(b.elastic) << b.result.message;
+  EXPECT_GT(b.result.stats.lq_solves, lq_warm);
+  EXPECT_NE(b.result.message.find("its plan not taken"), std::string::npos) << b.result.message;
+}
+
 // The worker thread of the race: runs each task started, wait() returns after it (so its
 // writes are visible), rethrows what it threw, and the worker takes the next task after that.
 TEST(SolveWorker, RunsEachTaskAndRethrowsWhatItThrew) {
