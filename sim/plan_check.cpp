@@ -90,6 +90,13 @@ bool clearOfReplicas(const EgoPlan& plan, double window, const std::vector<plann
   return true;
 }
 
+bool committedPartIsClearOfCars(const EgoPlan& plan, const VehicleInfo& ego,
+                                const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
+  if (plan.empty() || !allFinite(plan.x) || !allFinite(plan.u)) return false;
+  const double window = committedWindow(plan, pc.replan_period_s, -pc.a_long_min);
+  return planIsClear(plan, plan.t0, window, ego, carsNear(ego, all), 0.2);
+}
+
 bool committedPartIsClear(const EgoPlan& plan, const VehicleInfo& ego,
                           const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
   if (plan.empty() || !allFinite(plan.x) || !allFinite(plan.u)) return false;
@@ -129,8 +136,11 @@ EgoPlan solverPlan(const planner::SolveResult& res, const std::vector<Hypothesis
   // An equilibrium of an elastic game that breaks a soft row is not one of the hard game: it
   // is a least-violation plan, taken only if the check accepts it (planner.elastic_weight).
   const bool soft_rows_hold = res.verdict.soft_violation <= kSoftRowTolerance;
-  if (res.status == planner::SolveStatus::Converged && soft_rows_hold)
-    return egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Equilibrium);
+  if (res.status == planner::SolveStatus::Converged && soft_rows_hold) {
+    EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Equilibrium);
+    if (!pc.check_equilibria || committedPartIsClearOfCars(p, ego, all, pc)) return p;
+    return {};  // (planner.check_equilibria)
+  }
   // Nor one that, over the part of it the ego is committed to, breaks them by more than its
   // start forces, plus a bound (planner.elastic_max_added_violation_m).
   if (!soft_rows_hold && committedSoftViolation(res, pc) >

@@ -62,6 +62,12 @@ bool clearOfReplicas(const EgoPlan& plan, double window, const std::vector<plann
                      double s_origin, const std::vector<AgentBody>& bodies, double ego_length,
                      double ego_width);
 
+/// The first half of committedPartIsClear: the committed window clear of every real car within
+/// 300 m under constant velocity, without the rear-gap rule. The check of an equilibrium
+/// (planner.check_equilibria): a lane change in front of a car is the game's to judge.
+bool committedPartIsClearOfCars(const EgoPlan& plan, const VehicleInfo& ego,
+                                const std::vector<VehicleInfo>& all, const PlannerSection& pc);
+
 /// The check against the real traffic of a plan `plan` that starts now (plan.t0), shared by a
 /// feasible plan and the braking fallback: over its committed window (committedWindow with
 /// planner.replan_period_s and the fallback's hardest deceleration, -planner.a_long_min) it is

@@ -289,8 +289,23 @@ bool RecedingHorizonSolver::solveElastic(const planner::MultiHypothesisScene& sc
     auto game = planner::buildGame(soft);
     // Cold: from the hard solve's returned iterate (its best), with slacks that make the soft
     // rows hold: usually close to the elastic plan; a cold start from the builder's guess spent
-    // the LQ-solve cap in 8-player scenes (curved road seed 1, 2026-12-23).
-    if (!warm) planner::startFrom(game.problem, game.soft_rows, a.result.xs, a.result.us);
+    // the LQ-solve cap in 8-player scenes (curved road seed 1, 2026-12-23). But where that
+    // iterate breaks a lane-change replica's terminal lateral equality (a hard row: the hard
+    // solve stopped before its first full step from a coasting guess), from the guess in which
+    // the lane-change replicas already change lane (MultiHypothesisScene::lane_change_guess):
+    // from the iterate, both concepts spent their caps in 8-player highway replans at prior 0.99
+    // (the hard rows of the elastic game, not its soft ones, failed).
+    const planner::Index wc = a.result.verdict.worst_constraint;
+    const bool breaks_lane_change =
+        !warm && !scene.lane_change_guess && !a.result.verdict.primal_feasible && wc >= 0 &&
+        static_cast<size_t>(wc) < game.constraint_kinds.size() &&
+        game.constraint_kinds[static_cast<size_t>(wc)] == "terminal_lateral";
+    if (breaks_lane_change) {
+      soft.lane_change_guess = true;
+      game = planner::buildGame(soft);
+    } else if (!warm) {
+      planner::startFrom(game.problem, game.soft_rows, a.result.xs, a.result.us);
+    }
     const planner::GameProblem& p = game.problem;
     for (int attempt = 0; attempt < 2; ++attempt) {
       try {

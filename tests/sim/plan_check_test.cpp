@@ -129,6 +129,26 @@ TEST_F(ChoosePlanTest, AnEquilibriumComesFirst) {
   EXPECT_DOUBLE_EQ(p.x[10][1], kOrigin + 40.0);
 }
 
+// planner.check_equilibria: an equilibrium into a real car (car "b" stands 30 m ahead in the
+// ego's lane, where the plan at 20 m/s is at 1.3 s, within the committed 2 s) is not followed;
+// the previous plan is not clear of it either, so the ego brakes. Without the check it is
+// followed. 60 m ahead (the bumpers meet at 2.8 s) it is beyond the window.
+TEST_F(ChoosePlanTest, AnEquilibriumIntoARealCarIsNotFollowed) {
+  planner::SolveResult r = twoAgents(20.0, 0.0);
+  r.status = planner::SolveStatus::Converged;
+  std::vector<VehicleInfo> with_b = all;
+  with_b.push_back(vehicle("b", kOrigin + 30.0, 0.0, 0.0));
+  auto source = [&] {
+    return choosePlan(r, kAgents, kOrigin, previous(), t, ego, with_b, frame, pc).source;
+  };
+  EXPECT_EQ(source(), PlanSource::Brake);
+  pc.check_equilibria = false;
+  EXPECT_EQ(source(), PlanSource::Equilibrium);
+  pc.check_equilibria = true;
+  with_b.back().road.s = kOrigin + 60.0;
+  EXPECT_EQ(source(), PlanSource::Equilibrium);
+}
+
 TEST_F(ChoosePlanTest, AnAcceptedFeasiblePlanComesBeforeThePreviousOne) {
   const planner::SolveResult r = twoAgents(20.0, 0.0);
   const EgoPlan p = choose(r, previous());
