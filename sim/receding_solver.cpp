@@ -287,70 +287,78 @@ bool RecedingHorizonSolver::solveElastic(const planner::MultiHypothesisScene& sc
   const char* what = warm ? "elastic game (warm)" : "elastic retry";
   try {
     auto game = planner::buildGame(soft);
-    // Cold: from the hard solve's returned iterate (its best), with slacks that make the soft
-    // rows hold: usually close to the elastic plan; a cold start from the builder's guess spent
-    // the LQ-solve cap in 8-player scenes (curved road seed 1, 2026-12-23). But where that
-    // iterate breaks a lane-change replica's terminal lateral equality (a hard row: the hard
-    // solve stopped before its first full step from a coasting guess), from the guess in which
-    // the lane-change replicas already change lane (MultiHypothesisScene::lane_change_guess):
-    // from the iterate, both concepts spent their caps in 8-player highway replans at prior 0.99
-    // (the hard rows of the elastic game, not its soft ones, failed).
+    // Cold, it starts from the hard solve's returned iterate (its best), with slacks that make
+    // the soft rows hold: usually close to the elastic plan; a cold start from the builder's
+    // guess spent the LQ-solve cap in 8-player scenes (curved road seed 1, 2026-12-23). Where
+    // that iterate breaks a lane-change replica's terminal lateral equality (a hard row: the
+    // hard solve stopped before its first full step from a coasting guess) and neither concept
+    // gives a usable result from it, it starts once more from the guess in which the
+    // lane-change replicas already change lane (MultiHypothesisScene::lane_change_guess): on a
+    // recorded highway episode at prior 0.99, 4 scenes without a plan -> 0. (From that guess
+    // first, one of the recorded no-plan scenes of tests/sim/data lost its plan.)
     const planner::Index wc = a.result.verdict.worst_constraint;
     const bool breaks_lane_change =
         !warm && !scene.lane_change_guess && !a.result.verdict.primal_feasible && wc >= 0 &&
         static_cast<size_t>(wc) < game.constraint_kinds.size() &&
         game.constraint_kinds[static_cast<size_t>(wc)] == "terminal_lateral";
-    if (breaks_lane_change) {
-      soft.lane_change_guess = true;
-      game = planner::buildGame(soft);
-    } else if (!warm) {
-      planner::startFrom(game.problem, game.soft_rows, a.result.xs, a.result.us);
-    }
-    const planner::GameProblem& p = game.problem;
-    for (int attempt = 0; attempt < 2; ++attempt) {
-      try {
-        if (!elastic_solver_)
-          elastic_solver_ = std::make_unique<planner::GameSolver>(p, protocol_.first);
-        // Under the first options, then (when they give no usable result) under the retry's,
-        // one after the other from the same start (an elastic solve is rare: no race).
-        planner::SolveStats spent;  // of the solves not taken
-        std::string failed;
-        for (const planner::SolverOptions* o :
-             {&protocol_.first, protocol_.retry ? &*protocol_.retry : nullptr}) {
-          if (!o) continue;
-          elastic_solver_->set_options(*o);
-          planner::SolveResult r = elastic_solver_->solve(p, warm ? *warm : planner::WarmStart{});
-          if (!converged(r) && !r.verdict.primal_feasible) {
-            addStats(spent, r.stats);
-            failed += (failed.empty() ? "" : ", then ") + std::string(planner::to_string(r.status));
-            continue;
+    planner::SolveStats spent;  // of the solves not taken
+    std::string failed;
+    for (int start = 0; start < (breaks_lane_change ? 2 : 1); ++start) {
+      if (start == 1) {
+        soft.lane_change_guess = true;
+        game = planner::buildGame(soft);
+      } else if (!warm) {
+        planner::startFrom(game.problem, game.soft_rows, a.result.xs, a.result.us);
+      }
+      const planner::GameProblem& p = game.problem;
+      // Under the first options, then (when they give no usable result) under the retry's,
+      // one after the other (an elastic solve is rare: no race).
+      for (const planner::SolverOptions* o :
+           {&protocol_.first, protocol_.retry ? &*protocol_.retry : nullptr}) {
+        if (!o) continue;
+        planner::SolveResult r;
+        for (int build = 0;; ++build) {
+          try {
+            if (!elastic_solver_) elastic_solver_ = std::make_unique<planner::GameSolver>(p, *o);
+            elastic_solver_->set_options(*o);
+            r = elastic_solver_->solve(p, warm ? *warm : planner::WarmStart{});
+            break;
+          } catch (const planner::InvalidProblem&) {
+            elastic_solver_.reset();  // another shape than the cached solver's: build it again
+            if (build > 0) throw;
+            if (warm) return false;  // the warm start is of the old shape: the hard solves follow
           }
-          addStats(r.stats, spent);
-          if (!warm) addStats(r.stats, a.result.stats);
-          const std::string under =
-              o == &protocol_.first
-                  ? ""
-                  : " (under " + std::string(planner::to_string(o->stage_equilibrium)) + " after " +
-                        failed + ")";
-          r.message =
-              (warm ? std::string("elastic game, warm from the last elastic plan")
-                    : "elastic retry after " + std::string(planner::to_string(a.result.status))) +
-              under + (r.message.empty() ? "" : ": " + r.message);
-          a.result = std::move(r);
-          a.elastic = true;
-          return true;
         }
-        // The hard result stands.
-        a.result.message += std::string(a.result.message.empty() ? "" : "; ") + what +
-                            " not taken: " + failed + " without a feasible plan";
-        if (warm) a.result.stats = spent;  // the hard solves add theirs
-        return false;
-      } catch (const planner::InvalidProblem&) {
-        if (attempt > 0) throw;
-        elastic_solver_.reset();  // another shape than the cached solver's: build it again
-        if (warm) return false;   // the warm start is of the old shape: the hard solves follow
+        const bool from_guess = start == 1;
+        if (!converged(r) && !r.verdict.primal_feasible) {
+          addStats(spent, r.stats);
+          failed += (failed.empty() ? "" : ", then ") + std::string(planner::to_string(r.status)) +
+                    (from_guess ? " from the lane-change guess" : "");
+          continue;
+        }
+        addStats(r.stats, spent);
+        if (!warm) addStats(r.stats, a.result.stats);
+        std::string how;
+        if (o != &protocol_.first || from_guess)
+          how = std::string(" (") + (from_guess ? "from the lane-change guess" : "") +
+                (from_guess && o != &protocol_.first ? ", " : "") +
+                (o != &protocol_.first
+                     ? "under " + std::string(planner::to_string(o->stage_equilibrium))
+                     : std::string()) +
+                " after " + failed + ")";
+        r.message =
+            (warm ? std::string("elastic game, warm from the last elastic plan")
+                  : "elastic retry after " + std::string(planner::to_string(a.result.status))) +
+            how + (r.message.empty() ? "" : ": " + r.message);
+        a.result = std::move(r);
+        a.elastic = true;
+        return true;
       }
     }
+    // The hard result stands.
+    a.result.message += std::string(a.result.message.empty() ? "" : "; ") + what +
+                        " not taken: " + failed + " without a feasible plan";
+    if (warm) a.result.stats = spent;  // the hard solves add theirs
   } catch (const std::exception& ex) {
     elastic_solver_.reset();  // the hard result stands; say why the retry did not
     a.result.message +=
