@@ -181,14 +181,22 @@ std::vector<VehicleInfo> carsNear(const VehicleInfo& ego, const std::vector<Vehi
   return near;
 }
 
+double carAlong(const VehicleInfo& c, double tau) {
+  const double v = std::max(0.0, c.road.vs);
+  const double a = std::isfinite(c.acceleration) ? std::min(0.0, c.acceleration) : 0.0;
+  if (a >= 0.0) return c.road.s + c.road.vs * tau;
+  const double t_stop = v / -a;
+  const double t = std::min(tau, t_stop);
+  return c.road.s + v * t + 0.5 * a * t * t;
+}
+
 bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const VehicleInfo& ego,
                  const std::vector<VehicleInfo>& cars, double margin) {
   for (double tau = 0; tau <= horizon + 1e-9; tau += plan.dt) {
     const auto xe = plan.at(t_now + tau);
     OrientedBox be{{xe[1], xe[0], 0.0}, ego.length + 2 * margin, ego.width + 2 * margin};
     for (const auto& c : cars) {
-      OrientedBox bc{
-          {c.road.s + c.road.vs * tau, c.road.d + c.road.vd * tau, 0.0}, c.length, c.width};
+      OrientedBox bc{{carAlong(c, tau), c.road.d + c.road.vd * tau, 0.0}, c.length, c.width};
       if (overlaps(be, bc)) return false;
     }
   }

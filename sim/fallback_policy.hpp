@@ -107,11 +107,17 @@ bool planCutsInFront(const EgoPlan& plan, double t_now, double window, const Veh
 std::vector<VehicleInfo> carsNear(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                                   double range = 300.0);
 
-/// Does the plan keep clear of every car's constant-velocity prediction over `horizon` seconds
-/// from `t_now` (road-aligned boxes, the ego's grown by `margin` on every side)? Checked once per
-/// knot.
+/// Does the plan keep clear of every car's prediction over `horizon` seconds from `t_now`
+/// (road-aligned boxes, the ego's grown by `margin` on every side)? Checked once per knot. A car
+/// keeps its velocity, or, when it brakes (VehicleInfo::acceleration < 0), its deceleration
+/// until it stops (carAlong): a leader braking for a lane drop, predicted at its speed, let an
+/// equilibrium follow it 0.6 m behind into a collision (lanedrop seed 4 at prior 0.99).
 bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const VehicleInfo& ego,
                  const std::vector<VehicleInfo>& cars, double margin);
+
+/// A car's distance along the road after `tau` seconds: at its speed, or braking at its present
+/// deceleration until it stops (never backwards). Its lateral motion is kept as it is.
+double carAlong(const VehicleInfo& c, double tau);
 
 /// The plan after a solve at time `t` that gave none the ego may take (sim/plan_check.hpp):
 /// `previous` kept (source Previous) while it covers the checked window (half of

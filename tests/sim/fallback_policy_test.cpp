@@ -88,6 +88,22 @@ TEST_F(FallbackPlanTest, OnlyCarsWithin300MetresAreChecked) {
             PlanSource::Previous);
 }
 
+// A braking car is predicted braking until it stops: a leader 10 m ahead at the ego's 25 m/s
+// (bumper gap 5.5 m, 5.3 m beyond the ego's 0.2 m margin) braking at 4 m/s^2 is 2 tau^2 closer
+// at tau: clear at the knot of 1.6 s (5.12 m), not at 1.8 s (6.48 m); at its speed, never.
+TEST_F(FallbackPlanTest, ABrakingLeaderIsPredictedBrakingUntilItStops) {
+  const EgoPlan plan = cruise(t, 1000.0, d1, 25.0, 6.0);
+  VehicleInfo leader = vehicle("a", 1010.0, d1, 25.0);
+  EXPECT_TRUE(planIsClear(plan, t, 3.0, ego, {leader}, 0.2));
+  leader.acceleration = -4.0;
+  EXPECT_NEAR(carAlong(leader, 1.0), 1010.0 + 25.0 - 2.0, 1e-12);
+  EXPECT_NEAR(carAlong(leader, 10.0), 1010.0 + 25.0 * 25.0 / 8.0, 1e-12);  // stopped at 6.25 s
+  EXPECT_FALSE(planIsClear(plan, t, 1.8, ego, {leader}, 0.2));
+  EXPECT_TRUE(planIsClear(plan, t, 1.4, ego, {leader}, 0.2));
+  leader.acceleration = 2.0;  // an accelerating car is predicted at its speed
+  EXPECT_NEAR(carAlong(leader, 1.0), 1035.0, 1e-12);
+}
+
 TEST_F(FallbackPlanTest, AKeptPlanMayNotCutInFrontOfAFasterCarUnlessThatCheckIsOff) {
   // The plan moves one lane right at once; a car 20 m behind in that lane at 26 m/s is then
   // followed closer than it needs not to brake, but the boxes never overlap within 3 s.
