@@ -226,10 +226,13 @@ TEST(ClosedLoop, SlowLeaderIsPassedInTheFreeLane) {
 
 // A scripted cut-in (tests/sim/scenarios/cut-in.yaml): the cutter drives at 22 m/s in the right
 // lane, 35 m ahead of the ego at 28 m/s, and starts its lane change into the ego's lane at
-// t = 4 s. With a high lane-change prior the ego anticipates it: at t = 4 s it is
-// already slower and further from the cutter's lane (lower d) than with a low prior; its braking
-// for the cut-in (the first time it is 1 m/s below its start speed) starts no later; and it keeps
-// a larger minimum gap.
+// t = 4 s. With a high lane-change prior the ego anticipates it: at t = 4 s it is already slower
+// and further from the cutter's lane (higher d) than with a low prior, and it moves on into the
+// left lane and passes without braking or a fallback. With the low prior the game expects no
+// cut-in: its equilibria keep the lane until the closed loop's check sees the cutter moving in
+// (planner.check_equilibria) and the ego brakes in the fallback. Neither collides. (Until
+// 2026-12-24 the test also compared the minimum gaps; with the low prior the ego then passed the
+// cutter too, and min_gap_m counts a car beside the ego as a negative gap.)
 TEST(ClosedLoop, HighLaneChangePriorYieldsEarlierToACutIn) {
   const EpisodeRun low = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.01");
   const EpisodeRun high = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.9");
@@ -244,14 +247,24 @@ TEST(ClosedLoop, HighLaneChangePriorYieldsEarlierToACutIn) {
   constexpr double kCutIn = 4.0;  // the scenario's change_lane event
   EXPECT_LT(at(high, kCutIn, "v_s"), at(low, kCutIn, "v_s"));
   EXPECT_GT(at(high, kCutIn, "d"), at(low, kCutIn, "d"));
-  auto firstSlowdown = [](const EpisodeRun& r) {
-    const double v0 = r.col(1, "v_s");
-    for (size_t i = 1; i < r.steps.size(); ++i)
-      if (r.col(i, "v_s") < v0 - 1.0) return r.col(i, "t");
-    return 1e9;
+  auto slowest = [](const EpisodeRun& r) {
+    double v = r.col(1, "v_s");
+    for (size_t i = 1; i < r.steps.size(); ++i) v = std::min(v, r.col(i, "v_s"));
+    return v;
   };
-  EXPECT_LE(firstSlowdown(high), firstSlowdown(low));
-  EXPECT_GT(metric(high, "min_gap_m"), metric(low, "min_gap_m"));
+  auto leftmost = [](const EpisodeRun& r) {
+    double d = r.col(1, "d");
+    for (size_t i = 1; i < r.steps.size(); ++i) d = std::max(d, r.col(i, "d"));
+    return d;
+  };
+  const double v0 = high.col(1, "v_s");
+  EXPECT_GT(slowest(high), v0 - 1.0);
+  EXPECT_GT(leftmost(high), 5.25);  // past the line to the left lane (centre 7 m)
+  EXPECT_EQ(metric(high, "fallbacks"), 0);
+  EXPECT_LT(slowest(low), v0 - 1.0);
+  EXPECT_GT(metric(low, "fallbacks"), 0);
+  EXPECT_EQ(metric(high, "collisions"), 0);
+  EXPECT_EQ(metric(low, "collisions"), 0);
 }
 
 // replans.csv: one row per replan, consistent with the summary's counts; the ego follows a
@@ -279,9 +292,11 @@ TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
     ++statuses[c[1]];
     EXPECT_GT(std::stod(c[0]), last_t);
     last_t = std::stod(c[0]);
-    // An equilibrium is a converged solve's plan; a feasible plan one of a solve that did not
-    // converge; previous and brake are the fallbacks.
-    EXPECT_EQ(c[2] == "equilibrium", c[1] == "Converged") << line;
+    // An equilibrium is a converged solve's plan (a converged solve's plan can also be rejected
+    // by the check: planner.check_equilibria); previous and brake are the fallbacks.
+    if (c[2] == "equilibrium") {
+      EXPECT_EQ(c[1], "Converged") << line;
+    }
     EXPECT_TRUE(c[2] == "equilibrium" || c[2] == "feasible" || c[2] == "previous" ||
                 c[2] == "brake")
         << line;
@@ -315,12 +330,15 @@ TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
 
 // The scenes a run records, re-solved by `mhgame bench scenes` with the same config, give
 // every replan's status and LQ-solve count of the run's replans.csv (same replan protocol).
+// Without the solves that only the closed loop can run, after its check rejected a plan (the
+// check needs the traffic): here the check of equilibria and the elastic game are off.
 TEST(ClosedLoop, RecordedScenesResolveToTheRunsSolverResults) {
-  const EpisodeRun r = runScenario("cut-in", "--set episode.record_scenes=true");
+  const std::string same = " --set planner.check_equilibria=false --set planner.elastic_weight=0";
+  const EpisodeRun r = runScenario("cut-in", "--set episode.record_scenes=true" + same);
   ASSERT_EQ(r.code, 0) << r.err;
   const std::string csv_out = r.dir + "/bench-scenes.csv";
   const auto b = runMhgame("bench scenes " + r.dir + "/scenes.jsonl --config " +
-                           scenario("cut-in") + " --out " + csv_out);
+                           scenario("cut-in") + same + " --out " + csv_out);
   ASSERT_EQ(b.code, 0) << b.err << b.out;
   EXPECT_NE(b.out.find("| scenes |"), std::string::npos) << b.out;
   auto rows = [](const std::string& text, size_t status_col, size_t lq_col) {
@@ -342,8 +360,9 @@ TEST(ClosedLoop, RecordedScenesResolveToTheRunsSolverResults) {
   ASSERT_EQ(run.size(), static_cast<size_t>(metric(r, "replans")));
   EXPECT_EQ(bench, run);
   // A solver setting changes the results: the comparison can fail.
-  const auto c = runMhgame("bench scenes " + r.dir + "/scenes.jsonl --config " +
-                           scenario("cut-in") + " --set planner.max_lq_solves=3 --out " + csv_out);
+  const auto c =
+      runMhgame("bench scenes " + r.dir + "/scenes.jsonl --config " + scenario("cut-in") + same +
+                " --set planner.max_lq_solves=3 --out " + csv_out);
   ASSERT_EQ(c.code, 0) << c.err;
   EXPECT_NE(rows(readFile(csv_out), 1, 4), run);
   // A scene file that is not one: exit code 2 naming the line.
@@ -438,8 +457,11 @@ TEST(ClosedLoop, AFailedSolveRetriedUnderTheOtherConceptConvergesAndCountsBothSo
   // Retrying under the concept the solve already uses is no retry.
   const auto same = solveMergeBesideEgo(first + " --set planner.retry_stage_equilibrium=nash");
   ASSERT_EQ(same.size(), 9u);
-  EXPECT_EQ(std::vector<std::string>(same.begin(), same.end() - 1),
-            std::vector<std::string>(plain.begin(), plain.end() - 1));  // all but the time
+  auto but_time = [](std::vector<std::string> v) {
+    v.erase(v.begin() + 5);  // solve_ms
+    return v;
+  };
+  EXPECT_EQ(but_time(same), but_time(plain));
 }
 
 // A solve that stops at its cap with a plan that satisfies every constraint gives the ego that
