@@ -134,16 +134,26 @@ TEST(RecedingHorizonSolver, AReplanWithoutAFeasiblePlanLeavesTheNextOneCold) {
   EXPECT_FALSE(b.warm);
 }
 
+// The scene of the test above, whose bound no control keeps at knot 1, and a protocol with the
+// elastic retry: only the elastic game can plan it.
+planner::MultiHypothesisScene onlyElastic() {
+  planner::MultiHypothesisScene s = closingOnLeader(0.0);
+  s.ego.bounds.push_back({planner::Component::kPLat, 1.0, std::numeric_limits<double>::infinity()});
+  return s;
+}
+ReplanProtocol elasticProtocol() {
+  ReplanProtocol protocol;
+  protocol.elastic_weight = 1e4;
+  return protocol;
+}
+
 // A replan that only the elastic retry can plan (the bound above, softened) warm-starts the
 // elastic game of the next replan of its key: that replan solves the elastic game only, and
 // comes to the same least-violation plan as the cold retry (the scene is the same). Under
 // another key the next replan starts cold again: the hard solve, then the elastic retry.
 TEST(RecedingHorizonSolver, AnElasticPlanWarmStartsTheNextReplansElasticGame) {
-  planner::MultiHypothesisScene s = closingOnLeader(0.0);
-  s.ego.bounds.push_back({planner::Component::kPLat, 1.0, std::numeric_limits<double>::infinity()});
-  ReplanProtocol protocol;
-  protocol.elastic_weight = 1e4;
-  RecedingHorizonSolver rhs(protocol);
+  const planner::MultiHypothesisScene s = onlyElastic();
+  RecedingHorizonSolver rhs(elasticProtocol());
   const auto a = rhs.solve(s, "k");
   ASSERT_TRUE(a.elastic) << a.result.message;
   EXPECT_FALSE(a.elastic_warm);
@@ -167,11 +177,8 @@ TEST(RecedingHorizonSolver, AnElasticPlanWarmStartsTheNextReplansElasticGame) {
 // fail here, the elastic retry: a usable plan, with the rejected solve's LQ solves counted. Any
 // other attempt is left as it is.
 TEST(RecedingHorizonSolver, ARejectedWarmElasticPlanGetsTheHardSolves) {
-  planner::MultiHypothesisScene s = closingOnLeader(0.0);
-  s.ego.bounds.push_back({planner::Component::kPLat, 1.0, std::numeric_limits<double>::infinity()});
-  ReplanProtocol protocol;
-  protocol.elastic_weight = 1e4;
-  RecedingHorizonSolver rhs(protocol);
+  const planner::MultiHypothesisScene s = onlyElastic();
+  RecedingHorizonSolver rhs(elasticProtocol());
   auto a = rhs.solve(s, "k");
   ASSERT_TRUE(a.elastic) << a.result.message;
   EXPECT_FALSE(rhs.retryHard(s, a));  // not a warm elastic plan
