@@ -90,28 +90,36 @@ bool clearOfReplicas(const EgoPlan& plan, double window, const std::vector<plann
   return true;
 }
 
-bool committedPartIsClearOfCars(const EgoPlan& plan, const VehicleInfo& ego,
-                                const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
-  if (plan.empty() || !allFinite(plan.x) || !allFinite(plan.u)) return false;
-  const double window = committedWindow(plan, pc.replan_period_s, -pc.a_long_min);
-  return planIsClear(plan, plan.t0, window, ego, carsNear(ego, all), 0.2);
-}
-
-bool committedPartIsClear(const EgoPlan& plan, const VehicleInfo& ego,
-                          const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
+namespace {
+// Over the committed window of `plan`: clear of every car within 300 m (planIsClear, 0.2 m
+// margin) and, with `rear_gap`, not cutting in front of one (planCutsInFront).
+bool committedCheck(const EgoPlan& plan, const VehicleInfo& ego,
+                    const std::vector<VehicleInfo>& all, const PlannerSection& pc, bool rear_gap) {
   if (plan.empty() || !allFinite(plan.x) || !allFinite(plan.u)) return false;
   const double window = committedWindow(plan, pc.replan_period_s, -pc.a_long_min);
   const std::vector<VehicleInfo> near = carsNear(ego, all);
   return planIsClear(plan, plan.t0, window, ego, near, 0.2) &&
-         !(pc.kept_plan_rear_gap && planCutsInFront(plan, plan.t0, window, ego, near, pc));
+         !(rear_gap && planCutsInFront(plan, plan.t0, window, ego, near, pc));
+}
+}  // namespace
+
+bool committedPartIsClearOfCars(const EgoPlan& plan, const VehicleInfo& ego,
+                                const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
+  return committedCheck(plan, ego, all, pc, false);
 }
 
-double committedSoftViolation(const planner::SolveResult& res, const PlannerSection& pc) {
+bool committedPartIsClear(const EgoPlan& plan, const VehicleInfo& ego,
+                          const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
+  return committedCheck(plan, ego, all, pc, pc.kept_plan_rear_gap);
+}
+
+double committedSoftViolation(const planner::SolveResult& res, const EgoPlan& plan,
+                              const PlannerSection& pc) {
   const auto& by_knot = res.verdict.soft_violation_knots;
-  if (by_knot.size() != res.xs.size() || res.xs.empty()) return res.verdict.soft_violation;
+  if (by_knot.size() != res.xs.size() || res.xs.empty() || plan.empty())
+    return res.verdict.soft_violation;
   // The committed window of the plan (its speed profile), in knots, rounded up.
-  const EgoPlan p = egoPlanFromResult(res, 0.0, pc.knot_dt, 0.0, PlanSource::Feasible);
-  const double window = committedWindow(p, pc.replan_period_s, -pc.a_long_min);
+  const double window = committedWindow(plan, pc.replan_period_s, -pc.a_long_min);
   const auto last =
       std::min(by_knot.size() - 1, static_cast<size_t>(std::ceil(window / pc.knot_dt - 1e-9)));
   return *std::max_element(by_knot.begin(), by_knot.begin() + static_cast<long>(last) + 1);
@@ -136,21 +144,19 @@ EgoPlan solverPlan(const planner::SolveResult& res, const std::vector<Hypothesis
   // An equilibrium of an elastic game that breaks a soft row is not one of the hard game: it
   // is a least-violation plan, taken only if the check accepts it (planner.elastic_weight).
   const bool soft_rows_hold = res.verdict.soft_violation <= kSoftRowTolerance;
-  if (res.status == planner::SolveStatus::Converged && soft_rows_hold) {
-    EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Equilibrium);
-    if (!pc.check_equilibria || committedPartIsClearOfCars(p, ego, all, pc)) return p;
-    return {};  // (planner.check_equilibria)
-  }
+  const bool equilibrium = res.status == planner::SolveStatus::Converged && soft_rows_hold;
+  if (!equilibrium && !(pc.take_feasible_plans && res.verdict.primal_feasible && !res.xs.empty()))
+    return {};
+  EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin,
+                                equilibrium ? PlanSource::Equilibrium : PlanSource::Feasible);
+  if (equilibrium)  // checked against the real cars (planner.check_equilibria)
+    return !pc.check_equilibria || committedPartIsClearOfCars(p, ego, all, pc) ? p : EgoPlan{};
   // Nor one that, over the part of it the ego is committed to, breaks them by more than its
   // start forces, plus a bound (planner.elastic_max_added_violation_m).
-  if (!soft_rows_hold && committedSoftViolation(res, pc) >
+  if (!soft_rows_hold && committedSoftViolation(res, p, pc) >
                              res.verdict.soft_violation_start + pc.elastic_max_added_violation_m)
     return {};
-  if (pc.take_feasible_plans && res.verdict.primal_feasible && !res.xs.empty()) {
-    EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Feasible);
-    if (feasiblePlanIsClear(p, res, agents, s_origin, ego, all, pc)) return p;
-  }
-  return {};
+  return feasiblePlanIsClear(p, res, agents, s_origin, ego, all, pc) ? p : EgoPlan{};
 }
 
 EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,

@@ -35,11 +35,12 @@ EgoPlan egoPlanFromResult(const planner::SolveResult& res, double t0, double dt,
 /// v(period)^2 / (2 decel), at least `period` and at most the plan's length.
 double committedWindow(const EgoPlan& plan, double period, double decel);
 
-/// The largest soft-row violation of a solve's plan (verdict.soft_violation_knots) over its
-/// committed window (committedWindow with planner.replan_period_s and a_long_min); the plan's
-/// soft violation when it has no per-knot figures. Beyond that window the plan is solved again
-/// before the ego gets there.
-double committedSoftViolation(const planner::SolveResult& res, const PlannerSection& pc);
+/// The largest soft-row violation of a solve's result (verdict.soft_violation_knots) over the
+/// committed window of its ego plan `plan` (committedWindow with planner.replan_period_s and
+/// a_long_min); the result's soft violation when it has no per-knot figures. Beyond that window
+/// the plan is solved again before the ego gets there.
+double committedSoftViolation(const planner::SolveResult& res, const EgoPlan& plan,
+                              const PlannerSection& pc);
 
 /// Length and width of the body of each agent of the game after the ego: `agents[i]` (agent i+1)
 /// has its car's size from `all`, found by id. An agent whose car is not in `all` gets a
@@ -62,8 +63,8 @@ bool clearOfReplicas(const EgoPlan& plan, double window, const std::vector<plann
                      double s_origin, const std::vector<AgentBody>& bodies, double ego_length,
                      double ego_width);
 
-/// The first half of committedPartIsClear: the committed window clear of every real car within
-/// 300 m under constant velocity, without the rear-gap rule. The check of an equilibrium
+/// committedPartIsClear without the rear-gap rule: the committed window clear of every real car
+/// within 300 m (planIsClear's prediction, 0.2 m margin). The check of an equilibrium
 /// (planner.check_equilibria): a lane change in front of a car is the game's to judge.
 bool committedPartIsClearOfCars(const EgoPlan& plan, const VehicleInfo& ego,
                                 const std::vector<VehicleInfo>& all, const PlannerSection& pc);

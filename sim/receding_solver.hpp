@@ -155,7 +155,7 @@ class RecedingHorizonSolver {
   std::optional<planner::SolveResult> last_elastic_;  ///< the elastic game's warm start
   std::string last_key_;                              ///< of last_ or last_elastic_
   bool last_by_retry_ = false;                        ///< last_ converged under the retry's options
-  std::string last_call_key_;  ///< the key of the last solve() (for retryElastic)
+  std::string last_call_key_;  ///< the key of the last solve() (for retryElastic, retryHard)
 };
 
 }  // namespace mhgame::sim

@@ -194,10 +194,11 @@ struct PlannerSection {
   /// equilibria are followed (for studies that compare the two).
   bool take_feasible_plans = true;
   /// An equilibrium is followed only if its committed part is clear of every real car within
-  /// 300 m under constant velocity (sim::committedPartIsClear, as a feasible plan's); false: as
-  /// the paper's closed loop would, every equilibrium is followed. In the game a replica owns its
-  /// collision row with the ego, so an equilibrium can plan the ego into a car's space that the
-  /// car's replica is to leave (lanedrop seed 4 at prior 0.99: a merge into a car 4.5 m ahead).
+  /// 300 m (sim::committedPartIsClearOfCars: a feasible plan's check of the real cars, without
+  /// the rear-gap rule); false: as the paper's closed loop would, every equilibrium is followed.
+  /// In the game a replica owns its collision row with the ego, so an equilibrium can plan the
+  /// ego into a car's space that the car's replica is to leave (lanedrop seed 4 at prior 0.99: a
+  /// merge into a car 4.5 m ahead).
   bool check_equilibria = true;
   double road_edge_margin = 0.2;  ///< m kept between the ego's side and the road edge
   /// An ending lane (lane drop, acceleration lane): the ego's centre must be this far past the

@@ -206,10 +206,10 @@ TEST_F(ChoosePlanTest, AnElasticPlanIsFollowedOnlyWhileItAddsLittleToTheViolatio
   pc.elastic_max_added_violation_m = 0.1;
   r.verdict.soft_violation_knots.assign(r.xs.size(), 0.0);
   r.verdict.soft_violation_knots[11] = 0.5;  // beyond it: solved again before the ego is there
-  EXPECT_NEAR(committedSoftViolation(r, pc), 0.0, 1e-12);
+  EXPECT_NEAR(committedSoftViolation(r, egoPlan(r), pc), 0.0, 1e-12);
   EXPECT_EQ(choose(r, previous()).source, PlanSource::Feasible);
   r.verdict.soft_violation_knots[10] = 0.5;  // within it
-  EXPECT_NEAR(committedSoftViolation(r, pc), 0.5, 1e-12);
+  EXPECT_NEAR(committedSoftViolation(r, egoPlan(r), pc), 0.5, 1e-12);
   EXPECT_EQ(choose(r, previous()).source, PlanSource::Previous);
 }
 
