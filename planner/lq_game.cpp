@@ -108,6 +108,7 @@ lq_detail::LqWorkspace make_workspace(const LqGameDims& d) {
   w.pnew = Vector::Zero(nx);
   w.tmpn = Vector::Zero(nx);
   w.tmpn2 = Vector::Zero(nx);
+  w.tmpu = Vector::Zero(nu);
   w.grad = Vector::Zero(nx + nu);
   w.gacc = Vector::Zero(nx + nu);
   w.ccl.assign(static_cast<size_t>(T), Vector::Zero(nx));

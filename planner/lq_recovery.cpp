@@ -208,7 +208,7 @@ void LqGameSolver::costate_step(const LqGame& g, Index i, Index t, const LqSolut
     const auto Ki = K.middleRows(o, mi);
     ws_.a2 = gx;
     ws_.a2.noalias() += Acl.transpose() * ws_.a;
-    auto Bia = ws_.tmpn.head(mi);  // scratch: B_i' a
+    auto Bia = ws_.tmpu.head(mi);  // scratch: B_i' a (mi can exceed nx: an elastic player)
     Bia = W.block(rb, 0, mi, 1) - grad.segment(nx + o, mi);
     ws_.a2.noalias() -= Ki.transpose() * Bia;
     if (nc > 0) {

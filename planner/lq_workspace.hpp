@@ -35,6 +35,7 @@ struct LqWorkspace {
   // (Kt: the stage's K').
   Matrix S, R, Hreg, W1, tmpnn, Pnew, Kt;
   Vector pnew, tmpn, tmpn2, grad, gacc;
+  Vector tmpu;              ///< nu: scratch of one player's controls (its dimension can exceed nx)
   std::vector<Vector> ccl;  // [t] c + B k (dense value update)
   // Constraint-preserving stage system: every player's control rows of its Q-function, the
   // nullspace bases of its own satisfiable rows and their sizes, and the system's scratch.

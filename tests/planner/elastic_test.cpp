@@ -222,5 +222,36 @@ TEST(Elastic, SceneWithAnUnavoidableGapViolationGivesALeastViolationPlan) {
   EXPECT_GT(xT(4 + 1) - xT(1), 15.0);
 }
 
+// An agent with more soft rows than the game has states: the ego alone (4 states), its lateral
+// position and longitudinal speed bounds soft (4 slacks: 6 controls). Found on the on-ramp
+// (seed 40, 2026-12-24): the ego alone on the ramp, whose elastic retry wrote past a
+// scratch vector of the multipliers' recovery sized by the states. It starts 0.5 m past the
+// road edge p_lat <= 2 at a lateral acceleration of at most 1 m/s^2: under ZOH it can be
+// 2.5 - 0.5 * 0.2^2 * 1 = 2.48 at knot 1 at best, so the least violation is 0.48 m there.
+TEST(Elastic, AnAgentWithMoreSoftRowsThanTheGameHasStatesIsSolved) {
+  MultiHypothesisScene sc;
+  sc.knots = 20;
+  sc.dt = 0.2;
+  sc.integrator = Integrator::ZeroOrderHold;
+  sc.ego.state = {2.5, 0, 0, 20};
+  sc.ego.speed_weight = 1;
+  sc.ego.speed_target = 20;
+  sc.ego.bounds = {{Component::kALong, -4, 2},
+                   {Component::kALat, -1, 1},
+                   {Component::kPLat, -2, 2},
+                   {Component::kVLong, 0, 30}};
+  sc.elastic_weight = 1e4;
+  const MultiHypothesisGame soft = buildGame(sc);
+  ASSERT_EQ(soft.soft_rows.size(), 4u);
+  ASSERT_EQ(soft.problem.dynamics.agent_control_dim(0), 6);
+  ASSERT_GT(soft.problem.dynamics.agent_control_dim(0), soft.problem.dynamics.state_dim());
+  GameSolver s(soft.problem);
+  const SolveResult r = s.solve(soft.problem);
+  ASSERT_EQ(r.status, SolveStatus::Converged) << r.message;
+  EXPECT_GE(r.verdict.soft_violation, 0.48 - 1e-6);
+  EXPECT_LE(r.verdict.soft_violation, 0.5);
+  EXPECT_LE(r.xs.back()(0), 2.0 + 1e-3);  // back inside the edge by the end
+}
+
 }  // namespace
 }  // namespace mhgame::planner
