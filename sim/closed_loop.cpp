@@ -117,6 +117,15 @@ class Episode {
   bool ego_in_ = false;
   EgoPlan plan_;
   std::optional<RecedingHorizonSolver> rhs_;
+  /// planner.response_plans: the solver of the ego's best response (its own warm starts).
+  std::optional<RecedingHorizonSolver> response_rhs_;
+  struct ResponseSolve {
+    PlannerScene scene;
+    planner::SolveResult result;
+    EgoPlan plan;  ///< empty unless responsePlan accepted it
+  };
+  ResponseSolve solveResponse(const std::vector<SceneCar>& cars,
+                              const std::vector<VehicleInfo>& all, double t);
   std::optional<PredictionTracker> predictions_;  ///< hypothesis accuracy (predictions.csv)
   std::optional<ImposedBrakingTracker> imposed_;  ///< what the ego's lane changes cost others
   std::optional<BeliefTracker> beliefs_;          ///< hypotheses.belief: bayes
@@ -342,13 +351,31 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
     chosen = solverPlan(attempt.result, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
   if (chosen.empty() && rhs_->retryElastic(ps.scene, attempt))
     chosen = solverPlan(attempt.result, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
-  // The replicas of the plan the ego takes (attempt.result's, the retry's when it ran) predict
-  // the cars; a fallback keeps the last ones.
+  // Else the ego's best response to the cars' constant-velocity predictions
+  // (planner.response_plans), checked as a feasible plan.
+  std::optional<ResponseSolve> response;
+  if (chosen.empty() && cfg_.planner.response_plans && cfg_.planner.variant != Variant::kSumo &&
+      cfg_.planner.variant != Variant::kPredictThenPlan) {
+    response = solveResponse(cars, all, t);
+    chosen = std::move(response->plan);
+    attempt.result.stats.outer_iterations += response->result.stats.outer_iterations;
+    attempt.result.stats.lq_solves += response->result.stats.lq_solves;
+    attempt.result.message +=
+        std::string(attempt.result.message.empty() ? "" : "; ") +
+        "response to constant-velocity predictions" + (chosen.empty() ? " not taken: " : ": ") +
+        planner::to_string(response->result.status) +
+        (response->result.message.empty() ? "" : " (" + response->result.message + ")");
+  } else if (response_rhs_) {
+    response_rhs_->forgetWarmStart();  // warm starts only a response at the next replan
+  }
+  // The replicas of the plan the ego takes (attempt.result's, the retry's when it ran; the
+  // predictions of a response plan) predict the cars; a fallback keeps the last ones.
   if (!chosen.empty()) {
-    predictions_->predict(t, cfg_.planner.knot_dt, kPredictionHorizon, s_origin_, ps.agents,
-                          attempt.result.xs, all);
-    if (beliefs_)
-      beliefs_->predicted(t, cfg_.planner.knot_dt, s_origin_, ps.agents, attempt.result.xs);
+    const bool by_response = chosen.source == PlanSource::Response;
+    const auto& agents = by_response ? response->scene.agents : ps.agents;
+    const auto& xs = by_response ? response->result.xs : attempt.result.xs;
+    predictions_->predict(t, cfg_.planner.knot_dt, kPredictionHorizon, s_origin_, agents, xs, all);
+    if (beliefs_) beliefs_->predicted(t, cfg_.planner.knot_dt, s_origin_, agents, xs);
   }
   plan_ = chosen.empty() ? fallbackPlan(std::move(plan_), t, ego_, all, *frame_, cfg_.planner)
                          : std::move(chosen);
@@ -366,6 +393,23 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
     view_->replan(replanView(t, attempt, message, plan_, ps, *frame_, cfg_.planner.elastic_weight,
                              latency_ms));
   next_replan_ += cfg_.planner.replan_period_s;
+}
+
+// The predict-then-plan scene of the same cars (each a constant-velocity agent the ego keeps
+// clear of, or follows) solved by its own receding-horizon solver, warm from its last response;
+// the plan if responsePlan accepts it.
+Episode::ResponseSolve Episode::solveResponse(const std::vector<SceneCar>& cars,
+                                              const std::vector<VehicleInfo>& all, double t) {
+  ScenarioConfig c = cfg_;
+  c.planner.variant = Variant::kPredictThenPlan;
+  ResponseSolve r;
+  r.scene = buildPlannerScene(ego_, cars, *frame_, c, s_origin_, target_d_, nullptr);
+  if (!response_rhs_) response_rhs_.emplace(replanProtocol(cfg_.planner));
+  RecedingHorizonSolver::Attempt a = response_rhs_->solve(r.scene.scene, r.scene.key);
+  r.result = std::move(a.result);
+  if (!a.threw)
+    r.plan = responsePlan(r.result, r.scene.agents, s_origin_, t, ego_, all, cfg_.planner);
+  return r;
 }
 
 void Episode::command() {

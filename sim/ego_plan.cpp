@@ -14,6 +14,8 @@ const char* toString(PlanSource source) {
       return "equilibrium";
     case PlanSource::Feasible:
       return "feasible";
+    case PlanSource::Response:
+      return "response";
     case PlanSource::Previous:
       return "previous";
     case PlanSource::Brake:

@@ -9,12 +9,13 @@ namespace mhgame::sim {
 /// Where the ego's plan comes from, in the closed loop's order of preference
 /// (sim/plan_check.hpp): the replan's equilibrium (a converged solve), the best feasible plan of
 /// a solve that did not converge (accepted by the independent check, sim/plan_check.hpp), the
-/// previous plan kept, or the braking fallback (sim/fallback_policy.hpp). None: no plan yet (the
-/// `sumo` variant, whose ego SUMO drives, never has one).
-enum class PlanSource { None, Equilibrium, Feasible, Previous, Brake };
+/// ego's best response to the cars' constant-velocity predictions (planner.response_plans, also
+/// checked), the previous plan kept, or the braking fallback (sim/fallback_policy.hpp). None: no
+/// plan yet (the `sumo` variant, whose ego SUMO drives, never has one).
+enum class PlanSource { None, Equilibrium, Feasible, Response, Previous, Brake };
 
-/// The text of steps.csv's and replans.csv's `plan` columns: equilibrium, feasible, previous,
-/// brake; empty for None.
+/// The text of steps.csv's and replans.csv's `plan` columns: equilibrium, feasible, response,
+/// previous, brake; empty for None.
 const char* toString(PlanSource source);
 
 /// The ego's plan in road coordinates: knots every dt from t0, ZOH double integrator per axis.

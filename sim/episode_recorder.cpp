@@ -94,7 +94,7 @@ void EpisodeRecorder::replan(double t, const RecedingHorizonSolver::Attempt& att
   ++status_counts_[status];
   ++plan_counts_[plan];
   // A replan without a solver plan (the previous one kept, or braking) is a fallback; an
-  // equilibrium or an accepted feasible plan is not.
+  // equilibrium, an accepted feasible plan or an accepted response plan is not.
   const bool no_plan = plan == PlanSource::Previous || plan == PlanSource::Brake;
   no_plan_streak_ = no_plan ? no_plan_streak_ + 1 : 0;
   no_plan_longest_streak_ = std::max(no_plan_longest_streak_, no_plan_streak_);
@@ -272,6 +272,7 @@ nlohmann::json EpisodeRecorder::metricsJson(const ScenarioConfig& cfg) const {
   };
   metrics["plans_equilibrium"] = plans(PlanSource::Equilibrium);
   metrics["plans_feasible"] = plans(PlanSource::Feasible);
+  metrics["plans_response"] = plans(PlanSource::Response);
   metrics["plans_previous"] = plans(PlanSource::Previous);
   metrics["plans_brake"] = plans(PlanSource::Brake);
   // Replans without a solver plan (the fallbacks): their share, and the most in a row.

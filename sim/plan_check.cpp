@@ -159,6 +159,19 @@ EgoPlan solverPlan(const planner::SolveResult& res, const std::vector<Hypothesis
   return feasiblePlanIsClear(p, res, agents, s_origin, ego, all, pc) ? p : EgoPlan{};
 }
 
+EgoPlan responsePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
+                     double s_origin, double t, const VehicleInfo& ego,
+                     const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
+  const bool usable = res.status == planner::SolveStatus::Converged || res.verdict.primal_feasible;
+  if (!usable || res.xs.empty()) return {};
+  EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Response);
+  if (res.verdict.soft_violation > kSoftRowTolerance &&
+      committedSoftViolation(res, p, pc) >
+          res.verdict.soft_violation_start + pc.elastic_max_added_violation_m)
+    return {};
+  return feasiblePlanIsClear(p, res, agents, s_origin, ego, all, pc) ? p : EgoPlan{};
+}
+
 EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
                    double s_origin, EgoPlan previous, double t, const VehicleInfo& ego,
                    const std::vector<VehicleInfo>& all, const RoadFrame& frame,

@@ -6,7 +6,11 @@
 //    elastic game's least-violation plan, verdict.soft_violation), but the iterate it returned
 //    (its best, least violation then least KKT residual) satisfies every constraint as posed
 //    (verdict.primal_feasible) and feasiblePlanIsClear accepts it (PlanSource::Feasible);
-// 3. previous / brake: the fallback policy (sim/fallback_policy.hpp, fallbackPlan).
+// 3. response (planner.response_plans, the closed loop's, sim/closed_loop.cpp): the ego's best
+//    response to the cars' constant-velocity predictions, solved as the predict-then-plan scene
+//    (the ego owns every collision row; no replica can yield), checked as a feasible plan
+//    (responsePlan; PlanSource::Response);
+// 4. previous / brake: the fallback policy (sim/fallback_policy.hpp, fallbackPlan).
 // Pure functions of the solve result, the scene's agents, the cars and the road: no SUMO.
 #include <string>
 #include <vector>
@@ -95,6 +99,15 @@ bool feasiblePlanIsClear(const EgoPlan& plan, const planner::SolveResult& res,
 EgoPlan solverPlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
                    double s_origin, double t, const VehicleInfo& ego,
                    const std::vector<VehicleInfo>& all, const PlannerSection& pc);
+
+/// The plan of the ego's best response to the cars' constant-velocity predictions (`res`, a
+/// solve of the predict-then-plan scene whose agents are `agents`), or an empty plan: taken, as
+/// PlanSource::Response, when that solve converged or returned a feasible iterate, its soft rows
+/// break no more than a feasible elastic plan may (solverPlan's bound), and feasiblePlanIsClear
+/// accepts it (the predictions, the real cars, the rear-gap rule).
+EgoPlan responsePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
+                     double s_origin, double t, const VehicleInfo& ego,
+                     const std::vector<VehicleInfo>& all, const PlannerSection& pc);
 
 /// The order above: solverPlan, else fallbackPlan.
 EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,

@@ -128,6 +128,13 @@ class RecedingHorizonSolver {
   /// rejected: the hard game may have a plan again. True when the new result is an equilibrium
   /// or primal feasible. False, `a` unchanged, for any other attempt.
   bool retryHard(const planner::MultiHypothesisScene& scene, Attempt& a);
+  /// The next solve() starts cold (a caller that skipped replans: the kept result is stale).
+  /// The solvers and their workspaces stay.
+  void forgetWarmStart() {
+    last_.reset();
+    last_elastic_.reset();
+    last_by_retry_ = false;
+  }
 
  private:
   // The hard solves of a replan into `a` (a fresh attempt), warm-started from last_ under the

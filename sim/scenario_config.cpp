@@ -150,6 +150,7 @@ void describe(V& v, PlannerSection& c) {
   v("fallback_min_decel", c.fallback_min_decel, Range<double>{0.0, 20.0});
   v("take_feasible_plans", c.take_feasible_plans);
   v("check_equilibria", c.check_equilibria);
+  v("response_plans", c.response_plans);
   v("road_edge_margin", c.road_edge_margin, Range<double>{0.0, 5.0});
   v("lane_end_margin", c.lane_end_margin, Range<double>{0.0, 5.0});
   v("lane_end_funnel_s", c.lane_end_funnel_s, Above<double>{0.0, 100.0});

@@ -200,6 +200,12 @@ struct PlannerSection {
   /// ego into a car's space that the car's replica is to leave (lanedrop seed 4 at prior 0.99: a
   /// merge into a car 4.5 m ahead).
   bool check_equilibria = true;
+  /// A replan whose game gives no plan that the checks accept solves the ego's best response to
+  /// the cars' constant-velocity predictions (the predict-then-plan scene: the ego owns every
+  /// collision row, so no replica yields to it) and takes that plan when the check of a feasible
+  /// plan accepts it (PlanSource::Response), before the previous plan or braking; false: the
+  /// previous plan or braking. Only the game variants (not predict_then_plan, not sumo).
+  bool response_plans = true;
   double road_edge_margin = 0.2;  ///< m kept between the ego's side and the road edge
   /// An ending lane (lane drop, acceleration lane): the ego's centre must be this far past the
   /// line to the continuing lane when it reaches the lane's end, and the bound opens before the

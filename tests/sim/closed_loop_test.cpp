@@ -228,11 +228,14 @@ TEST(ClosedLoop, SlowLeaderIsPassedInTheFreeLane) {
 // lane, 35 m ahead of the ego at 28 m/s, and starts its lane change into the ego's lane at
 // t = 4 s. With a high lane-change prior the ego anticipates it: at t = 4 s it is already slower
 // and further from the cutter's lane (higher d) than with a low prior, and it moves on into the
-// left lane and passes without braking or a fallback. With the low prior the game expects no
-// cut-in: its equilibria keep the lane until the closed loop's check sees the cutter moving in
-// (planner.check_equilibria) and the ego brakes in the fallback. Neither collides. (Until
+// left lane and passes without braking or a fallback, on equilibria alone. With the low prior
+// the game expects no cut-in: its equilibria keep the lane until the closed loop's check sees
+// the cutter moving in (planner.check_equilibria); then the ego follows its best response to the
+// cutter's constant-velocity prediction (planner.response_plans), which moves it left later than
+// the high prior's ego (it is past d = 4 m about 2 s later). Neither collides. (Until
 // 2026-12-24 the test also compared the minimum gaps; with the low prior the ego then passed the
-// cutter too, and min_gap_m counts a car beside the ego as a negative gap.)
+// cutter too, and min_gap_m counts a car beside the ego as a negative gap. Before response
+// plans the low prior's ego braked in the fallback.)
 TEST(ClosedLoop, HighLaneChangePriorYieldsEarlierToACutIn) {
   const EpisodeRun low = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.01");
   const EpisodeRun high = runScenario("cut-in", "--set hypotheses.lane_change_prior=0.9");
@@ -257,12 +260,19 @@ TEST(ClosedLoop, HighLaneChangePriorYieldsEarlierToACutIn) {
     for (size_t i = 1; i < r.steps.size(); ++i) d = std::max(d, r.col(i, "d"));
     return d;
   };
+  auto first_left_of = [](const EpisodeRun& r, double d) {
+    for (size_t i = 1; i < r.steps.size(); ++i)
+      if (r.col(i, "d") > d) return r.col(i, "t");
+    return std::numeric_limits<double>::infinity();
+  };
   const double v0 = high.col(1, "v_s");
   EXPECT_GT(slowest(high), v0 - 1.0);
   EXPECT_GT(leftmost(high), 5.25);  // past the line to the left lane (centre 7 m)
   EXPECT_EQ(metric(high, "fallbacks"), 0);
-  EXPECT_LT(slowest(low), v0 - 1.0);
-  EXPECT_GT(metric(low, "fallbacks"), 0);
+  EXPECT_EQ(metric(high, "plans_response"), 0);
+  EXPECT_GT(metric(low, "plans_response"), 0);
+  EXPECT_EQ(metric(low, "fallbacks"), 0);
+  EXPECT_LT(first_left_of(high, 4.0) + 1.0, first_left_of(low, 4.0));
   EXPECT_EQ(metric(high, "collisions"), 0);
   EXPECT_EQ(metric(low, "collisions"), 0);
 }
@@ -293,12 +303,13 @@ TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
     EXPECT_GT(std::stod(c[0]), last_t);
     last_t = std::stod(c[0]);
     // An equilibrium is a converged solve's plan (a converged solve's plan can also be rejected
-    // by the check: planner.check_equilibria); previous and brake are the fallbacks.
+    // by the check: planner.check_equilibria); a response plan is the ego's best response to
+    // the cars' constant-velocity predictions; previous and brake are the fallbacks.
     if (c[2] == "equilibrium") {
       EXPECT_EQ(c[1], "Converged") << line;
     }
-    EXPECT_TRUE(c[2] == "equilibrium" || c[2] == "feasible" || c[2] == "previous" ||
-                c[2] == "brake")
+    EXPECT_TRUE(c[2] == "equilibrium" || c[2] == "feasible" || c[2] == "response" ||
+                c[2] == "previous" || c[2] == "brake")
         << line;
     ++plans[c[2]];
     if (c[2] == "previous" || c[2] == "brake") ++fallbacks;
@@ -321,7 +332,7 @@ TEST(ClosedLoop, ReplansCsvHasOneRowPerReplanConsistentWithTheSummary) {
   EXPECT_GT(with_replicas, rows / 2);  // the cutter is modelled until the ego leaves it behind
   EXPECT_EQ(rows, metric(r, "replans"));
   EXPECT_EQ(fallbacks, metric(r, "fallbacks"));
-  for (const char* p : {"equilibrium", "feasible", "previous", "brake"})
+  for (const char* p : {"equilibrium", "feasible", "response", "previous", "brake"})
     EXPECT_EQ(plans[p], metric(r, (std::string("plans_") + p).c_str())) << p;
   std::map<std::string, int> expected;
   for (const auto& [k, v] : r.summary["solver_status_counts"].items()) expected[k] = v.get<int>();
@@ -496,7 +507,7 @@ TEST(ClosedLoop, AFeasiblePlanOfASolveThatDidNotConvergeIsTakenAndCounted) {
   EXPECT_GE(plans["feasible"], 1) << "the case no longer has a feasible, non-converged plan";
   EXPECT_EQ(rows, metric(r, "replans"));
   int sum = 0;
-  for (const char* p : {"equilibrium", "feasible", "previous", "brake"}) {
+  for (const char* p : {"equilibrium", "feasible", "response", "previous", "brake"}) {
     EXPECT_EQ(plans[p], metric(r, (std::string("plans_") + p).c_str())) << p;
     sum += plans[p];
   }

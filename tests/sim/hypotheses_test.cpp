@@ -29,6 +29,31 @@ class PlannerSceneTest : public ::testing::Test {
   ScenarioConfig cfg;
 };
 
+// planner.response_plans: the ego's best response to the cars' constant-velocity predictions is
+// the predict-then-plan scene of the same cars. The ego wants the next lane, where a car 12 m
+// behind closes at 8 m/s; the response keeps the ego's box out of that car's path (straight-line
+// motion at 32 m/s, worked out here) at every knot, and is in the target lane by the end.
+TEST_F(PlannerSceneTest, TheResponseLetsAFastCarInTheTargetLanePassBeforeMovingIn) {
+  const VehicleInfo ego = egoAt(d0, cfg);
+  const SceneCar fast = carAt("fast", ego, -12.0, d1, 32.0, 4.5, 1.8);
+  cfg.planner.variant = Variant::kPredictThenPlan;
+  const PlannerScene ps = buildPlannerScene(ego, {fast}, frame, cfg, ego.road.s, d1);
+  RecedingHorizonSolver solver(replanProtocol(cfg.planner));
+  const planner::SolveResult r = solver.solve(ps.scene, ps.key).result;
+  ASSERT_TRUE(r.status == planner::SolveStatus::Converged || r.verdict.primal_feasible)
+      << r.message;
+  bool beside = false;  // the car passes within the horizon
+  for (size_t k = 0; k < r.xs.size(); ++k) {
+    const double t = cfg.planner.knot_dt * static_cast<double>(k);
+    const double ds = r.xs[k](1) - (-12.0 + 32.0 * t);  // p_long from the ego's start
+    const double dd = std::abs(r.xs[k](0) - d1);
+    beside = beside || std::abs(ds) < 4.5;
+    EXPECT_FALSE(std::abs(ds) < 4.5 && dd < 1.8) << "knot " << k << ": ds " << ds << " dd " << dd;
+  }
+  EXPECT_TRUE(beside);
+  EXPECT_GT(r.xs.back()(0), 0.5 * (d0 + d1));  // past the line by the end
+}
+
 // Like onramp seed 23 (2026-12-18): the ego in the right lane wants the middle lane, where a
 // 12 m x 2.5 m truck drives beside it (its centre 3.65 m ahead, bumper gap -4.6 m). The truck
 // was taken as the ego's leader there and got a following constraint instead of circles: the

@@ -213,6 +213,35 @@ TEST_F(ChoosePlanTest, AnElasticPlanIsFollowedOnlyWhileItAddsLittleToTheViolatio
   EXPECT_EQ(choose(r, previous()).source, PlanSource::Previous);
 }
 
+// A response plan (the ego's best response to the cars' constant-velocity predictions) is taken
+// as such when its solve converged or returned a feasible iterate and the check of a feasible
+// plan accepts it: the predictions' paths, the real cars, the rear-gap rule.
+TEST_F(ChoosePlanTest, AResponsePlanIsTakenWhenTheCheckOfAFeasiblePlanAcceptsIt) {
+  planner::SolveResult r = twoAgents(20.0, 0.0);  // clear of car "a" keeping its lane
+  r.status = planner::SolveStatus::Converged;
+  EgoPlan p = responsePlan(r, kAgents, kOrigin, t, ego, all, pc);
+  EXPECT_EQ(p.source, PlanSource::Response);
+  EXPECT_EQ(p.t0, t);
+  EXPECT_DOUBLE_EQ(p.x[10][1], kOrigin + 40.0);
+  r.status = planner::SolveStatus::MaxIterations;  // a feasible iterate will do
+  EXPECT_EQ(responsePlan(r, kAgents, kOrigin, t, ego, all, pc).source, PlanSource::Response);
+  r.verdict.primal_feasible = false;  // neither: none
+  EXPECT_TRUE(responsePlan(r, kAgents, kOrigin, t, ego, all, pc).empty());
+  // Converged, but into car "b" standing 30 m ahead (reached at 1.3 s of the committed 2 s).
+  r.status = planner::SolveStatus::Converged;
+  std::vector<VehicleInfo> with_b = all;
+  with_b.push_back(vehicle("b", kOrigin + 30.0, 0.0, 0.0));
+  EXPECT_TRUE(responsePlan(r, kAgents, kOrigin, t, ego, with_b, pc).empty());
+  // Converged, but across the path the solve predicted for car "a" (moving right at 2 m/s).
+  planner::SolveResult cut_in = twoAgents(20.0, 2.0);
+  cut_in.status = planner::SolveStatus::Converged;
+  EXPECT_TRUE(responsePlan(cut_in, kAgents, kOrigin, t, ego, all, pc).empty());
+  // An elastic response that breaks its soft rows by 0.5 m none of which its start forces.
+  r.verdict.soft_violation = 0.5;
+  r.verdict.soft_violation_start = 0.0;
+  EXPECT_TRUE(responsePlan(r, kAgents, kOrigin, t, ego, all, pc).empty());
+}
+
 TEST_F(ChoosePlanTest, AFeasiblePlanIntoARealCarTheSceneDoesNotModelIsRejected) {
   // Car "b" stands 30 m ahead in the ego's lane, not in the game: the plan at 20 m/s reaches it
   // at 1.3 s (bumpers 4.5 m apart), within the committed 2 s; so does the previous plan.
