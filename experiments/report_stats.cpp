@@ -315,6 +315,7 @@ void addPlanStats(const std::vector<const RunRecord*>& fin, GroupStats& g) {
                                    : r->metric("fallbacks").value_or(0);
   }
   g.no_plan_share = g.replans > 0 ? g.no_plan / g.replans : kNaN;
+  g.plans_response = total(fin, "plans_response");
   g.no_plan_longest_streak = largest(fin, "no_plan_longest_streak");
   g.collisions_rear_ended = total(fin, "collisions_rear_ended");
   g.collisions_cut_in = total(fin, "collisions_cut_in");
@@ -501,24 +502,27 @@ std::string fmtCount(double x) {
 void planTable(const Report& rep, const std::string& by, std::ostringstream& md) {
   md << "\n## Plans, collisions by class, replan latency\n\n";
   md << "| " << by
-     << " | variant | replans | no plan % | previous | brake | longest no-plan streak | "
+     << " | variant | replans | no plan % | previous | brake | response | longest no-plan "
+        "streak | "
         "collisions rear-ended | collisions cut in | collisions ego at fault | "
         "replan p95 (ms, median of runs) | "
         "replan p95 (ms, worst run) | replan max (ms) | 8 players p95 (ms, worst run) | "
         "8 players max (ms) |\n";
-  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
   for (const auto& g : rep.groups) {
     md << "| " << g.param_value << " | " << g.variant << " | " << fmtCount(g.replans) << " | "
        << fmtFixed(100.0 * g.no_plan_share, 2) << " | " << fmtCount(g.plans_previous) << " | "
-       << fmtCount(g.plans_brake) << " | " << fmtCount(g.no_plan_longest_streak) << " | "
-       << fmtCount(g.collisions_rear_ended) << " | " << fmtCount(g.collisions_cut_in) << " | "
-       << fmtCount(g.collisions_ego_at_fault) << " | " << fmt(g.latency_p95_ms) << " | "
-       << fmt(g.latency_p95_worst_ms) << " | " << fmt(g.latency_max_ms) << " | "
-       << fmt(g.latency_8_players_p95_worst_ms) << " | " << fmt(g.latency_8_players_max_ms)
-       << " |\n";
+       << fmtCount(g.plans_brake) << " | " << fmtCount(g.plans_response) << " | "
+       << fmtCount(g.no_plan_longest_streak) << " | " << fmtCount(g.collisions_rear_ended) << " | "
+       << fmtCount(g.collisions_cut_in) << " | " << fmtCount(g.collisions_ego_at_fault) << " | "
+       << fmt(g.latency_p95_ms) << " | " << fmt(g.latency_p95_worst_ms) << " | "
+       << fmt(g.latency_max_ms) << " | " << fmt(g.latency_8_players_p95_worst_ms) << " | "
+       << fmt(g.latency_8_players_max_ms) << " |\n";
   }
   md << "\nNo plan: replans without a solver plan (the previous plan kept, or braking), pooled "
-        "over the runs' replans. Collisions by class: the cars collided with, `rear_ended` (hit "
+        "over the runs' replans. Response: replans that followed the ego's best response to the "
+        "cars' constant-velocity predictions (a solver plan, not the game's). Collisions by class: "
+        "the cars collided with, `rear_ended` (hit "
         "from behind in the ego's lane), `cut_in` (a car that moved sideways into the ego, which "
         "did not move into it) or `ego_at_fault` (everything else). 8 players: the "
         "replans with the ego and 7 replicas; n/a if none had 8.\n";
@@ -643,7 +647,7 @@ std::string reportCsv(const Report& rep) {
         << "_ci_lo," << n << "_ci_hi";
   }
   out << ",fallback_rate,replan_latency_p50_ms,replan_latency_p95_ms,replans,plans_previous,"
-         "plans_brake,no_plan_share,no_plan_longest_streak,collisions_rear_ended,"
+         "plans_brake,plans_response,no_plan_share,no_plan_longest_streak,collisions_rear_ended,"
          "collisions_cut_in,collisions_ego_at_fault,replan_latency_p95_worst_ms,replan_latency_max_"
          "ms,"
          "replan_latency_8_players_p95_worst_ms,replan_latency_8_players_max_ms,"
@@ -667,6 +671,7 @@ std::string reportCsv(const Report& rep) {
     for (double x : {g.replans,
                      g.plans_previous,
                      g.plans_brake,
+                     g.plans_response,
                      g.no_plan_share,
                      g.no_plan_longest_streak,
                      g.collisions_rear_ended,

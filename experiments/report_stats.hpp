@@ -82,6 +82,8 @@ struct GroupStats {
   // Where the plans came from, pooled over the finished runs: replans, and those without a solver
   // plan (plans_previous + plans_brake; the older `fallbacks` where a run has no plans_*).
   double replans = 0, plans_previous = 0, plans_brake = 0, no_plan = 0;
+  /// Plans of the ego's best response (planner.response_plans), summed; NaN if no run has them.
+  double plans_response = 0;
   double no_plan_share = 0;           ///< no_plan / replans (NaN without replans)
   double no_plan_longest_streak = 0;  ///< the most replans in a row without one, over the runs
   /// Cars collided with by class (sim/collision.hpp), summed; NaN if no run has the class counts.

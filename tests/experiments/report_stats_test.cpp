@@ -206,6 +206,7 @@ TEST(ReportStats, GroupsByNetworkAndPriorWithPlanSourcesAndCollisionClasses) {
                       {{"replans", 300},
                        {"plans_previous", 0},
                        {"plans_brake", 6},
+                       {"plans_response", 4},
                        {"fallbacks", 6},
                        {"no_plan_longest_streak", 5},
                        {"collisions", 1},
@@ -245,6 +246,7 @@ TEST(ReportStats, GroupsByNetworkAndPriorWithPlanSourcesAndCollisionClasses) {
   EXPECT_DOUBLE_EQ(hw.plans_previous, 2);
   EXPECT_DOUBLE_EQ(hw.plans_brake, 7);
   EXPECT_DOUBLE_EQ(hw.no_plan, 9);
+  EXPECT_DOUBLE_EQ(hw.plans_response, 4);  // one run has them: its count
   EXPECT_DOUBLE_EQ(hw.no_plan_share, 9.0 / 600);
   EXPECT_DOUBLE_EQ(hw.no_plan_longest_streak, 5);
   EXPECT_DOUBLE_EQ(hw.collisions_rear_ended, 1);
@@ -258,6 +260,7 @@ TEST(ReportStats, GroupsByNetworkAndPriorWithPlanSourcesAndCollisionClasses) {
   EXPECT_DOUBLE_EQ(old.no_plan_share, 4.0 / 200);
   EXPECT_TRUE(std::isnan(old.collisions_rear_ended));
   EXPECT_TRUE(std::isnan(old.no_plan_longest_streak));
+  EXPECT_TRUE(std::isnan(old.plans_response));
   EXPECT_TRUE(std::isnan(old.latency_8_players_max_ms));
   EXPECT_DOUBLE_EQ(rep.groups[2].collisions_ego_at_fault, 2);
   EXPECT_DOUBLE_EQ(rep.groups[2].collisions_cut_in, 1);
@@ -267,19 +270,19 @@ TEST(ReportStats, GroupsByNetworkAndPriorWithPlanSourcesAndCollisionClasses) {
             std::string::npos)
       << md;
   EXPECT_NE(
-      md.find("| highway / 0.5 | game | 600 | 1.50 | 2 | 7 | 5 | 1 | n/a | 0 | 15 | 18 | 90 | "
+      md.find("| highway / 0.5 | game | 600 | 1.50 | 2 | 7 | 4 | 5 | 1 | n/a | 0 | 15 | 18 | 90 | "
               "25 | 80 |"),
       std::string::npos)
       << md;
   EXPECT_NE(
-      md.find("| curved / 0.5 | game | 200 | 2.00 | 0 | 0 | n/a | n/a | n/a | n/a | 30 | 30 | "
-              "70 | n/a | n/a |"),
+      md.find("| curved / 0.5 | game | 200 | 2.00 | 0 | 0 | n/a | n/a | n/a | n/a | n/a | 30 | "
+              "30 | 70 | n/a | n/a |"),
       std::string::npos)
       << md;
   const std::string csv = reportCsv(rep);
   EXPECT_NE(csv.find(",no_plan_share,no_plan_longest_streak,collisions_rear_ended,"),
             std::string::npos);
-  EXPECT_NE(csv.find(",600,2,7,0.015,5,1,,0,18,90,25,80,"), std::string::npos) << csv;
+  EXPECT_NE(csv.find(",600,2,7,4,0.015,5,1,,0,18,90,25,80,"), std::string::npos) << csv;
   // Each key of a list must exist.
   by.by = "scenario,nope";
   try {
