@@ -353,18 +353,29 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
     chosen = solverPlan(attempt.result, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
   // Else the ego's best response to the cars' constant-velocity predictions
   // (planner.response_plans), checked as a feasible plan.
+  // (A plan the check rejected says why in the message.)
+  auto add = [&](const std::string& m) {
+    attempt.result.message += (attempt.result.message.empty() ? "" : "; ") + m;
+  };
+  if (chosen.empty()) {
+    const std::string why =
+        planRejection(attempt.result, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
+    if (!why.empty()) add("plan not taken: " + why);
+  }
   std::optional<ResponseSolve> response;
   if (chosen.empty() && cfg_.planner.response_plans && cfg_.planner.variant != Variant::kSumo &&
       cfg_.planner.variant != Variant::kPredictThenPlan) {
     response = solveResponse(cars, all, t);
     chosen = std::move(response->plan);
-    attempt.result.stats.outer_iterations += response->result.stats.outer_iterations;
-    attempt.result.stats.lq_solves += response->result.stats.lq_solves;
-    attempt.result.message +=
-        std::string(attempt.result.message.empty() ? "" : "; ") +
-        "response to constant-velocity predictions" + (chosen.empty() ? " not taken: " : ": ") +
-        planner::to_string(response->result.status) +
-        (response->result.message.empty() ? "" : " (" + response->result.message + ")");
+    const planner::SolveResult& rr = response->result;
+    attempt.result.stats.outer_iterations += rr.stats.outer_iterations;
+    attempt.result.stats.lq_solves += rr.stats.lq_solves;
+    std::string why;
+    if (chosen.empty())
+      why = planRejection(rr, response->scene.agents, s_origin_, t, ego_, all, cfg_.planner);
+    add(std::string("response to constant-velocity predictions") +
+        (chosen.empty() ? " not taken: " : ": ") + planner::to_string(rr.status) +
+        (rr.message.empty() ? "" : " (" + rr.message + ")") + (why.empty() ? "" : ", " + why));
   } else if (response_rhs_) {
     response_rhs_->forgetWarmStart();  // warm starts only a response at the next replan
   }

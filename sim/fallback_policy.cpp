@@ -152,8 +152,18 @@ std::vector<BrakingCandidate> brakingCandidates(const VehicleInfo& ego,
   return out;
 }
 
-bool planCutsInFront(const EgoPlan& plan, double t_now, double window, const VehicleInfo& ego,
-                     const std::vector<VehicleInfo>& cars, const PlannerSection& pc) {
+namespace {
+std::string atTau(double tau) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, " at +%.1f s", tau);
+  return buf;
+}
+}  // namespace
+
+std::optional<PlanConflict> cutInConflict(const EgoPlan& plan, double t_now, double window,
+                                          const VehicleInfo& ego,
+                                          const std::vector<VehicleInfo>& cars,
+                                          const PlannerSection& pc) {
   auto side_by_side = [&](const VehicleInfo& c, double d_ego) {
     return std::abs(c.road.d - d_ego) < 0.5 * (c.width + ego.width);
   };
@@ -167,10 +177,20 @@ bool planCutsInFront(const EgoPlan& plan, double t_now, double window, const Veh
       const double s_c = c.road.s + c.road.vs * tau;
       if (s_c >= xe[1] || !side_by_side(c, xe[0]) || follows_now(c)) continue;
       const double gap = xe[1] - s_c - 0.5 * (ego.length + c.length);
-      if (gap < laneChangeRearGap(c.road.vs, xe[3], pc)) return true;
+      const double need = laneChangeRearGap(c.road.vs, xe[3], pc);
+      if (gap < need) {
+        char buf[96];
+        std::snprintf(buf, sizeof buf, " (gap %.1f m, it needs %.1f m)", gap, need);
+        return PlanConflict{c.id, tau, "cuts in front of car " + c.id + atTau(tau) + buf};
+      }
     }
   }
-  return false;
+  return std::nullopt;
+}
+
+bool planCutsInFront(const EgoPlan& plan, double t_now, double window, const VehicleInfo& ego,
+                     const std::vector<VehicleInfo>& cars, const PlannerSection& pc) {
+  return cutInConflict(plan, t_now, window, ego, cars, pc).has_value();
 }
 
 std::vector<VehicleInfo> carsNear(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
@@ -190,17 +210,27 @@ double carAlong(const VehicleInfo& c, double tau) {
   return c.road.s + v * t + 0.5 * a * t * t;
 }
 
-bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const VehicleInfo& ego,
-                 const std::vector<VehicleInfo>& cars, double margin) {
+std::optional<PlanConflict> overlapConflict(const EgoPlan& plan, double t_now, double horizon,
+                                            const VehicleInfo& ego,
+                                            const std::vector<VehicleInfo>& cars, double margin) {
   for (double tau = 0; tau <= horizon + 1e-9; tau += plan.dt) {
     const auto xe = plan.at(t_now + tau);
     OrientedBox be{{xe[1], xe[0], 0.0}, ego.length + 2 * margin, ego.width + 2 * margin};
     for (const auto& c : cars) {
       OrientedBox bc{{carAlong(c, tau), c.road.d + c.road.vd * tau, 0.0}, c.length, c.width};
-      if (overlaps(be, bc)) return false;
+      if (overlaps(be, bc)) {
+        char buf[48];
+        std::snprintf(buf, sizeof buf, "within %.1f m of car ", margin);
+        return PlanConflict{c.id, tau, buf + c.id + atTau(tau)};
+      }
     }
   }
-  return true;
+  return std::nullopt;
+}
+
+bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const VehicleInfo& ego,
+                 const std::vector<VehicleInfo>& cars, double margin) {
+  return !overlapConflict(plan, t_now, horizon, ego, cars, margin).has_value();
 }
 
 namespace {

@@ -7,6 +7,8 @@
 // lane change or back, or in lane (checkedBrakingPlan). Pure functions of the plan, the ego, the
 // cars and the road: no SUMO.
 #include <array>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include "sim/ego_plan.hpp"
@@ -101,6 +103,19 @@ EgoPlan checkedBrakingPlan(double t, const VehicleInfo& ego, const std::vector<V
 bool planCutsInFront(const EgoPlan& plan, double t_now, double window, const VehicleInfo& ego,
                      const std::vector<VehicleInfo>& cars, const PlannerSection& pc);
 
+/// The first thing a check found wrong with a plan: what (`text`, for replans.csv's message,
+/// e.g. "within 0.2 m of car a at +1.2 s"), with which car, and when (s after the plan's start).
+struct PlanConflict {
+  std::string car;
+  double tau = 0;
+  std::string text;
+};
+/// planCutsInFront's first cut-in, if any.
+std::optional<PlanConflict> cutInConflict(const EgoPlan& plan, double t_now, double window,
+                                          const VehicleInfo& ego,
+                                          const std::vector<VehicleInfo>& cars,
+                                          const PlannerSection& pc);
+
 /// The cars of `all` (not the ego, by id) within `range` metres of the ego along the road: those
 /// a kept or feasible plan is checked against. Not only the scene's K: a car closing in from
 /// behind the scene's range once met a kept plan's lane change (lanedrop seed 4).
@@ -114,6 +129,10 @@ std::vector<VehicleInfo> carsNear(const VehicleInfo& ego, const std::vector<Vehi
 /// equilibrium follow it 0.6 m behind into a collision (lanedrop seed 4 at prior 0.99).
 bool planIsClear(const EgoPlan& plan, double t_now, double horizon, const VehicleInfo& ego,
                  const std::vector<VehicleInfo>& cars, double margin);
+/// planIsClear's first overlap, if any.
+std::optional<PlanConflict> overlapConflict(const EgoPlan& plan, double t_now, double horizon,
+                                            const VehicleInfo& ego,
+                                            const std::vector<VehicleInfo>& cars, double margin);
 
 /// A car's distance along the road after `tau` seconds: at its speed, or braking at its present
 /// deceleration until it stops (never backwards). Its lateral motion is kept as it is.

@@ -3,7 +3,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
+#include <string>
 
 #include "sim/collision.hpp"
 #include "sim/fallback_policy.hpp"
@@ -65,52 +67,76 @@ std::vector<AgentBody> agentBodies(const std::vector<HypothesisInfo>& agents,
   return bodies;
 }
 
-bool clearOfReplicas(const EgoPlan& plan, double window, const std::vector<planner::Vector>& xs,
-                     double s_origin, const std::vector<AgentBody>& bodies, double ego_length,
-                     double ego_width) {
+namespace {
+// clearOfReplicas, saying where it fails: "not finite" / "too short" conflicts have no car.
+std::optional<PlanConflict> replicaConflict(const EgoPlan& plan, double window,
+                                            const std::vector<planner::Vector>& xs, double s_origin,
+                                            const std::vector<AgentBody>& bodies, double ego_length,
+                                            double ego_width,
+                                            const std::vector<HypothesisInfo>* agents) {
   if (plan.empty() || !std::isfinite(window) || !std::isfinite(s_origin) ||
       !std::isfinite(ego_length) || !std::isfinite(ego_width) || !allFinite(xs))
-    return false;
+    return PlanConflict{"", 0.0, "a value of the plan or of the solve is not finite"};
   for (const auto& b : bodies)
-    if (!std::isfinite(b.length) || !std::isfinite(b.width)) return false;
+    if (!std::isfinite(b.length) || !std::isfinite(b.width))
+      return PlanConflict{"", 0.0, "an agent's car is not among the cars"};
   const auto last = static_cast<size_t>(std::ceil(std::max(0.0, window) / plan.dt - 1e-9));
   const auto state_size = static_cast<planner::Index>(4 * (bodies.size() + 1));
-  if (last >= xs.size()) return false;
+  if (last >= xs.size()) return PlanConflict{"", 0.0, "the solve is shorter than the window"};
   for (size_t k = 0; k <= last; ++k) {
-    if (xs[k].size() < state_size) return false;
+    if (xs[k].size() < state_size)
+      return PlanConflict{"", 0.0, "the solve has fewer agents than the scene"};
     const auto xe = plan.at(plan.t0 + plan.dt * static_cast<double>(k));
     const OrientedBox be{{xe[1], xe[0], 0.0}, ego_length, ego_width};
     for (size_t i = 0; i < bodies.size(); ++i) {
       const auto b = static_cast<planner::Index>(4 * (i + 1));
       const OrientedBox bi{
           {xs[k](b + 1) + s_origin, xs[k](b), 0.0}, bodies[i].length, bodies[i].width};
-      if (overlaps(be, bi)) return false;
+      if (overlaps(be, bi)) {
+        const std::string car = agents && i < agents->size() ? (*agents)[i].car : "";
+        char at[32];
+        std::snprintf(at, sizeof at, " at +%.1f s", plan.dt * static_cast<double>(k));
+        return PlanConflict{car, plan.dt * static_cast<double>(k),
+                            "crosses the predicted path of " +
+                                (car.empty() ? "agent " + std::to_string(i + 1) : "car " + car) +
+                                at};
+      }
     }
   }
-  return true;
+  return std::nullopt;
+}
+}  // namespace
+
+bool clearOfReplicas(const EgoPlan& plan, double window, const std::vector<planner::Vector>& xs,
+                     double s_origin, const std::vector<AgentBody>& bodies, double ego_length,
+                     double ego_width) {
+  return !replicaConflict(plan, window, xs, s_origin, bodies, ego_length, ego_width, nullptr);
 }
 
 namespace {
 // Over the committed window of `plan`: clear of every car within 300 m (planIsClear, 0.2 m
 // margin) and, with `rear_gap`, not cutting in front of one (planCutsInFront).
-bool committedCheck(const EgoPlan& plan, const VehicleInfo& ego,
-                    const std::vector<VehicleInfo>& all, const PlannerSection& pc, bool rear_gap) {
-  if (plan.empty() || !allFinite(plan.x) || !allFinite(plan.u)) return false;
+std::optional<PlanConflict> committedCheck(const EgoPlan& plan, const VehicleInfo& ego,
+                                           const std::vector<VehicleInfo>& all,
+                                           const PlannerSection& pc, bool rear_gap) {
+  if (plan.empty() || !allFinite(plan.x) || !allFinite(plan.u))
+    return PlanConflict{"", 0.0, "the plan is empty or not finite"};
   const double window = committedWindow(plan, pc.replan_period_s, -pc.a_long_min);
   const std::vector<VehicleInfo> near = carsNear(ego, all);
-  return planIsClear(plan, plan.t0, window, ego, near, 0.2) &&
-         !(rear_gap && planCutsInFront(plan, plan.t0, window, ego, near, pc));
+  if (auto c = overlapConflict(plan, plan.t0, window, ego, near, 0.2)) return c;
+  if (rear_gap) return cutInConflict(plan, plan.t0, window, ego, near, pc);
+  return std::nullopt;
 }
 }  // namespace
 
 bool committedPartIsClearOfCars(const EgoPlan& plan, const VehicleInfo& ego,
                                 const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
-  return committedCheck(plan, ego, all, pc, false);
+  return !committedCheck(plan, ego, all, pc, false);
 }
 
 bool committedPartIsClear(const EgoPlan& plan, const VehicleInfo& ego,
                           const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
-  return committedCheck(plan, ego, all, pc, pc.kept_plan_rear_gap);
+  return !committedCheck(plan, ego, all, pc, pc.kept_plan_rear_gap);
 }
 
 double committedSoftViolation(const planner::SolveResult& res, const EgoPlan& plan,
@@ -125,17 +151,53 @@ double committedSoftViolation(const planner::SolveResult& res, const EgoPlan& pl
   return *std::max_element(by_knot.begin(), by_knot.begin() + static_cast<long>(last) + 1);
 }
 
+namespace {
+std::optional<PlanConflict> feasibleConflict(const EgoPlan& plan, const planner::SolveResult& res,
+                                             const std::vector<HypothesisInfo>& agents,
+                                             double s_origin, const VehicleInfo& ego,
+                                             const std::vector<VehicleInfo>& all,
+                                             const PlannerSection& pc) {
+  if (plan.empty() || !allFinite(plan.x) || !allFinite(plan.u) || !allFinite(res.xs) ||
+      !allFinite(res.us))
+    return PlanConflict{"", 0.0, "the plan is empty or not finite"};
+  const double window = committedWindow(plan, pc.replan_period_s, -pc.a_long_min);
+  if (auto c = replicaConflict(plan, window, res.xs, s_origin, agentBodies(agents, all), ego.length,
+                               ego.width, &agents))
+    return c;
+  return committedCheck(plan, ego, all, pc, pc.kept_plan_rear_gap);
+}
+}  // namespace
+
 bool feasiblePlanIsClear(const EgoPlan& plan, const planner::SolveResult& res,
                          const std::vector<HypothesisInfo>& agents, double s_origin,
                          const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                          const PlannerSection& pc) {
-  if (plan.empty() || !allFinite(plan.x) || !allFinite(plan.u) || !allFinite(res.xs) ||
-      !allFinite(res.us))
-    return false;
-  const double window = committedWindow(plan, pc.replan_period_s, -pc.a_long_min);
-  return clearOfReplicas(plan, window, res.xs, s_origin, agentBodies(agents, all), ego.length,
-                         ego.width) &&
-         committedPartIsClear(plan, ego, all, pc);
+  return !feasibleConflict(plan, res, agents, s_origin, ego, all, pc);
+}
+
+std::string planRejection(const planner::SolveResult& res,
+                          const std::vector<HypothesisInfo>& agents, double s_origin, double t,
+                          const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                          const PlannerSection& pc) {
+  const bool soft_rows_hold = res.verdict.soft_violation <= kSoftRowTolerance;
+  const bool converged = res.status == planner::SolveStatus::Converged;
+  if (!converged && !res.verdict.primal_feasible) return "";
+  if (res.xs.empty()) return "the solve returned no trajectory";
+  EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Feasible);
+  if (converged && soft_rows_hold) {
+    const auto c = committedCheck(p, ego, all, pc, false);
+    return c ? c->text : "";
+  }
+  if (!soft_rows_hold) {
+    const double added = committedSoftViolation(res, p, pc) - res.verdict.soft_violation_start;
+    if (added > pc.elastic_max_added_violation_m) {
+      char buf[96];
+      std::snprintf(buf, sizeof buf, "adds %.2f m to the violation its start forces", added);
+      return buf;
+    }
+  }
+  const auto c = feasibleConflict(p, res, agents, s_origin, ego, all, pc);
+  return c ? c->text : "";
 }
 
 EgoPlan solverPlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
