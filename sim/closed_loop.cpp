@@ -122,7 +122,7 @@ class Episode {
   struct ResponseSolve {
     PlannerScene scene;
     planner::SolveResult result;
-    EgoPlan plan;  ///< empty unless responsePlan accepted it
+    PlanJudgement judged;  ///< its plan, empty unless the check accepted it, or why not
   };
   ResponseSolve solveResponse(const std::vector<SceneCar>& cars,
                               const std::vector<VehicleInfo>& all, double t);
@@ -346,33 +346,31 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   // comes back as NumericalFailure, without a plan.
   // A plan of the warm-started elastic game that the check rejects gets the hard solves, and a
   // feasible plan the check rejects the elastic retry (sim/receding_solver.hpp).
-  EgoPlan chosen = solverPlan(res, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
-  if (chosen.empty() && rhs_->retryHard(ps.scene, attempt))
-    chosen = solverPlan(attempt.result, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
-  if (chosen.empty() && rhs_->retryElastic(ps.scene, attempt))
-    chosen = solverPlan(attempt.result, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
-  // Else the ego's best response to the cars' constant-velocity predictions
-  // (planner.response_plans), checked as a feasible plan.
-  // (A plan the check rejected says why in the message.)
+  // (A plan the check rejects says why in the message: the last one judged.)
+  std::string rejection;
+  auto judged = [&](const planner::SolveResult& r) {
+    PlanJudgement j = judgeSolverPlan(r, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
+    rejection = std::move(j.rejection);
+    return std::move(j.plan);
+  };
+  EgoPlan chosen = judged(res);
+  if (chosen.empty() && rhs_->retryHard(ps.scene, attempt)) chosen = judged(attempt.result);
+  if (chosen.empty() && rhs_->retryElastic(ps.scene, attempt)) chosen = judged(attempt.result);
   auto add = [&](const std::string& m) {
     attempt.result.message += (attempt.result.message.empty() ? "" : "; ") + m;
   };
-  if (chosen.empty()) {
-    const std::string why =
-        planRejection(attempt.result, ps.agents, s_origin_, t, ego_, all, cfg_.planner);
-    if (!why.empty()) add("plan not taken: " + why);
-  }
+  if (chosen.empty() && !rejection.empty()) add("plan not taken: " + rejection);
+  // Else the ego's best response to the cars' constant-velocity predictions
+  // (planner.response_plans), checked as a feasible plan.
   std::optional<ResponseSolve> response;
   if (chosen.empty() && cfg_.planner.response_plans && cfg_.planner.variant != Variant::kSumo &&
       cfg_.planner.variant != Variant::kPredictThenPlan) {
     response = solveResponse(cars, all, t);
-    chosen = std::move(response->plan);
+    chosen = std::move(response->judged.plan);
     const planner::SolveResult& rr = response->result;
     attempt.result.stats.outer_iterations += rr.stats.outer_iterations;
     attempt.result.stats.lq_solves += rr.stats.lq_solves;
-    std::string why;
-    if (chosen.empty())
-      why = planRejection(rr, response->scene.agents, s_origin_, t, ego_, all, cfg_.planner);
+    const std::string& why = response->judged.rejection;
     add(std::string("response to constant-velocity predictions") +
         (chosen.empty() ? " not taken: " : ": ") + planner::to_string(rr.status) +
         (rr.message.empty() ? "" : " (" + rr.message + ")") + (why.empty() ? "" : ", " + why));
@@ -407,8 +405,8 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
 }
 
 // The predict-then-plan scene of the same cars (each a constant-velocity agent the ego keeps
-// clear of, or follows) solved by its own receding-horizon solver, warm from its last response;
-// the plan if responsePlan accepts it.
+// clear of, or follows) solved by its own receding-horizon solver, warm from its last response,
+// and judged (judgeResponsePlan).
 Episode::ResponseSolve Episode::solveResponse(const std::vector<SceneCar>& cars,
                                               const std::vector<VehicleInfo>& all, double t) {
   ScenarioConfig c = cfg_;
@@ -419,7 +417,7 @@ Episode::ResponseSolve Episode::solveResponse(const std::vector<SceneCar>& cars,
   RecedingHorizonSolver::Attempt a = response_rhs_->solve(r.scene.scene, r.scene.key);
   r.result = std::move(a.result);
   if (!a.threw)
-    r.plan = responsePlan(r.result, r.scene.agents, s_origin_, t, ego_, all, cfg_.planner);
+    r.judged = judgeResponsePlan(r.result, r.scene.agents, s_origin_, t, ego_, all, cfg_.planner);
   return r;
 }
 

@@ -175,63 +175,70 @@ bool feasiblePlanIsClear(const EgoPlan& plan, const planner::SolveResult& res,
   return !feasibleConflict(plan, res, agents, s_origin, ego, all, pc);
 }
 
-std::string planRejection(const planner::SolveResult& res,
-                          const std::vector<HypothesisInfo>& agents, double s_origin, double t,
-                          const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
-                          const PlannerSection& pc) {
+namespace {
+// The one judgement behind solverPlan and responsePlan (see the header), with the reason of a
+// rejection.
+PlanJudgement judge(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
+                    double s_origin, double t, const VehicleInfo& ego,
+                    const std::vector<VehicleInfo>& all, const PlannerSection& pc, bool response) {
+  // An equilibrium of an elastic game that breaks a soft row is not one of the hard game: it
+  // is a least-violation plan, taken only if the check accepts it (planner.elastic_weight).
   const bool soft_rows_hold = res.verdict.soft_violation <= kSoftRowTolerance;
   const bool converged = res.status == planner::SolveStatus::Converged;
-  if (!converged && !res.verdict.primal_feasible) return "";
-  if (res.xs.empty()) return "the solve returned no trajectory";
-  EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Feasible);
-  if (converged && soft_rows_hold) {
-    const auto c = committedCheck(p, ego, all, pc, false);
-    return c ? c->text : "";
-  }
-  if (!soft_rows_hold) {
-    const double added = committedSoftViolation(res, p, pc) - res.verdict.soft_violation_start;
+  const bool equilibrium = !response && converged && soft_rows_hold;
+  const bool feasible = response ? converged || res.verdict.primal_feasible
+                                 : pc.take_feasible_plans && res.verdict.primal_feasible;
+  if (!equilibrium && !feasible) return {};  // nothing to check
+  if (res.xs.empty()) return {{}, "the solve returned no trajectory"};
+  EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin,
+                                equilibrium ? PlanSource::Equilibrium
+                                : response  ? PlanSource::Response
+                                            : PlanSource::Feasible);
+  std::optional<PlanConflict> c;
+  if (equilibrium) {  // checked against the real cars (planner.check_equilibria)
+    if (pc.check_equilibria) c = committedCheck(p, ego, all, pc, false);
+  } else {
+    // Nor one that, over the part of it the ego is committed to, breaks them by more than its
+    // start forces, plus a bound (planner.elastic_max_added_violation_m).
+    const double added =
+        soft_rows_hold ? 0.0
+                       : committedSoftViolation(res, p, pc) - res.verdict.soft_violation_start;
     if (added > pc.elastic_max_added_violation_m) {
       char buf[96];
       std::snprintf(buf, sizeof buf, "adds %.2f m to the violation its start forces", added);
-      return buf;
+      return {{}, buf};
     }
+    c = feasibleConflict(p, res, agents, s_origin, ego, all, pc);
   }
-  const auto c = feasibleConflict(p, res, agents, s_origin, ego, all, pc);
-  return c ? c->text : "";
+  if (c) return {{}, c->text};
+  return {std::move(p), ""};
+}
+}  // namespace
+
+PlanJudgement judgeSolverPlan(const planner::SolveResult& res,
+                              const std::vector<HypothesisInfo>& agents, double s_origin, double t,
+                              const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                              const PlannerSection& pc) {
+  return judge(res, agents, s_origin, t, ego, all, pc, false);
+}
+
+PlanJudgement judgeResponsePlan(const planner::SolveResult& res,
+                                const std::vector<HypothesisInfo>& agents, double s_origin,
+                                double t, const VehicleInfo& ego,
+                                const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
+  return judge(res, agents, s_origin, t, ego, all, pc, true);
 }
 
 EgoPlan solverPlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
                    double s_origin, double t, const VehicleInfo& ego,
                    const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
-  // An equilibrium of an elastic game that breaks a soft row is not one of the hard game: it
-  // is a least-violation plan, taken only if the check accepts it (planner.elastic_weight).
-  const bool soft_rows_hold = res.verdict.soft_violation <= kSoftRowTolerance;
-  const bool equilibrium = res.status == planner::SolveStatus::Converged && soft_rows_hold;
-  if (!equilibrium && !(pc.take_feasible_plans && res.verdict.primal_feasible && !res.xs.empty()))
-    return {};
-  EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin,
-                                equilibrium ? PlanSource::Equilibrium : PlanSource::Feasible);
-  if (equilibrium)  // checked against the real cars (planner.check_equilibria)
-    return !pc.check_equilibria || committedPartIsClearOfCars(p, ego, all, pc) ? p : EgoPlan{};
-  // Nor one that, over the part of it the ego is committed to, breaks them by more than its
-  // start forces, plus a bound (planner.elastic_max_added_violation_m).
-  if (!soft_rows_hold && committedSoftViolation(res, p, pc) >
-                             res.verdict.soft_violation_start + pc.elastic_max_added_violation_m)
-    return {};
-  return feasiblePlanIsClear(p, res, agents, s_origin, ego, all, pc) ? p : EgoPlan{};
+  return judge(res, agents, s_origin, t, ego, all, pc, false).plan;
 }
 
 EgoPlan responsePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,
                      double s_origin, double t, const VehicleInfo& ego,
                      const std::vector<VehicleInfo>& all, const PlannerSection& pc) {
-  const bool usable = res.status == planner::SolveStatus::Converged || res.verdict.primal_feasible;
-  if (!usable || res.xs.empty()) return {};
-  EgoPlan p = egoPlanFromResult(res, t, pc.knot_dt, s_origin, PlanSource::Response);
-  if (res.verdict.soft_violation > kSoftRowTolerance &&
-      committedSoftViolation(res, p, pc) >
-          res.verdict.soft_violation_start + pc.elastic_max_added_violation_m)
-    return {};
-  return feasiblePlanIsClear(p, res, agents, s_origin, ego, all, pc) ? p : EgoPlan{};
+  return judge(res, agents, s_origin, t, ego, all, pc, true).plan;
 }
 
 EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,

@@ -109,16 +109,23 @@ EgoPlan responsePlan(const planner::SolveResult& res, const std::vector<Hypothes
                      double s_origin, double t, const VehicleInfo& ego,
                      const std::vector<VehicleInfo>& all, const PlannerSection& pc);
 
-/// Why solverPlan (for an equilibrium or a feasible plan) or responsePlan (the same check) does
-/// not take the plan of `res`: the first conflict the check found ("within 0.2 m of car a at
-/// +1.2 s", "crosses the predicted path of car b at +0.8 s", "cuts in front of car c ...",
-/// "adds 0.3 m to the violation its start forces"); empty when the check accepts it or when the
-/// solve has neither converged nor a feasible iterate (nothing to check). For replans.csv's
-/// message. A feasible plan is checked as with planner.take_feasible_plans on.
-std::string planRejection(const planner::SolveResult& res,
-                          const std::vector<HypothesisInfo>& agents, double s_origin, double t,
-                          const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
-                          const PlannerSection& pc);
+/// A judged solve: the plan the ego may take (solverPlan's or responsePlan's), or an empty plan
+/// and why the check rejected it: its first conflict ("within 0.2 m of car a at +1.2 s",
+/// "crosses the predicted path of car b at +0.8 s", "cuts in front of car c ...", "adds 0.30 m
+/// to the violation its start forces"), for replans.csv's message. Empty plan and empty reason:
+/// nothing to check (neither an equilibrium nor a feasible iterate the rules would take).
+struct PlanJudgement {
+  EgoPlan plan;
+  std::string rejection;
+};
+PlanJudgement judgeSolverPlan(const planner::SolveResult& res,
+                              const std::vector<HypothesisInfo>& agents, double s_origin, double t,
+                              const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                              const PlannerSection& pc);
+PlanJudgement judgeResponsePlan(const planner::SolveResult& res,
+                                const std::vector<HypothesisInfo>& agents, double s_origin,
+                                double t, const VehicleInfo& ego,
+                                const std::vector<VehicleInfo>& all, const PlannerSection& pc);
 
 /// The order above: solverPlan, else fallbackPlan.
 EgoPlan choosePlan(const planner::SolveResult& res, const std::vector<HypothesisInfo>& agents,

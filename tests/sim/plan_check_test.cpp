@@ -242,31 +242,41 @@ TEST_F(ChoosePlanTest, AResponsePlanIsTakenWhenTheCheckOfAFeasiblePlanAcceptsIt)
   EXPECT_TRUE(responsePlan(r, kAgents, kOrigin, t, ego, all, pc).empty());
 }
 
-// planRejection says why the check rejects a plan, with the car and the first knot found: the
+// A judgement says why the check rejects a plan, with the car and the first knot found: the
 // geometry of the tests above.
 TEST_F(ChoosePlanTest, ARejectedPlanSaysWhichCarAndWhen) {
+  auto why = [](auto&&... a) { return judgeSolverPlan(a...).rejection; };
   // An equilibrium into car "b" standing 30 m ahead: the ego's box grown by 0.2 m reaches it
   // when 20 t >= 30 - (2.25 + 0.2) - 2.25 = 25.3 m, first at the knot of 1.4 s.
   planner::SolveResult r = twoAgents(20.0, 0.0);
   r.status = planner::SolveStatus::Converged;
   std::vector<VehicleInfo> with_b = all;
   with_b.push_back(vehicle("b", kOrigin + 30.0, 0.0, 0.0));
-  EXPECT_EQ(planRejection(r, kAgents, kOrigin, t, ego, with_b, pc),
-            "within 0.2 m of car b at +1.4 s");
-  EXPECT_EQ(planRejection(r, kAgents, kOrigin, t, ego, all, pc), "");  // accepted
+  EXPECT_EQ(why(r, kAgents, kOrigin, t, ego, with_b, pc), "within 0.2 m of car b at +1.4 s");
+  EXPECT_EQ(why(r, kAgents, kOrigin, t, ego, all, pc), "");  // accepted
   // A feasible plan across the cut-in replica's path: first overlap at 1.6 s.
   const planner::SolveResult cut_in = twoAgents(20.0, 2.0);
-  EXPECT_EQ(planRejection(cut_in, kAgents, kOrigin, t, ego, all, pc),
+  EXPECT_EQ(why(cut_in, kAgents, kOrigin, t, ego, all, pc),
             "crosses the predicted path of car a at +1.6 s");
   // An elastic plan breaking its soft rows by 0.5 m, none of it forced by its start.
   r.verdict.soft_violation = 0.5;
   r.verdict.soft_violation_start = 0.0;
-  EXPECT_EQ(planRejection(r, kAgents, kOrigin, t, ego, all, pc),
+  EXPECT_EQ(why(r, kAgents, kOrigin, t, ego, all, pc),
             "adds 0.50 m to the violation its start forces");
   // Nothing to check: neither converged nor feasible.
   planner::SolveResult none = twoAgents(20.0, 2.0);
   none.verdict.primal_feasible = false;
-  EXPECT_EQ(planRejection(none, kAgents, kOrigin, t, ego, all, pc), "");
+  EXPECT_EQ(why(none, kAgents, kOrigin, t, ego, all, pc), "");
+  // A response is judged as a feasible plan even when it converged: across the path it
+  // predicted for car "a", and taken when clear of it.
+  planner::SolveResult response = twoAgents(20.0, 2.0);
+  response.status = planner::SolveStatus::Converged;
+  PlanJudgement j = judgeResponsePlan(response, kAgents, kOrigin, t, ego, all, pc);
+  EXPECT_TRUE(j.plan.empty());
+  EXPECT_EQ(j.rejection, "crosses the predicted path of car a at +1.6 s");
+  j = judgeResponsePlan(twoAgents(20.0, 0.0), kAgents, kOrigin, t, ego, all, pc);
+  EXPECT_EQ(j.plan.source, PlanSource::Response);
+  EXPECT_EQ(j.rejection, "");
 }
 
 TEST_F(ChoosePlanTest, AFeasiblePlanIntoARealCarTheSceneDoesNotModelIsRejected) {
