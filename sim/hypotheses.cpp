@@ -213,7 +213,8 @@ std::vector<double> yieldCover(const planner::AgentSpec& car, double speed,
 // h v(E) >= gap) is relaxed, knot by knot, to the lesser of the present value and what the ego
 // holds by braking at half its strongest deceleration until it matches the leader's speed (the
 // leader at constant speed), less the 0.5 m the first knot cannot avoid, plus
-// `follow_recovery_mps` per second: the gap must grow back, and after a cut-in or a merge it
+// `follow_recovery_mps` per second (no faster than the leader moves, once the 0.5 m are made
+// up): the gap must grow back, and after a cut-in or a merge it
 // shrinks no faster than a firm brake allows. The present value alone (a ramp from it) cannot
 // be met while closing in fast; the brake alone forces a hard brake whenever the ego is inside
 // the gap. A constant relaxation to the present gap would let the gap shrink at every replan. The
@@ -238,11 +239,15 @@ planner::AgentSpec::Follow followLeader(const std::string& leader, const Vehicle
         ds + (v_leader - v_ego) * tb + 0.5 * b * tb * tb + (v_leader - v) * (t - tb);
     return ds_t - h * v;
   };
+  // The growth back: follow_recovery_mps, but once the first knot's 0.5 m are made up no
+  // faster than the leader moves (the most the ego gains on it by stopping). Behind a stopped
+  // leader a faster growth asked the ego to reverse: no plan met it, replan after replan.
+  const double v_gain = std::max(0.0, v_leader);
   f.relaxed.resize(static_cast<size_t>(knots + 1));
   for (int t = 0; t <= knots; ++t) {
     const double tt = t * dt;
-    f.relaxed[static_cast<size_t>(t)] =
-        std::min(nominal(0.0), nominal(tt)) - 0.5 + pc.follow_recovery_mps * tt;
+    const double growth = std::min(pc.follow_recovery_mps * tt, std::max(0.5, v_gain * tt));
+    f.relaxed[static_cast<size_t>(t)] = std::min(nominal(0.0), nominal(tt)) - 0.5 + growth;
   }
   return f;
 }

@@ -101,6 +101,37 @@ TEST_F(PlannerSceneTest, ACarAlongsideInTheTargetLaneIsAvoidedNotFollowed) {
   EXPECT_EQ(pa.scene.ego.follow[0].leader, "truck:keep");
 }
 
+// A queue: the ego stopped 1 m behind a stopped leader, well inside its following gap (2 m at
+// standstill). The relaxed gap may not grow faster than the leader moves: before, it grew at
+// planner.follow_recovery_mps and asked the ego to reverse, so no plan met it (on-ramp seed 19
+// at prior 0.99, 2026-12-24: replan after replan without a plan in a stopped queue). The plan is
+// an equilibrium that neither reverses nor closes in (the oracle: the bumper gap and the speed
+// read off the solved trajectory).
+TEST_F(PlannerSceneTest, BehindAStoppedLeaderInsideTheGapTheEgoStaysStopped) {
+  VehicleInfo ego = egoAt(d0, cfg);
+  ego.road.vs = 0.0;
+  const double ds = 1.0 + 0.5 * (4.5 + ego.length);  // 1 m bumper gap to a 4.5 m car
+  SceneCar leader = carAt("leader", ego, ds, d0, 0.0, 4.5, 1.8);
+  leader.relativeLane = 0;
+  cfg.planner.variant = Variant::kPredictThenPlan;  // the ego and the leader's keep-lane replica
+  const PlannerScene ps = buildPlannerScene(ego, {leader}, frame, cfg, ego.road.s, d0);
+  ASSERT_EQ(ps.scene.ego.follow.size(), 1u);
+  RecedingHorizonSolver solver(cfg.planner.solver, 1, retryOptions(cfg.planner));
+  const planner::SolveResult r = solver.solve(ps.scene, ps.key).result;
+  ASSERT_EQ(r.status, planner::SolveStatus::Converged) << r.message;
+  const auto g = planner::buildGame(ps.scene);
+  const planner::Index xo = g.problem.dynamics.state_offset(1);
+  for (size_t t = 0; t < r.xs.size(); ++t) {
+    const auto& x = r.xs[t];
+    EXPECT_GE(x(3), -1e-6) << "knot " << t << ": reverses";
+    const double gap = x(xo + 1) - x(1) - 0.5 * (4.5 + ego.length);
+    EXPECT_GE(gap, 1.0 - 0.5 - 1e-6) << "knot " << t;  // at most the first knot's 0.5 m
+    if (static_cast<double>(t) * cfg.planner.knot_dt >= 0.5) {
+      EXPECT_GE(gap, 1.0 - 1e-6) << "knot " << t;
+    }
+  }
+}
+
 // Gap between the hulls of two agents' circles (capsules along p_long: the segment between the
 // end circles' centres, swept by the radius), agent blocks [p_lat, p_long, ...] of x.
 double hullGap(const planner::Vector& x, planner::Index xa, const planner::AgentSpec& a,
