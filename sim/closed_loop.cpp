@@ -432,8 +432,17 @@ void Episode::command() {
   // velocity's direction is then that of a few cm/s) turned the car by 13 degrees in one step,
   // and SUMO read the front bumper's sideways jump as 5 m/s.
   constexpr double kMinTurnRadius = 5.0;  // m, a passenger car's
+  // And the body stays within kMaxBodyAngle of the road, as a car's in a slow lane change (the
+  // braking fallback's lateral speed limit, 0.3 x the longitudinal one). The plans are
+  // double integrators in the road frame: a plan that moves the ego sideways near a standstill
+  // has a velocity across the road. SUMO turned the body to it (50 degrees after a few seconds
+  // of creeping sideways at 0.6 m/s, on-ramp seed 19 at prior 0.99), and a corner the checks'
+  // road-aligned boxes do not see hit a car passing in the next lane.
+  const double kMaxBodyAngle = std::atan(0.3);
   const double moved = std::hypot(w.x - ego_.world.x, w.y - ego_.world.y);
-  w.heading = turnToward(ego_.world.heading, w.heading, moved / kMinTurnRadius);
+  const double road_heading = wrapAngle(w.heading - frame_->relativeHeading(w));
+  w.heading = clampHeadingAround(turnToward(ego_.world.heading, w.heading, moved / kMinTurnRadius),
+                                 road_heading, kMaxBodyAngle);
   last_cmd_ = toSumoPose({w.x, w.y, w.heading}, cfg_.ego.length);
   session_->moveTo(kEgoId, {w.x, w.y, w.heading}, cfg_.ego.length);
   commanded_ = Commanded{rs.vs, rs.vd, w.speed};

@@ -69,6 +69,12 @@ inline double turnToward(double from, double to, double max_turn) {
   return wrapAngle(from + std::copysign(max_turn, delta));
 }
 
+/// The heading `h` brought within `max_dev` (rad, >= 0) of `center`, wrapped to (-pi, pi].
+inline double clampHeadingAround(double h, double center, double max_dev) {
+  const double dev = wrapAngle(h - center);
+  return std::abs(dev) <= max_dev ? h : wrapAngle(center + std::copysign(max_dev, dev));
+}
+
 /// Mathematical heading (rad, CCW from +x) to SUMO's navigation angle (deg, 0 = north, CW), [0,
 /// 360).
 inline double navigationDegFromHeading(double heading) {

@@ -578,6 +578,28 @@ TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {
   }
 }
 
+// A slow merge: the ego at 4 m/s on the acceleration lane (which, with the highway, runs due east
+// from x = 800 on: SUMO angle 90 degrees) moves sideways at up to 0.6 m/s while it rolls at
+// 1-2 m/s. Its velocity is then 20-35 degrees off the road, and SUMO turned the body with it (33
+// degrees before the limit). The body stays within atan(0.3) = 16.7 degrees of the road.
+TEST(ClosedLoop, ASlowMergeKeepsTheBodyWithinItsAngleToTheRoad) {
+  const EpisodeRun r =
+      runScenario("onramp",
+                  "--set ego.desired_speed=4 --set ego.depart_pos=480 --set ego.depart_speed=4 "
+                  "--set episode.duration_s=60");
+  ASSERT_EQ(r.code, 0) << r.err;
+  double worst = 0.0, worst_velocity = 0.0;
+  for (size_t i = 1; i < r.steps.size(); ++i) {
+    if (r.col(i, "x") < 800.0 || r.col(i, "x") > 1300.0) continue;
+    worst = std::max(worst, std::abs(r.col(i, "heading_deg") - 90.0));
+    if (r.col(i, "v_s") > 0.5)
+      worst_velocity = std::max(
+          worst_velocity, std::atan2(std::abs(r.col(i, "v_d")), r.col(i, "v_s")) * 180.0 / M_PI);
+  }
+  EXPECT_GT(worst_velocity, 20.0);  // the case arises
+  EXPECT_LE(worst, std::atan(0.3) * 180.0 / M_PI + 1e-6);
+}
+
 // A lane drop (networks/lanedrop: the right lane ends at s = 1496): the ego, starting in the
 // ending lane, is on a continuing lane (d > -1.75) before it gets there, without a collision.
 // Seed 3 with the cautious variant is the case that once stayed in the lane until SUMO stopped

@@ -386,5 +386,15 @@ TEST(SumoPose, TurnTowardIsRateLimitedTheShortWayRound) {
   EXPECT_NEAR(turnToward(-3.0, 3.0, 0.1), -3.1, 1e-12);
 }
 
+TEST(SumoPose, ClampHeadingAroundKeepsTheBodyNearTheRoad) {
+  EXPECT_NEAR(clampHeadingAround(0.2, 0.0, 0.3), 0.2, 1e-15);    // within: unchanged
+  EXPECT_NEAR(clampHeadingAround(1.4, 0.0, 0.3), 0.3, 1e-15);    // across the road: the limit
+  EXPECT_NEAR(clampHeadingAround(-1.4, 0.0, 0.3), -0.3, 1e-15);  // the other side
+  EXPECT_NEAR(clampHeadingAround(2.0, 1.5, 0.3), 1.8, 1e-15);    // around a road heading
+  // Across +-pi: 3.0 around -3.0 is 0.283 rad clockwise of it, beyond 0.1: -3.0 - 0.1 wraps.
+  EXPECT_NEAR(clampHeadingAround(3.0, -3.0, 0.1), wrapAngle(-3.1), 1e-12);
+  EXPECT_NEAR(clampHeadingAround(3.0, -3.0, 0.5), 3.0, 1e-12);
+}
+
 }  // namespace
 }  // namespace mhgame::sim
