@@ -314,9 +314,10 @@ void Episode::replan(const std::vector<VehicleInfo>& all) {
   sc.maxCars = cfg_.scene.max_cars;
   sc.maxLaneOffset = cfg_.scene.max_lane_offset;
   const RoadLane& lane = frame_->sectionAt(ego_.road.s).nearestLane(ego_.road.d);
+  target_d_ = chooseEgoLane(ego_, all, *frame_, cfg_, target_d_);
+  sc.targetLane = relativeLane(target_d_, lane.dCenter, lane.width);
   auto cars = selectCars(ego_, all, lane.dCenter, lane.width, sc);
   for (auto& c : cars) readLeader(c.info, sc.leaderLookAhead);
-  target_d_ = chooseEgoLane(ego_, all, *frame_, cfg_, target_d_);
   if (beliefs_) {  // the beliefs about the scene's cars, from what they did since the last plan
     std::vector<VehicleInfo> infos;
     for (const auto& c : cars) infos.push_back(c.info);

@@ -31,17 +31,36 @@ std::vector<SceneCar> selectCars(const VehicleInfo& ego, const std::vector<Vehic
     return a.info.id < b.info.id;
   });
   if (cfg.maxCars >= 0 && cand.size() > static_cast<std::size_t>(cfg.maxCars)) {
-    // The car ahead in the ego's lane is always kept (in place of the farthest one), however many
-    // cars are nearer beside: without it the plan can drive at full speed toward a car stopped
-    // ahead (onramp seed 9: one stopped at the end of the acceleration lane, 50 m ahead, three
-    // cars nearer in the highway's lanes; braking came too late).
-    const auto leader = std::find_if(cand.begin(), cand.end(), [](const SceneCar& c) {
-      return c.relativeLane == 0 && c.ds > 0;
-    });
-    const auto k = static_cast<std::ptrdiff_t>(cfg.maxCars);
-    if (k > 0 && leader != cand.end() && leader - cand.begin() >= k)
-      cand[static_cast<std::size_t>(k - 1)] = *leader;
-    cand.resize(static_cast<std::size_t>(cfg.maxCars));
+    // Kept however many cars are nearer: first the car ahead in the ego's lane (without it the
+    // plan can drive at full speed toward a car stopped ahead: onramp seed 9, one stopped at the
+    // end of the acceleration lane 50 m ahead, three cars nearer in the highway's lanes; braking
+    // came too late), then, in a lane change, the car behind in the target lane: the one the
+    // ego moves in front of, whose yield hypotheses carry the politeness weights (with the
+    // nearest three only, it was in 1-5 % of the merging replans of docs/reports/
+    // politeness-others). The nearest of the others fill the rest.
+    const auto k = static_cast<std::size_t>(cfg.maxCars);
+    std::vector<char> keep(cand.size(), 0);
+    size_t kept = 0;
+    auto protect = [&](auto pred) {
+      for (size_t i = 0; i < cand.size() && kept < k; ++i)
+        if (pred(cand[i])) {  // cand is nearest first: the first match is the nearest
+          if (!keep[i]) ++kept;
+          keep[i] = 1;
+          return;
+        }
+    };
+    protect([](const SceneCar& c) { return c.relativeLane == 0 && c.ds > 0; });
+    if (cfg.targetLane != 0)
+      protect([&](const SceneCar& c) { return c.relativeLane == cfg.targetLane && c.ds < 0; });
+    for (size_t i = 0; i < cand.size() && kept < k; ++i)
+      if (!keep[i]) {
+        keep[i] = 1;
+        ++kept;
+      }
+    std::vector<SceneCar> sel;
+    for (size_t i = 0; i < cand.size(); ++i)
+      if (keep[i]) sel.push_back(cand[i]);
+    cand = std::move(sel);
   }
   return cand;
 }

@@ -5,9 +5,10 @@
 // Selection rule: a car is a candidate if its road-frame distance ds = s_car - s_ego lies in
 // [-rangeBehind, rangeAhead] and its relative lane (round((d_car - d_egoLane) / laneWidth), where
 // d_egoLane is the centre of the ego's lane in the road frame) is within +-maxLaneOffset. The
-// candidates are sorted by |ds| (ties by id, so the order is deterministic) and the first maxCars
-// are kept; when the nearest car ahead in the ego's lane (relative lane 0, ds > 0) is not among
-// them, it replaces the last one kept.
+// candidates are sorted by |ds| (ties by id, so the order is deterministic) and maxCars are
+// kept: the nearest car ahead in the ego's lane (relative lane 0, ds > 0), then, when the ego
+// moves to another lane (targetLane), the nearest car behind in that lane (ds < 0), then the
+// nearest of the others; the kept ones stay in |ds| order.
 #include <limits>
 #include <string>
 #include <vector>
@@ -48,6 +49,7 @@ struct SceneSelection {
   int maxCars = 3;                 // K
   int maxLaneOffset = 1;           // 1 = ego lane and the adjacent lanes
   double leaderLookAhead = 150.0;  // m, for the leader of each selected car
+  int targetLane = 0;  // the ego's target lane relative to its own (+1 left, -1 right, 0 none)
 };
 
 struct SceneCar {

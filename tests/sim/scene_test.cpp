@@ -88,6 +88,30 @@ TEST(Scene, TheCarAheadInTheEgosLaneIsAlwaysSelected) {
             (std::vector<std::string>{"left_a", "left_b", "right_c"}));
 }
 
+// Oracle: the rule by hand. The ego moves to the left lane (targetLane +1): the car behind in
+// that lane, 30 m back, is kept with the leader in place of the farther car beside; with room
+// for two only the leader and it. A car behind in the right lane gets no such place, and
+// without a lane change the nearest are kept as before.
+TEST(Scene, TheCarBehindInTheTargetLaneIsKeptInALaneChange) {
+  const VehicleInfo ego = car("ego", 100.0, 0.0);
+  const std::vector<VehicleInfo> others = {
+      car("left_a", 104.0, 3.5), car("right_b", 92.0, -3.5),    car("right_c", 109.0, -3.5),
+      car("ahead", 130.0, 0.0),  car("left_behind", 70.0, 3.5), car("right_behind", 75.0, -3.5)};
+  SceneSelection cfg;  // K = 3
+  EXPECT_EQ(ids(selectCars(ego, others, 0.0, 3.5, cfg)),
+            (std::vector<std::string>{"left_a", "right_b", "ahead"}));
+  cfg.targetLane = +1;
+  EXPECT_EQ(ids(selectCars(ego, others, 0.0, 3.5, cfg)),
+            (std::vector<std::string>{"left_a", "ahead", "left_behind"}));
+  cfg.maxCars = 2;
+  EXPECT_EQ(ids(selectCars(ego, others, 0.0, 3.5, cfg)),
+            (std::vector<std::string>{"ahead", "left_behind"}));
+  cfg.maxCars = 3;
+  cfg.targetLane = -1;  // the right lane's nearest car behind (right_b) is among the nearest
+  EXPECT_EQ(ids(selectCars(ego, others, 0.0, 3.5, cfg)),
+            (std::vector<std::string>{"left_a", "right_b", "ahead"}));
+}
+
 TEST(Scene, TiesAreOrderedById) {
   const VehicleInfo ego = car("ego", 0.0, 0.0);
   SceneSelection cfg;
