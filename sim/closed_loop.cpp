@@ -434,12 +434,12 @@ void Episode::command() {
   // and SUMO read the front bumper's sideways jump as 5 m/s.
   constexpr double kMinTurnRadius = 5.0;  // m, a passenger car's
   // And the body stays within kMaxBodyAngle of the road, as a car's in a slow lane change (the
-  // braking fallback's lateral speed limit, 0.3 x the longitudinal one). The plans are
-  // double integrators in the road frame: a plan that moves the ego sideways near a standstill
+  // braking fallback's lateral speed limit, kLateralSpeedRatio x the longitudinal one). The plans
+  // are double integrators in the road frame: a plan that moves the ego sideways near a standstill
   // has a velocity across the road. SUMO turned the body to it (50 degrees after a few seconds
   // of creeping sideways at 0.6 m/s, on-ramp seed 19 at prior 0.99), and a corner the checks'
   // road-aligned boxes do not see hit a car passing in the next lane.
-  const double kMaxBodyAngle = std::atan(0.3);
+  const double kMaxBodyAngle = std::atan(kLateralSpeedRatio);
   const double moved = std::hypot(w.x - ego_.world.x, w.y - ego_.world.y);
   const double road_heading = wrapAngle(w.heading - frame_->relativeHeading(w));
   w.heading = clampHeadingAround(turnToward(ego_.world.heading, w.heading, moved / kMinTurnRadius),

@@ -30,9 +30,9 @@ EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, d
       vs = 0.0;
     }
     // Lateral: a critically damped PD toward the lane centre, within the lateral acceleration
-    // bound. The lateral speed is brought within 0.3 times the longitudinal speed as fast as
-    // that bound allows (a car does not slide sideways).
-    const double vd_cap = 0.3 * vs;
+    // bound. The lateral speed is brought within kLateralSpeedRatio times the longitudinal speed as
+    // fast as that bound allows (a car does not slide sideways).
+    const double vd_cap = kLateralSpeedRatio * vs;
     const double vd_pd = x[2] + std::clamp(-(x[0] - lane_d) - 2.0 * x[2], -a_lat, a_lat) * dt;
     const double vd_want = std::clamp(vd_pd, -vd_cap, vd_cap);
     const double dv_max = a_lat * dt;
@@ -42,7 +42,7 @@ EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, d
     // Where the lateral speed is still above the cap, the car brakes less: it rolls on at the
     // speed that cap needs until its lateral motion ends (at most its present speed).
     if (std::abs(vd) > vd_cap) {
-      vs = std::min(std::max(0.0, x[3]), std::abs(vd) / 0.3);
+      vs = std::min(std::max(0.0, x[3]), std::abs(vd) / kLateralSpeedRatio);
       a_s = (vs - x[3]) / dt;
     }
     x = {x[0] + x[2] * dt + 0.5 * a_d * dt * dt, x[1] + x[3] * dt + 0.5 * a_s * dt * dt, vd, vs};

@@ -18,6 +18,10 @@
 
 namespace mhgame::sim {
 
+/// A car does not slide sideways: the braking fallback keeps its lateral speed within this times
+/// the longitudinal one, and the commanded body stays within atan(this) of the road.
+inline constexpr double kLateralSpeedRatio = 0.3;
+
 /// A braking plan from x0 = [d, s, v_d, v_s] at `t0`, `knots` stages of `dt`: it decelerates
 /// at `decel` to a stop while a critically damped PD steers toward `lane_d`, with the lateral
 /// acceleration within +-`a_lat_max` (planner.a_lat_max) from the present lateral velocity:

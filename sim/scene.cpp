@@ -35,9 +35,8 @@ std::vector<SceneCar> selectCars(const VehicleInfo& ego, const std::vector<Vehic
     // plan can drive at full speed toward a car stopped ahead: onramp seed 9, one stopped at the
     // end of the acceleration lane 50 m ahead, three cars nearer in the highway's lanes; braking
     // came too late), then, in a lane change, the car behind in the target lane: the one the
-    // ego moves in front of, whose yield hypotheses carry the politeness weights (with the
-    // nearest three only, it was in 1-5 % of the merging replans of docs/reports/
-    // politeness-others). The nearest of the others fill the rest.
+    // ego moves in front of, whose yield hypotheses carry the politeness weights. The nearest of
+    // the others fill the rest.
     const auto k = static_cast<std::size_t>(cfg.maxCars);
     std::vector<char> keep(cand.size(), 0);
     size_t kept = 0;
