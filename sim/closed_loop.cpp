@@ -433,17 +433,20 @@ void Episode::command() {
   // velocity's direction is then that of a few cm/s) turned the car by 13 degrees in one step,
   // and SUMO read the front bumper's sideways jump as 5 m/s.
   constexpr double kMinTurnRadius = 5.0;  // m, a passenger car's
-  // And the body stays within kMaxBodyAngle of the road, as a car's in a slow lane change (the
-  // braking fallback's lateral speed limit, kLateralSpeedRatio x the longitudinal one). The plans
-  // are double integrators in the road frame: a plan that moves the ego sideways near a standstill
-  // has a velocity across the road. SUMO turned the body to it (50 degrees after a few seconds
-  // of creeping sideways at 0.6 m/s, on-ramp seed 19 at prior 0.99), and a corner the checks'
-  // road-aligned boxes do not see hit a car passing in the next lane.
-  const double kMaxBodyAngle = std::atan(kLateralSpeedRatio);
+  // And the body stays nearly aligned with the road: its front bumper at most half the
+  // planner's safety margin (the part added to each circle's radius) beside its axis
+  // (maxBodyAngle: 3.4 degrees for 5 m and 0.3 m). The plans are double integrators in the road
+  // frame, and the planner's circles and SUMO's lane-aligned boxes are the body's unturned: SUMO
+  // places a turned body at its front bumper's lateral offset, and its cars react to that.
+  // Turned with its velocity, the body of a merge creeping sideways near a standstill reached 50
+  // degrees and its corner hit a passing car (on-ramp seed 19 at prior 0.99); at 16.7 degrees
+  // SUMO still put it 0.72 m into the next lane, in front of a car at 24 m/s (on-ramp seed 9,
+  // politeness 0.25, yield hypotheses), and its turned corner clipped a truck (seed 19 at 2).
+  const double max_body_angle = maxBodyAngle(cfg_.ego.length, 0.5 * cfg_.planner.safety_margin);
   const double moved = std::hypot(w.x - ego_.world.x, w.y - ego_.world.y);
   const double road_heading = wrapAngle(w.heading - frame_->relativeHeading(w));
   w.heading = clampHeadingAround(turnToward(ego_.world.heading, w.heading, moved / kMinTurnRadius),
-                                 road_heading, kMaxBodyAngle);
+                                 road_heading, max_body_angle);
   last_cmd_ = toSumoPose({w.x, w.y, w.heading}, cfg_.ego.length);
   session_->moveTo(kEgoId, {w.x, w.y, w.heading}, cfg_.ego.length);
   commanded_ = Commanded{rs.vs, rs.vd, w.speed};

@@ -19,7 +19,7 @@
 namespace mhgame::sim {
 
 /// A car does not slide sideways: the braking fallback keeps its lateral speed within this times
-/// the longitudinal one, and the commanded body stays within atan(this) of the road.
+/// the longitudinal one.
 inline constexpr double kLateralSpeedRatio = 0.3;
 
 /// A braking plan from x0 = [d, s, v_d, v_s] at `t0`, `knots` stages of `dt`: it decelerates

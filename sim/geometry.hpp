@@ -7,6 +7,7 @@
 // - Heading: radians, counter-clockwise from the +x axis (mathematical convention).
 // - SUMO angle: navigation degrees, 0 = north (+y), clockwise, in [0, 360).
 // - Pose: the geometric centre of the vehicle's rectangle, unless a name says "front bumper".
+#include <algorithm>
 #include <cmath>
 
 namespace mhgame::sim {
@@ -73,6 +74,15 @@ inline double turnToward(double from, double to, double max_turn) {
 inline double clampHeadingAround(double h, double center, double max_dev) {
   const double dev = wrapAngle(h - center);
   return std::abs(dev) <= max_dev ? h : wrapAngle(center + std::copysign(max_dev, dev));
+}
+
+/// The largest angle (rad) between a body of `length` and its lane at which its front bumper
+/// stays within `margin` of the body's axis sideways: asin(min(1, 2 margin / length)). SUMO
+/// keeps every car aligned with its lane and places a body turned by theta at its front
+/// bumper's lateral offset, (length / 2) sin(theta) beside its centre (tests/sim/sublane_test).
+inline double maxBodyAngle(double length, double margin) {
+  if (!(length > 0.0) || !(margin > 0.0)) return 0.0;
+  return std::asin(std::min(1.0, 2.0 * margin / length));
 }
 
 /// Mathematical heading (rad, CCW from +x) to SUMO's navigation angle (deg, 0 = north, CW), [0,

@@ -581,7 +581,9 @@ TEST(ClosedLoop, OnRampMergesBeforeTheRampEnds) {
 // A slow merge: the ego at 4 m/s on the acceleration lane (which, with the highway, runs due east
 // from x = 800 on: SUMO angle 90 degrees) moves sideways at up to 0.6 m/s while it rolls at
 // 1-2 m/s. Its velocity is then 20-35 degrees off the road, and SUMO turned the body with it (33
-// degrees before the limit). The body stays within atan(0.3) = 16.7 degrees of the road.
+// degrees before any limit, 16.7 at 8847503). The body now stays so nearly aligned with the road
+// that its front bumper (where SUMO places a turned body laterally) is at most half the
+// planner's safety margin (0.3 m) beside the body's axis.
 TEST(ClosedLoop, ASlowMergeKeepsTheBodyWithinItsAngleToTheRoad) {
   const EpisodeRun r =
       runScenario("onramp",
@@ -596,8 +598,9 @@ TEST(ClosedLoop, ASlowMergeKeepsTheBodyWithinItsAngleToTheRoad) {
       worst_velocity = std::max(
           worst_velocity, std::atan2(std::abs(r.col(i, "v_d")), r.col(i, "v_s")) * 180.0 / M_PI);
   }
-  EXPECT_GT(worst_velocity, 20.0);  // the case arises
-  EXPECT_LE(worst, std::atan(0.3) * 180.0 / M_PI + 1e-6);
+  EXPECT_GT(worst_velocity, 20.0);       // the case arises
+  const double half_length = 0.5 * 4.5;  // the ego's default length
+  EXPECT_LE(half_length * std::sin(worst * M_PI / 180.0), 0.15 + 1e-6) << worst << " degrees";
 }
 
 // A lane drop (networks/lanedrop: the right lane ends at s = 1496): the ego, starting in the

@@ -396,5 +396,16 @@ TEST(SumoPose, ClampHeadingAroundKeepsTheBodyNearTheRoad) {
   EXPECT_NEAR(clampHeadingAround(3.0, -3.0, 0.5), 3.0, 1e-12);
 }
 
+// The front bumper of a 5 m body turned by the angle is the margin beside the body's axis.
+TEST(SumoPose, MaxBodyAngleKeepsTheFrontBumperWithinTheMargin) {
+  for (const double margin : {0.05, 0.15, 1.0}) {
+    const double a = maxBodyAngle(5.0, margin);
+    EXPECT_NEAR(2.5 * std::sin(a), margin, 1e-12) << margin;
+  }
+  EXPECT_NEAR(maxBodyAngle(5.0, 0.15), 3.4397 * M_PI / 180.0, 1e-5);  // asin(0.06)
+  EXPECT_NEAR(maxBodyAngle(2.0, 5.0), M_PI / 2, 1e-12);  // a margin beyond half the length
+  EXPECT_EQ(maxBodyAngle(5.0, 0.0), 0.0);                // no margin: always along the road
+}
+
 }  // namespace
 }  // namespace mhgame::sim

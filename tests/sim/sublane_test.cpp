@@ -77,6 +77,29 @@ TEST(Sublane, SumoReportsTheCommandedLateralOffsetOfTheEgo) {
   }
 }
 
+// SUMO keeps every car aligned with its lane: a body turned by theta is placed, for its lane
+// position and for the other cars' view of it, at the lateral offset of its front bumper (the
+// point moveToXY is given), (L / 2) sin(theta) beside its centre. The commanded body angle must
+// stay small (sim::kMaxBodyAngle) or SUMO's cars see the ego where it is not.
+TEST(Sublane, SumoPlacesATurnedBodyAtItsFrontBumpersOffset) {
+  for (const double res : {0.0, 0.8}) {
+    SumoSession sim(lanedrop(res));
+    CommandedEgo ego{sim};
+    ego.start(300, 1, 5.0);
+    ego.y = -5.25;  // lane 1's centre
+    for (const double theta : {0.0, 0.1, 0.2, -0.2}) {
+      for (int k = 0; k < 3; ++k) {
+        ego.x += ego.speed * sim.stepLength();
+        sim.moveTo("ego", {ego.x, ego.y, theta}, kEgoLength, ego.speed);
+        sim.step();
+      }
+      EXPECT_NEAR(libsumo::Vehicle::getLateralLanePosition("ego"),
+                  0.5 * kEgoLength * std::sin(theta), 1e-6)
+          << "theta " << theta << ", resolution " << res;
+    }
+  }
+}
+
 // The collision mechanism seen in every study before the sublane model: the ego straddles the
 // line between lanes 1 and 2 with its centre just in lane 2 (0.9 m of its body in lane 1). A
 // truck in lane 0, beside it at the same speed, must leave its lane before it ends. Without the
