@@ -102,9 +102,11 @@ std::optional<LaneEndAhead> laneEndAhead(const RoadFrame& frame, double s, doubl
   return std::nullopt;
 }
 
-double laneChangeRearGap(double v_follower, double v_ego, const PlannerSection& pc) {
+double laneChangeRearGap(double v_follower, double v_ego, const PlannerSection& pc,
+                         double headway_scale) {
   const double b = pc.lane_change_rear_decel_mps2;
-  const double g = pc.lane_change_rear_standstill_m + pc.lane_change_rear_headway_s * v_follower +
+  const double g = pc.lane_change_rear_standstill_m +
+                   headway_scale * pc.lane_change_rear_headway_s * v_follower +
                    (v_follower * v_follower - v_ego * v_ego) / (2.0 * b);
   return std::max(pc.lane_change_rear_gap_min_m, g);
 }
@@ -148,10 +150,13 @@ double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all
       if (l->index == here.index + side) return l;
     return nullptr;
   };
-  // Room behind: what the new follower needs not to brake (an empty lane has gapBehind = inf).
+  // Room behind: what the new follower needs not to brake (an empty lane has gapBehind = inf),
+  // its reaction-time headway scaled by the politeness (hypotheses.politeness_lane_choice).
+  const double headway_scale =
+      cfg.hypotheses.politeness_lane_choice ? cfg.hypotheses.politeness : 1.0;
   auto roomBehind = [&](const LaneGaps& t, double at_least) {
-    return t.gapBehind >=
-           std::max(at_least, laneChangeRearGap(t.followerSpeed, ego.road.vs, cfg.planner));
+    return t.gapBehind >= std::max(at_least, laneChangeRearGap(t.followerSpeed, ego.road.vs,
+                                                               cfg.planner, headway_scale));
   };
   auto roomIn = [&](const LaneGaps& t) { return t.gapAhead >= 20.0 && roomBehind(t, 0.0); };
   double best_d = here.dCenter;

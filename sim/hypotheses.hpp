@@ -88,14 +88,19 @@ struct PlannerScene {
 /// g >= g0 + tau v_follower + (v_follower^2 - v_ego^2) / (2 b). The planner's collision rows
 /// keep only the cars' circles apart, so without this a cut-in 10 m in front of a car at 27 m/s
 /// made SUMO brake it at its emergency 9 m/s^2. Never below planner.lane_change_rear_gap_min_m.
-double laneChangeRearGap(double v_follower, double v_ego, const PlannerSection& pc);
+/// `headway_scale` multiplies the reaction-time term tau v_follower (the lane choice's
+/// politeness): below 1 the follower brakes to its safe speed, above 1 it keeps a margin.
+double laneChangeRearGap(double v_follower, double v_ego, const PlannerSection& pc,
+                         double headway_scale = 1.0);
 
 /// The lane centre (d) the ego should drive toward: the route's need first (a lane that ends
 /// within `lookahead` m must be left for the nearest lane that continues; ego.target_lane near
 /// the route's end), else the current target if still sensible, else a faster adjacent lane
 /// when the current one is blocked by a slower leader (and, with planner.keep_right, a free right
-/// lane); a lane is taken only with laneChangeRearGap behind the ego in it. `current_target_d` is
-/// the previous choice (NaN at the start). `all` are every other vehicle's states.
+/// lane); a lane is taken only with laneChangeRearGap behind the ego in it, whose headway term
+/// is scaled by hypotheses.politeness when hypotheses.politeness_lane_choice is set.
+/// `current_target_d` is the previous choice (NaN at the start). `all` are every other vehicle's
+/// states.
 double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                      const RoadFrame& frame, const ScenarioConfig& cfg, double current_target_d);
 

@@ -194,6 +194,7 @@ void describe(V& v, HypothesesSection& c) {
   v("politeness_keep", c.politeness_keep, Range<double>{0.0, 1000.0});
   v("politeness_lane_change", c.politeness_lane_change, Range<double>{0.0, 1000.0});
   v("politeness_yield", c.politeness_yield, Range<double>{0.0, 1000.0});
+  v("politeness_lane_choice", c.politeness_lane_choice);
   v("yield_hypotheses", c.yield_hypotheses);
   v("yield_prior", c.yield_prior, Range<double>{0.001, 0.999});
   v("belief", c.belief,

@@ -305,6 +305,13 @@ struct HypothesesSection {
   double politeness_keep = 1.0;
   double politeness_lane_change = 1.0;
   double politeness_yield = 1.0;
+  /// The politeness also sizes the gap the lane choice leaves behind the ego when it chooses to
+  /// pass or to return right (MOBIL's politeness, for gap acceptance): the new follower's
+  /// reaction-time headway in laneChangeRearGap is scaled by `politeness` (1: a Krauss follower
+  /// need not brake; 0: only the gap to match the ego's speed at its deceleration; 2: twice
+  /// the headway). false: the lane choice ignores the politeness. Merges the road forces, the
+  /// plan checks and the kept plan's rear-gap rule are not affected.
+  bool politeness_lane_choice = true;
   /// Yield hypotheses for the car the ego moves in front of (the nearest car behind it in its
   /// target lane while that is not the lane it is in: a lane change or a merge): each of its
   /// keep-lane replicas is split into one that does not yield (the ego keeps clear of it, as

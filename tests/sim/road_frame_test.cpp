@@ -274,6 +274,37 @@ TEST(RoadFrame, EgoPassesOnlyWithTheGapTheNewFollowerNeeds) {
       1e-9);
 }
 
+// The politeness scales the new follower's reaction-time headway in the lane choice's rear gap
+// (hypotheses.politeness_lane_choice). The same scene as above: a follower at 25 m/s behind an
+// ego at 27 m/s needs 2.5 + s x 25 + (25^2 - 27^2) / 9 m, with the 10 m floor: 10 at
+// politeness 0, 15.94 at 1, 40.94 at 2.
+TEST(RoadFrame, PolitenessSizesTheGapTheLaneChoiceLeavesTheNewFollower) {
+  EdgeGeometry e{"e",
+                 {{"e_0", 3.5, {{0, 0}, {1000, 0}}, 1000.0, 40.0},
+                  {"e_1", 3.5, {{0, 3.5}, {1000, 3.5}}, 1000.0, 40.0}}};
+  const RoadFrame f = RoadFrame::fromEdges({e});
+  const double d0 = f.sections()[0].lanes[0].dCenter, d1 = f.sections()[0].lanes[1].dCenter;
+  const VehicleInfo ego = vehicleAt("ego", 300.0, d0, 27.0, 0.0);
+  const VehicleInfo leader = vehicleAt("leader", 330.0, d0, 20.0, 0.0);
+  auto lane = [&](double politeness, double gap, bool in_lane_choice = true) {
+    ScenarioConfig cfg;
+    cfg.ego.desired_speed = 30.0;
+    cfg.hypotheses.politeness = politeness;
+    cfg.hypotheses.politeness_lane_choice = in_lane_choice;
+    return chooseEgoLane(ego, {leader, vehicleAt("f", 300.0 - gap, d1, 25.0, 0.0)}, f, cfg,
+                         std::nan(""));
+  };
+  EXPECT_NEAR(lane(0.0, 10.5), d1, 1e-9);  // 10.5 >= 10
+  EXPECT_NEAR(lane(0.0, 9.5), d0, 1e-9);   // the floor holds
+  EXPECT_NEAR(lane(1.0, 10.5), d0, 1e-9);  // < 15.94
+  EXPECT_NEAR(lane(1.0, 16.5), d1, 1e-9);
+  EXPECT_NEAR(lane(2.0, 16.5), d0, 1e-9);  // < 40.94
+  EXPECT_NEAR(lane(2.0, 41.5), d1, 1e-9);
+  EXPECT_NEAR(lane(2.0, 40.5), d0, 1e-9);
+  EXPECT_NEAR(lane(0.0, 10.5, false), d0, 1e-9);  // off: the gap of politeness 1
+  EXPECT_NEAR(lane(2.0, 16.5, false), d1, 1e-9);
+}
+
 // The speed target ahead: a 20 m/s edge up to x = 500 m, then a 33 m/s one whose left lane
 // allows only 25 m/s; the ego wants 28 m/s. At s = 401 m, 20 m/s and 0.2 s knots, knot t is at
 // 401 + 4 t: past 500 m from knot 25 on. A margin of 2 s (40 m) moves a higher limit's step
