@@ -199,19 +199,24 @@ planner::AgentSpec carSpec(const VehicleInfo& v, double s_origin, const Scenario
   return a;
 }
 
-// The circle offsets of a yielding replica: its own cover, then circles at most one radius
-// apart up to planner.follow_headway_s x its speed + planner.follow_min_gap_m ahead of its
-// front circle (a car's time headway as space ahead of it).
-std::vector<double> yieldCover(const planner::AgentSpec& car, double speed,
-                               const PlannerSection& pc) {
+// A car's own cover, then circles at most one radius apart up to `reach` m ahead of its front
+// circle: the space ahead of it that the ego must keep out of (or yield to).
+std::vector<double> forwardCover(const planner::AgentSpec& car, double reach) {
   std::vector<double> offsets = car.circle_offsets;
-  if (offsets.empty()) return offsets;
+  if (offsets.empty() || !(reach > 0.0)) return offsets;
   const double front = *std::max_element(offsets.begin(), offsets.end());
-  const double reach = pc.follow_headway_s * speed + pc.follow_min_gap_m;
   const double step = std::max(0.5, car.circle_radius);
   const int n = static_cast<int>(std::ceil(reach / step));
   for (int k = 1; k <= n; ++k) offsets.push_back(front + reach * k / n);
   return offsets;
+}
+
+// The circle offsets of a yielding replica: planner.follow_headway_s x its speed +
+// planner.follow_min_gap_m ahead of its front circle (a car's time headway as space ahead of
+// it).
+std::vector<double> yieldCover(const planner::AgentSpec& car, double speed,
+                               const PlannerSection& pc) {
+  return forwardCover(car, pc.follow_headway_s * speed + pc.follow_min_gap_m);
 }
 
 // The ego's following constraint behind `leader`. The required gap (p_long(L) - p_long(E) -
@@ -359,9 +364,21 @@ class SceneBuilder {
   PlannerScene take() { return std::move(out_); }
 
  private:
-  void addPrediction(const SceneCar& car, const planner::AgentSpec& base, bool is_leader);
+  void addPrediction(const SceneCar& car, const planner::AgentSpec& base, bool is_leader,
+                     bool is_target_follower);
   void addKeepLane(const SceneCar& car, const planner::AgentSpec& base, double lane_center,
-                   double p_keep, bool ego_yields, bool is_leader, bool may_yield);
+                   double p_keep, bool ego_yields, bool is_leader, bool is_target_follower);
+  // The cover of an ego-owned replica of the car the ego moves in front of
+  // (planner.rear_gap_in_game): stretched forward by the gap it needs not to brake.
+  // Never longer than the present bumper gap: a car the ego is already closer to than it needs
+  // (it came into view, or closed in) only keeps the ego from closing in further, as the
+  // following gap is relaxed to the present one. A car whose body already overlaps the ego's
+  // sideways follows it (the ego has cut in, as planCutsInFront counts it): its own cover.
+  std::vector<double> rearGapCover(const VehicleInfo& v, const planner::AgentSpec& base) const {
+    if (std::abs(v.road.d - ego_.road.d) < 0.5 * (v.width + ego_.width)) return base.circle_offsets;
+    const double gap = ego_.road.s - v.road.s - 0.5 * (ego_.length + v.length);
+    return forwardCover(base, std::min(gap, laneChangeRearGap(v.road.vs, ego_.road.vs, pc_)));
+  }
   void addYield(const VehicleInfo& v, const planner::AgentSpec& base, double lane_center,
                 const std::pair<HypothesisKind, double>& keep, double p);
   void addLaneChange(const VehicleInfo& v, const planner::AgentSpec& base, HypothesisKind kind,
@@ -489,8 +506,9 @@ void SceneBuilder::addCar(const SceneCar& car, const SceneCar* leader,
   // than the margin) keep their radii: the game relaxes the overlap at the first knot and
   // requires the full radii again after planner.collision_recovery_s. (Shrinking the radius
   // to the present clearance let the ego close in a little more at every replan.)
+  const bool is_target_follower = &car == target_follower;
   if (pc_.variant == Variant::kPredictThenPlan) {
-    addPrediction(car, base, is_leader);
+    addPrediction(car, base, is_leader, is_target_follower);
     return;
   }
   const auto targets = on_route ? laneChangeTargets(frame_, v, pc_.horizon_s)
@@ -504,14 +522,13 @@ void SceneBuilder::addCar(const SceneCar& car, const SceneCar* leader,
   const bool believed = belief && !targets.empty();
   const double p_keep = believed ? (*belief)[BeliefClass::Keep] : 1.0 - prior;
   const double p_each = targets.empty() ? 0.0 : prior / static_cast<double>(targets.size());
-  const bool may_yield = cfg_.hypotheses.yield_hypotheses && &car == target_follower;
-  addKeepLane(car, base, lane_center, p_keep, ego_yields, is_leader, may_yield);
+  addKeepLane(car, base, lane_center, p_keep, ego_yields, is_leader, is_target_follower);
   for (const auto& [kind, l] : targets)
     addLaneChange(v, base, kind, *l, believed ? (*belief)[beliefClass(kind)] : p_each);
 }
 
 void SceneBuilder::addPrediction(const SceneCar& car, const planner::AgentSpec& base,
-                                 bool is_leader) {
+                                 bool is_leader, bool is_target_follower) {
   const VehicleInfo& v = car.info;
   auto& sc = out_.scene;
   planner::OtherAgentSpec o;
@@ -528,6 +545,7 @@ void SceneBuilder::addPrediction(const SceneCar& car, const planner::AgentSpec& 
     sc.ego.follow.push_back(followLeader(o.agent, v, car.ds, ego_.road.vs, cfg_, sc.knots, sc.dt));
   } else {
     sc.ego.avoid.push_back(o.agent);
+    if (is_target_follower && pc_.rear_gap_in_game) o.spec.circle_offsets = rearGapCover(v, base);
   }
   sc.others.push_back(o);
   out_.agents.push_back({v.id, HypothesisKind::Cv, 0.0, 0.0, v.road.d, v.road.vs});
@@ -536,7 +554,8 @@ void SceneBuilder::addPrediction(const SceneCar& car, const planner::AgentSpec& 
 
 void SceneBuilder::addKeepLane(const SceneCar& car, const planner::AgentSpec& base,
                                double lane_center, double p_keep, bool ego_yields, bool is_leader,
-                               bool may_yield) {
+                               bool is_target_follower) {
+  const bool may_yield = cfg_.hypotheses.yield_hypotheses && is_target_follower;
   const VehicleInfo& v = car.info;
   auto& sc = out_.scene;
   const auto speeds = keepLaneSpeeds(v, is_leader, cfg_);
@@ -563,6 +582,8 @@ void SceneBuilder::addKeepLane(const SceneCar& car, const planner::AgentSpec& ba
     if (pc_.responsibility == Responsibility::kTrafficRules && ego_yields) {
       o.avoids_ego = false;
       if (!follows) sc.ego.avoid.push_back(o.agent);
+      if (!follows && is_target_follower && pc_.rear_gap_in_game)
+        o.spec.circle_offsets = rearGapCover(v, base);
     } else {
       o.avoids_ego = !follows;
     }

@@ -146,6 +146,7 @@ void describe(V& v, PlannerSection& c) {
   v("lane_change_rear_decel_mps2", c.lane_change_rear_decel_mps2, Above<double>{0.0, 20.0});
   v("lane_change_rear_standstill_m", c.lane_change_rear_standstill_m, Range<double>{0.0, 100.0});
   v("lane_change_rear_gap_min_m", c.lane_change_rear_gap_min_m, Range<double>{0.0, 1000.0});
+  v("rear_gap_in_game", c.rear_gap_in_game);
   v("kept_plan_rear_gap", c.kept_plan_rear_gap);
   v("fallback_min_decel", c.fallback_min_decel, Range<double>{0.0, 20.0});
   v("take_feasible_plans", c.take_feasible_plans);

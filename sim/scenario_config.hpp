@@ -167,6 +167,13 @@ struct PlannerSection {
   double lane_change_rear_decel_mps2 = 4.5;
   double lane_change_rear_standstill_m = 2.5;
   double lane_change_rear_gap_min_m = 10.0;
+  /// The ego keeps that gap in the game too: its constraint with a replica of the car it moves
+  /// in front of (the nearest behind it in its target lane, while it is not in that lane) that
+  /// the ego owns is against the car's cover stretched forward by laneChangeRearGap at the two
+  /// present speeds. The plan checks reject a plan that cuts in front of a car closer than
+  /// that (planCutsInFront), and without the rows the game planned such cuts (lane drop seed
+  /// 38 at prior 0.01: 8 replans in a row without a plan). false: only the car's own cover.
+  bool rear_gap_in_game = true;
   /// A failed solve keeps the previous plan only if the plan does not cut in front of a car
   /// closer than laneChangeRearGap (sim/fallback_policy.hpp planCutsInFront); else it brakes in
   /// lane.

@@ -81,7 +81,8 @@ TEST_F(PolitenessTest, TheCarTheEgoMovesInFrontOfMayYield) {
   EXPECT_EQ(agent(ps, "ahead", HypothesisKind::Yield), nullptr);
   // The yielding replica owns its constraint with the ego, its cover stretched forward by a
   // time headway at its speed (26 m/s x 1 s + 2 m beyond its front circle); the ego keeps clear
-  // of the one that does not yield.
+  // of the one that does not yield (whose cover planner.rear_gap_in_game stretches, the test
+  // below).
   const auto& others = ps.scene.others;
   const auto find = [&](const std::string& name) {
     return std::find_if(others.begin(), others.end(),
@@ -95,7 +96,9 @@ TEST_F(PolitenessTest, TheCarTheEgoMovesInFrontOfMayYield) {
   const auto front = [](const auto& o) {
     return *std::max_element(o.spec.circle_offsets.begin(), o.spec.circle_offsets.end());
   };
-  EXPECT_NEAR(front(*yo) - front(*ko),
+  const auto own = find("far:keep");  // the same body's own cover (not a target follower)
+  ASSERT_NE(own, others.end());
+  EXPECT_NEAR(front(*yo) - front(*own),
               cfg.planner.follow_headway_s * 26.0 + cfg.planner.follow_min_gap_m, 1e-9);
   for (std::size_t i = 1; i < yo->spec.circle_offsets.size(); ++i)  // no gap in the cover
     EXPECT_LE(std::abs(yo->spec.circle_offsets[i] - yo->spec.circle_offsets[i - 1]),
@@ -117,6 +120,43 @@ TEST_F(PolitenessTest, TheCarTheEgoMovesInFrontOfMayYield) {
 // 22 m/s (the ego: 24). The ego moving in ahead of it within its headway makes its yielding
 // replica brake (0.59 m/s^2 against an ego of politeness 0); an ego of politeness 20 takes the
 // lane so that it need not (below 1e-3 m/s^2).
+// planner.rear_gap_in_game: the ego-owned replica of the car it moves in front of has its cover
+// stretched forward by the gap a Krauss follower needs not to brake (by hand: 2.5 + 1 x 26 +
+// (26^2 - 24^2) / 9 = 39.61 m for a car at 26 m/s behind the ego at 24 m/s), but never by more
+// than the present bumper gap. In the game and in the response (predict-then-plan) scene.
+TEST_F(PolitenessTest, TheEgoKeepsTheNewFollowersGapInTheGame) {
+  auto front = [](const std::vector<double>& o) { return *std::max_element(o.begin(), o.end()); };
+  auto replica = [](const PlannerScene& ps, const std::string& agent) {
+    const auto it = std::find_if(ps.scene.others.begin(), ps.scene.others.end(),
+                                 [&](const auto& o) { return o.agent == agent; });
+    EXPECT_NE(it, ps.scene.others.end()) << agent;
+    return it->spec;
+  };
+  const double need = 2.5 + 26.0 + (26.0 * 26.0 - 24.0 * 24.0) / 9.0;
+  for (const Variant v : {Variant::kGame, Variant::kPredictThenPlan}) {
+    cfg.planner.variant = v;
+    const std::string keep = v == Variant::kGame ? "c:keep" : "c:cv";
+    // Not a lane change (target d0): the car's own cover, the reference.
+    const auto own =
+        replica(buildPlannerScene(ego(), {car("c", -60, 26)}, frame, cfg, 500, d0), keep);
+    // 60 m back (bumper gap 55.5 m): stretched by the whole need.
+    const auto far =
+        replica(buildPlannerScene(ego(), {car("c", -60, 26)}, frame, cfg, 500, d1), keep);
+    EXPECT_NEAR(front(far.circle_offsets) - front(own.circle_offsets), need, 1e-9);
+    EXPECT_EQ(far.circle_radius, own.circle_radius);
+    // 40 m back (bumper gap 35.5 m): by the present gap only.
+    const auto near =
+        replica(buildPlannerScene(ego(), {car("c", -40, 26)}, frame, cfg, 500, d1), keep);
+    EXPECT_NEAR(front(near.circle_offsets) - front(own.circle_offsets), 35.5, 1e-9);
+    // Off: the own cover.
+    cfg.planner.rear_gap_in_game = false;
+    const auto off =
+        replica(buildPlannerScene(ego(), {car("c", -60, 26)}, frame, cfg, 500, d1), keep);
+    EXPECT_EQ(off.circle_offsets, own.circle_offsets);
+    cfg.planner.rear_gap_in_game = true;
+  }
+}
+
 TEST_F(PolitenessTest, AMorePoliteEgoMakesTheYieldingReplicaBrakeLess) {
   cfg.hypotheses.yield_hypotheses = true;
   cfg.planner.elastic_weight = 0;  // the hard game: agent i's controls are 2i, 2i + 1
