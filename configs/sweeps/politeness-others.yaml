@@ -1,5 +1,6 @@
 # Politeness that acts on others (issue #38): the politeness setting (hypotheses.politeness,
-# which scales every replica's weight p/(1-p) in the ego's cost) at 0, 0.25, 0.5, 1 and 2, with
+# which scales every replica's weight p/(1-p) in the ego's cost and the headway the lane choice
+# leaves a new follower, hypotheses.politeness_lane_choice) at 0, 0.25, 0.5, 1 and 2, with
 # yield hypotheses for the car the ego moves in front of, on the on-ramp merge, the lane drop
 # and the forced cut-in of ramp traffic into the ego's lane; fixed beliefs (the default
 # priors), 40 traffic seeds paired across the settings, one solver thread per run.
