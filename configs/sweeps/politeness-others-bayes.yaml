@@ -1,5 +1,6 @@
-# The bayes arm of politeness-others.yaml (issue #38): the same 600 runs with online beliefs
-# (hypotheses.belief: bayes) instead of the fixed priors, paired on the seeds with that sweep.
+# The bayes arm of politeness-others.yaml (issue #38): the ends of its politeness scale (0 and
+# 2) with online beliefs (hypotheses.belief: bayes) instead of the fixed priors, the same three
+# scenarios and 40 seeds, paired on the seeds with that sweep: 240 runs.
 #   mhgame sweep configs/sweeps/politeness-others-bayes.yaml --jobs 2 \
 #     --out results/politeness-others-bayes
 #   mhgame report results/politeness-others-bayes/results.sqlite \
@@ -10,7 +11,7 @@ scenarios:
   lanedrop: ../sumo/lanedrop.yaml
   cutin: ../sumo/cutin.yaml
 grid:
-  hypotheses.politeness: [0, 0.25, 0.5, 1, 2]
+  hypotheses.politeness: [0, 2]
   hypotheses.yield_hypotheses: [true]
   hypotheses.belief: [bayes]
 seeds: {first: 1, count: 40}
@@ -20,6 +21,6 @@ timeout_s: 1800
 jobs: 2
 run_args: [--no-plot]   # mhgame run: skip the per-run plot
 slurm:
-  shards: 60          # 10 runs per array task
+  shards: 24          # 10 runs per array task
   time: "02:00:00"
   cpus_per_task: 1
