@@ -206,14 +206,20 @@ VehicleInfo vehicleAt(const std::string& id, double s, double d, double vs, doub
   return v;
 }
 
+// A straight road along +x, 1000 m, two 3.5 m lanes (e_0 at y = 0, e_1 at y = 3.5) with speed
+// limit `limit` (m/s).
+RoadFrame straightTwoLanes(double limit) {
+  EdgeGeometry e{"e",
+                 {{"e_0", 3.5, {{0, 0}, {1000, 0}}, 1000.0, limit},
+                  {"e_1", 3.5, {{0, 3.5}, {1000, 3.5}}, 1000.0, limit}}};
+  return RoadFrame::fromEdges({e});
+}
+
 // The lane choice wants the same speed as the planner: a leader driving at the lane's limit,
 // below ego.desired_speed, does not block the ego when it respects the limit, and does when it
 // does not (then the free left lane is faster by the desired speed's margin).
 TEST(RoadFrame, LeaderAtTheSpeedLimitIsNotPassedWhenTheEgoKeepsTheLimit) {
-  EdgeGeometry e{"e",
-                 {{"e_0", 3.5, {{0, 0}, {1000, 0}}, 1000.0, 25.0},
-                  {"e_1", 3.5, {{0, 3.5}, {1000, 3.5}}, 1000.0, 25.0}}};
-  const RoadFrame f = RoadFrame::fromEdges({e});
+  const RoadFrame f = straightTwoLanes(25.0);
   const double d0 = f.sections()[0].lanes[0].dCenter, d1 = f.sections()[0].lanes[1].dCenter;
   const VehicleInfo ego = vehicleAt("ego", 100.0, d0, 25.0);
   const std::vector<VehicleInfo> all = {vehicleAt("leader", 140.0, d0, 25.0)};
@@ -251,10 +257,7 @@ TEST(RoadFrame, LaneChangeRearGapIsWhereTheFollowersKraussSafeSpeedEqualsItsSpee
 // 27 m/s in front of a car at 25 m/s that is 2.5 + 25 + (25^2 - 27^2) / 9 = 15.94 m. 12 m (the
 // old fixed 10 m let it in, and SUMO braked that car at 9 m/s^2) keeps it in its lane.
 TEST(RoadFrame, EgoPassesOnlyWithTheGapTheNewFollowerNeeds) {
-  EdgeGeometry e{"e",
-                 {{"e_0", 3.5, {{0, 0}, {1000, 0}}, 1000.0, 40.0},
-                  {"e_1", 3.5, {{0, 3.5}, {1000, 3.5}}, 1000.0, 40.0}}};
-  const RoadFrame f = RoadFrame::fromEdges({e});
+  const RoadFrame f = straightTwoLanes(40.0);
   const double d0 = f.sections()[0].lanes[0].dCenter, d1 = f.sections()[0].lanes[1].dCenter;
   // Length 0: bumper gaps = centre distances.
   VehicleInfo ego = vehicleAt("ego", 300.0, d0, 27.0, 0.0);
@@ -279,10 +282,7 @@ TEST(RoadFrame, EgoPassesOnlyWithTheGapTheNewFollowerNeeds) {
 // ego at 27 m/s needs 2.5 + s x 25 + (25^2 - 27^2) / 9 m, with the 10 m floor: 10 at
 // politeness 0, 15.94 at 1, 40.94 at 2.
 TEST(RoadFrame, PolitenessSizesTheGapTheLaneChoiceLeavesTheNewFollower) {
-  EdgeGeometry e{"e",
-                 {{"e_0", 3.5, {{0, 0}, {1000, 0}}, 1000.0, 40.0},
-                  {"e_1", 3.5, {{0, 3.5}, {1000, 3.5}}, 1000.0, 40.0}}};
-  const RoadFrame f = RoadFrame::fromEdges({e});
+  const RoadFrame f = straightTwoLanes(40.0);
   const double d0 = f.sections()[0].lanes[0].dCenter, d1 = f.sections()[0].lanes[1].dCenter;
   const VehicleInfo ego = vehicleAt("ego", 300.0, d0, 27.0, 0.0);
   const VehicleInfo leader = vehicleAt("leader", 330.0, d0, 20.0, 0.0);
