@@ -435,11 +435,11 @@ void Episode::command() {
   constexpr double kMinTurnRadius = 5.0;  // m, a passenger car's
   // And the body stays nearly aligned with the road: its front bumper at most half the
   // planner's safety margin (the part added to each circle's radius) beside its axis
-  // (maxBodyAngle: 3.4 degrees for 5 m and 0.3 m). The plans are double integrators in the road
-  // frame, and the planner's circles and SUMO's lane-aligned boxes are the body's unturned: SUMO
-  // places a turned body at its front bumper's lateral offset, and its cars react to that.
-  // Turned with its velocity, the body of a merge creeping sideways near a standstill reached 50
-  // degrees and its corner hit a passing car (on-ramp seed 19 at prior 0.99); at 16.7 degrees
+  // (maxBodyAngle: 3.8 degrees for the default 4.5 m and 0.3 m). The plans are double integrators
+  // in the road frame, and the planner's circles and SUMO's lane-aligned boxes are the body's
+  // unturned: SUMO places a turned body at its front bumper's lateral offset, and its cars react to
+  // that. Turned with its velocity, the body of a merge creeping sideways near a standstill reached
+  // 50 degrees and its corner hit a passing car (on-ramp seed 19 at prior 0.99); at 16.7 degrees
   // SUMO still put it 0.72 m into the next lane, in front of a car at 24 m/s (on-ramp seed 9,
   // politeness 0.25, yield hypotheses), and its turned corner clipped a truck (seed 19 at 2).
   const double max_body_angle = maxBodyAngle(cfg_.ego.length, 0.5 * cfg_.planner.safety_margin);

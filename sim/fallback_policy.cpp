@@ -1,6 +1,8 @@
 // The fallback policy after a solve without a plan to take (sim/fallback_policy.hpp).
 #include "sim/fallback_policy.hpp"
 
+#include "sim/geometry.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -165,7 +167,7 @@ std::optional<PlanConflict> cutInConflict(const EgoPlan& plan, double t_now, dou
                                           const std::vector<VehicleInfo>& cars,
                                           const PlannerSection& pc) {
   auto side_by_side = [&](const VehicleInfo& c, double d_ego) {
-    return std::abs(c.road.d - d_ego) < 0.5 * (c.width + ego.width);
+    return overlapSideways(c.road.d, c.width, d_ego, ego.width);
   };
   // Already behind the ego in its path: a follower it did not cut in front of.
   auto follows_now = [&](const VehicleInfo& c) {

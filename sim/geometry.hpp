@@ -85,6 +85,12 @@ inline double maxBodyAngle(double length, double margin) {
   return std::asin(std::min(1.0, 2.0 * margin / length));
 }
 
+/// Do two lane-aligned bodies, at lateral offsets d_a and d_b with these widths, overlap
+/// sideways (one is then in the other's path)?
+inline bool overlapSideways(double d_a, double width_a, double d_b, double width_b) {
+  return std::abs(d_a - d_b) < 0.5 * (width_a + width_b);
+}
+
 /// Mathematical heading (rad, CCW from +x) to SUMO's navigation angle (deg, 0 = north, CW), [0,
 /// 360).
 inline double navigationDegFromHeading(double heading) {

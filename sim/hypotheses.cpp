@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "sim/collision.hpp"
+#include "sim/geometry.hpp"
 
 namespace mhgame::sim {
 
@@ -368,16 +369,18 @@ class SceneBuilder {
                      bool is_target_follower);
   void addKeepLane(const SceneCar& car, const planner::AgentSpec& base, double lane_center,
                    double p_keep, bool ego_yields, bool is_leader, bool is_target_follower);
-  // The cover of an ego-owned replica of the car the ego moves in front of
-  // (planner.rear_gap_in_game): stretched forward by the gap it needs not to brake.
+  // An ego-owned replica `spec` of car v, the car the ego moves in front of: with
+  // planner.rear_gap_in_game its cover is stretched forward by the gap v needs not to brake.
   // Never longer than the present bumper gap: a car the ego is already closer to than it needs
   // (it came into view, or closed in) only keeps the ego from closing in further, as the
   // following gap is relaxed to the present one. A car whose body already overlaps the ego's
   // sideways follows it (the ego has cut in, as planCutsInFront counts it): its own cover.
-  std::vector<double> rearGapCover(const VehicleInfo& v, const planner::AgentSpec& base) const {
-    if (std::abs(v.road.d - ego_.road.d) < 0.5 * (v.width + ego_.width)) return base.circle_offsets;
+  void keepRearGap(const VehicleInfo& v, planner::AgentSpec& spec) const {
+    if (!pc_.rear_gap_in_game || overlapSideways(v.road.d, v.width, ego_.road.d, ego_.width))
+      return;
     const double gap = ego_.road.s - v.road.s - 0.5 * (ego_.length + v.length);
-    return forwardCover(base, std::min(gap, laneChangeRearGap(v.road.vs, ego_.road.vs, pc_)));
+    spec.circle_offsets =
+        forwardCover(spec, std::min(gap, laneChangeRearGap(v.road.vs, ego_.road.vs, pc_)));
   }
   void addYield(const VehicleInfo& v, const planner::AgentSpec& base, double lane_center,
                 const std::pair<HypothesisKind, double>& keep, double p);
@@ -545,7 +548,7 @@ void SceneBuilder::addPrediction(const SceneCar& car, const planner::AgentSpec& 
     sc.ego.follow.push_back(followLeader(o.agent, v, car.ds, ego_.road.vs, cfg_, sc.knots, sc.dt));
   } else {
     sc.ego.avoid.push_back(o.agent);
-    if (is_target_follower && pc_.rear_gap_in_game) o.spec.circle_offsets = rearGapCover(v, base);
+    if (is_target_follower) keepRearGap(v, o.spec);
   }
   sc.others.push_back(o);
   out_.agents.push_back({v.id, HypothesisKind::Cv, 0.0, 0.0, v.road.d, v.road.vs});
@@ -582,8 +585,7 @@ void SceneBuilder::addKeepLane(const SceneCar& car, const planner::AgentSpec& ba
     if (pc_.responsibility == Responsibility::kTrafficRules && ego_yields) {
       o.avoids_ego = false;
       if (!follows) sc.ego.avoid.push_back(o.agent);
-      if (!follows && is_target_follower && pc_.rear_gap_in_game)
-        o.spec.circle_offsets = rearGapCover(v, base);
+      if (!follows && is_target_follower) keepRearGap(v, o.spec);
     } else {
       o.avoids_ego = !follows;
     }

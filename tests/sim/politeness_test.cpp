@@ -116,10 +116,6 @@ TEST_F(PolitenessTest, TheCarTheEgoMovesInFrontOfMayYield) {
   EXPECT_DOUBLE_EQ(agent(po, "behind", HypothesisKind::Keep)->p, p_keep);
 }
 
-// The mechanism, in one solved game: a car 14 m behind in the lane the ego moves into, at
-// 22 m/s (the ego: 24). The ego moving in ahead of it within its headway makes its yielding
-// replica brake (0.59 m/s^2 against an ego of politeness 0); an ego of politeness 20 takes the
-// lane so that it need not (below 1e-3 m/s^2).
 // planner.rear_gap_in_game: the ego-owned replica of the car it moves in front of has its cover
 // stretched forward by the gap a Krauss follower needs not to brake (by hand: 2.5 + 1 x 26 +
 // (26^2 - 24^2) / 9 = 39.61 m for a car at 26 m/s behind the ego at 24 m/s), but never by more
@@ -157,6 +153,10 @@ TEST_F(PolitenessTest, TheEgoKeepsTheNewFollowersGapInTheGame) {
   }
 }
 
+// The mechanism, in one solved game: a car 14 m behind in the lane the ego moves into, at
+// 22 m/s (the ego: 24). The ego moving in ahead of it within its headway makes its yielding
+// replica brake (0.59 m/s^2 against an ego of politeness 0); an ego of politeness 20 takes the
+// lane so that it need not (below 1e-3 m/s^2).
 TEST_F(PolitenessTest, AMorePoliteEgoMakesTheYieldingReplicaBrakeLess) {
   cfg.hypotheses.yield_hypotheses = true;
   cfg.planner.elastic_weight = 0;  // the hard game: agent i's controls are 2i, 2i + 1

@@ -80,7 +80,7 @@ TEST(Sublane, SumoReportsTheCommandedLateralOffsetOfTheEgo) {
 // SUMO keeps every car aligned with its lane: a body turned by theta is placed, for its lane
 // position and for the other cars' view of it, at the lateral offset of its front bumper (the
 // point moveToXY is given), (L / 2) sin(theta) beside its centre. The commanded body angle must
-// stay small (sim::kMaxBodyAngle) or SUMO's cars see the ego where it is not.
+// stay small (sim::maxBodyAngle) or SUMO's cars see the ego where it is not.
 TEST(Sublane, SumoPlacesATurnedBodyAtItsFrontBumpersOffset) {
   for (const double res : {0.0, 0.8}) {
     SumoSession sim(lanedrop(res));
