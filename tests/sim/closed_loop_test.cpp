@@ -199,6 +199,41 @@ TEST(EgoPlan, AKeptPlanMayNotCutInFrontOfACarCloserThanItsBrakingGap) {
   EXPECT_FALSE(planCutsInFront(plan, 10.0, 3.0, ego, {ego, car(100.0 + 10.0, 0.0, 25.0, 0)}, pc));
 }
 
+// An ego standing part-way in the next lane (centre 1.2 m from that lane's, the bodies overlap
+// sideways) with a car closing in behind in that lane: 30 m centre to centre at 15 m/s against
+// the ego's 0.5, a bumper gap of 25.5 m where the car needs 2.5 + 15 + (15^2 - 0.5^2) / 9 =
+// 42.5 m. Creeping on toward that lane's centre cuts in front of it; standing, or going back,
+// does not. With the car 62 m behind (a gap of 43 m at the end of the 1 s window, the car closing
+// in at 14.5 m/s) creeping on is fine.
+TEST(EgoPlan, CreepingFurtherIntoALaneCutsInFrontOfTheCarClosingInThere) {
+  PlannerSection pc;
+  VehicleInfo ego;
+  ego.id = "ego";
+  ego.road = {100.0, -1.2, 0.5, 0.0};
+  auto sideways = [](double vd) {  // 0.5 m/s along, vd sideways for 1 s, then straight
+    EgoPlan p;
+    p.t0 = 10.0;
+    p.dt = 0.2;
+    for (int k = 0; k <= 10; ++k) {
+      const double tau = 0.2 * k;
+      p.x.push_back({-1.2 + vd * std::min(tau, 1.0), 100.0 + 0.5 * tau, tau < 1.0 ? vd : 0.0, 0.5});
+      if (k < 10) p.u.push_back({0.0, 0.0});
+    }
+    return p;
+  };
+  VehicleInfo c;
+  c.id = "car";
+  c.road = {70.0, 0.0, 15.0, 0.0};
+  EXPECT_TRUE(planCutsInFront(sideways(0.4), 10.0, 1.0, ego, {ego, c}, pc));
+  EXPECT_FALSE(planCutsInFront(sideways(0.0), 10.0, 1.0, ego, {ego, c}, pc));
+  EXPECT_FALSE(planCutsInFront(sideways(-0.4), 10.0, 1.0, ego, {ego, c}, pc));
+  EXPECT_FALSE(planCutsInFront(sideways(0.02), 10.0, 1.0, ego, {ego, c}, pc));  // within 5 cm
+  c.road.s = 38.0;
+  EXPECT_FALSE(planCutsInFront(sideways(0.4), 10.0, 1.0, ego, {ego, c}, pc));
+  c.road.s = 40.0;  // 41 m at the window's end
+  EXPECT_TRUE(planCutsInFront(sideways(0.4), 10.0, 1.0, ego, {ego, c}, pc));
+}
+
 TEST(ClosedLoop, FreeRoadHoldsLaneAndDesiredSpeed) {
   const EpisodeRun r = runScenario("free-road");
   ASSERT_EQ(r.code, 0) << r.err;
