@@ -125,6 +125,7 @@ const std::vector<MetricDef>& summarizedMetrics() {
       {"follower_decel_max_mps2", &GroupStats::follower_decel_max},
       {"imposed_decel_mean_mps2", &GroupStats::imposed_decel_mean},
       {"imposed_decel_new_max_mps2", &GroupStats::imposed_decel_new_max},
+      {"imposed_decel_led_new_max_mps2", &GroupStats::imposed_decel_led_new_max},
       {"imposed_time_loss_s", &GroupStats::imposed_time_loss}};
   return defs;
 }
@@ -585,17 +586,21 @@ std::string reportMarkdown(const Report& rep, const std::string& db_path,
   md << "\n## Politeness toward others\n\n";
   md << "| " << by
      << " | variant | followers watched | braking harder than b_safe | decel per follower (m/s^2) "
-        "| new follower's hardest (m/s^2) | their time loss (s) |\n";
-  md << "|---|---|---|---|---|---|---|\n";
+        "| new follower's hardest (m/s^2) | ... with the ego its leader (m/s^2) | their time loss "
+        "(s) |\n";
+  md << "|---|---|---|---|---|---|---|---|\n";
   for (const auto& g : rep.groups) {
     md << "| " << g.param_value << " | " << g.variant << " | " << fmtCount(g.imposed_events)
        << " | " << fmtFixed(g.imposed_hard_share, 3) << " | " << ci(g.imposed_decel_mean) << " | "
-       << ci(g.imposed_decel_new_max) << " | " << ci(g.imposed_time_loss) << " |\n";
+       << ci(g.imposed_decel_new_max) << " | " << ci(g.imposed_decel_led_new_max) << " | "
+       << ci(g.imposed_time_loss) << " |\n";
   }
   md << "\nAt every change of the ego's lane (a lane change or a merge) the car behind it in its "
         "new lane and the one behind it in the lane it left are watched for 5 s: their hardest "
         "braking, the share above b_safe (metrics.hard_brake_decel_mps2, 4 m/s^2 by default; "
-        "pooled over the followers) and the time they lose against keeping their speed. Means "
+        "pooled over the followers) and the time they lose against keeping their speed; "
+        "\"with the ego its leader\": the new follower's hardest braking at the steps the ego "
+        "is the nearest car ahead in its path (what it brakes for others is left out). Means "
         "over the runs [95% CI]; runs without a lane change have none.\n";
   md << "\n## Hypothesis accuracy and wall time\n\n";
   md << "| " << by

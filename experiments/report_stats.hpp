@@ -74,7 +74,8 @@ struct GroupStats {
       mean_speed, time_loss, follower_decel_max;
   /// What the ego's lane changes made its new and old followers brake (imposed_* metrics):
   /// per run the mean over its events, the new followers' hardest, the time they lost.
-  MetricSummary imposed_decel_mean, imposed_decel_new_max, imposed_time_loss;
+  MetricSummary imposed_decel_mean, imposed_decel_new_max, imposed_decel_led_new_max,
+      imposed_time_loss;
   /// Pooled over the runs: the followers watched and the share braking harder than b_safe.
   double imposed_events = 0, imposed_hard_share = 0;
   double fallback_rate = 0;  ///< fallbacks / replans, pooled (NaN without replans)

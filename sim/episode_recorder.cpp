@@ -261,6 +261,8 @@ nlohmann::json EpisodeRecorder::metricsJson(const ScenarioConfig& cfg) const {
   const ImposedSummary& im = imposed_;
   metrics["imposed_events"] = im.events;
   metrics["imposed_decel_new_max_mps2"] = numberOrNull(im.new_events ? im.decel_new_max : nan);
+  metrics["imposed_decel_led_new_max_mps2"] =
+      numberOrNull(im.new_events ? im.decel_led_new_max : nan);
   metrics["imposed_decel_old_max_mps2"] = numberOrNull(im.old_events ? im.decel_old_max : nan);
   metrics["imposed_decel_mean_mps2"] = numberOrNull(im.events ? im.decel_mean : nan);
   metrics["imposed_hard_brake_share"] = numberOrNull(im.events ? im.hard_share : nan);

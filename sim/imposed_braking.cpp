@@ -3,7 +3,24 @@
 
 #include <algorithm>
 
+#include "sim/geometry.hpp"
+
 namespace mhgame::sim {
+
+namespace {
+// Is the ego car c's leader: ahead of it, its body overlapping c's path sideways, and no other
+// car doing so between them?
+bool egoLeads(const VehicleInfo& c, const VehicleInfo& ego, const std::vector<VehicleInfo>& all) {
+  const auto in_path = [&](const VehicleInfo& v) {
+    return overlapSideways(c.road.d, c.width, v.road.d, v.width);
+  };
+  if (ego.road.s <= c.road.s || !in_path(ego)) return false;
+  return std::none_of(all.begin(), all.end(), [&](const VehicleInfo& v) {
+    return v.id != c.id && v.id != ego.id && v.road.s > c.road.s && v.road.s < ego.road.s &&
+           in_path(v);
+  });
+}
+}  // namespace
 
 ImposedBrakingTracker::ImposedBrakingTracker(LaneOf lane_of, double window_s, double b_safe)
     : lane_of_(std::move(lane_of)), window_(window_s), b_safe_(b_safe) {}
@@ -30,6 +47,7 @@ void ImposedBrakingTracker::observe(double t, const VehicleInfo& ego, int ego_la
     if (it == all.end()) continue;  // left: its event ends at t_last
     if (t > e.t0) {
       e.decel = std::max(e.decel, -it->acceleration);
+      if (egoLeads(*it, ego, all)) e.decel_led = std::max(e.decel_led, -it->acceleration);
       if (e.v0 > 0) e.time_loss += dt * std::max(0.0, 1.0 - it->world.speed / e.v0);
     }
     e.t_last = t;
@@ -60,6 +78,7 @@ ImposedSummary ImposedBrakingTracker::summary() const {
     (e.new_follower ? s.new_events : s.old_events) += 1;
     double& worst = e.new_follower ? s.decel_new_max : s.decel_old_max;
     worst = std::max(worst, e.decel);
+    if (e.new_follower) s.decel_led_new_max = std::max(s.decel_led_new_max, e.decel_led);
     s.decel_mean += e.decel;
     s.time_loss += e.time_loss;
     hard += e.decel > b_safe_ ? 1 : 0;

@@ -8,6 +8,10 @@
 // v < v0). Summed over an episode: the events, the largest deceleration of new and of old
 // followers, the mean of the events' decelerations, the share of events above b_safe (MOBIL's
 // safe braking, 4 m/s^2 by default: metrics.hard_brake_decel_mps2) and the total time loss.
+// A follower also brakes for others (a car changing in ahead of it, its own lane change, a
+// queue): its hardest braking while the ego is its leader (the nearest car ahead of it whose
+// body overlaps its path sideways; MOBIL's imposed deceleration is the follower's with the ego
+// as its leader) is kept apart (decel_led).
 // Only cars on the route's lanes count (lane_of); a car that leaves ends its event early. Plain
 // structs and no SUMO: unit-tested on made-up cars.
 #include <functional>
@@ -26,6 +30,7 @@ struct ImposedEvent {
   bool new_follower = true;  ///< behind the ego in its new lane (else in the lane it left)
   double v0 = 0;             ///< the car's speed at t0
   double decel = 0;          ///< its hardest braking since t0 (m/s^2, >= 0)
+  double decel_led = 0;      ///< the same, at the steps the ego is its leader
   double time_loss = 0;      ///< s lost against v0 since t0
   double t_last = 0;         ///< its last observation
 };
@@ -33,9 +38,10 @@ struct ImposedEvent {
 struct ImposedSummary {
   int events = 0, new_events = 0, old_events = 0;
   double decel_new_max = 0, decel_old_max = 0;  ///< m/s^2; 0 without events of the kind
-  double decel_mean = 0;                        ///< mean over events (0 without)
-  double hard_share = 0;                        ///< events braking harder than b_safe
-  double time_loss = 0;                         ///< s, summed over events
+  double decel_led_new_max = 0;  ///< the new followers' hardest braking with the ego ahead
+  double decel_mean = 0;         ///< mean over events (0 without)
+  double hard_share = 0;         ///< events braking harder than b_safe
+  double time_loss = 0;          ///< s, summed over events
 };
 
 class ImposedBrakingTracker {

@@ -54,6 +54,7 @@ TEST(ImposedBraking, FollowsTheNewAndTheOldFollowerForTheWindow) {
   // Loss = 0.5 * ((1 - 18.5/20) + 9 * (1 - 17/20)) = 0.5 * (0.075 + 1.35).
   EXPECT_NEAR(n.time_loss, 0.5 * (0.075 + 9 * 0.15), 1e-12);
   EXPECT_DOUBLE_EQ(n.t_last, 6.0);
+  EXPECT_DOUBLE_EQ(n.decel_led, 3.0);  // the ego, in lane 2 from t = 1, is right ahead of it
   EXPECT_EQ(o.car, "old");
   EXPECT_FALSE(o.new_follower);
   EXPECT_DOUBLE_EQ(o.decel, 4.5);
@@ -66,6 +67,46 @@ TEST(ImposedBraking, FollowsTheNewAndTheOldFollowerForTheWindow) {
   EXPECT_DOUBLE_EQ(s.decel_old_max, 4.5);
   EXPECT_DOUBLE_EQ(s.decel_mean, 3.75);
   EXPECT_DOUBLE_EQ(s.hard_share, 0.5);  // 4.5 > b_safe = 4
+}
+
+// MOBIL's imposed braking is the follower's with the ego as its leader: braking for a car that
+// comes in between them, or for one beside its path ahead, is the follower's own business.
+TEST(ImposedBraking, BrakingWithTheEgoAheadIsKeptApart) {
+  ImposedBrakingTracker tr(laneOf, 5.0, 4.0);
+  const double dt = 0.5;
+  for (int k = 0; k <= 12; ++k) {
+    const double t = k * dt;
+    const int ego_lane = t < 1.0 ? 1 : 2;
+    VehicleInfo ego = car("ego", 100 + 20 * t, ego_lane, 20);
+    // "f" brakes at 2 m/s^2 at t = 1.5 with the ego just ahead of it; from t = 2.5 "cut" sits
+    // between them (straddling, 1.2 m off its lane centre: its body still overlaps f's path),
+    // and f brakes at 5 m/s^2 at t = 3 for it.
+    const double a_f = t == 1.5 ? -2.0 : t == 3.0 ? -5.0 : 0.0;
+    std::vector<VehicleInfo> all = {car("f", 85 + 20 * t, 2, 20, a_f)};
+    if (t >= 2.5) {
+      VehicleInfo cut = car("cut", 92 + 20 * t, 2, 20);
+      cut.road.d -= 1.2;
+      all.push_back(cut);
+    }
+    tr.observe(t, ego, ego_lane, all);
+  }
+  ASSERT_EQ(tr.events().size(), 1u);  // no car behind in lane 1
+  EXPECT_DOUBLE_EQ(tr.events()[0].decel, 5.0);
+  EXPECT_DOUBLE_EQ(tr.events()[0].decel_led, 2.0);
+  EXPECT_DOUBLE_EQ(tr.summary().decel_new_max, 5.0);
+  EXPECT_DOUBLE_EQ(tr.summary().decel_led_new_max, 2.0);
+
+  // A car beside f's path ahead (one lane over, bodies apart sideways) does not hide the ego.
+  ImposedBrakingTracker beside(laneOf, 5.0, 4.0);
+  for (int k = 0; k <= 4; ++k) {
+    const double t = k * dt;
+    const int ego_lane = t < 1.0 ? 1 : 2;
+    beside.observe(
+        t, car("ego", 100 + 20 * t, ego_lane, 20), ego_lane,
+        {car("f", 85 + 20 * t, 2, 20, t == 1.5 ? -3.0 : 0.0), car("next", 92 + 20 * t, 3, 20)});
+  }
+  ASSERT_EQ(beside.events().size(), 1u);
+  EXPECT_DOUBLE_EQ(beside.events()[0].decel_led, 3.0);
 }
 
 TEST(ImposedBraking, NoLaneChangeNoEvent) {
