@@ -22,6 +22,14 @@ VehicleInfo car(const std::string& id, double s, int lane, double speed, double 
   return v;
 }
 
+// The ego at 20 m/s from s = 100, in lane 1 until t = 1 s, then in lane 2.
+int egoLaneAt(double t) {
+  return t < 1.0 ? 1 : 2;
+}
+VehicleInfo egoAt(double t) {
+  return car("ego", 100 + 20 * t, egoLaneAt(t), 20);
+}
+
 TEST(ImposedBraking, FollowsTheNewAndTheOldFollowerForTheWindow) {
   ImposedBrakingTracker tr(laneOf, 5.0, 4.0);
   const double dt = 0.5;
@@ -29,8 +37,6 @@ TEST(ImposedBraking, FollowsTheNewAndTheOldFollowerForTheWindow) {
   // lane 1, "ahead" in front in lane 2 and "far" further behind in lane 2 (not the nearest).
   for (int k = 0; k <= 16; ++k) {
     const double t = k * dt;
-    const int ego_lane = t < 1.0 ? 1 : 2;
-    const VehicleInfo ego = car("ego", 100 + 20 * t, ego_lane, 20);
     // "new" brakes at 3 m/s^2 from t = 1 to 2 (speed 20 -> 17), at 5 m/s^2 at t = 7 (after the
     // window: not counted), and keeps 17 m/s in between.
     const double a_new = (t > 1.0 && t <= 2.0) ? -3.0 : (t == 7.0 ? -5.0 : 0.0);
@@ -40,7 +46,7 @@ TEST(ImposedBraking, FollowsTheNewAndTheOldFollowerForTheWindow) {
                                     car("ahead", 130 + 20 * t, 2, 20)};
     // "old" brakes at 4.5 m/s^2 once, at t = 2, and leaves the simulation after t = 3.
     if (t <= 3.0) all.push_back(car("old", 85 + 20 * t, 1, 20, t == 2.0 ? -4.5 : 0.0));
-    tr.observe(t, ego, ego_lane, all);
+    tr.observe(t, egoAt(t), egoLaneAt(t), all);
   }
   ASSERT_EQ(tr.events().size(), 2u);
   const ImposedEvent& n = tr.events()[0];
@@ -76,8 +82,6 @@ TEST(ImposedBraking, BrakingWithTheEgoAheadIsKeptApart) {
   const double dt = 0.5;
   for (int k = 0; k <= 12; ++k) {
     const double t = k * dt;
-    const int ego_lane = t < 1.0 ? 1 : 2;
-    VehicleInfo ego = car("ego", 100 + 20 * t, ego_lane, 20);
     // "f" brakes at 2 m/s^2 at t = 1.5 with the ego just ahead of it; from t = 2.5 "cut" sits
     // between them (straddling, 1.2 m off its lane centre: its body still overlaps f's path),
     // and f brakes at 5 m/s^2 at t = 3 for it.
@@ -88,7 +92,7 @@ TEST(ImposedBraking, BrakingWithTheEgoAheadIsKeptApart) {
       cut.road.d -= 1.2;
       all.push_back(cut);
     }
-    tr.observe(t, ego, ego_lane, all);
+    tr.observe(t, egoAt(t), egoLaneAt(t), all);
   }
   ASSERT_EQ(tr.events().size(), 1u);  // no car behind in lane 1
   EXPECT_DOUBLE_EQ(tr.events()[0].decel, 5.0);
@@ -100,9 +104,8 @@ TEST(ImposedBraking, BrakingWithTheEgoAheadIsKeptApart) {
   ImposedBrakingTracker beside(laneOf, 5.0, 4.0);
   for (int k = 0; k <= 4; ++k) {
     const double t = k * dt;
-    const int ego_lane = t < 1.0 ? 1 : 2;
     beside.observe(
-        t, car("ego", 100 + 20 * t, ego_lane, 20), ego_lane,
+        t, egoAt(t), egoLaneAt(t),
         {car("f", 85 + 20 * t, 2, 20, t == 1.5 ? -3.0 : 0.0), car("next", 92 + 20 * t, 3, 20)});
   }
   ASSERT_EQ(beside.events().size(), 1u);
