@@ -169,25 +169,29 @@ std::optional<PlanConflict> cutInConflict(const EgoPlan& plan, double t_now, dou
   auto side_by_side = [&](const VehicleInfo& c, double d_ego) {
     return overlapSideways(c.road.d, c.width, d_ego, ego.width);
   };
-  // Already behind the ego in its path: a follower it did not cut in front of, as long as the
-  // plan does not take the ego further into that car's path (sideways toward its centre by more
-  // than kDeeper). An ego that has crept part-way into a lane of faster cars and stands there
-  // must not creep on in front of the next one closer than its gap (cut-in seed 31: standing
-  // 1 m into the next lane, the ego moved on sideways at 0.1-0.5 m/s while a car closed in from
-  // 70 m at 27 m/s, and was hit).
+  // A car behind with the bodies overlapping sideways already has the ego in its path: a
+  // follower the plan did not cut in front of. Moving the ego further into its path (sideways
+  // toward its centre by more than kDeeper) still needs the gap in which it stops behind the
+  // ego, reacting at once (rearStoppingGap): an ego that has crept part-way into a lane of
+  // faster cars near a standstill must not creep on in front of one that cannot stop (cut-in
+  // seed 31: standing 1 m into the next lane, the ego moved on sideways at 0.1-0.5 m/s while a
+  // car closed in from 70 m at 27 m/s, and was hit). At speed, finishing a lane change in front
+  // of a car about as fast stays allowed.
   constexpr double kDeeper = 0.05;
-  auto follows_now = [&](const VehicleInfo& c, double d_plan) {
-    if (c.id == ego.id) return true;
-    if (!side_by_side(c, ego.road.d) || c.road.s >= ego.road.s) return false;
-    return std::abs(d_plan - c.road.d) >= std::abs(ego.road.d - c.road.d) - kDeeper;
+  auto already_behind = [&](const VehicleInfo& c) {
+    return side_by_side(c, ego.road.d) && c.road.s < ego.road.s;
   };
   for (double tau = 0; tau <= window + 1e-9; tau += plan.dt) {
     const auto xe = plan.at(t_now + tau);  // once per knot, as in planIsClear
     for (const auto& c : cars) {
       const double s_c = c.road.s + c.road.vs * tau;
-      if (s_c >= xe[1] || !side_by_side(c, xe[0]) || follows_now(c, xe[0])) continue;
+      if (c.id == ego.id || s_c >= xe[1] || !side_by_side(c, xe[0])) continue;
+      double need = laneChangeRearGap(c.road.vs, xe[3], pc);
+      if (already_behind(c)) {
+        if (std::abs(xe[0] - c.road.d) >= std::abs(ego.road.d - c.road.d) - kDeeper) continue;
+        need = rearStoppingGap(c.road.vs, xe[3], pc);
+      }
       const double gap = xe[1] - s_c - 0.5 * (ego.length + c.length);
-      const double need = laneChangeRearGap(c.road.vs, xe[3], pc);
       if (gap < need) {
         char buf[96];
         std::snprintf(buf, sizeof buf, " (gap %.1f m, it needs %.1f m)", gap, need);

@@ -112,6 +112,11 @@ double laneChangeRearGap(double v_follower, double v_ego, const PlannerSection& 
   return std::max(pc.lane_change_rear_gap_min_m, g);
 }
 
+double rearStoppingGap(double v_follower, double v_ego, const PlannerSection& pc) {
+  const double closing = std::max(0.0, v_follower * v_follower - v_ego * v_ego);
+  return pc.lane_change_rear_standstill_m + closing / (2.0 * pc.lane_change_rear_decel_mps2);
+}
+
 double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                      const RoadFrame& frame, const ScenarioConfig& cfg, double current_target_d) {
   const RoadSection& sec = frame.sectionAt(ego.road.s);

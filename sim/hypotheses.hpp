@@ -93,6 +93,12 @@ struct PlannerScene {
 double laneChangeRearGap(double v_follower, double v_ego, const PlannerSection& pc,
                          double headway_scale = 1.0);
 
+/// The bumper gap in which a follower at v_follower, reacting at once and braking at
+/// planner.lane_change_rear_decel_mps2, still stops short of (or matches the speed of) the ego at
+/// v_ego: g0 + max(0, v_follower^2 - v_ego^2) / (2 b), no floor. laneChangeRearGap less its
+/// reaction-time headway: what an ego already in the car's path must leave to go on into it.
+double rearStoppingGap(double v_follower, double v_ego, const PlannerSection& pc);
+
 /// The lane centre (d) the ego should drive toward: the route's need first (a lane that ends
 /// within `lookahead` m must be left for the nearest lane that continues; ego.target_lane near
 /// the route's end), else the current target if still sensible, else a faster adjacent lane

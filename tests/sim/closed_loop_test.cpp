@@ -199,39 +199,49 @@ TEST(EgoPlan, AKeptPlanMayNotCutInFrontOfACarCloserThanItsBrakingGap) {
   EXPECT_FALSE(planCutsInFront(plan, 10.0, 3.0, ego, {ego, car(100.0 + 10.0, 0.0, 25.0, 0)}, pc));
 }
 
-// An ego standing part-way in the next lane (centre 1.2 m from that lane's, the bodies overlap
-// sideways) with a car closing in behind in that lane: 30 m centre to centre at 15 m/s against
-// the ego's 0.5, a bumper gap of 25.5 m where the car needs 2.5 + 15 + (15^2 - 0.5^2) / 9 =
-// 42.5 m. Creeping on toward that lane's centre cuts in front of it; standing, or going back,
-// does not. With the car 62 m behind (a gap of 43 m at the end of the 1 s window, the car closing
-// in at 14.5 m/s) creeping on is fine.
-TEST(EgoPlan, CreepingFurtherIntoALaneCutsInFrontOfTheCarClosingInThere) {
+// An ego part-way in the next lane (centre 1.2 m from that lane's: the bodies overlap sideways)
+// with a car behind in that lane already has the ego in its path; going on toward that lane's
+// centre needs the gap in which the car, reacting at once, stops behind the ego at b = 4.5:
+// 2.5 + (v_car^2 - v_ego^2) / 9 (rearStoppingGap). Standing, or going back, needs nothing.
+TEST(EgoPlan, GoingFurtherIntoACarsPathNeedsTheGapItStopsIn) {
   PlannerSection pc;
-  VehicleInfo ego;
-  ego.id = "ego";
-  ego.road = {100.0, -1.2, 0.5, 0.0};
-  auto sideways = [](double vd) {  // 0.5 m/s along, vd sideways for 1 s, then straight
+  auto sideways = [](double v, double vd) {  // v along, vd sideways for 1 s, then straight
     EgoPlan p;
     p.t0 = 10.0;
     p.dt = 0.2;
     for (int k = 0; k <= 10; ++k) {
       const double tau = 0.2 * k;
-      p.x.push_back({-1.2 + vd * std::min(tau, 1.0), 100.0 + 0.5 * tau, tau < 1.0 ? vd : 0.0, 0.5});
+      p.x.push_back({-1.2 + vd * std::min(tau, 1.0), 100.0 + v * tau, tau < 1.0 ? vd : 0.0, v});
       if (k < 10) p.u.push_back({0.0, 0.0});
     }
     return p;
   };
+  VehicleInfo ego;
+  ego.id = "ego";
   VehicleInfo c;
   c.id = "car";
+  // Near a standstill (0.5 m/s), a car at 15 m/s: it needs 2.5 + (225 - 0.25) / 9 = 27.47 m.
+  // 30 m behind (centres) it has 22.6 m at the first knot that goes deeper.
+  ego.road = {100.0, -1.2, 0.5, 0.0};
   c.road = {70.0, 0.0, 15.0, 0.0};
-  EXPECT_TRUE(planCutsInFront(sideways(0.4), 10.0, 1.0, ego, {ego, c}, pc));
-  EXPECT_FALSE(planCutsInFront(sideways(0.0), 10.0, 1.0, ego, {ego, c}, pc));
-  EXPECT_FALSE(planCutsInFront(sideways(-0.4), 10.0, 1.0, ego, {ego, c}, pc));
-  EXPECT_FALSE(planCutsInFront(sideways(0.02), 10.0, 1.0, ego, {ego, c}, pc));  // within 5 cm
-  c.road.s = 38.0;
-  EXPECT_FALSE(planCutsInFront(sideways(0.4), 10.0, 1.0, ego, {ego, c}, pc));
-  c.road.s = 40.0;  // 41 m at the window's end
-  EXPECT_TRUE(planCutsInFront(sideways(0.4), 10.0, 1.0, ego, {ego, c}, pc));
+  EXPECT_TRUE(planCutsInFront(sideways(0.5, 0.4), 10.0, 1.0, ego, {ego, c}, pc));
+  EXPECT_FALSE(planCutsInFront(sideways(0.5, 0.0), 10.0, 1.0, ego, {ego, c}, pc));
+  EXPECT_FALSE(planCutsInFront(sideways(0.5, -0.4), 10.0, 1.0, ego, {ego, c}, pc));
+  EXPECT_FALSE(planCutsInFront(sideways(0.5, 0.02), 10.0, 1.0, ego, {ego, c}, pc));  // < 5 cm
+  // The tightest knot is the window's end, 81 - s_car: 28 m at s = 53, 27 m at s = 54.
+  c.road.s = 53.0;
+  EXPECT_FALSE(planCutsInFront(sideways(0.5, 0.4), 10.0, 1.0, ego, {ego, c}, pc));
+  c.road.s = 54.0;
+  EXPECT_TRUE(planCutsInFront(sideways(0.5, 0.4), 10.0, 1.0, ego, {ego, c}, pc));
+  // At 25 m/s, a car at 26 m/s 15 m behind (bumper gaps 10.5 -> 9.5 m over the window): it
+  // stops behind in 2.5 + (676 - 625) / 9 = 8.17 m, so finishing the lane change is allowed; a
+  // car not yet in the ego's path needs laneChangeRearGap, 2.5 + 26 + 5.67 = 34.17 m, once the
+  // plan reaches it.
+  ego.road = {100.0, -1.2, 25.0, 0.0};
+  c.road = {85.0, 0.0, 26.0, 0.0};
+  EXPECT_FALSE(planCutsInFront(sideways(25.0, 0.4), 10.0, 1.0, ego, {ego, c}, pc));
+  c.road.d = 0.7;  // the bodies 0.1 m apart sideways now, overlapping from tau = 0.4 s
+  EXPECT_TRUE(planCutsInFront(sideways(25.0, 0.4), 10.0, 1.0, ego, {ego, c}, pc));
 }
 
 TEST(ClosedLoop, FreeRoadHoldsLaneAndDesiredSpeed) {
