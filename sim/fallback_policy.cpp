@@ -31,22 +31,21 @@ EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, d
       a_s = -std::max(0.0, x[3]) / dt;
       vs = 0.0;
     }
-    // Lateral: a critically damped PD toward the lane centre, within the lateral acceleration
-    // bound. The lateral speed is brought within kLateralSpeedRatio times the longitudinal speed as
-    // fast as that bound allows (a car does not slide sideways).
+    // The car brakes along its heading: its lateral speed shrinks with its speed (none is left
+    // at a standstill). Braking less to keep a lateral speed let an ego moving sideways at
+    // 1.9 m/s at 2 m/s roll on at 2 m/s into the car 0.8 m ahead (on-ramp seed 40).
+    const double vd_free = x[3] > 0.0 ? x[2] * (vs / x[3]) : 0.0;
+    // Lateral: from there a critically damped PD toward the lane centre, within the lateral
+    // acceleration bound, with the lateral speed brought within kLateralSpeedRatio times the
+    // longitudinal speed as fast as that bound allows (a car does not slide sideways).
     const double vd_cap = kLateralSpeedRatio * vs;
-    const double vd_pd = x[2] + std::clamp(-(x[0] - lane_d) - 2.0 * x[2], -a_lat, a_lat) * dt;
+    const double vd_pd = vd_free + std::clamp(-(x[0] - lane_d) - 2.0 * vd_free, -a_lat, a_lat) * dt;
     const double vd_want = std::clamp(vd_pd, -vd_cap, vd_cap);
     const double dv_max = a_lat * dt;
-    const double vd =
-        std::abs(vd_want - x[2]) <= dv_max ? vd_want : x[2] + std::copysign(dv_max, vd_want - x[2]);
+    const double vd = std::abs(vd_want - vd_free) <= dv_max
+                          ? vd_want
+                          : vd_free + std::copysign(dv_max, vd_want - vd_free);
     const double a_d = (vd - x[2]) / dt;
-    // Where the lateral speed is still above the cap, the car brakes less: it rolls on at the
-    // speed that cap needs until its lateral motion ends (at most its present speed).
-    if (std::abs(vd) > vd_cap) {
-      vs = std::min(std::max(0.0, x[3]), std::abs(vd) / kLateralSpeedRatio);
-      a_s = (vs - x[3]) / dt;
-    }
     x = {x[0] + x[2] * dt + 0.5 * a_d * dt * dt, x[1] + x[3] * dt + 0.5 * a_s * dt * dt, vd, vs};
     p.u.push_back({a_d, a_s});
     p.x.push_back(x);
@@ -65,15 +64,26 @@ double fallbackDeceleration(double v_ego, double gap, double v_leader, double mi
   return std::clamp(v * v / (2.0 * room), least, hi);
 }
 
+namespace {
+
+// The deceleration stopping behind the leader in the corridor of centre `d` and `width`
+// requires (corridorGaps over `window`).
+double leaderBrakingDeceleration(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
+                                 const PlannerSection& pc, double d, double width, double window) {
+  const LaneGaps gaps = corridorGaps(ego, all, d, width, window);
+  return fallbackDeceleration(ego.road.vs, gaps.gapAhead, gaps.leaderSpeed, pc.follow_min_gap_m,
+                              pc.fallback_min_decel, -pc.a_long_min);
+}
+
+}  // namespace
+
 double laneBrakingDeceleration(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,
                                const RoadFrame& frame, const PlannerSection& pc,
                                const RoadLane& lane, double window) {
-  const LaneGaps gaps = corridorGaps(ego, all, lane.dCenter, lane.width, window);
   // A fixed 3 m/s^2 ran into a leader braking for a lane drop (lanedrop seed 4); braking at
   // least 3 m/s^2 with nothing ahead slowed the ego for no reason after failed cold starts.
   const double a_max = -pc.a_long_min;
-  double decel = fallbackDeceleration(ego.road.vs, gaps.gapAhead, gaps.leaderSpeed,
-                                      pc.follow_min_gap_m, pc.fallback_min_decel, a_max);
+  double decel = leaderBrakingDeceleration(ego, all, pc, lane.dCenter, lane.width, window);
   // Lane ends are looked for as far as braking at the least deceleration reaches (and 50 m).
   const double v = std::max(0.0, ego.road.vs);
   const double reach = v * v / (2.0 * std::max(pc.fallback_min_decel, 0.5)) + 50.0;
@@ -143,10 +153,16 @@ std::vector<BrakingCandidate> brakingCandidates(const VehicleInfo& ego,
     lanes = {*into, *from};
     kinds = {Kind::FinishLaneChange, Kind::ReturnToLane};
   }
+  // Wherever it steers, the ego also stops behind the car ahead in its body's own corridor (its
+  // width, where it is now): finishing a lane change braked for the lane it entered only and
+  // ran, sideways, into the car 0.8 m ahead in the lane it left (on-ramp seed 40).
+  const double own_corridor =
+      leaderBrakingDeceleration(ego, all, pc, ego.road.d, ego.width, window);
   const double a_max = std::max(-pc.a_long_min, pc.fallback_min_decel);
   std::vector<BrakingCandidate> out;
   for (size_t i = 0; i < lanes.size(); ++i) {
-    const double own = laneBrakingDeceleration(ego, all, frame, pc, *lanes[i], window);
+    const double own =
+        std::max(own_corridor, laneBrakingDeceleration(ego, all, frame, pc, *lanes[i], window));
     for (double decel : {own, 0.5 * (own + a_max), a_max})
       if (out.empty() || out.back().lane_d != lanes[i]->dCenter || decel > out.back().decel)
         out.push_back({kinds[i], lanes[i]->dCenter, decel});

@@ -25,9 +25,10 @@ inline constexpr double kLateralSpeedRatio = 0.3;
 /// A braking plan from x0 = [d, s, v_d, v_s] at `t0`, `knots` stages of `dt`: it decelerates
 /// at `decel` to a stop while a critically damped PD steers toward `lane_d`, with the lateral
 /// acceleration within +-`a_lat_max` (planner.a_lat_max) from the present lateral velocity:
-/// never a sideways jump. A car does not slide sideways: the lateral speed grows only up to 0.3
-/// times the longitudinal one, and where braking would leave the car slower than that allows,
-/// it brakes less until its lateral motion has ended (so it stops only once that has).
+/// never a sideways jump. The car brakes along its heading: its lateral speed shrinks in
+/// proportion to its longitudinal one (that share of the lateral acceleration is the braking's,
+/// not the bound's), so a stopped car has no lateral speed. Nor does it slide sideways: the
+/// lateral speed grows only up to 0.3 times the longitudinal one.
 EgoPlan brakingPlan(double t0, const std::array<double, 4>& x0, double lane_d, double dt, int knots,
                     double decel, double a_lat_max = 2.0);
 
@@ -82,8 +83,10 @@ inline constexpr double kLaneChangeSpeed = 0.1;
 /// ego's body overlaps two lanes, its lateral speed above kLaneChangeSpeed toward the one whose
 /// centre is ahead of its own): first the lane it moves into (FinishLaneChange), then the one
 /// it leaves (ReturnToLane). Else the lanes its body overlaps, nearest centre first (InLane).
-/// In each lane three decelerations: the lane's own (laneBrakingDeceleration), halfway to the
-/// hardest, and the hardest (-pc.a_long_min); duplicates dropped.
+/// In each lane three decelerations: the lane's own (laneBrakingDeceleration, and at least what
+/// stopping behind the car ahead in the corridor of the ego's body, as wide as it and where it
+/// is now, requires), halfway to the hardest, and the hardest (-pc.a_long_min); duplicates
+/// dropped.
 std::vector<BrakingCandidate> brakingCandidates(const VehicleInfo& ego,
                                                 const std::vector<VehicleInfo>& all,
                                                 const RoadFrame& frame, const PlannerSection& pc,

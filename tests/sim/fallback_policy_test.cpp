@@ -142,7 +142,11 @@ void expectLateralWithin(const EgoPlan& p, double a_lat_max, double vd0) {
   ASSERT_FALSE(p.x.empty());
   EXPECT_EQ(p.x[0][2], vd0);
   for (size_t k = 0; k < p.u.size(); ++k) {
-    EXPECT_LE(std::abs(p.u[k][0]), a_lat_max + 1e-9) << "stage " << k;
+    // Braking along the heading scales the lateral speed with the longitudinal one; the
+    // steering on top of that stays within the bound.
+    const double vs0 = p.x[k][3], vs1 = p.x[k + 1][3];
+    const double braked = vs0 > 0.0 ? p.x[k][2] * vs1 / vs0 : 0.0;
+    EXPECT_LE(std::abs(p.x[k + 1][2] - braked), a_lat_max * p.dt + 1e-9) << "stage " << k;
     EXPECT_NEAR(p.x[k + 1][2] - p.x[k][2], p.u[k][0] * p.dt, 1e-12) << "stage " << k;
     EXPECT_NEAR(p.x[k + 1][0] - p.x[k][0], 0.5 * (p.x[k][2] + p.x[k + 1][2]) * p.dt, 1e-12);
   }
@@ -184,6 +188,36 @@ TEST_F(CheckedBrakingTest, WithACarAlongsideInTheTargetLaneItReturnsToTheLaneItL
   const EgoPlan on = brakingPlan(t, {1.2, 1000.0, 0.8, 25.0}, 3.5, pc.knot_dt, 30,
                                  pc.fallback_min_decel, pc.a_lat_max);
   EXPECT_FALSE(committedPartIsClear(on, ego, {beside}, pc));
+}
+
+// On-ramp seed 40's last replans: in a queue at 2 m/s, moving left at 1.9 m/s across the line
+// at 1.75, the car ahead in the lane it leaves (centre d = 0.3, 1.3 m from bumper to bumper,
+// braking from 0.4 m/s), the target lane's cars 70 m back at 27 m/s (finishing the lane change
+// cuts in front of them). The fallback must stop the ego behind the car ahead: the oracle moves
+// that car braking at 2 m/s^2 to a stop and looks for an overlap every 0.01 s.
+TEST_F(CheckedBrakingTest, MovingSidewaysInAQueueItStillStopsBehindTheCarAhead) {
+  VehicleInfo ego = vehicle("ego", 1000.0, 1.0, 2.07);
+  ego.road.vd = 1.87;
+  VehicleInfo ahead = vehicle("a", 1005.8, 0.3, 0.4);
+  ahead.acceleration = -2.0;
+  const VehicleInfo fast = vehicle("f", 930.0, 3.5, 27.0);
+  const EgoPlan p = fallbackPlan(EgoPlan{}, t, ego, {ahead, fast}, frame, pc);
+  ASSERT_EQ(p.source, PlanSource::Brake);
+  EXPECT_EQ(p.x.back()[3], 0.0) << p.note;
+  EXPECT_EQ(p.x.back()[2], 0.0) << p.note;
+  for (double tau = 0; tau <= 6.0 + 1e-9; tau += 0.01) {
+    const auto x = p.at(t + tau);
+    const double t_stop = 0.2;  // 0.4 m/s at 2 m/s^2
+    const double tt = std::min(tau, t_stop);
+    const double s_a = 1005.8 + 0.4 * tt - tt * tt;
+    EXPECT_FALSE(boxesOverlap(x[1], x[0], 4.5, 1.8, s_a, 0.3, 4.5, 1.8))
+        << "at " << tau << " s: " << p.note;
+  }
+  // Braking along the heading: it stops in the distance braking straight from 2.07 m/s takes.
+  const EgoPlan hard = brakingPlan(t, {1.0, 1000.0, 1.87, 2.07}, 0.0, 0.2, 30, 6.0, 2.0);
+  const EgoPlan straight = brakingPlan(t, {1.0, 1000.0, 0.0, 2.07}, 0.0, 0.2, 30, 6.0, 2.0);
+  EXPECT_DOUBLE_EQ(hard.x.back()[1], straight.x.back()[1]);
+  EXPECT_LT(hard.x.back()[1] - 1000.0, 2.07 * 0.2 + 2.07 * 2.07 / 12.0);
 }
 
 TEST_F(CheckedBrakingTest, NotChangingLanesItBrakesInTheLaneNearestItsCentre) {
