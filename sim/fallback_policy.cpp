@@ -182,8 +182,12 @@ std::optional<PlanConflict> cutInConflict(const EgoPlan& plan, double t_now, dou
                                           const VehicleInfo& ego,
                                           const std::vector<VehicleInfo>& cars,
                                           const PlannerSection& pc) {
+  // "In a car's path" with the overlap check's 0.2 m margin sideways: standing 0.14 m beside
+  // the path of a car arriving at 27 m/s, the ego slid 8 cm closer and SUMO, whose boxes sit a
+  // few centimetres off the road frame's, had them overlap (cut-in seed 31, prior 0.5).
+  constexpr double kSideMargin = 0.2;
   auto side_by_side = [&](const VehicleInfo& c, double d_ego) {
-    return overlapSideways(c.road.d, c.width, d_ego, ego.width);
+    return overlapSideways(c.road.d, c.width + 2.0 * kSideMargin, d_ego, ego.width);
   };
   // A car behind with the bodies overlapping sideways already has the ego in its path: a
   // follower the plan did not cut in front of. Moving the ego further into its path (sideways
@@ -193,7 +197,9 @@ std::optional<PlanConflict> cutInConflict(const EgoPlan& plan, double t_now, dou
   // seed 31: standing 1 m into the next lane, the ego moved on sideways at 0.1-0.5 m/s while a
   // car closed in from 70 m at 27 m/s, and was hit). At speed, finishing a lane change in front
   // of a car about as fast stays allowed.
-  constexpr double kDeeper = 0.05;
+  // A tolerance for drift, small: plans moving it on 3-4 cm at a time each passed a 5 cm one
+  // (cut-in seed 31).
+  constexpr double kDeeper = 0.01;
   auto already_behind = [&](const VehicleInfo& c) {
     return side_by_side(c, ego.road.d) && c.road.s < ego.road.s;
   };

@@ -105,11 +105,11 @@ EgoPlan checkedBrakingPlan(double t, const VehicleInfo& ego, const std::vector<V
 /// in front of now, closer than that car needs not to brake (laneChangeRearGap, Krauss)? The
 /// cars move at their present speed along their present lateral offset (their own lateral
 /// motion is theirs to answer for); "in front of" means ahead with the bodies overlapping
-/// sideways. A car already behind the ego with the bodies overlapping sideways is a follower
-/// the plan did not cut in front of; a plan that moves the ego further into its path must still
-/// leave it the gap it stops in (rearStoppingGap, no reaction time, no floor). A kept
-/// plan (a failed solve's fallback) that merges in front of a faster car made SUMO brake that car
-/// at its emergency 9 m/s^2 (onramp seed 4).
+/// sideways or less than 0.2 m apart. A car already behind the ego with the bodies overlapping
+/// sideways is a follower the plan did not cut in front of; a plan that moves the ego further into
+/// its path must still leave it the gap it stops in (rearStoppingGap, no reaction time, no floor).
+/// A kept plan (a failed solve's fallback) that merges in front of a faster car made SUMO brake
+/// that car at its emergency 9 m/s^2 (onramp seed 4).
 bool planCutsInFront(const EgoPlan& plan, double t_now, double window, const VehicleInfo& ego,
                      const std::vector<VehicleInfo>& cars, const PlannerSection& pc);
 

@@ -158,9 +158,10 @@ TEST(EgoPlan, FallbackBrakesAsHardAsABrakingLeaderRequires) {
 
 // A kept plan must not cut in front of a car closer than Krauss's gap. The plan merges from
 // d = -3.5 to d = 0 over 3 s at 25 m/s; a car in the target lane at 27.5 m/s closes in at
-// 2.5 m/s. The bodies (1.8 m wide) overlap sideways from tau = 1.6 s; the worst knot is the last
-// one of the window. At tau = 3 the bumper gap is D - 7.5 - 4.5 for a start D behind (centres),
-// and the car needs 2.5 + 1.0 * 27.5 + (27.5^2 - 25^2) / (2 * 4.5) = 44.58 m: D >= 56.58.
+// 2.5 m/s. The bodies (1.8 m wide) come within 0.2 m sideways from tau = 1.4 s; the worst knot is
+// the last one of the window. At tau = 3 the bumper gap is D - 7.5 - 4.5 for a start D behind
+// (centres), and the car needs 2.5 + 1.0 * 27.5 + (27.5^2 - 25^2) / (2 * 4.5) = 44.58 m: D
+// >= 56.58.
 TEST(EgoPlan, AKeptPlanMayNotCutInFrontOfACarCloserThanItsBrakingGap) {
   EgoPlan plan;
   plan.t0 = 10.0;
@@ -187,8 +188,9 @@ TEST(EgoPlan, AKeptPlanMayNotCutInFrontOfACarCloserThanItsBrakingGap) {
   // Over a 2 s window the worst knot is tau = 2 (D >= 54.08).
   EXPECT_FALSE(planCutsInFront(plan, 10.0, 2.0, ego, {ego, car(100.0 - 56.0, 0.0, 27.5, 0)}, pc));
   EXPECT_TRUE(planCutsInFront(plan, 10.0, 2.0, ego, {ego, car(100.0 - 54.0, 0.0, 27.5, 0)}, pc));
-  // Before the bodies overlap sideways (tau < 1.46 s) the gap does not count.
-  EXPECT_FALSE(planCutsInFront(plan, 10.0, 1.4, ego, {ego, car(100.0 - 20.0, 0.0, 27.5, 0)}, pc));
+  // Before the bodies come within the 0.2 m side margin (tau < 1.29 s) the gap does not count.
+  EXPECT_FALSE(planCutsInFront(plan, 10.0, 1.2, ego, {ego, car(100.0 - 20.0, 0.0, 27.5, 0)}, pc));
+  EXPECT_TRUE(planCutsInFront(plan, 10.0, 1.4, ego, {ego, car(100.0 - 20.0, 0.0, 27.5, 0)}, pc));
   // A car already behind the ego in its lane is a follower the plan did not cut in front of.
   EXPECT_FALSE(planCutsInFront(plan, 10.0, 3.0, ego, {ego, car(100.0 - 8.0, -3.5, 27.5, 0)}, pc));
   // A car behind that moves into the ego's path itself: its lateral motion is its own.
@@ -201,8 +203,9 @@ TEST(EgoPlan, AKeptPlanMayNotCutInFrontOfACarCloserThanItsBrakingGap) {
 
 // An ego part-way in the next lane (centre 1.2 m from that lane's: the bodies overlap sideways)
 // with a car behind in that lane already has the ego in its path; going on toward that lane's
-// centre needs the gap in which the car, reacting at once, stops behind the ego at b = 4.5:
-// 2.5 + (v_car^2 - v_ego^2) / 9 (rearStoppingGap). Standing, or going back, needs nothing.
+// centre (by more than 1 cm) needs the gap in which the car, reacting at once, stops behind the
+// ego at b = 4.5: 2.5 + (v_car^2 - v_ego^2) / 9 (rearStoppingGap). Standing, or going back,
+// needs nothing. "In its path" has a 0.2 m side margin.
 TEST(EgoPlan, GoingFurtherIntoACarsPathNeedsTheGapItStopsIn) {
   PlannerSection pc;
   auto sideways = [](double v, double vd) {  // v along, vd sideways for 1 s, then straight
@@ -227,7 +230,20 @@ TEST(EgoPlan, GoingFurtherIntoACarsPathNeedsTheGapItStopsIn) {
   EXPECT_TRUE(planCutsInFront(sideways(0.5, 0.4), 10.0, 1.0, ego, {ego, c}, pc));
   EXPECT_FALSE(planCutsInFront(sideways(0.5, 0.0), 10.0, 1.0, ego, {ego, c}, pc));
   EXPECT_FALSE(planCutsInFront(sideways(0.5, -0.4), 10.0, 1.0, ego, {ego, c}, pc));
-  EXPECT_FALSE(planCutsInFront(sideways(0.5, 0.02), 10.0, 1.0, ego, {ego, c}, pc));  // < 5 cm
+  EXPECT_FALSE(planCutsInFront(sideways(0.5, 0.005), 10.0, 1.0, ego, {ego, c}, pc));  // < 1 cm
+  EXPECT_TRUE(planCutsInFront(sideways(0.5, 0.02), 10.0, 1.0, ego, {ego, c}, pc));
+  {
+    // Beside its path, 0.15 m from its body: 0.1 m closer, still 0.05 m off it, is in its path
+    // within the 0.2 m side margin (a turned body's corner or SUMO's placement covers that).
+    auto closer = sideways(0.5, 0.1);
+    for (auto& x : closer.x) x[0] -= 0.75;  // from d = -1.95
+    VehicleInfo beside = ego;
+    beside.road.d = -1.95;
+    EXPECT_TRUE(planCutsInFront(closer, 10.0, 1.0, beside, {beside, c}, pc));
+    for (auto& x : closer.x) x[0] -= 0.25;  // from d = -2.2, ending 0.3 m off its body
+    beside.road.d = -2.2;
+    EXPECT_FALSE(planCutsInFront(closer, 10.0, 1.0, beside, {beside, c}, pc));
+  }
   // The tightest knot is the window's end, 81 - s_car: 28 m at s = 53, 27 m at s = 54.
   c.road.s = 53.0;
   EXPECT_FALSE(planCutsInFront(sideways(0.5, 0.4), 10.0, 1.0, ego, {ego, c}, pc));
@@ -240,7 +256,7 @@ TEST(EgoPlan, GoingFurtherIntoACarsPathNeedsTheGapItStopsIn) {
   ego.road = {100.0, -1.2, 25.0, 0.0};
   c.road = {85.0, 0.0, 26.0, 0.0};
   EXPECT_FALSE(planCutsInFront(sideways(25.0, 0.4), 10.0, 1.0, ego, {ego, c}, pc));
-  c.road.d = 0.7;  // the bodies 0.1 m apart sideways now, overlapping from tau = 0.4 s
+  c.road.d = 0.9;  // the bodies 0.3 m apart sideways now, within 0.2 m of each other from 0.25 s
   EXPECT_TRUE(planCutsInFront(sideways(25.0, 0.4), 10.0, 1.0, ego, {ego, c}, pc));
 }
 
