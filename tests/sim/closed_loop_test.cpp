@@ -258,6 +258,24 @@ TEST(EgoPlan, GoingFurtherIntoACarsPathNeedsTheGapItStopsIn) {
   EXPECT_FALSE(planCutsInFront(sideways(25.0, 0.4), 10.0, 1.0, ego, {ego, c}, pc));
   c.road.d = 0.9;  // the bodies 0.3 m apart sideways now, within 0.2 m of each other from 0.25 s
   EXPECT_TRUE(planCutsInFront(sideways(25.0, 0.4), 10.0, 1.0, ego, {ego, c}, pc));
+  {
+    // In a queue: the ego stands 0.1 m left of its lane's centre with its follower stopped
+    // 2.1 m behind (bumpers), less than the standstill gap 2.5; centring in front of it needs
+    // only the gap it has. Were it closing in at 3 m/s: 2.1 + 9 / 9 = 3.1 m.
+    EgoPlan centre;
+    centre.t0 = 10.0;
+    centre.dt = 0.2;
+    for (int k = 0; k <= 10; ++k) {
+      centre.x.push_back({0.1 - 0.01 * k, 100.0, -0.05, 0.0});
+      if (k < 10) centre.u.push_back({0.0, 0.0});
+    }
+    VehicleInfo queued = ego;
+    queued.road = {100.0, 0.1, 0.0, -0.05};
+    c.road = {100.0 - 4.5 - 2.1, 0.0, 0.0, 0.0};
+    EXPECT_FALSE(planCutsInFront(centre, 10.0, 1.0, queued, {queued, c}, pc));
+    c.road.vs = 3.0;
+    EXPECT_TRUE(planCutsInFront(centre, 10.0, 1.0, queued, {queued, c}, pc));
+  }
 }
 
 TEST(ClosedLoop, FreeRoadHoldsLaneAndDesiredSpeed) {
