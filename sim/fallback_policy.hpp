@@ -105,8 +105,8 @@ EgoPlan checkedBrakingPlan(double t, const VehicleInfo& ego, const std::vector<V
 /// in front of now, closer than that car needs not to brake (laneChangeRearGap, Krauss)? The
 /// cars move at their present speed along their present lateral offset (their own lateral
 /// motion is theirs to answer for); "in front of" means ahead with the bodies overlapping
-/// sideways or less than 0.2 m apart. A car already behind the ego with the bodies overlapping
-/// sideways is a follower the plan did not cut in front of; a plan that moves the ego further into
+/// sideways or less than 0.2 m apart. A car already behind the ego in that sense is a follower
+/// the plan did not cut in front of; a plan that moves the ego further into
 /// its path must still leave it the gap it stops in (rearStoppingGap, no reaction time, no floor;
 /// its standstill gap only up to the bumper gap it has now).
 /// A kept plan (a failed solve's fallback) that merges in front of a faster car made SUMO brake
