@@ -215,8 +215,7 @@ std::optional<PlanConflict> cutInConflict(const EgoPlan& plan, double t_now, dou
         // queue does not need 2.5 m for the ego to centre in its lane in front of it (on-ramp
         // seed 19 at prior 0.99 stood for 5 s with its leader driving off).
         const double gap_now = ego.road.s - c.road.s - 0.5 * (ego.length + c.length);
-        need = rearStoppingGap(c.road.vs, xe[3], pc) -
-               std::max(0.0, pc.lane_change_rear_standstill_m - std::max(0.0, gap_now));
+        need = rearStoppingGap(c.road.vs, xe[3], pc, gap_now);
       }
       const double gap = xe[1] - s_c - 0.5 * (ego.length + c.length);
       if (gap < need) {

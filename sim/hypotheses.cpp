@@ -112,9 +112,10 @@ double laneChangeRearGap(double v_follower, double v_ego, const PlannerSection& 
   return std::max(pc.lane_change_rear_gap_min_m, g);
 }
 
-double rearStoppingGap(double v_follower, double v_ego, const PlannerSection& pc) {
+double rearStoppingGap(double v_follower, double v_ego, const PlannerSection& pc, double gap_now) {
   const double closing = std::max(0.0, v_follower * v_follower - v_ego * v_ego);
-  return pc.lane_change_rear_standstill_m + closing / (2.0 * pc.lane_change_rear_decel_mps2);
+  const double standstill = std::min(pc.lane_change_rear_standstill_m, std::max(0.0, gap_now));
+  return standstill + closing / (2.0 * pc.lane_change_rear_decel_mps2);
 }
 
 double chooseEgoLane(const VehicleInfo& ego, const std::vector<VehicleInfo>& all,

@@ -17,6 +17,7 @@
 //   (traffic rules: the ego yields to cars ahead of it and to cars in other lanes of the route;
 //   its leader, ahead of its front bumper in the target lane, gets a following constraint).
 #include <array>
+#include <limits>
 #include <map>
 #include <optional>
 #include <string>
@@ -97,7 +98,10 @@ double laneChangeRearGap(double v_follower, double v_ego, const PlannerSection& 
 /// planner.lane_change_rear_decel_mps2, still stops short of (or matches the speed of) the ego at
 /// v_ego: g0 + max(0, v_follower^2 - v_ego^2) / (2 b), no floor. laneChangeRearGap less its
 /// reaction-time headway: what an ego already in the car's path must leave to go on into it.
-double rearStoppingGap(double v_follower, double v_ego, const PlannerSection& pc);
+/// g0 (planner.lane_change_rear_standstill_m) at most `gap_now`, the bumper gap the follower
+/// has now: one stopped 2.1 m behind in a queue does not hold the ego off its lane's centre.
+double rearStoppingGap(double v_follower, double v_ego, const PlannerSection& pc,
+                       double gap_now = std::numeric_limits<double>::infinity());
 
 /// The lane centre (d) the ego should drive toward: the route's need first (a lane that ends
 /// within `lookahead` m must be left for the nearest lane that continues; ego.target_lane near
