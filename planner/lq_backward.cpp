@@ -133,9 +133,11 @@ bool LqGameSolver::blocks_valid(const LqGame& g) const {
 }
 
 bool LqGameSolver::double_integrator_blocks(const LqGame& g) const {
-  if (!uniform42_) return false;
+  if (!di_shape_) return false;
   // Per agent, A_jj may be non-zero only on its diagonal and at (0, 2), (1, 3); B_jj only at
-  // (0, 0), (1, 1), (2, 0), (3, 1). The entries that must be zero, column by column.
+  // (0, 0), (1, 1), (2, 0), (3, 1), and its columns after the first two (idle controls: an
+  // elastic game's slacks) not at all. The entries that must be zero, column by column (outside
+  // the agent's rows blocks_valid has checked them).
   const Index nx = dims_.nx;
   for (size_t t = 0; t < g.A.size(); ++t)
     for (const auto& a : dims_.agents) {
@@ -151,6 +153,8 @@ bool LqGameSolver::double_integrator_blocks(const LqGame& g) const {
           a1[3] != 0.0 || a2[1] != 0.0 || a2[3] != 0.0 || a3[0] != 0.0 || a3[2] != 0.0 ||
           b0[1] != 0.0 || b0[3] != 0.0 || b1[0] != 0.0 || b1[2] != 0.0)
         return false;
+      for (Index j = 2; j < a.u_dim; ++j)
+        if (dense::any_nonzero(B + j * nx, 4)) return false;
     }
   return true;
 }

@@ -180,6 +180,9 @@ LqGameSolver::LqGameSolver(const LqGameDims& d) : dims_(d) {
   uniform42_ =
       !d.agents.empty() && std::all_of(d.agents.begin(), d.agents.end(),
                                        [](const auto& a) { return a.x_dim == 4 && a.u_dim == 2; });
+  di_shape_ = !d.agents.empty() && std::all_of(d.agents.begin(), d.agents.end(), [](const auto& a) {
+    return a.x_dim == 4 && a.u_dim >= 2;
+  });
   const Index N = d.num_players();
   own_agent_.assign(static_cast<size_t>(N), -1);
   for (Index i = 0; i < N; ++i)

@@ -264,6 +264,9 @@ class LqGameSolver {
 
   LqGameDims dims_;
   bool uniform42_ = false;  // every agent block 4 states x 2 controls (fixed-size kernels)
+  // Every agent block 4 states x at least 2 controls: the double-integrator kernels' shape, the
+  // controls after an agent's first two idle (zero columns of B: an elastic game's slacks).
+  bool di_shape_ = false;
   // Player i's own agent block (its control block is that agent's; -1: none).
   std::vector<Index> own_agent_;
   lq_detail::LqWorkspace ws_;

@@ -5,7 +5,9 @@ namespace mhgame::planner::lq_detail {
 
 namespace {
 // Double-integrator agent blocks (LqGameSolver::double_integrator_blocks): per agent, A_jj is
-// zero outside its diagonal and (0, 2), (1, 3); B_jj outside (0, 0), (1, 1), (2, 0), (3, 1).
+// zero outside its diagonal and (0, 2), (1, 3); B_jj outside (0, 0), (1, 1), (2, 0), (3, 1), and
+// in the columns of its idle controls after the first two (an elastic game's slacks, which move
+// nothing), whose entries of B'V, F B and B'w are zero.
 // Then every entry of the products above is a sum of at most two non-zero terms, which rounds
 // the same in any order: these kernels give the results of the <4, 2> ones bit for bit, with a
 // third of the flops and no zero terms. (The multiplier recovery's use of them, Abar' =
@@ -30,17 +32,20 @@ using CPair = Eigen::Map<const Eigen::Vector2d, Eigen::Unaligned>;
 }  // namespace
 
 // out = B'V for the n columns of V (nx x n, column-major with leading dimension nx; out has
-// leading dimension nu): rows (u, u + 1) of each agent from its rows (x, x + 1), (x + 2, x + 3).
+// leading dimension nu): rows (u, u + 1) of each agent from its rows (x, x + 1), (x + 2, x + 3);
+// the rows of its idle controls (after the first two) zero.
 void di_Bt(const std::vector<AgentBlock>& agents, const Matrix& A, const Matrix& B, const double* V,
            Index n, double* out) {
   const Index nx = A.rows(), nu = B.cols();
   for (const auto& a : agents) {
     const DiBlock m(A, B, a);
-    const Index x = a.x_off, u = a.u_off;
+    const Index x = a.x_off, u = a.u_off, idle = a.u_dim - 2;
     for (Index col = 0; col < n; ++col) {
       const double* v = V + col * nx;
-      Pair(out + col * nu + u) =
-          m.b.cwiseProduct(CPair(v + x)) + m.g.cwiseProduct(CPair(v + x + 2));
+      double* o = out + col * nu + u;
+      Pair head(o);
+      head = m.b.cwiseProduct(CPair(v + x)) + m.g.cwiseProduct(CPair(v + x + 2));
+      for (Index j = 0; j < idle; ++j) o[2 + j] = 0.0;
     }
   }
 }
@@ -59,6 +64,7 @@ void di_rows_times_dynamics(const std::vector<AgentBlock>& agents, const Matrix&
     FA.col(x + 3) = m.e(1) * F.col(x + 1) + m.dB(1) * F.col(x + 3);
     FB.col(u) = m.b(0) * F.col(x) + m.g(0) * F.col(x + 2);
     FB.col(u + 1) = m.b(1) * F.col(x + 1) + m.g(1) * F.col(x + 3);
+    if (a.u_dim > 2) FB.middleCols(u + 2, a.u_dim - 2).setZero();  // idle controls
   }
 }
 

@@ -4,7 +4,8 @@
 //   Dense             A, B dense: B_i'P, A + B K and (A + B K)'P (A + B K);
 //   AgentBlocks       A, B block-diagonal by agent: P A, P B, B'P A, B'P B per agent block;
 //   Blocks4x2         the same with fixed-size 4 x 2 blocks (every agent 4 states, 2 controls);
-//   DoubleIntegrator  4 x 2 blocks that are also double integrators (the zeros of
+//   DoubleIntegrator  4-state blocks that are also double integrators, 2 controls each and any
+//                     idle ones after them (the zeros of
 //                     LqGameSolver::double_integrator_blocks): every entry of those products
 //                     is a sum of at most two non-zero terms.
 // The backward pass is written once over a path type (DensePath, BlockPath<XD, UD>, DiPath)

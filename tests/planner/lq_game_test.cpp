@@ -1017,6 +1017,73 @@ TEST(LqGame, DoubleIntegratorBlocksMatchTheBlockKernels) {
   }
 }
 
+// Double-integrator agents with idle controls after their first two (an elastic game's slacks:
+// zero columns of B, costs and rows on them like any control's): the double-integrator path is
+// taken and gives the block kernels' policies and trajectory bit for bit, their multipliers to
+// rounding, the dense products' results and the best responses; through resolve() too. One
+// non-zero entry in an idle column sends the solve to the block kernels.
+TEST(LqGame, DoubleIntegratorBlocksWithIdleControls) {
+  for (unsigned seed = 700; seed < 704; ++seed) {
+    std::mt19937 rng(seed);
+    RandomGameSpec sp;
+    sp.nx = 12;
+    sp.m = {3, 2, 4};  // idle controls: 1, 0, 2
+    sp.horizon = 10;
+    LqGameDims d = make_dims(sp, {3, 3, 3});
+    for (Index a = 0, u = 0; a < 3; u += sp.m[static_cast<size_t>(a)], ++a)
+      d.agents.push_back({4 * a, 4, u, sp.m[static_cast<size_t>(a)]});
+    LqGame g(d);
+    testing::fill_random_game(rng, sp, g);
+    testing::fill_double_integrator_dynamics(rng, g, /*euler=*/seed % 2 == 1, /*perturb=*/true);
+    testing::add_random_row(rng, g, 0, 3);
+    testing::add_random_row(rng, g, 0, 8);
+    testing::add_random_row(rng, g, 2, 2);
+    testing::add_random_row(rng, g, 2, 5);
+    testing::add_random_row(rng, g, 1, sp.horizon);
+    LqSolverOptions blocks, dense;
+    blocks.exploit_block_sparsity = false;
+    dense.exploit_block_structure = false;
+    for (StageEquilibrium concept_kind :
+         {StageEquilibrium::Nash, StageEquilibrium::ConstraintPreserving}) {
+      const std::string tag =
+          std::string(to_string(concept_kind)) + " seed " + std::to_string(seed);
+      LqGameSolver solver(d), inc(d);
+      LqSolution sparse(d), blk(d), ref(d), si(d);
+      ASSERT_EQ(solver.solve(g, concept_kind, {}, sparse), LqStatus::Ok) << tag;
+      EXPECT_EQ(solver.products(), LqProducts::DoubleIntegrator) << tag;
+      ASSERT_EQ(solver.solve(g, concept_kind, blocks, blk), LqStatus::Ok) << tag;
+      EXPECT_EQ(solver.products(), LqProducts::AgentBlocks) << tag;
+      ASSERT_EQ(solver.solve(g, concept_kind, dense, ref), LqStatus::Ok) << tag;
+      expect_same_policy(sparse, blk, tag + " sparse vs block kernels");
+      for (Index t = 0; t <= sp.horizon; ++t)
+        EXPECT_LT(rel(sparse.x[static_cast<size_t>(t)], ref.x[static_cast<size_t>(t)]), 1e-10)
+            << tag;
+      for (size_t i = 0; i < 3; ++i) EXPECT_LT(rel(sparse.mu[i], ref.mu[i]), 1e-8) << tag;
+      if (concept_kind == StageEquilibrium::Nash) expect_best_responses(g, sparse, 1e-6);
+      inc.solve(g, concept_kind, {}, si);
+      testing::add_random_row(rng, g, 1, 6);
+      inc.resolve(g, concept_kind, {}, si);
+      ASSERT_EQ(solver.solve(g, concept_kind, blocks, blk), LqStatus::Ok) << tag;
+      expect_same_policy(si, blk, tag + " resolve");
+      --g.nrows[1][6];
+    }
+    // An idle column that moves a state (agent 2's last control, at stage 4, each row of the
+    // agent): block kernels throughout.
+    for (Index r = 0; r < 4; ++r) {
+      LqGame h = g;
+      h.B[4](8 + r, 8) = 0.05;
+      const std::string where = "B(" + std::to_string(8 + r) + ", 8) seed " + std::to_string(seed);
+      LqGameSolver solver(d);
+      LqSolution a(d), b(d);
+      ASSERT_EQ(solver.solve(h, StageEquilibrium::Nash, {}, a), LqStatus::Ok) << where;
+      EXPECT_EQ(solver.products(), LqProducts::AgentBlocks) << where;
+      ASSERT_EQ(solver.solve(h, StageEquilibrium::Nash, blocks, b), LqStatus::Ok) << where;
+      expect_identical(a, b, "idle column used at " + where);
+      expect_best_responses(h, a, 1e-6);
+    }
+  }
+}
+
 // Replica-like players: H^i and the terminal cost zero outside the player's own agent block
 // (player 0, the "ego", keeps a dense cost). Player 2 has no rows, so its value function stays
 // in its block over the whole horizon; player 1 has a row coupling it to the others at knot 4
