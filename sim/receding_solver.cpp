@@ -310,25 +310,12 @@ bool RecedingHorizonSolver::solveElastic(const planner::MultiHypothesisScene& sc
       } else if (!warm) {
         planner::startFrom(game.problem, game.soft_rows, a.result.xs, a.result.us);
       }
-      const planner::GameProblem& p = game.problem;
-      // Under the first options, then (when they give no usable result) under the retry's,
-      // one after the other (an elastic solve is rare: no race).
-      for (const planner::SolverOptions* o :
-           {&protocol_.first, protocol_.retry ? &*protocol_.retry : nullptr}) {
-        if (!o) continue;
-        planner::SolveResult r;
-        for (int build = 0;; ++build) {
-          try {
-            if (!elastic_solver_) elastic_solver_ = std::make_unique<planner::GameSolver>(p, *o);
-            elastic_solver_->set_options(*o);
-            r = elastic_solver_->solve(p, warm ? *warm : planner::WarmStart{});
-            break;
-          } catch (const planner::InvalidProblem&) {
-            elastic_solver_.reset();  // another shape than the cached solver's: build it again
-            if (build > 0) throw;
-            if (warm) return false;  // the warm start is of the old shape: the hard solves follow
-          }
-        }
+      planner::SolveResult results[2];
+      const int n = elasticSolves(game.problem, warm, results, a);
+      if (n == 0) return false;  // the warm start is of the old shape: the hard solves follow
+      for (int k = 0; k < n; ++k) {
+        const planner::SolverOptions* o = k == 0 ? &protocol_.first : &*protocol_.retry;
+        planner::SolveResult& r = results[k];
         const bool from_guess = start == 1;
         if (!converged(r) && !r.verdict.primal_feasible) {
           addStats(spent, r.stats);
@@ -361,10 +348,71 @@ bool RecedingHorizonSolver::solveElastic(const planner::MultiHypothesisScene& sc
     if (warm) a.result.stats = spent;  // the hard solves add theirs
   } catch (const std::exception& ex) {
     elastic_solver_.reset();  // the hard result stands; say why the retry did not
+    elastic_second_.reset();
     a.result.message +=
         std::string(a.result.message.empty() ? "" : "; ") + what + " failed: " + ex.what();
   }
   return false;
+}
+
+int RecedingHorizonSolver::elasticSolves(const planner::GameProblem& p,
+                                         const planner::WarmStart* warm,
+                                         planner::SolveResult (&r)[2], Attempt& a) {
+  // Solves under `o` into `res`; false: the warm start is of another shape. A cached solver of
+  // another shape is built again first.
+  auto run = [&](std::unique_ptr<planner::GameSolver>& solver, const planner::SolverOptions& o,
+                 planner::SolveResult& res, const planner::SolveControl* control) {
+    for (int build = 0;; ++build) {
+      try {
+        if (!solver) solver = std::make_unique<planner::GameSolver>(p, o);
+        solver->set_options(o);
+        solver->solve(p, res, warm ? *warm : planner::WarmStart{}, control);
+        return true;
+      } catch (const planner::InvalidProblem&) {
+        solver.reset();
+        if (build == 0) continue;
+        if (warm) return false;
+        throw;
+      }
+    }
+  };
+  const auto usable = [](const planner::SolveResult& res) {
+    return converged(res) || res.verdict.primal_feasible;
+  };
+  if (!protocol_.retry || protocol_.threads < 2) {
+    if (!run(elastic_solver_, protocol_.first, r[0], nullptr)) return 0;
+    if (!protocol_.retry || usable(r[0])) return 1;
+    return run(elastic_second_, *protocol_.retry, r[1], nullptr) ? 2 : 0;
+  }
+  planner::SolveControl second_cap;
+  bool second_fits = true;
+  std::exception_ptr second_error;  // rethrown only if the second result is needed
+  if (!worker_) worker_ = std::make_unique<SolveWorker>();
+  worker_->start([&] {
+    try {
+      second_fits = run(elastic_second_, *protocol_.retry, r[1], &second_cap);
+    } catch (...) {
+      second_error = std::current_exception();
+    }
+  });
+  bool first_fits = false;
+  try {
+    first_fits = run(elastic_solver_, protocol_.first, r[0], nullptr);
+  } catch (...) {
+    second_cap.lower_to(0);
+    worker_->wait();
+    throw;
+  }
+  const bool first_usable = first_fits && usable(r[0]);
+  if (!first_fits || first_usable) second_cap.lower_to(0);
+  worker_->wait();
+  if (!first_fits) return 0;
+  if (first_usable) {
+    if (!second_error) a.other_lq_solves += r[1].stats.lq_solves;  // stopped
+    return 1;
+  }
+  if (second_error) std::rethrow_exception(second_error);
+  return second_fits ? 2 : 0;
 }
 
 }  // namespace mhgame::sim

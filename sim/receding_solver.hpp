@@ -28,8 +28,10 @@
 // With `elastic_weight` > 0, a replan whose solves give neither an equilibrium nor a plan that
 // satisfies every constraint is solved once more, cold, under the first options, as the elastic
 // game of the same scene (planner/elastic.hpp: the rows a start state can violate softened with
-// that weight), and takes that result when it converged or is primal feasible. (Elastic mode as
-// in SNOPT: entered only where the hard rows fail.) The closed loop also retries a replan whose
+// that weight), and takes that result when it converged or is primal feasible; when it is
+// neither, under the retry's options (with `threads` 2 that solve runs alongside and is stopped
+// once the first's result is usable: the results of one thread). (Elastic mode as in SNOPT:
+// entered only where the hard rows fail.) The closed loop also retries a replan whose
 // feasible plan its check rejects (retryElastic). An elastic result is never the hard game's
 // warm start (its shape differs); it is the elastic game's: the next replan of the same key
 // solves the elastic game first, warm-started from it, and goes back to the hard solves (cold)
@@ -148,13 +150,20 @@ class RecedingHorizonSolver {
   // true when its result is usable and taken into `a`, else `a` is unchanged but its message.
   bool solveElastic(const planner::MultiHypothesisScene& scene, Attempt& a,
                     const planner::WarmStart* warm);
+  // The elastic game `p` under the first options into r[0] and, when that result is not
+  // usable, under the retry's into r[1]: one after the other, or with two threads at once (the
+  // second stopped as soon as r[0] is usable, its LQ solves then counted in
+  // a.other_lq_solves; what it threw rethrown only when its result is needed). Returns how many
+  // results to look at, in order; 0 when the warm start is of another shape than p.
+  int elasticSolves(const planner::GameProblem& p, const planner::WarmStart* warm,
+                    planner::SolveResult (&r)[2], Attempt& a);
   // Keeps the attempt's result as the next warm start of `key` when it is an equilibrium or
   // primal feasible: the hard game's or the elastic game's (see the file comment); else drops
   // both warm starts.
   void keepWarmStart(const Attempt& a, const std::string& key, bool by_retry);
 
   ReplanProtocol protocol_;
-  std::unique_ptr<planner::GameSolver> elastic_solver_;
+  std::unique_ptr<planner::GameSolver> elastic_solver_, elastic_second_;  ///< first, retry options
   std::unique_ptr<planner::GameSolver> solver_, second_solver_;
   std::string solver_key_;
   std::unique_ptr<SolveWorker> worker_;

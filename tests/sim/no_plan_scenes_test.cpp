@@ -29,8 +29,10 @@ struct RecordedScene {
   planner::MultiHypothesisScene scene;
 };
 
-std::vector<RecordedScene> noPlanScenes() {
-  const std::string path = std::string(MHGAME_SOURCE_DIR) + "/tests/sim/data/no-plan-scenes.jsonl";
+// Recorded scenes of tests/sim/data (README.md there): `file` one scene per line with its
+// recording's network, seed, prior, config and recorded status.
+std::vector<RecordedScene> recordedScenes(const std::string& file) {
+  const std::string path = std::string(MHGAME_SOURCE_DIR) + "/tests/sim/data/" + file;
   std::ifstream in(path);
   EXPECT_TRUE(in) << "cannot read " << path;
   std::vector<RecordedScene> out;
@@ -51,6 +53,10 @@ std::vector<RecordedScene> noPlanScenes() {
     out.push_back(std::move(r));
   }
   return out;
+}
+
+std::vector<RecordedScene> noPlanScenes() {
+  return recordedScenes("no-plan-scenes.jsonl");
 }
 
 // A car's size from its circle cover (sim/hypotheses.cpp: n circles of coverRectangle(L, W, n),
@@ -205,6 +211,58 @@ TEST(NoPlanScenes, EveryRecordedNoPlanSceneNowGivesAPlan) {
     const Outcome o = resolve(rs);
     EXPECT_TRUE(o.plan) << rs.name << ": " << planner::to_string(o.status) << ": " << o.message;
   }
+}
+
+// The elastic retry with two threads (its second concept alongside the first, stopped once the
+// first's result is usable) gives the results of one thread, solve for solve: statuses,
+// messages, flags, statistics, trajectories and multipliers. The no-plan scenes take their
+// elastic plans under the first concept; elastic-second-concept.jsonl (a 10-player on-ramp
+// merge) under the second, after the first gave no usable result: both branches run.
+TEST(NoPlanScenes, TwoThreadsGiveTheElasticResultsOfOne) {
+  int first_concept = 0, second_concept = 0;
+  std::vector<RecordedScene> scenes = noPlanScenes();
+  for (auto& rs : recordedScenes("elastic-second-concept.jsonl")) scenes.push_back(std::move(rs));
+  for (const auto& rs : scenes) {
+    SCOPED_TRACE(rs.name);
+    const ScenarioConfig cfg = loadScenario(std::string(MHGAME_SOURCE_DIR) + "/" + rs.config, {});
+    planner::MultiHypothesisScene scene = rs.scene;
+    scene.collision_hull = cfg.planner.collision_hull;
+    scene.lane_change_guess = cfg.planner.lane_change_guess;
+    ReplanProtocol p1 = replanProtocol(cfg.planner), p2 = p1;
+    p1.threads = 1;
+    p2.threads = 2;
+    ASSERT_GT(p1.elastic_weight, 0.0);
+    ASSERT_TRUE(p1.retry.has_value());
+    RecedingHorizonSolver one(p1), two(p2);
+    auto a = one.solve(scene, rs.key);
+    auto b = two.solve(scene, rs.key);
+    // As in the closed loop, a primal-feasible hard plan may be rejected by the check: the elastic
+    // retry then runs on its own.
+    if (!a.elastic_tried) {
+      one.retryElastic(scene, a);
+      two.retryElastic(scene, b);
+    }
+    EXPECT_EQ(a.elastic_tried, b.elastic_tried);
+    EXPECT_EQ(a.elastic, b.elastic);
+    EXPECT_EQ(a.result.status, b.result.status);
+    EXPECT_EQ(a.result.message, b.result.message);
+    EXPECT_EQ(a.result.stats.lq_solves, b.result.stats.lq_solves);
+    EXPECT_EQ(a.result.stats.outer_iterations, b.result.stats.outer_iterations);
+    ASSERT_EQ(a.result.xs.size(), b.result.xs.size());
+    for (size_t t = 0; t < a.result.xs.size(); ++t) EXPECT_EQ(a.result.xs[t], b.result.xs[t]);
+    ASSERT_EQ(a.result.multipliers.size(), b.result.multipliers.size());
+    for (size_t c = 0; c < a.result.multipliers.size(); ++c)
+      EXPECT_EQ(a.result.multipliers[c], b.result.multipliers[c]);
+    if (a.elastic) {
+      const bool second =
+          a.result.message.find("under " +
+                                std::string(planner::to_string(p1.retry->stage_equilibrium))) !=
+          std::string::npos;
+      (second ? second_concept : first_concept) += 1;
+    }
+  }
+  EXPECT_GT(first_concept, 0);
+  EXPECT_GT(second_concept, 0);
 }
 
 }  // namespace
