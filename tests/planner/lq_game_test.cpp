@@ -941,6 +941,42 @@ void expect_same_policy(const LqSolution& a, const LqSolution& b, const std::str
   EXPECT_NEAR(a.stationarity_residual, b.stationarity_residual, 1e-10) << where;
 }
 
+// A game whose agents are double-integrator blocks (3 players, rows of player 1 free at knot 6),
+// under both concepts: the double-integrator path is taken and gives the block kernels'
+// (`block_path`) policies and trajectory bit for bit, their multipliers to rounding, the dense
+// products' results and the best responses; so does resolve() after a row change.
+void expect_double_integrator_path(std::mt19937& rng, LqGame& g, LqProducts block_path,
+                                   const std::string& what) {
+  const LqGameDims& d = g.dims;
+  LqSolverOptions blocks, dense;
+  blocks.exploit_block_sparsity = false;
+  dense.exploit_block_structure = false;
+  for (StageEquilibrium concept_kind :
+       {StageEquilibrium::Nash, StageEquilibrium::ConstraintPreserving}) {
+    const std::string tag = std::string(to_string(concept_kind)) + " " + what;
+    LqGameSolver solver(d), inc(d);
+    LqSolution sparse(d), blk(d), ref(d), si(d);
+    ASSERT_EQ(solver.solve(g, concept_kind, {}, sparse), LqStatus::Ok) << tag;
+    EXPECT_EQ(solver.products(), LqProducts::DoubleIntegrator) << tag;
+    ASSERT_EQ(solver.solve(g, concept_kind, blocks, blk), LqStatus::Ok) << tag;
+    EXPECT_EQ(solver.products(), block_path) << tag;
+    ASSERT_EQ(solver.solve(g, concept_kind, dense, ref), LqStatus::Ok) << tag;
+    expect_same_policy(sparse, blk, tag + " sparse vs block kernels");
+    for (Index t = 0; t <= d.horizon; ++t)
+      EXPECT_LT(rel(sparse.x[static_cast<size_t>(t)], ref.x[static_cast<size_t>(t)]), 1e-10) << tag;
+    for (size_t i = 0; i < sparse.mu.size(); ++i)
+      EXPECT_LT(rel(sparse.mu[i], ref.mu[i]), 1e-8) << tag;
+    if (concept_kind == StageEquilibrium::Nash) expect_best_responses(g, sparse, 1e-6);
+    // resolve() on the sparse path after a row change: still the block kernels' result.
+    inc.solve(g, concept_kind, {}, si);
+    testing::add_random_row(rng, g, 1, 6);
+    inc.resolve(g, concept_kind, {}, si);
+    ASSERT_EQ(solver.solve(g, concept_kind, blocks, blk), LqStatus::Ok) << tag;
+    expect_same_policy(si, blk, tag + " resolve");
+    --g.nrows[1][6];
+  }
+}
+
 // Double-integrator agent blocks (exploit_block_sparsity): random values in the pattern's
 // positions, zero-order hold and explicit Euler (B_jj(0, 0) = B_jj(1, 1) = 0). The sparse
 // kernels must give the dense 4 x 2 block kernels' policies and trajectory bit for bit (they
@@ -966,32 +1002,9 @@ TEST(LqGame, DoubleIntegratorBlocksMatchTheBlockKernels) {
     if (seed >= 503) --g.nrows[1][5];
     testing::add_random_row(rng, g, 2, 2);
     testing::add_random_row(rng, g, 2, sp.horizon);
-    LqSolverOptions blocks, dense;
+    LqSolverOptions blocks;
     blocks.exploit_block_sparsity = false;
-    dense.exploit_block_structure = false;
-    for (StageEquilibrium concept_kind :
-         {StageEquilibrium::Nash, StageEquilibrium::ConstraintPreserving}) {
-      const std::string tag =
-          std::string(to_string(concept_kind)) + " seed " + std::to_string(seed);
-      LqGameSolver solver(d), inc(d);
-      LqSolution sparse(d), blk(d), ref(d), si(d);
-      ASSERT_EQ(solver.solve(g, concept_kind, {}, sparse), LqStatus::Ok) << tag;
-      ASSERT_EQ(solver.solve(g, concept_kind, blocks, blk), LqStatus::Ok) << tag;
-      ASSERT_EQ(solver.solve(g, concept_kind, dense, ref), LqStatus::Ok) << tag;
-      expect_same_policy(sparse, blk, tag + " sparse vs block kernels");
-      for (Index t = 0; t <= sp.horizon; ++t)
-        EXPECT_LT(rel(sparse.x[static_cast<size_t>(t)], ref.x[static_cast<size_t>(t)]), 1e-10)
-            << tag;
-      for (size_t i = 0; i < 3; ++i) EXPECT_LT(rel(sparse.mu[i], ref.mu[i]), 1e-8) << tag;
-      if (concept_kind == StageEquilibrium::Nash) expect_best_responses(g, sparse, 1e-6);
-      // resolve() on the sparse path after a row change: still the block kernels' result.
-      inc.solve(g, concept_kind, {}, si);
-      testing::add_random_row(rng, g, 1, 6);
-      inc.resolve(g, concept_kind, {}, si);
-      ASSERT_EQ(solver.solve(g, concept_kind, blocks, blk), LqStatus::Ok) << tag;
-      expect_same_policy(si, blk, tag + " resolve");
-      --g.nrows[1][6];
-    }
+    expect_double_integrator_path(rng, g, LqProducts::Blocks4x2, "seed " + std::to_string(seed));
     // One entry outside the pattern (each of the 10 of agent 1's A_jj and the 4 of its B_jj,
     // at stage 4): block kernels throughout (the double-integrator kernels would ignore it).
     const std::vector<std::pair<Index, Index>> off_a = {{0, 1}, {0, 3}, {1, 0}, {1, 2}, {2, 0},
@@ -1040,33 +1053,9 @@ TEST(LqGame, DoubleIntegratorBlocksWithIdleControls) {
     testing::add_random_row(rng, g, 2, 2);
     testing::add_random_row(rng, g, 2, 5);
     testing::add_random_row(rng, g, 1, sp.horizon);
-    LqSolverOptions blocks, dense;
+    LqSolverOptions blocks;
     blocks.exploit_block_sparsity = false;
-    dense.exploit_block_structure = false;
-    for (StageEquilibrium concept_kind :
-         {StageEquilibrium::Nash, StageEquilibrium::ConstraintPreserving}) {
-      const std::string tag =
-          std::string(to_string(concept_kind)) + " seed " + std::to_string(seed);
-      LqGameSolver solver(d), inc(d);
-      LqSolution sparse(d), blk(d), ref(d), si(d);
-      ASSERT_EQ(solver.solve(g, concept_kind, {}, sparse), LqStatus::Ok) << tag;
-      EXPECT_EQ(solver.products(), LqProducts::DoubleIntegrator) << tag;
-      ASSERT_EQ(solver.solve(g, concept_kind, blocks, blk), LqStatus::Ok) << tag;
-      EXPECT_EQ(solver.products(), LqProducts::AgentBlocks) << tag;
-      ASSERT_EQ(solver.solve(g, concept_kind, dense, ref), LqStatus::Ok) << tag;
-      expect_same_policy(sparse, blk, tag + " sparse vs block kernels");
-      for (Index t = 0; t <= sp.horizon; ++t)
-        EXPECT_LT(rel(sparse.x[static_cast<size_t>(t)], ref.x[static_cast<size_t>(t)]), 1e-10)
-            << tag;
-      for (size_t i = 0; i < 3; ++i) EXPECT_LT(rel(sparse.mu[i], ref.mu[i]), 1e-8) << tag;
-      if (concept_kind == StageEquilibrium::Nash) expect_best_responses(g, sparse, 1e-6);
-      inc.solve(g, concept_kind, {}, si);
-      testing::add_random_row(rng, g, 1, 6);
-      inc.resolve(g, concept_kind, {}, si);
-      ASSERT_EQ(solver.solve(g, concept_kind, blocks, blk), LqStatus::Ok) << tag;
-      expect_same_policy(si, blk, tag + " resolve");
-      --g.nrows[1][6];
-    }
+    expect_double_integrator_path(rng, g, LqProducts::AgentBlocks, "seed " + std::to_string(seed));
     // An idle column that moves a state (agent 2's last control, at stage 4, each row of the
     // agent): block kernels throughout.
     for (Index r = 0; r < 4; ++r) {
