@@ -67,6 +67,10 @@ namespace {
 bool converged(const planner::SolveResult& r) {
   return r.status == planner::SolveStatus::Converged;
 }
+// A result the closed loop can take: an equilibrium, or a plan that satisfies every constraint.
+bool usable(const planner::SolveResult& r) {
+  return converged(r) || r.verdict.primal_feasible;
+}
 // A result that is not an equilibrium as the next replan's warm start: its working-set rows with
 // a negative multiplier (which a dual-infeasible or capped solve can end with) leave the
 // working set, and their multipliers are 0. The active set starts from the rest.
@@ -159,7 +163,7 @@ bool RecedingHorizonSolver::retryHard(const planner::MultiHypothesisScene& scene
   before.message += " (its plan not taken)";
   a = Attempt{};
   solveHard(scene, last_call_key_, a, &before);
-  return a.result.status == planner::SolveStatus::Converged || a.result.verdict.primal_feasible;
+  return usable(a.result);
 }
 
 void RecedingHorizonSolver::solveHard(const planner::MultiHypothesisScene& scene,
@@ -246,8 +250,7 @@ void RecedingHorizonSolver::solveHard(const planner::MultiHypothesisScene& scene
     solver_.reset();
     second_solver_.reset();
   }
-  const bool usable = converged(a.result) || a.result.verdict.primal_feasible;
-  if (protocol_.elastic_weight > 0 && !usable && !a.threw) elasticRetry(scene, a);
+  if (protocol_.elastic_weight > 0 && !usable(a.result) && !a.threw) elasticRetry(scene, a);
   if (elastic_first) {  // (after the elastic retry, whose result has its own message)
     addStats(a.result.stats, elastic_first->stats);
     a.result.message = elastic_first->message + "; then cold" +
@@ -267,7 +270,7 @@ void RecedingHorizonSolver::keepWarmStart(const Attempt& a, const std::string& k
   last_.reset();
   last_elastic_.reset();
   last_by_retry_ = false;
-  if (!(converged(a.result) || a.result.verdict.primal_feasible)) return;
+  if (!usable(a.result)) return;
   auto& kept = a.elastic ? last_elastic_ : last_;
   kept = a.result;
   if (!converged(a.result)) dropDualInfeasibleRows(*kept);
@@ -317,7 +320,7 @@ bool RecedingHorizonSolver::solveElastic(const planner::MultiHypothesisScene& sc
         const planner::SolverOptions* o = k == 0 ? &protocol_.first : &*protocol_.retry;
         planner::SolveResult& r = results[k];
         const bool from_guess = start == 1;
-        if (!converged(r) && !r.verdict.primal_feasible) {
+        if (!usable(r)) {
           addStats(spent, r.stats);
           failed += (failed.empty() ? "" : ", then ") + std::string(planner::to_string(r.status)) +
                     (from_guess ? " from the lane-change guess" : "");
@@ -375,9 +378,6 @@ int RecedingHorizonSolver::elasticSolves(const planner::GameProblem& p,
         throw;
       }
     }
-  };
-  const auto usable = [](const planner::SolveResult& res) {
-    return converged(res) || res.verdict.primal_feasible;
   };
   if (!protocol_.retry || protocol_.threads < 2) {
     if (!run(elastic_solver_, protocol_.first, r[0], nullptr)) return 0;
