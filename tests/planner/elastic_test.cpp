@@ -253,5 +253,78 @@ TEST(Elastic, AnAgentWithMoreSoftRowsThanTheGameHasStatesIsSolved) {
   EXPECT_LE(r.xs.back()(0), 2.0 + 1e-3);  // back inside the edge by the end
 }
 
+// A solve that stops before it converges returns its best iterate, which need not cover the
+// soft rows' nonlinear violation with its slacks: a warm start's shifted tail, or an unfinished
+// line search. A slack moves no state, so the returned plan's slacks are raised to cover them
+// (its trajectory is the iterate's). A car 6 m ahead of the ego, 1.2 m to the side and 5 m/s
+// slower (circles of radius 1.5): the collision row is the car's and soft. The solve starts
+// from both coasting with every slack 0 (the rows broken from about knot 3 on) and stops at
+// its first LQ solve, before a step: not an equilibrium, and every soft row holds at the
+// returned plan, evaluated here with the rows' own functions; soft_violation is their
+// violation without the slacks.
+TEST(Elastic, AnUnfinishedSolveCoversItsSoftRowsWithItsSlacks) {
+  MultiHypothesisScene sc;
+  sc.knots = 20;
+  sc.dt = 0.2;
+  sc.integrator = Integrator::ZeroOrderHold;
+  sc.ego.state = {0, 0, 0, 20};
+  sc.ego.speed_weight = 1;
+  sc.ego.speed_target = 20;
+  sc.ego.bounds = {{Component::kALong, -4, 2}, {Component::kALat, -1, 1}};
+  sc.ego.circle_offsets = {0.0};
+  sc.ego.circle_radius = 1.5;
+  OtherAgentSpec car;
+  car.agent = car.car = "car";
+  car.p = 0.5;
+  car.avoids_ego = true;
+  car.spec.state = {1.2, 6, 0, 15};
+  car.spec.speed_weight = 1;
+  car.spec.speed_target = 15;
+  car.spec.circle_offsets = {0.0};
+  car.spec.circle_radius = 1.5;
+  sc.others = {car};
+  sc.collision_recovery_s = 1.0;
+  sc.elastic_weight = 1e5;
+  MultiHypothesisGame soft = buildGame(sc);
+  ASSERT_FALSE(soft.soft_rows.empty());
+  GameProblem& p = soft.problem;
+  const Index T = p.horizon;
+  InitialGuess& g = p.guess;  // both coasting from x0, every slack 0
+  g.kind = InitialGuess::Kind::Trajectory;
+  g.xs.assign(static_cast<size_t>(T + 1), p.x0);
+  g.us.assign(static_cast<size_t>(T), Vector::Zero(p.dynamics.control_dim()));
+  for (Index t = 0; t < T; ++t)
+    p.dynamics.step(g.xs[static_cast<size_t>(t)], g.us[static_cast<size_t>(t)], p.dt,
+                    g.xs[static_cast<size_t>(t + 1)]);
+  const auto uncovered = [&](const std::vector<Vector>& xs, const std::vector<Vector>& us,
+                             bool with_slack) {
+    double worst = 0.0;
+    for (const SoftRow& row : soft.soft_rows) {
+      const Constraint& c = p.constraints[static_cast<size_t>(row.constraint)];
+      const auto& f = dynamic_cast<const ElasticRowFunction&>(*c.function);
+      for (Index t = c.first_knot; t <= std::min(c.last(T), T - 1); ++t) {
+        const auto ts = static_cast<size_t>(t);
+        const double v =
+            with_slack ? c.function->value(xs[ts], us[ts]) : f.inner().value(xs[ts], us[ts]);
+        worst = std::max(worst, -(v + c.offset(t)));
+      }
+    }
+    return worst;
+  };
+  ASSERT_GT(uncovered(g.xs, g.us, true), 0.5) << "the start breaks a soft row";
+  SolverOptions o;
+  o.max_lq_solves = 1;
+  GameSolver s(p, o);
+  const SolveResult r = s.solve(p);
+  ASSERT_NE(r.status, SolveStatus::Converged) << r.message;
+  for (Index t = 0; t <= T; ++t)  // the start's trajectory
+    EXPECT_LE((r.xs[static_cast<size_t>(t)] - g.xs[static_cast<size_t>(t)]).norm(), 1e-12);
+  EXPECT_LE(uncovered(r.xs, r.us, true), 1e-12);
+  EXPECT_NEAR(r.verdict.soft_violation, uncovered(g.xs, g.us, false), 1e-12);
+  EXPECT_LE(r.verdict.dynamics_violation, 1e-9);
+  EXPECT_TRUE(r.verdict.primal_feasible) << r.verdict.max_violation;
+  EXPECT_FALSE(r.verdict.equilibrium);
+}
+
 }  // namespace
 }  // namespace mhgame::planner
