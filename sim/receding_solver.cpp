@@ -144,14 +144,16 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
     const planner::WarmStart from{&*last_elastic_, protocol_.shift};
     a.elastic_tried = true;
     if (solveElastic(scene, a, &from)) {
-      a.warm = a.elastic_warm = true;
+      a.elastic_warm = true;  // (a.warm: solveElastic says whether from the warm start)
       keepWarmStart(a, key, false);
       return a;
     }
     // The hard solves (cold) and their elastic retry follow; the failed solve's LQ solves and
     // message stay in the attempt.
     elastic_first = std::move(a.result);
+    const bool guess_tried = a.guess_tried;
     a = Attempt{};
+    a.guess_tried = guess_tried;
   }
   solveHard(scene, key, a, elastic_first ? &*elastic_first : nullptr);
   return a;
@@ -161,7 +163,9 @@ bool RecedingHorizonSolver::retryHard(const planner::MultiHypothesisScene& scene
   if (!a.elastic_warm) return false;
   planner::SolveResult before = std::move(a.result);
   before.message += " (its plan not taken)";
+  const bool guess_tried = a.guess_tried;
   a = Attempt{};
+  a.guess_tried = guess_tried;
   solveHard(scene, last_call_key_, a, &before);
   return usable(a.result);
 }
@@ -299,27 +303,35 @@ bool RecedingHorizonSolver::solveElastic(const planner::MultiHypothesisScene& sc
     // lane-change replicas already change lane (MultiHypothesisScene::lane_change_guess): on a
     // recorded highway episode at prior 0.99, 4 scenes without a plan -> 0. (From that guess
     // first, one of the recorded no-plan scenes of tests/sim/data lost its plan.)
-    const planner::Index wc = a.result.verdict.worst_constraint;
-    const bool breaks_lane_change =
-        !warm && !scene.lane_change_guess && !a.result.verdict.primal_feasible && wc >= 0 &&
-        static_cast<size_t>(wc) < game.constraint_kinds.size() &&
-        game.constraint_kinds[static_cast<size_t>(wc)] == "terminal_lateral";
+    // A warm start whose solves give no usable result and whose best iterate breaks that
+    // equality gets the same second start before the hard solves: on the robustness study at
+    // c68c934, 540 replans (17 % of the planner's time) went warm elastic, hard, elastic from the
+    // hard iterate, each capped, before the guess gave their plan.
+    const auto breaksLaneChange = [&](const planner::SolveResult& r) {
+      const planner::Index wc = r.verdict.worst_constraint;
+      return !scene.lane_change_guess && !a.guess_tried && !r.verdict.primal_feasible && wc >= 0 &&
+             static_cast<size_t>(wc) < game.constraint_kinds.size() &&
+             game.constraint_kinds[static_cast<size_t>(wc)] == "terminal_lateral";
+    };
+    const bool hard_breaks = !warm && breaksLaneChange(a.result);
     planner::SolveStats spent;  // of the solves not taken
     std::string failed;
-    for (int start = 0; start < (breaks_lane_change ? 2 : 1); ++start) {
+    planner::SolveResult results[2];
+    for (int start = 0; start < 2; ++start) {
       if (start == 1) {
+        if (!(warm ? breaksLaneChange(results[0]) : hard_breaks)) break;
         soft.lane_change_guess = true;
         game = planner::buildGame(soft);
       } else if (!warm) {
         planner::startFrom(game.problem, game.soft_rows, a.result.xs, a.result.us);
       }
-      planner::SolveResult results[2];
-      const int n = elasticSolves(game.problem, warm, results, a);
+      const bool from_guess = start == 1;
+      if (from_guess) a.guess_tried = true;
+      const int n = elasticSolves(game.problem, from_guess ? nullptr : warm, results, a);
       if (n == 0) return false;  // the warm start is of the old shape: the hard solves follow
       for (int k = 0; k < n; ++k) {
         const planner::SolverOptions* o = k == 0 ? &protocol_.first : &*protocol_.retry;
         planner::SolveResult& r = results[k];
-        const bool from_guess = start == 1;
         if (!usable(r)) {
           addStats(spent, r.stats);
           failed += (failed.empty() ? "" : ", then ") + std::string(planner::to_string(r.status)) +
@@ -337,11 +349,13 @@ bool RecedingHorizonSolver::solveElastic(const planner::MultiHypothesisScene& sc
                      : std::string()) +
                 " after " + failed + ")";
         r.message =
-            (warm ? std::string("elastic game, warm from the last elastic plan")
+            (warm ? std::string(from_guess ? "elastic game"
+                                           : "elastic game, warm from the last elastic plan")
                   : "elastic retry after " + std::string(planner::to_string(a.result.status))) +
             how + (r.message.empty() ? "" : ": " + r.message);
         a.result = std::move(r);
         a.elastic = true;
+        a.warm = warm && !from_guess;
         return true;
       }
     }

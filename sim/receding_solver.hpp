@@ -34,8 +34,9 @@
 // entered only where the hard rows fail.) The closed loop also retries a replan whose
 // feasible plan its check rejects (retryElastic). An elastic result is never the hard game's
 // warm start (its shape differs); it is the elastic game's: the next replan of the same key
-// solves the elastic game first, warm-started from it, and goes back to the hard solves (cold)
-// only when that gives no usable result. Without this, a scene whose start breaks a row kept
+// solves the elastic game first, warm-started from it (when that gives no usable result and its
+// best iterate breaks a lane-change replica's terminal equality, once more from the lane-change
+// guess), and goes back to the hard solves (cold) only when that gives no usable result. Without this, a scene whose start breaks a row kept
 // every replan cold: in lane-drop seed 22 at prior 0.99 (sublane traffic, b14a82c) 55 replans in
 // a row spent the hard solve's LQ-solve cap (150) before an elastic solve of about 20 that
 // converged with the same 11 cm violation, 270-820 ms each.
@@ -114,8 +115,12 @@ class RecedingHorizonSolver {
     /// The elastic retry ran (taken or not).
     bool elastic_tried = false;
     /// `result` is the elastic game's, solved first, warm-started from the last elastic result
-    /// (see the file comment); the hard game was not solved.
+    /// or, when that gave no usable plan, from the lane-change guess (see the file comment);
+    /// the hard game was not solved.
     bool elastic_warm = false;
+    /// This replan solved the elastic game from the lane-change guess (it is not solved again:
+    /// its result gave no usable plan, or is `result`, or was rejected by the caller's check).
+    bool guess_tried = false;
   };
   /// Solves the scene's game. An equilibrium or a primal-feasible result is kept for the next
   /// warm start (see the file comment).

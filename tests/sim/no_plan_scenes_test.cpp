@@ -265,5 +265,51 @@ TEST(NoPlanScenes, TwoThreadsGiveTheElasticResultsOfOne) {
   EXPECT_GT(second_concept, 0);
 }
 
+// A warm elastic game whose solves give no usable result and whose best iterate breaks a
+// lane-change replica's terminal row is solved next from the lane-change guess, before the hard
+// solves. warm-elastic-guess.jsonl: two replans of a 10-player on-ramp jam with the same key,
+// the first a cold start (its elastic retry's plan is kept), the second warm from it. The
+// guess's plan is the one the whole chain (hard solves, the elastic game from their iterate,
+// then from the guess) gives a solver without the warm start, in fewer LQ solves.
+TEST(NoPlanScenes, AWarmElasticGameThatBreaksALaneChangeIsSolvedFromTheGuessNext) {
+  const std::vector<RecordedScene> scenes = recordedScenes("warm-elastic-guess.jsonl");
+  ASSERT_EQ(scenes.size(), 2u);
+  ASSERT_EQ(scenes[0].key, scenes[1].key);
+  const ScenarioConfig cfg =
+      loadScenario(std::string(MHGAME_SOURCE_DIR) + "/" + scenes[0].config, {});
+  std::vector<planner::MultiHypothesisScene> sc;
+  for (const auto& rs : scenes) {
+    sc.push_back(rs.scene);
+    sc.back().collision_hull = cfg.planner.collision_hull;
+    sc.back().lane_change_guess = cfg.planner.lane_change_guess;
+  }
+  ReplanProtocol p = replanProtocol(cfg.planner);
+  p.threads = 1;
+  ASSERT_GT(p.elastic_weight, 0.0);
+  const auto usable = [](const planner::SolveResult& r) {
+    return r.status == planner::SolveStatus::Converged || r.verdict.primal_feasible;
+  };
+  RecedingHorizonSolver warm(p);
+  const auto a = warm.solve(sc[0], scenes[0].key);
+  ASSERT_TRUE(a.elastic && usable(a.result)) << a.result.message;
+  const auto b = warm.solve(sc[1], scenes[1].key);
+  EXPECT_TRUE(b.elastic);
+  EXPECT_TRUE(b.elastic_warm);  // the hard game was not solved
+  EXPECT_FALSE(b.warm);         // its plan is not from the warm start
+  EXPECT_TRUE(b.guess_tried);
+  EXPECT_EQ(b.result.message.rfind("elastic game (from the lane-change guess after", 0), 0u)
+      << b.result.message;
+  EXPECT_TRUE(usable(b.result));
+  RecedingHorizonSolver cold(p);
+  const auto c = cold.solve(sc[1], scenes[1].key);
+  ASSERT_TRUE(c.elastic) << c.result.message;
+  ASSERT_NE(c.result.message.find("(from the lane-change guess"), std::string::npos)
+      << c.result.message;
+  EXPECT_EQ(b.result.status, c.result.status);
+  ASSERT_EQ(b.result.xs.size(), c.result.xs.size());
+  for (size_t t = 0; t < b.result.xs.size(); ++t) EXPECT_EQ(b.result.xs[t], c.result.xs[t]);
+  EXPECT_LT(b.result.stats.lq_solves, c.result.stats.lq_solves);
+}
+
 }  // namespace
 }  // namespace mhgame::sim
