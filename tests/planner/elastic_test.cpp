@@ -57,6 +57,18 @@ GameProblem softened(GameProblem g, const ElasticPenalty& pen) {
   return g;
 }
 
+// A 20-knot scene of 0.2 s steps under zero-order hold, its ego at its 20 m/s speed target.
+MultiHypothesisScene egoAt20() {
+  MultiHypothesisScene sc;
+  sc.knots = 20;
+  sc.dt = 0.2;
+  sc.integrator = Integrator::ZeroOrderHold;
+  sc.ego.state = {0, 0, 0, 20};
+  sc.ego.speed_weight = 1;
+  sc.ego.speed_target = 20;
+  return sc;
+}
+
 TEST(Elastic, InfeasibleFromTheStartGivesTheLeastViolationPlanOfTheDenseQp) {
   const double target = 12.0, wv = 1.0;
   const ElasticPenalty pen{50.0};
@@ -177,13 +189,7 @@ TEST(Elastic, SoftenRejectsRowsItCannotSoften) {
 // row, and its solve gives a plan whose only broken rows are the following ones, by no more
 // than the start's shortfall.
 TEST(Elastic, SceneWithAnUnavoidableGapViolationGivesALeastViolationPlan) {
-  MultiHypothesisScene sc;
-  sc.knots = 20;
-  sc.dt = 0.2;
-  sc.integrator = Integrator::ZeroOrderHold;
-  sc.ego.state = {0, 0, 0, 20};
-  sc.ego.speed_weight = 1;
-  sc.ego.speed_target = 20;
+  MultiHypothesisScene sc = egoAt20();
   sc.ego.bounds = {
       {Component::kALong, -4, 2}, {Component::kALat, -1, 1}, {Component::kPLat, -2, 2}};
   sc.ego.follow = {{"lead", 10.0, 1.0, {}}};  // gap 10 + 1 s headway: 30 m at 20 m/s
@@ -229,13 +235,8 @@ TEST(Elastic, SceneWithAnUnavoidableGapViolationGivesALeastViolationPlan) {
 // road edge p_lat <= 2 at a lateral acceleration of at most 1 m/s^2: under ZOH it can be
 // 2.5 - 0.5 * 0.2^2 * 1 = 2.48 at knot 1 at best, so the least violation is 0.48 m there.
 TEST(Elastic, AnAgentWithMoreSoftRowsThanTheGameHasStatesIsSolved) {
-  MultiHypothesisScene sc;
-  sc.knots = 20;
-  sc.dt = 0.2;
-  sc.integrator = Integrator::ZeroOrderHold;
+  MultiHypothesisScene sc = egoAt20();
   sc.ego.state = {2.5, 0, 0, 20};
-  sc.ego.speed_weight = 1;
-  sc.ego.speed_target = 20;
   sc.ego.bounds = {{Component::kALong, -4, 2},
                    {Component::kALat, -1, 1},
                    {Component::kPLat, -2, 2},
@@ -263,13 +264,7 @@ TEST(Elastic, AnAgentWithMoreSoftRowsThanTheGameHasStatesIsSolved) {
 // returned plan, evaluated here with the rows' own functions; soft_violation is their
 // violation without the slacks.
 TEST(Elastic, AnUnfinishedSolveCoversItsSoftRowsWithItsSlacks) {
-  MultiHypothesisScene sc;
-  sc.knots = 20;
-  sc.dt = 0.2;
-  sc.integrator = Integrator::ZeroOrderHold;
-  sc.ego.state = {0, 0, 0, 20};
-  sc.ego.speed_weight = 1;
-  sc.ego.speed_target = 20;
+  MultiHypothesisScene sc = egoAt20();
   sc.ego.bounds = {{Component::kALong, -4, 2}, {Component::kALat, -1, 1}};
   sc.ego.circle_offsets = {0.0};
   sc.ego.circle_radius = 1.5;
