@@ -713,27 +713,6 @@ void GameSolver::write_result(const GameProblem& p, SolveResult& r) const {
   r.stats = stats_;
 }
 
-// A slack moves no state: any trajectory is feasible for a soft row once its slack covers the
-// row's violation there. An iterate of an unfinished solve (its last LQ step's linearisation
-// held the soft rows, the nonlinear rows need not) gets those slacks; its trajectory is
-// unchanged and its soft_violation still says what it breaks.
-void GameSolver::cover_soft_rows(const GameProblem& p, const std::vector<Vector>& xs,
-                                 std::vector<Vector>& us) const {
-  for (Index c = 0; c < C_; ++c) {
-    const Constraint& con = p.constraints[static_cast<size_t>(c)];
-    const auto* soft = dynamic_cast<const ElasticRowFunction*>(con.function.get());
-    if (!soft) continue;
-    for (Index t = con.first_knot; t <= std::min(con.last(T_), T_ - 1); ++t) {
-      const auto ts = static_cast<size_t>(t);
-      Vector& u = us[ts];
-      const double g = soft->inner().value(xs[ts], u) + con.offset(t);
-      if (!std::isfinite(g)) continue;
-      double& s = u[soft->slack()];
-      if (g + soft->scale() * s < 0.0) s = -g / soft->scale();
-    }
-  }
-}
-
 void GameSolver::write_verdict(const GameProblem& p, SolveResult& r) {
   PlanVerdict& v = r.verdict;
   std::vector<double> by_knot = std::move(v.soft_violation_knots);  // its storage is reused
@@ -748,21 +727,28 @@ void GameSolver::write_verdict(const GameProblem& p, SolveResult& r) {
   }
   if (!all_finite(r.xs) || !all_finite(r.us) || !std::isfinite(dyn)) dyn = kInf;
   v.dynamics_violation = dyn;
-  if (r.status != SolveStatus::Converged) cover_soft_rows(p, r.xs, r.us);
+  // A slack moves no state: any trajectory keeps a soft row once its slack covers the row's
+  // violation there. The iterate of an unfinished solve (its last LQ step held the soft rows to
+  // first order only; a warm start's shifted tail not at all) gets those slacks; its trajectory
+  // and soft_violation are unchanged.
+  const bool cover = r.status != SolveStatus::Converged;
   for (Index c = 0; c < C_; ++c) {
     const Constraint& con = p.constraints[static_cast<size_t>(c)];
     const auto* soft = dynamic_cast<const ElasticRowFunction*>(con.function.get());
     for (Index t = con.first_knot; t <= con.last(T_); ++t) {
       const auto ts = static_cast<size_t>(t);
-      const auto& u = t < T_ ? r.us[ts] : uzero_;
-      const double e = con.violation(t, r.xs[ts], u);
+      Vector& u = t < T_ ? r.us[ts] : uzero_;
       if (soft) {
         const double g = soft->inner().value(r.xs[ts], u) + con.offset(t);
+        double& s = u[soft->slack()];
+        if (cover && t < T_ && std::isfinite(g) && g + soft->scale() * s < 0.0)
+          s = -g / soft->scale();
         const double sv = std::isfinite(g) ? std::max(0.0, -g) : kInf;
         v.soft_violation = std::max(v.soft_violation, sv);
         if (t == con.first_knot) v.soft_violation_start = std::max(v.soft_violation_start, sv);
         by_knot[ts] = std::max(by_knot[ts], sv);
       }
+      const double e = con.violation(t, r.xs[ts], u);
       if (e > v.max_violation) {
         v.max_violation = e;
         v.worst_constraint = c;

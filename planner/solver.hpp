@@ -269,10 +269,6 @@ class GameSolver {
   void restore_best(const GameProblem& p, double kkt, std::string& msg);
   void write_result(const GameProblem& p, SolveResult& r) const;
   void write_verdict(const GameProblem& p, SolveResult& r);
-  // Raises the slack of every soft row (elastic.hpp) where (xs, us) breaks it to what covers it;
-  // the trajectory is unchanged (a slack moves no state).
-  void cover_soft_rows(const GameProblem& p, const std::vector<Vector>& xs,
-                       std::vector<Vector>& us) const;
   bool time_exceeded() const;
   // The LQ-solve cap reached: the options' or the caller's (SolveControl); sets msg.
   bool lq_cap_reached(std::string& msg) const;

@@ -85,6 +85,13 @@ void dropDualInfeasibleRows(planner::SolveResult& r) {
       }
   }
 }
+// A fresh attempt for the hard solves of the same replan: only what the replan has already
+// tried (the lane-change guess) carries over.
+void restart(RecedingHorizonSolver::Attempt& a) {
+  const bool guess_tried = a.guess_tried;
+  a = RecedingHorizonSolver::Attempt{};
+  a.guess_tried = guess_tried;
+}
 void addStats(planner::SolveStats& to, const planner::SolveStats& from) {
   to.outer_iterations += from.outer_iterations;
   to.lq_solves += from.lq_solves;
@@ -151,9 +158,7 @@ RecedingHorizonSolver::Attempt RecedingHorizonSolver::solve(
     // The hard solves (cold) and their elastic retry follow; the failed solve's LQ solves and
     // message stay in the attempt.
     elastic_first = std::move(a.result);
-    const bool guess_tried = a.guess_tried;
-    a = Attempt{};
-    a.guess_tried = guess_tried;
+    restart(a);
   }
   solveHard(scene, key, a, elastic_first ? &*elastic_first : nullptr);
   return a;
@@ -163,9 +168,7 @@ bool RecedingHorizonSolver::retryHard(const planner::MultiHypothesisScene& scene
   if (!a.elastic_warm) return false;
   planner::SolveResult before = std::move(a.result);
   before.message += " (its plan not taken)";
-  const bool guess_tried = a.guess_tried;
-  a = Attempt{};
-  a.guess_tried = guess_tried;
+  restart(a);
   solveHard(scene, last_call_key_, a, &before);
   return usable(a.result);
 }

@@ -36,10 +36,11 @@
 // warm start (its shape differs); it is the elastic game's: the next replan of the same key
 // solves the elastic game first, warm-started from it (when that gives no usable result and its
 // best iterate breaks a lane-change replica's terminal equality, once more from the lane-change
-// guess), and goes back to the hard solves (cold) only when that gives no usable result. Without this, a scene whose start breaks a row kept
-// every replan cold: in lane-drop seed 22 at prior 0.99 (sublane traffic, b14a82c) 55 replans in
-// a row spent the hard solve's LQ-solve cap (150) before an elastic solve of about 20 that
-// converged with the same 11 cm violation, 270-820 ms each.
+// guess), and goes back to the hard solves (cold) only when that gives no usable result.
+// Without this, a scene whose start breaks a row kept every replan cold: in lane-drop seed 22
+// at prior 0.99 (sublane traffic, b14a82c) 55 replans in a row spent the hard solve's LQ-solve
+// cap (150) before an elastic solve of about 20 that converged with the same 11 cm violation,
+// 270-820 ms each.
 #include <condition_variable>
 #include <exception>
 #include <functional>
