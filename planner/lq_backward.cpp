@@ -245,6 +245,48 @@ bool LqGameSolver::local_value_update(Index i, bool cross, const Matrix& Hs, con
   return true;
 }
 
+// The stage's live controls: those whose policy row K_j is not zero. An elastic game's slack
+// whose row is not in the working set at this knot moves nothing and costs only itself, so its
+// gain row is zero (its control a constant): it adds nothing to K'Y, and Y's row of it is not
+// needed. ws_.nlive = nu: every control is live (nothing compacted).
+void LqGameSolver::live_controls(const Matrix& K, bool exploit) {
+  const Index nu = dims_.nu;
+  ws_.nlive = nu;
+  if (!exploit) return;
+  Index n = 0;
+  for (Index j = 0; j < nu; ++j)
+    if ((K.row(j).array() != 0.0).any()) ws_.live[static_cast<size_t>(n++)] = j;
+  ws_.nlive = n;
+  if (n == nu) return;
+  for (Index l = 0; l < n; ++l) {
+    const Index j = ws_.live[static_cast<size_t>(l)];
+    ws_.Kc.row(l) = K.row(j);
+    ws_.Ktc.col(l) = ws_.Kt.col(j);
+  }
+}
+
+// The lower triangle of Hxx + K'Y + Y'K (into Pt) with the sums over the live controls only:
+// W1 = Y's live rows = G + Hux + 1/2 E K on them, tmpnn = K'W1. Every product skips terms
+// that are exactly zero and keeps the others' order, so P is the full update's bit for bit.
+void LqGameSolver::live_value_update(Index i, bool cross, const Matrix& Hs, Matrix& Pt) {
+  const auto s = static_cast<size_t>(i);
+  const Index nx = dims_.nx, nu = dims_.nu, n = ws_.nlive;
+  const Matrix& E = ws_.E[s];
+  const Matrix& G = ws_.G[s];
+  for (Index l = 0; l < n; ++l) {
+    const Index j = ws_.live[static_cast<size_t>(l)];
+    for (Index m = 0; m < n; ++m) ws_.Ec(m, l) = E(ws_.live[static_cast<size_t>(m)], j);
+    ws_.W1.row(l) = G.row(j);
+    if (cross) ws_.W1.row(l) += Hs.block(nx + j, 0, 1, nx);
+  }
+  dense::small_product_add(ws_.Ec.data(), nu, ws_.Kc.data(), nu, n, n, nx, 0.5, ws_.W1.data(), nu);
+  dense::small_product(ws_.Ktc.data(), nx, ws_.W1.data(), nu, nx, n, nx, ws_.tmpnn.data(), nx);
+  const auto Hxx = Hs.topLeftCorner(nx, nx);
+  for (Index col = 0; col < nx; ++col)
+    for (Index r = col; r < nx; ++r)
+      Pt(r, col) = (Hxx(r, col) + ws_.tmpnn(r, col)) + ws_.tmpnn(col, r);
+}
+
 // Backward pass from stage `start` (T: the terminal stage, a full solve; below T the value
 // functions after stage start + 1 come from the cache), forward rollout, multipliers.
 LqStatus LqGameSolver::solve_from(const LqGame& g, StageEquilibrium concept_kind,
@@ -440,7 +482,10 @@ LqGameSolver::Failure LqGameSolver::backward_stage(const LqGame& g, bool cp,
   k = ws_.R.col(nx).head(nu);
   cache_.K[ts] = K;
   cache_.k[ts] = k;
-  if (Path::kBlocks) ws_.Kt = K.transpose();  // for the block value updates' K'Y
+  if (Path::kBlocks) {  // for the block value updates' K'Y
+    ws_.Kt = K.transpose();
+    live_controls(K, opt.exploit_idle_controls);
+  }
   // The closed loop for the multiplier recovery (and the dense value update).
   if (!std::is_same_v<Path, DiPath>)
     lq_detail::closed_loop(cache_.products, dims_.agents, g.A[ts], g.B[ts], K, cache_.Acl[ts]);
@@ -660,6 +705,9 @@ void LqGameSolver::block_value_update(const LqGame& g, Index t, Index i, bool cr
   Matrix& Pt = cache_.P[s][ts];
   if (ws_.local[s] && local_value_update(i, cross, Hs, K, Pt)) {
     ++stats_.local_updates;
+  } else if (ws_.nlive < nu) {
+    live_value_update(i, cross, Hs, Pt);
+    ++stats_.live_updates;
   } else {
     // W1 = G + Hux + 1/2 E K, tmpnn = K'W1 (Kt: this stage's K', backward_stage).
     ws_.W1 = ws_.G[s];

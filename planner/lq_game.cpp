@@ -103,6 +103,10 @@ lq_detail::LqWorkspace make_workspace(const LqGameDims& d) {
   w.Hreg = Matrix::Zero(nx + nu, nx + nu);
   w.W1 = Matrix::Zero(nu, nx);
   w.Kt = Matrix::Zero(nx, nu);
+  w.live.assign(static_cast<size_t>(nu), 0);
+  w.Kc = Matrix::Zero(nu, nx);
+  w.Ktc = Matrix::Zero(nx, nu);
+  w.Ec = Matrix::Zero(nu, nu);
   w.tmpnn = Matrix::Zero(nx, nx);
   w.Pnew = Matrix::Zero(nx, nx);
   w.pnew = Vector::Zero(nx);

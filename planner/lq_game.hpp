@@ -127,6 +127,11 @@ struct LqSolverOptions {
   // Bit-identical to the full update (the products outside the block are sums of zeros); off:
   // the full update (the reference in tests).
   bool exploit_local_players = true;
+  // With block structure, the value updates' K'Y sums run only over the controls whose policy
+  // row is not zero (an elastic game's slack whose row is not in the working set at a knot is a
+  // constant there). Bit-identical to the full update (the skipped terms are exact zeros);
+  // off: the full update (the reference in tests).
+  bool exploit_idle_controls = true;
 };
 
 // Every field (resolve() reuses a previous solve only under equal options): keep in step.
@@ -135,7 +140,8 @@ inline bool operator==(const LqSolverOptions& a, const LqSolverOptions& b) {
          a.singular_tol == b.singular_tol && a.min_hessian_eig == b.min_hessian_eig &&
          a.exploit_block_structure == b.exploit_block_structure &&
          a.exploit_block_sparsity == b.exploit_block_sparsity &&
-         a.exploit_local_players == b.exploit_local_players;
+         a.exploit_local_players == b.exploit_local_players &&
+         a.exploit_idle_controls == b.exploit_idle_controls;
 }
 
 // Whether a solve recovers the players' costates and multipliers (the least squares of each
@@ -179,6 +185,9 @@ class LqGameSolver {
   // Player-stages of the last solve or resolve whose value update stayed in the player's agent
   // block (LqSolverOptions::exploit_local_players).
   Index last_local_updates() const { return stats_.local_updates; }
+  // Player-stages of the last solve or resolve whose value update ran over the live controls
+  // only (LqSolverOptions::exploit_idle_controls).
+  Index last_live_updates() const { return stats_.live_updates; }
   // Wall-clock seconds of the last solve or resolve by phase (reported, never used).
   struct PhaseTimes {
     double backward = 0.0;     // value functions, constraint-to-go, policies
@@ -192,7 +201,7 @@ class LqGameSolver {
 
  private:
   struct Stats {
-    Index stages_computed = 0, local_updates = 0;
+    Index stages_computed = 0, local_updates = 0, live_updates = 0;
     PhaseTimes times;
   };
   // A backward-pass failure: its status, stage and player (-1: the stage system).
@@ -243,6 +252,8 @@ class LqGameSolver {
   // P_{t+1} and H_t are local to its own agent block and whose policy rows are too: only the
   // block is computed.
   bool local_value_update(Index i, bool cross, const Matrix& Hs, const Matrix& K, Matrix& Pt);
+  void live_controls(const Matrix& K, bool exploit);
+  void live_value_update(Index i, bool cross, const Matrix& Hs, Matrix& Pt);
   // True if P (nx x nx) is zero outside the square block [x0, x0 + n).
   static bool zero_outside_block(const Matrix& P, Index x0, Index n);
   void save_stage(Index t);

@@ -34,6 +34,13 @@ struct LqWorkspace {
   // The stage system [S | R] (size nu + satisfiable rows, padded to 2 nu) and value update
   // (Kt: the stage's K').
   Matrix S, R, Hreg, W1, tmpnn, Pnew, Kt;
+  // The stage's live controls (non-zero policy rows; an idle slack's row is zero) when some
+  // are not: their indices and count, the policy rows compacted (Kc, nlive x nx, leading
+  // dimension nu), K' on their columns (Ktc) and each E restricted to them (Ec, leading
+  // dimension nu).
+  std::vector<Index> live;
+  Index nlive = 0;
+  Matrix Kc, Ktc, Ec;
   Vector pnew, tmpn, tmpn2, grad, gacc;
   Vector tmpu;              ///< nu: scratch of one player's controls (its dimension can exceed nx)
   std::vector<Vector> ccl;  // [t] c + B k (dense value update)

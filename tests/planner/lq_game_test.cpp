@@ -1073,6 +1073,73 @@ TEST(LqGame, DoubleIntegratorBlocksWithIdleControls) {
   }
 }
 
+// Idle controls (zero columns of B) whose cost is their own diagonal entry in their owner's H
+// and nothing else (an elastic game's slacks): their policy rows are zero except at the knots
+// where a row of their owner involves them (a soft row in the working set). The value updates
+// then sum over the live controls only, and give the full update's results bit for bit, under
+// both concepts and through resolve(), and the best responses.
+TEST(LqGame, ValueUpdatesLeaveOutIdleControlsWithZeroPolicyRows) {
+  for (unsigned seed = 720; seed < 724; ++seed) {
+    std::mt19937 rng(seed);
+    RandomGameSpec sp;
+    sp.nx = 12;
+    sp.m = {3, 2, 4};
+    sp.horizon = 10;
+    LqGameDims d = make_dims(sp, {3, 3, 3});
+    for (Index a = 0, u = 0; a < 3; u += sp.m[static_cast<size_t>(a)], ++a)
+      d.agents.push_back({4 * a, 4, u, sp.m[static_cast<size_t>(a)]});
+    const Index nx = d.nx;
+    const std::vector<std::pair<Index, Index>> idle{{2, 0}, {7, 2}, {8, 2}};  // control, owner
+    LqGame g(d);
+    testing::fill_random_game(rng, sp, g);
+    testing::fill_double_integrator_dynamics(rng, g, /*euler=*/seed % 2 == 1, /*perturb=*/true);
+    for (Index i = 0; i < 3; ++i)
+      for (Index t = 0; t < sp.horizon; ++t) {
+        Matrix& H = g.H[static_cast<size_t>(i)][static_cast<size_t>(t)];
+        for (const auto& [j, owner] : idle) {
+          const double h = std::abs(H(nx + j, nx + j)) + 0.5;
+          H.row(nx + j).setZero();
+          H.col(nx + j).setZero();
+          if (owner == i) H(nx + j, nx + j) = h;
+        }
+      }
+    testing::add_random_row(rng, g, 0, 3);  // involves idle control 2 at knot 3
+    testing::add_random_row(rng, g, 2, 5);  // 7 and 8 at knot 5
+    testing::add_random_row(rng, g, 1, 7);
+    testing::add_random_row(rng, g, 2, 8);
+    g.rows[2][8].block(0, nx + 7, 1, 2).setZero();  // a row of agent 2 that leaves them idle
+    testing::add_random_row(rng, g, 0, sp.horizon);
+    LqSolverOptions full;
+    full.exploit_idle_controls = false;
+    for (StageEquilibrium concept_kind :
+         {StageEquilibrium::Nash, StageEquilibrium::ConstraintPreserving}) {
+      const std::string tag =
+          std::string(to_string(concept_kind)) + " seed " + std::to_string(seed);
+      LqGameSolver solver(d), ref_solver(d);
+      LqSolution live(d), ref(d);
+      ASSERT_EQ(solver.solve(g, concept_kind, {}, live), LqStatus::Ok) << tag;
+      EXPECT_EQ(solver.products(), LqProducts::DoubleIntegrator) << tag;
+      ASSERT_EQ(ref_solver.solve(g, concept_kind, full, ref), LqStatus::Ok) << tag;
+      // The idle rows are zero away from knots 3 and 5, and not at them.
+      for (Index t = 0; t < sp.horizon; ++t) {
+        const auto& K = live.K[static_cast<size_t>(t)];
+        EXPECT_EQ(K.row(2).isZero(0.0), t != 3) << tag << " t " << t;
+        EXPECT_EQ(K.row(7).isZero(0.0) && K.row(8).isZero(0.0), t != 5) << tag << " t " << t;
+      }
+      EXPECT_GE(solver.last_live_updates(), 3 * (sp.horizon - 2)) << tag;
+      EXPECT_EQ(ref_solver.last_live_updates(), 0) << tag;
+      expect_identical(live, ref, tag);
+      if (concept_kind == StageEquilibrium::Nash) expect_best_responses(g, live, 1e-6);
+      testing::add_random_row(rng, g, 0, 6);  // resolve() from the stages after knot 6
+      ASSERT_EQ(solver.resolve(g, concept_kind, {}, live), LqStatus::Ok) << tag;
+      EXPECT_EQ(solver.last_stages_computed(), 7) << tag;
+      ASSERT_EQ(ref_solver.solve(g, concept_kind, full, ref), LqStatus::Ok) << tag;
+      expect_identical(live, ref, tag + " resolve");
+      --g.nrows[0][6];
+    }
+  }
+}
+
 // Replica-like players: H^i and the terminal cost zero outside the player's own agent block
 // (player 0, the "ego", keeps a dense cost). Player 2 has no rows, so its value function stays
 // in its block over the whole horizon; player 1 has a row coupling it to the others at knot 4
