@@ -293,6 +293,77 @@ void small_product_add(const double* A, Index lda, const double* B, Index ldb, I
   product<true>(A, lda, B, ldb, m, k, n, alpha, C, ldc);
 }
 
+namespace {
+// Entries [i0, i1) x [j0, j1) of the indexed product, one at a time.
+template <bool Add>
+void indexed_entries(const double* A, Index lda, const double* B, Index ldb, const Index* idx,
+                     Index nk, Index i0, Index i1, Index j0, Index j1, double alpha, double* C,
+                     Index ldc) {
+  for (Index j = j0; j < j1; ++j)
+    for (Index i = i0; i < i1; ++i) {
+      double acc = 0.0;
+      for (Index q = 0; q < nk; ++q) acc += A[i + idx[q] * lda] * B[idx[q] + j * ldb];
+      if (Add)
+        C[i + j * ldc] += acc * alpha;
+      else
+        C[i + j * ldc] = acc;
+    }
+}
+
+// A 4 x 4 tile at (i0, j0): per inner index, two row pairs of A times four entries of B.
+template <bool Add>
+void indexed_tile(const double* A, Index lda, const double* B, Index ldb, const Index* idx,
+                  Index nk, Index i0, Index j0, double alpha, double* C, Index ldc) {
+#ifdef __SSE2__
+  __m128d c[4][2];
+  for (auto& col : c) col[0] = col[1] = _mm_setzero_pd();
+  for (Index q = 0; q < nk; ++q) {
+    const Index p = idx[q];
+    const double* a = A + p * lda + i0;
+    const __m128d a0 = _mm_loadu_pd(a), a1 = _mm_loadu_pd(a + 2);
+    for (int r = 0; r < 4; ++r) {
+      const __m128d b = _mm_set1_pd(B[p + (j0 + r) * ldb]);
+      c[r][0] = _mm_add_pd(c[r][0], _mm_mul_pd(a0, b));
+      c[r][1] = _mm_add_pd(c[r][1], _mm_mul_pd(a1, b));
+    }
+  }
+  const __m128d al = _mm_set1_pd(alpha);
+  for (int r = 0; r < 4; ++r) {
+    double* out = C + (j0 + r) * ldc + i0;
+    for (int h = 0; h < 2; ++h) {
+      if (Add)
+        _mm_storeu_pd(out + 2 * h, _mm_add_pd(_mm_loadu_pd(out + 2 * h), _mm_mul_pd(c[r][h], al)));
+      else
+        _mm_storeu_pd(out + 2 * h, c[r][h]);
+    }
+  }
+#else
+  indexed_entries<Add>(A, lda, B, ldb, idx, nk, i0, i0 + 4, j0, j0 + 4, alpha, C, ldc);
+#endif
+}
+
+template <bool Add>
+void indexed(const double* A, Index lda, const double* B, Index ldb, Index m, const Index* idx,
+             Index nk, Index n, double alpha, double* C, Index ldc) {
+  const Index i4 = m - m % 4, j4 = n - n % 4;
+  for (Index j = 0; j < j4; j += 4)
+    for (Index i = 0; i < i4; i += 4)
+      indexed_tile<Add>(A, lda, B, ldb, idx, nk, i, j, alpha, C, ldc);
+  indexed_entries<Add>(A, lda, B, ldb, idx, nk, i4, m, 0, n, alpha, C, ldc);
+  indexed_entries<Add>(A, lda, B, ldb, idx, nk, 0, i4, j4, n, alpha, C, ldc);
+}
+}  // namespace
+
+void indexed_product(const double* A, Index lda, const double* B, Index ldb, Index m,
+                     const Index* idx, Index nk, Index n, double* C, Index ldc) {
+  indexed<false>(A, lda, B, ldb, m, idx, nk, n, 1.0, C, ldc);
+}
+
+void indexed_product_add(const double* A, Index lda, const double* B, Index ldb, Index m,
+                         const Index* idx, Index nk, Index n, double alpha, double* C, Index ldc) {
+  indexed<true>(A, lda, B, ldb, m, idx, nk, n, alpha, C, ldc);
+}
+
 bool is_positive_definite(const Eigen::Ref<const Matrix>& S, double min_pivot, double* work) {
   const Index n = S.rows();
   Eigen::Map<Matrix> L(work, n, n);

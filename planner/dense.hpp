@@ -58,6 +58,15 @@ void small_product(const double* A, Index lda, const double* B, Index ldb, Index
 void small_product_add(const double* A, Index lda, const double* B, Index ldb, Index m, Index k,
                        Index n, double alpha, double* C, Index ldc);
 
+// The same products over the inner indices idx[0..nk) only (increasing): C = sum_q A(:, idx[q])
+// B(idx[q], :), assigned or added times alpha. Each entry sums its terms in the order of idx
+// from +0 (4 x 4 tiles, two SSE2 registers a column where available): where the skipped terms
+// are exact zeros, the result of small_product bit for bit, with the flops of the others only.
+void indexed_product(const double* A, Index lda, const double* B, Index ldb, Index m,
+                     const Index* idx, Index nk, Index n, double* C, Index ldc);
+void indexed_product_add(const double* A, Index lda, const double* B, Index ldb, Index m,
+                         const Index* idx, Index nk, Index n, double alpha, double* C, Index ldc);
+
 // Cholesky test of a symmetric n x n matrix (copy made in `work`, n*n doubles): true if PD with
 // every pivot >= min_pivot.
 bool is_positive_definite(const Eigen::Ref<const Matrix>& S, double min_pivot, double* work);

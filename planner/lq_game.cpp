@@ -107,6 +107,8 @@ lq_detail::LqWorkspace make_workspace(const LqGameDims& d) {
   w.Kc = Matrix::Zero(nu, nx);
   w.Ktc = Matrix::Zero(nx, nu);
   w.Ec = Matrix::Zero(nu, nu);
+  w.pattern.assign(d.agents.size() * static_cast<size_t>(nu), 0);
+  w.npattern.assign(d.agents.size(), 0);
   w.tmpnn = Matrix::Zero(nx, nx);
   w.Pnew = Matrix::Zero(nx, nx);
   w.pnew = Vector::Zero(nx);

@@ -10,7 +10,8 @@
 // inequality multipliers (when the row is an active c >= 0) must be >= 0.
 //
 // The solver's code: lq_game.cpp (construction, solve / resolve), lq_backward.cpp (the backward
-// pass in stages and the rollout), lq_products.* (the products per problem shape),
+// pass in stages and the rollout), lq_value_update.cpp (the value updates that do not depend on
+// the product path), lq_products.* (the products per problem shape),
 // lq_constraint_preserving.cpp, lq_recovery.cpp (costates and multipliers); its state in
 // lq_workspace.hpp (scratch, the resolve cache).
 #include <algorithm>
@@ -252,7 +253,8 @@ class LqGameSolver {
   // P_{t+1} and H_t are local to its own agent block and whose policy rows are too: only the
   // block is computed.
   bool local_value_update(Index i, bool cross, const Matrix& Hs, const Matrix& K, Matrix& Pt);
-  void live_controls(const Matrix& K, bool exploit);
+  void policy_pattern(const Matrix& K, bool exploit);
+  void sparse_products();
   void live_value_update(Index i, bool cross, const Matrix& Hs, Matrix& Pt);
   // True if P (nx x nx) is zero outside the square block [x0, x0 + n).
   static bool zero_outside_block(const Matrix& P, Index x0, Index n);

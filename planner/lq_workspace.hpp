@@ -41,6 +41,11 @@ struct LqWorkspace {
   std::vector<Index> live;
   Index nlive = 0;
   Matrix Kc, Ktc, Ec;
+  // The policy's block pattern (block paths): per agent block b of the state, the live
+  // controls (positions in `live`) whose row of K is not zero on b's columns,
+  // pattern[b * nu + k] for k < npattern[b]; sparse: the value updates use it.
+  std::vector<Index> pattern, npattern;
+  bool sparse = false;
   Vector pnew, tmpn, tmpn2, grad, gacc;
   Vector tmpu;              ///< nu: scratch of one player's controls (its dimension can exceed nx)
   std::vector<Vector> ccl;  // [t] c + B k (dense value update)

@@ -167,6 +167,46 @@ TEST(Dense, SmallProductsMatchATripleLoop) {
   }
 }
 
+// The indexed products against small_product on the same A with the columns outside idx set
+// to zero: bit for bit (assign and add), on tile-sized, odd and empty index sets; entries of C
+// outside the product are left alone.
+TEST(Dense, IndexedProductsAreTheSmallProductWithoutItsZeroTerms) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> unif(-2.0, 2.0);
+  const std::vector<std::array<Index, 3>> shapes = {{4, 20, 24}, {18, 18, 4}, {7, 9, 5},
+                                                    {4, 16, 32}, {3, 5, 3},   {9, 1, 6}};
+  for (const auto& [m, k, n] : shapes) {
+    const Index lda = m + 2, ldb = k + 3, ldc = m + 1;
+    std::vector<double> A(static_cast<size_t>(lda * k)), B(static_cast<size_t>(ldb * n));
+    for (double& a : A) a = unif(rng);
+    for (double& b : B) b = unif(rng);
+    for (int variant = 0; variant < 3; ++variant) {
+      std::vector<Index> idx;
+      for (Index p = 0; p < k; ++p)
+        if (variant == 1 || (variant == 0 && unif(rng) > 0.0)) idx.push_back(p);
+      std::vector<double> Az = A;  // A without the columns idx leaves out
+      for (Index p = 0; p < k; ++p)
+        if (std::find(idx.begin(), idx.end(), p) == idx.end())
+          for (Index i = 0; i < lda; ++i) Az[static_cast<size_t>(i + p * lda)] = 0.0;
+      std::vector<double> C0(static_cast<size_t>(ldc * n));
+      for (double& c : C0) c = unif(rng);
+      std::vector<double> ref = C0, ref_add = C0, got = C0, got_add = C0;
+      dense::small_product(Az.data(), lda, B.data(), ldb, m, k, n, ref.data(), ldc);
+      dense::small_product_add(Az.data(), lda, B.data(), ldb, m, k, n, 0.5, ref_add.data(), ldc);
+      const auto nk = static_cast<Index>(idx.size());
+      dense::indexed_product(A.data(), lda, B.data(), ldb, m, idx.data(), nk, n, got.data(), ldc);
+      dense::indexed_product_add(A.data(), lda, B.data(), ldb, m, idx.data(), nk, n, 0.5,
+                                 got_add.data(), ldc);
+      const std::string tag = std::to_string(m) + " x " + std::to_string(k) + " x " +
+                              std::to_string(n) + " with " + std::to_string(nk);
+      for (size_t c = 0; c < got.size(); ++c) {
+        EXPECT_EQ(got[c] + 0.0, ref[c] + 0.0) << tag << " entry " << c;  // +0.0: -0 == +0
+        EXPECT_EQ(got_add[c], ref_add[c]) << tag << " add entry " << c;
+      }
+    }
+  }
+}
+
 // The zero scan against the plain loop: every length up to 13 (the vector body and the tail),
 // a single non-zero at every position, and the special values (-0 is zero; NaN and infinities
 // are not).

@@ -1073,11 +1073,64 @@ TEST(LqGame, DoubleIntegratorBlocksWithIdleControls) {
   }
 }
 
+// The value updates over the live controls and the policy's block pattern against the full
+// update (exploit_idle_controls off): bit for bit under both concepts and through resolve()
+// (a row of player 0 added at knot `knot`), the pattern used in at least `min_live`
+// player-stages, and the best responses.
+void expect_live_updates_are_the_full_ones(std::mt19937& rng, LqGame& g, Index min_live, Index knot,
+                                           const std::string& what) {
+  const LqGameDims& d = g.dims;
+  LqSolverOptions full;
+  full.exploit_idle_controls = false;
+  for (StageEquilibrium concept_kind :
+       {StageEquilibrium::Nash, StageEquilibrium::ConstraintPreserving}) {
+    const std::string tag = std::string(to_string(concept_kind)) + " " + what;
+    LqGameSolver solver(d), ref_solver(d);
+    LqSolution live(d), ref(d);
+    ASSERT_EQ(solver.solve(g, concept_kind, {}, live), LqStatus::Ok) << tag;
+    EXPECT_EQ(solver.products(), LqProducts::DoubleIntegrator) << tag;
+    ASSERT_EQ(ref_solver.solve(g, concept_kind, full, ref), LqStatus::Ok) << tag;
+    EXPECT_GE(solver.last_live_updates(), min_live) << tag;
+    EXPECT_EQ(ref_solver.last_live_updates(), 0) << tag;
+    expect_identical(live, ref, tag);
+    if (concept_kind == StageEquilibrium::Nash) expect_best_responses(g, live, 1e-6);
+    testing::add_random_row(rng, g, 0, knot);  // resolve() from the stages after `knot`
+    ASSERT_EQ(solver.resolve(g, concept_kind, {}, live), LqStatus::Ok) << tag;
+    EXPECT_EQ(solver.last_stages_computed(), knot + 1) << tag;
+    ASSERT_EQ(ref_solver.solve(g, concept_kind, full, ref), LqStatus::Ok) << tag;
+    expect_identical(live, ref, tag + " resolve");
+    --g.nrows[0][static_cast<size_t>(knot)];
+  }
+}
+
+// Zeroes player i's stage and terminal costs outside agent i's block (4 states from 4 i, its
+// controls from u0): a replica's cost.
+void make_cost_local(LqGame& g, Index i, Index u0, Index mi) {
+  const Index nx = g.dims.nx, nu = g.dims.nu;
+  const auto s = static_cast<size_t>(i);
+  auto outside = [&](Index j) {
+    const bool xs = j >= 4 * i && j < 4 * i + 4, us = j >= nx + u0 && j < nx + u0 + mi;
+    return !(xs || us);
+  };
+  for (size_t t = 0; t < g.H[s].size(); ++t)
+    for (Index j = 0; j < nx + nu; ++j)
+      if (outside(j)) {
+        g.H[s][t].row(j).setZero();
+        g.H[s][t].col(j).setZero();
+        g.q[s][t](j) = 0.0;
+      }
+  for (Index j = 0; j < nx; ++j)
+    if (outside(j)) {
+      g.HT[s].row(j).setZero();
+      g.HT[s].col(j).setZero();
+      g.qT[s](j) = 0.0;
+    }
+}
+
 // Idle controls (zero columns of B) whose cost is their own diagonal entry in their owner's H
 // and nothing else (an elastic game's slacks): their policy rows are zero except at the knots
-// where a row of their owner involves them (a soft row in the working set). The value updates
-// then sum over the live controls only, and give the full update's results bit for bit, under
-// both concepts and through resolve(), and the best responses.
+// where a row of their owner involves them (a soft row in the working set), and the value
+// updates leave them out.
 TEST(LqGame, ValueUpdatesLeaveOutIdleControlsWithZeroPolicyRows) {
   for (unsigned seed = 720; seed < 724; ++seed) {
     std::mt19937 rng(seed);
@@ -1109,34 +1162,45 @@ TEST(LqGame, ValueUpdatesLeaveOutIdleControlsWithZeroPolicyRows) {
     testing::add_random_row(rng, g, 2, 8);
     g.rows[2][8].block(0, nx + 7, 1, 2).setZero();  // a row of agent 2 that leaves them idle
     testing::add_random_row(rng, g, 0, sp.horizon);
-    LqSolverOptions full;
-    full.exploit_idle_controls = false;
-    for (StageEquilibrium concept_kind :
-         {StageEquilibrium::Nash, StageEquilibrium::ConstraintPreserving}) {
-      const std::string tag =
-          std::string(to_string(concept_kind)) + " seed " + std::to_string(seed);
-      LqGameSolver solver(d), ref_solver(d);
-      LqSolution live(d), ref(d);
-      ASSERT_EQ(solver.solve(g, concept_kind, {}, live), LqStatus::Ok) << tag;
-      EXPECT_EQ(solver.products(), LqProducts::DoubleIntegrator) << tag;
-      ASSERT_EQ(ref_solver.solve(g, concept_kind, full, ref), LqStatus::Ok) << tag;
-      // The idle rows are zero away from knots 3 and 5, and not at them.
-      for (Index t = 0; t < sp.horizon; ++t) {
-        const auto& K = live.K[static_cast<size_t>(t)];
-        EXPECT_EQ(K.row(2).isZero(0.0), t != 3) << tag << " t " << t;
-        EXPECT_EQ(K.row(7).isZero(0.0) && K.row(8).isZero(0.0), t != 5) << tag << " t " << t;
-      }
-      EXPECT_GE(solver.last_live_updates(), 3 * (sp.horizon - 2)) << tag;
-      EXPECT_EQ(ref_solver.last_live_updates(), 0) << tag;
-      expect_identical(live, ref, tag);
-      if (concept_kind == StageEquilibrium::Nash) expect_best_responses(g, live, 1e-6);
-      testing::add_random_row(rng, g, 0, 6);  // resolve() from the stages after knot 6
-      ASSERT_EQ(solver.resolve(g, concept_kind, {}, live), LqStatus::Ok) << tag;
-      EXPECT_EQ(solver.last_stages_computed(), 7) << tag;
-      ASSERT_EQ(ref_solver.solve(g, concept_kind, full, ref), LqStatus::Ok) << tag;
-      expect_identical(live, ref, tag + " resolve");
-      --g.nrows[0][6];
+    LqGameSolver solver(d);
+    LqSolution sol(d);
+    ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok);
+    for (Index t = 0; t < sp.horizon; ++t) {  // zero away from knots 3 and 5, not at them
+      const auto& K = sol.K[static_cast<size_t>(t)];
+      EXPECT_EQ(K.row(2).isZero(0.0), t != 3) << seed << " t " << t;
+      EXPECT_EQ(K.row(7).isZero(0.0) && K.row(8).isZero(0.0), t != 5) << seed << " t " << t;
     }
+    expect_live_updates_are_the_full_ones(rng, g, 3 * (sp.horizon - 2), 6,
+                                          "seed " + std::to_string(seed));
+  }
+}
+
+// Replicas whose costs read only their own agent and no row couples them to the others: their
+// policy rows are zero outside their own block, the ego's are not, and the value updates
+// follow that block pattern (an ego and five replicas, one of them coupled from knot 4 back).
+TEST(LqGame, ValueUpdatesFollowThePolicysBlockPattern) {
+  for (unsigned seed = 740; seed < 744; ++seed) {
+    std::mt19937 rng(seed);
+    RandomGameSpec sp;
+    sp.nx = 24;
+    sp.m = {2, 2, 2, 2, 2, 2};
+    sp.horizon = 9;
+    LqGameDims d = make_dims(sp, {3, 3, 3, 3, 3, 3});
+    for (Index a = 0; a < 6; ++a) d.agents.push_back({4 * a, 4, 2 * a, 2});
+    LqGame g(d);
+    testing::fill_random_game(rng, sp, g);
+    testing::fill_double_integrator_dynamics(rng, g, /*euler=*/seed % 2 == 0, /*perturb=*/true);
+    for (Index i = 1; i < 6; ++i) make_cost_local(g, i, 2 * i, 2);
+    testing::add_random_row(rng, g, 0, 2);
+    testing::add_random_row(rng, g, 1, 4);  // couples replica 1 to every state
+    LqGameSolver solver(d);
+    LqSolution sol(d);
+    ASSERT_EQ(solver.solve(g, StageEquilibrium::Nash, {}, sol), LqStatus::Ok);
+    const Matrix& K = sol.K[7];  // after the coupling row: replica 3 reads only its own block
+    EXPECT_TRUE(K.block(6, 0, 2, 12).isZero(0.0) && K.block(6, 16, 2, 8).isZero(0.0)) << seed;
+    EXPECT_FALSE(K.block(6, 12, 2, 4).isZero(0.0)) << seed;
+    expect_live_updates_are_the_full_ones(rng, g, sp.horizon - 5, 5,
+                                          "seed " + std::to_string(seed));
   }
 }
 
