@@ -74,8 +74,9 @@ void LqGameSolver::policy_pattern(const Matrix& K, bool exploit) {
     ws_.npattern[b] = m;
     nnz += m;
   }
-  // The block products do a quarter of the flops of the tiled ones per non-zero block at
-  // most; below half the blocks they are the faster.
+  // The indexed 4 x 4 tiles are slower per flop than small_product's 8 x 4 ones: measured on
+  // recorded highway and on-ramp scenes they pay below half the blocks (a threshold of three
+  // quarters was slower, one of a third no faster).
   ws_.sparse = 2 * nnz < n * static_cast<Index>(dims_.agents.size());
 }
 

@@ -1225,28 +1225,7 @@ TEST(LqGame, LocalPlayersValueUpdateMatchesTheFullUpdate) {
     const Index nx = d.nx, nu = d.nu;
     testing::fill_double_integrator_dynamics(rng, g, /*euler=*/false, /*perturb=*/false);
     // Players 1-3: costs local to their own agent (state 4i..4i+3, control 2i, 2i+1).
-    for (Index i = 1; i < 4; ++i) {
-      const auto s = static_cast<size_t>(i);
-      auto outside = [&](Index j) {
-        const bool xs = j >= 4 * i && j < 4 * i + 4, us = j >= nx + 2 * i && j < nx + 2 * i + 2;
-        return !(xs || us);
-      };
-      for (Index t = 0; t < sp.horizon; ++t) {
-        Matrix& H = g.H[s][static_cast<size_t>(t)];
-        for (Index j = 0; j < nx + nu; ++j)
-          if (outside(j)) {
-            H.row(j).setZero();
-            H.col(j).setZero();
-            g.q[s][static_cast<size_t>(t)](j) = 0.0;
-          }
-      }
-      for (Index j = 0; j < nx; ++j)
-        if (outside(j)) {
-          g.HT[s].row(j).setZero();
-          g.HT[s].col(j).setZero();
-          g.qT[s](j) = 0.0;
-        }
-    }
+    for (Index i = 1; i < 4; ++i) make_cost_local(g, i, 2 * i, 2);
     testing::add_random_row(rng, g, 0, 3);
     testing::add_random_row(rng, g, 1, 4);  // couples player 1 to every state
     {
