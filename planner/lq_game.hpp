@@ -128,10 +128,11 @@ struct LqSolverOptions {
   // Bit-identical to the full update (the products outside the block are sums of zeros); off:
   // the full update (the reference in tests).
   bool exploit_local_players = true;
-  // With block structure, the value updates' K'Y sums run only over the controls whose policy
-  // row is not zero (an elastic game's slack whose row is not in the working set at a knot is a
-  // constant there). Bit-identical to the full update (the skipped terms are exact zeros);
-  // off: the full update (the reference in tests).
+  // With block structure, the value updates' K'Y and E K sums run only over the controls whose
+  // policy row is not zero (an elastic game's slack whose row is not in the working set at a
+  // knot is a constant there) and, where fewer than half of K's (control, agent) blocks are not
+  // zero, block by block over those. Bit-identical to the full update (the skipped terms are
+  // exact zeros); off: the full update (the reference in tests).
   bool exploit_idle_controls = true;
 };
 

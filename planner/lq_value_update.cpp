@@ -59,18 +59,15 @@ void LqGameSolver::policy_pattern(const Matrix& K, bool exploit) {
   for (Index j = 0; j < nu; ++j)
     if ((K.row(j).array() != 0.0).any()) ws_.live[static_cast<size_t>(n++)] = j;
   ws_.nlive = n;
-  for (Index l = 0; l < n; ++l) {
-    const Index j = ws_.live[static_cast<size_t>(l)];
-    ws_.Kc.row(l) = K.row(j);
-    ws_.Ktc.col(l) = ws_.Kt.col(j);
-  }
   Index nnz = 0;
   for (size_t b = 0; b < dims_.agents.size(); ++b) {
     const auto& a = dims_.agents[b];
     Index* rows = ws_.pattern.data() + b * static_cast<size_t>(nu);
     Index m = 0;
-    for (Index l = 0; l < n; ++l)
-      if ((ws_.Kc.block(l, a.x_off, 1, a.x_dim).array() != 0.0).any()) rows[m++] = l;
+    for (Index l = 0; l < n; ++l) {
+      const Index j = ws_.live[static_cast<size_t>(l)];
+      if ((K.block(j, a.x_off, 1, a.x_dim).array() != 0.0).any()) rows[m++] = l;
+    }
     ws_.npattern[b] = m;
     nnz += m;
   }
@@ -78,6 +75,12 @@ void LqGameSolver::policy_pattern(const Matrix& K, bool exploit) {
   // recorded highway and on-ramp scenes they pay below half the blocks (a threshold of three
   // quarters was slower, one of a third no faster).
   ws_.sparse = 2 * nnz < n * static_cast<Index>(dims_.agents.size());
+  if (n == nu && !ws_.sparse) return;  // the full update: nothing to compact
+  for (Index l = 0; l < n; ++l) {
+    const Index j = ws_.live[static_cast<size_t>(l)];
+    ws_.Kc.row(l) = K.row(j);
+    ws_.Ktc.col(l) = ws_.Kt.col(j);
+  }
 }
 
 // The lower triangle of Hxx + K'Y + Y'K (into Pt) with the sums over the live controls only:
@@ -117,17 +120,17 @@ void LqGameSolver::sparse_products() {
     const auto& a = dims_.agents[b];
     const Index* rows = ws_.pattern.data() + b * static_cast<size_t>(nu);
     const Index m = ws_.npattern[b];
-    if (m == 0) {
-      ws_.tmpnn.middleRows(a.x_off, a.x_dim).setZero();
-      continue;
-    }
+    if (m == 0) continue;  // K is zero on b's columns: so is E K
     dense::indexed_product_add(ws_.Ec.data(), nu, ws_.Kc.data() + a.x_off * nu, nu, n, rows, m,
                                a.x_dim, 0.5, ws_.W1.data() + a.x_off * nu, nu);
   }
   for (size_t b = 0; b < dims_.agents.size(); ++b) {
     const auto& a = dims_.agents[b];
     const Index m = ws_.npattern[b];
-    if (m == 0) continue;
+    if (m == 0) {  // K is zero on b's columns: so are b's rows of K'W1
+      ws_.tmpnn.middleRows(a.x_off, a.x_dim).setZero();
+      continue;
+    }
     dense::indexed_product(ws_.Ktc.data() + a.x_off, nx, ws_.W1.data(), nu, a.x_dim,
                            ws_.pattern.data() + b * static_cast<size_t>(nu), m, nx,
                            ws_.tmpnn.data() + a.x_off, nx);
